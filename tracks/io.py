@@ -1,0 +1,239 @@
+"""Track files, format 1: load with validation (errors name FILE:LINE:COLUMN), save atomically.
+
+The format is documented in docs/tracks.md and as a JSON Schema in assets/schema/.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tracks import builtin
+from tracks.atomic_file import write_text_atomic
+from tracks.geometry import box_corners, box_touches_segments
+from tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse
+from tracks.model import DEFAULT_LANE_WIDTH, CarFootprint, Goal, Obstacle, Start, Track
+
+FORMAT_VERSION = 1
+MAX_SEGMENTS = 10_000
+MAX_FILE_BYTES = 5_000_000
+
+_TOP_KEYS = {"format", "name", "description", "size", "lane_width", "start", "goal", "walls",
+             "obstacles"}  # fmt: skip
+_REQUIRED = ("format", "size", "start", "goal", "walls")
+
+
+class TrackFormatError(SourceError):
+    """A track file is invalid; the message reads `FILE:LINE:COLUMN: field: what is wrong`."""
+
+
+class _Reader:
+    """Typed, located access to the parsed document."""
+
+    def __init__(self, doc: LocatedDocument):
+        self.doc = doc
+
+    def fail(self, path: FieldPath, message: str) -> TrackFormatError:
+        return self.doc.error(path, message, TrackFormatError)
+
+    def mapping(self, value: Any, path: FieldPath, required: tuple, optional: tuple = ()) -> dict:
+        if not isinstance(value, dict):
+            raise self.fail(path, f"expected a mapping (got {_show(value)})")
+        for key in value:
+            if key not in required and key not in optional:
+                allowed = ", ".join(sorted((*required, *optional)))
+                raise self.fail((*path, key), f"unknown key (allowed: {allowed})")
+        for key in required:
+            if key not in value:
+                raise self.fail(path, f"missing required key '{key}'")
+        return value
+
+    def number(self, value: Any, path: FieldPath, *, positive: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(path, f"expected a number (got {_show(value)})")
+        if not math.isfinite(value):
+            raise self.fail(path, f"expected a finite number (got {value})")
+        if positive and value <= 0:
+            raise self.fail(path, f"must be positive (got {value})")
+        return float(value)
+
+    def string(self, value: Any, path: FieldPath) -> str:
+        if not isinstance(value, str):
+            raise self.fail(path, f"expected a string (got {_show(value)})")
+        return value
+
+    def sequence(self, value: Any, path: FieldPath) -> list:
+        if not isinstance(value, list):
+            raise self.fail(path, f"expected a list (got {_show(value)})")
+        return value
+
+    def point(self, value: Any, path: FieldPath, size: tuple[float, float] | None) -> tuple:
+        items = self.sequence(value, path)
+        if len(items) != 2:
+            raise self.fail(path, f"expected a point [x, y] (got {_show(value)})")
+        x, y = (self.number(v, (*path, i)) for i, v in enumerate(items))
+        if size is not None and not (0 <= x <= size[0] and 0 <= y <= size[1]):
+            raise self.fail(path, f"point outside the world 0..{size[0]:g} x 0..{size[1]:g} "
+                                  f"(got [{x:g}, {y:g}])")  # fmt: skip
+        return (x, y)
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _read(doc: LocatedDocument, default_name: str) -> Track:
+    r = _Reader(doc)
+    top = r.mapping(doc.value, (), _REQUIRED, tuple(sorted(_TOP_KEYS - set(_REQUIRED))))
+    version = top["format"]
+    if version != FORMAT_VERSION or isinstance(version, bool):
+        raise r.fail(("format",), f"unsupported format version (expected 1, got {_show(version)})")
+    name = r.string(top.get("name", default_name), ("name",))
+    description = r.string(top.get("description", ""), ("description",))
+
+    size_items = r.sequence(top["size"], ("size",))
+    if len(size_items) != 2:
+        raise r.fail(("size",), f"expected [width, height] (got {_show(top['size'])})")
+    size = tuple(r.number(v, ("size", i), positive=True) for i, v in enumerate(size_items))
+    lane_width = r.number(top.get("lane_width", DEFAULT_LANE_WIDTH), ("lane_width",),
+                          positive=True)  # fmt: skip
+
+    start_map = r.mapping(top["start"], ("start",), ("position", "heading"))
+    start = Start(r.point(start_map["position"], ("start", "position"), size),
+                  r.number(start_map["heading"], ("start", "heading")))  # fmt: skip
+    goal_map = r.mapping(top["goal"], ("goal",), ("position", "radius"))
+    goal = Goal(r.point(goal_map["position"], ("goal", "position"), size),
+                r.number(goal_map["radius"], ("goal", "radius"), positive=True))  # fmt: skip
+
+    walls = []
+    count = 0
+    for i, line in enumerate(r.sequence(top["walls"], ("walls",))):
+        points = r.sequence(line, ("walls", i))
+        if len(points) < 2:
+            raise r.fail(("walls", i), f"a wall needs at least two points (got {len(points)})")
+        pts = tuple(r.point(p, ("walls", i, j), size) for j, p in enumerate(points))
+        for j in range(1, len(pts)):
+            if pts[j] == pts[j - 1]:
+                raise r.fail(("walls", i, j), f"zero-length segment (got {list(pts[j])} twice)")
+        count += len(pts) - 1
+        if count > MAX_SEGMENTS:
+            raise r.fail(("walls", i), f"too many wall segments (more than {MAX_SEGMENTS})")
+        walls.append(pts)
+
+    obstacles = []
+    for i, item in enumerate(r.sequence(top.get("obstacles", []), ("obstacles",))):
+        path = ("obstacles", i)
+        m = r.mapping(item, path, ("x", "y", "width", "height"))
+        ob = Obstacle(
+            r.number(m["x"], (*path, "x")),
+            r.number(m["y"], (*path, "y")),
+            r.number(m["width"], (*path, "width"), positive=True),
+            r.number(m["height"], (*path, "height"), positive=True),
+        )
+        if ob.x < 0 or ob.y < 0 or ob.x + ob.width > size[0] or ob.y + ob.height > size[1]:
+            raise r.fail(path, f"obstacle outside the world (got x={ob.x:g}, y={ob.y:g}, "
+                               f"width={ob.width:g}, height={ob.height:g})")  # fmt: skip
+        count += 4
+        if count > MAX_SEGMENTS:
+            raise r.fail(path, f"too many segments (more than {MAX_SEGMENTS})")
+        obstacles.append(ob)
+
+    return Track(name=name, size=size, start=start, goal=goal, walls=tuple(walls),
+                 obstacles=tuple(obstacles), lane_width=lane_width, description=description,
+                 source=doc.source)  # fmt: skip
+
+
+def check_playable(track: Track, footprint: CarFootprint, doc: LocatedDocument | None = None):
+    """Raise TrackFormatError when the start footprint touches a wall or the goal is unreachable."""
+    from tracks.progress import is_reachable  # grid search; imported late to keep io light
+
+    source = track.source or "<track>"
+    doc = doc or LocatedDocument(source, None, {})
+    corners = box_corners(*track.start.position, track.start.heading, footprint.length,
+                          footprint.width)  # fmt: skip
+    if box_touches_segments(corners, track.segments()).any():
+        raise doc.error(("start",), f"the car's {footprint.length:g}x{footprint.width:g} px "
+                        "footprint at the start touches a wall or obstacle "
+                        f"(got position {list(track.start.position)}, "
+                        f"heading {track.start.heading_deg:g})", TrackFormatError)  # fmt: skip
+    if not is_reachable(track, footprint):
+        raise doc.error(("goal",), "the goal cannot be reached from the start by a car "
+                        f"{footprint.width:g} px wide (got goal at {list(track.goal.position)})",
+                        TrackFormatError)  # fmt: skip
+
+
+def loads(text: str, source: str = "<string>", footprint: CarFootprint | None = None) -> Track:
+    """Parse and validate a track from YAML text."""
+    doc = parse(text, source, error=TrackFormatError)
+    track = _read(doc, Path(source).stem if source != "<string>" else "track")
+    check_playable(track, footprint or CarFootprint(), doc)
+    return track
+
+
+def load(name_or_path: str | os.PathLike, footprint: CarFootprint | None = None) -> Track:
+    """Load a built-in track by name (`map6`) or a track file by path."""
+    path = builtin.resolve(name_or_path)
+    try:
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise TrackFormatError(str(path), 1, 1, (), f"file larger than {MAX_FILE_BYTES} bytes")
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise TrackFormatError(str(path), 1, 1, (), f"cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise TrackFormatError(str(path), 1, 1, (), f"not UTF-8 text ({exc.reason})") from None
+    return loads(text, str(path), footprint)
+
+
+def _num(value: float) -> int | float:
+    return int(value) if float(value).is_integer() and abs(value) < 2**53 else float(value)
+
+
+def _pt(p: tuple[float, float]) -> list:
+    return [_num(p[0]), _num(p[1])]
+
+
+def to_dict(track: Track) -> dict:
+    """The plain-data form of a track, in the key order of the format."""
+    data: dict[str, Any] = {"format": FORMAT_VERSION, "name": track.name}
+    if track.description:
+        data["description"] = track.description
+    data["size"] = _pt(track.size)
+    data["lane_width"] = _num(track.lane_width)
+    data["start"] = {
+        "position": _pt(track.start.position),
+        "heading": _num(track.start.heading_deg),
+    }
+    data["goal"] = {"position": _pt(track.goal.position), "radius": _num(track.goal.radius)}
+    data["walls"] = [[_pt(p) for p in line] for line in track.walls]
+    data["obstacles"] = [
+        {"x": _num(o.x), "y": _num(o.y), "width": _num(o.width), "height": _num(o.height)}
+        for o in track.obstacles
+    ]
+    return data
+
+
+class _FlowListDumper(yaml.SafeDumper):
+    """Writes points and polylines on one line each, mappings in block style."""
+
+
+def _represent_list(dumper: yaml.SafeDumper, data: list):
+    flow = all(not isinstance(v, dict) for v in data)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+
+
+_FlowListDumper.add_representer(list, _represent_list)
+
+
+def dumps(track: Track) -> str:
+    """The track as YAML text of format 1."""
+    return yaml.dump(to_dict(track), Dumper=_FlowListDumper, sort_keys=False, width=100)
+
+
+def save(track: Track, path: str | os.PathLike) -> None:
+    """Write a track file atomically."""
+    write_text_atomic(path, dumps(track))

@@ -1,0 +1,96 @@
+"""The track as a frozen value: walls, obstacles, start pose, goal and lane width.
+
+Units are pixels and degrees, screen convention: origin top-left, x right, y down;
+a heading of 0 deg points along +x and 90 deg along +y (down the screen).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+Point = tuple[float, float]
+
+DEFAULT_LANE_WIDTH = 80.0  # [px]
+
+
+@dataclass(frozen=True)
+class Start:
+    """The car's initial pose: centre position [px] and heading [deg]."""
+
+    position: Point
+    heading_deg: float
+
+    @property
+    def heading(self) -> float:
+        """Heading [rad]."""
+        return math.radians(self.heading_deg)
+
+
+@dataclass(frozen=True)
+class Goal:
+    """The goal circle: centre [px] and radius [px]."""
+
+    position: Point
+    radius: float
+
+    def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """True where the point (x, y) [px] lies inside the goal circle."""
+        dx = np.asarray(x) - self.position[0]
+        dy = np.asarray(y) - self.position[1]
+        return dx * dx + dy * dy <= self.radius * self.radius
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An axis-aligned rectangle: top-left corner (x, y) and size [px]."""
+
+    x: float
+    y: float
+    width: float
+    height: float
+
+    def corners(self) -> tuple[Point, Point, Point, Point]:
+        """Corners clockwise on screen from the top-left."""
+        x0, y0 = self.x, self.y
+        x1, y1 = self.x + self.width, self.y + self.height
+        return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+@dataclass(frozen=True)
+class CarFootprint:
+    """The car's box [px]; the track checks its start pose and solvability with it."""
+
+    length: float = 40.0
+    width: float = 20.0
+
+
+@dataclass(frozen=True)
+class Track:
+    """A whole track. Walls are polylines; the world border is a wall too."""
+
+    name: str
+    size: tuple[float, float]
+    start: Start
+    goal: Goal
+    walls: tuple[tuple[Point, ...], ...]
+    obstacles: tuple[Obstacle, ...] = ()
+    lane_width: float = DEFAULT_LANE_WIDTH
+    description: str = ""
+    source: str | None = field(default=None, compare=False)
+
+    def border(self) -> tuple[Point, Point, Point, Point]:
+        """Corners of the world rectangle."""
+        w, h = self.size
+        return ((0.0, 0.0), (w, 0.0), (w, h), (0.0, h))
+
+    def segments(self) -> np.ndarray:
+        """Every wall segment, obstacle edge and border edge as rows (x0, y0, x1, y1) [px]."""
+        rows: list[tuple[float, float, float, float]] = []
+        for line in self.walls:
+            rows.extend((*a, *b) for a, b in zip(line[:-1], line[1:]))
+        for polygon in (*(o.corners() for o in self.obstacles), self.border()):
+            rows.extend((*polygon[i], *polygon[(i + 1) % 4]) for i in range(4))
+        return np.array(rows, dtype=float).reshape(-1, 4)
