@@ -32,12 +32,16 @@ def format_path(path: FieldPath) -> str:
 
 
 class SourceError(ValueError):
-    """A problem in a file, located: `FILE:LINE:COLUMN: field.path: what is wrong`."""
+    """A problem in a file, located: `FILE:LINE:COLUMN: field.path: what is wrong`.
+
+    A line of 0 means the problem has no line (a command-line value): `SOURCE: field: ...`.
+    """
 
     def __init__(self, source: str, line: int, column: int, path: FieldPath, message: str):
         self.source, self.line, self.column = source, line, column
         self.path, self.message = path, message
-        super().__init__(f"{source}:{line}:{column}: {format_path(path)}: {message}")
+        where = f"{source}:{line}:{column}" if line > 0 else source
+        super().__init__(f"{where}: {format_path(path)}: {message}")
 
 
 @dataclass(frozen=True)

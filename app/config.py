@@ -1,0 +1,322 @@
+"""The run configuration: typed, frozen, validated once, with units beside every number.
+
+Sources, later ones win: the defaults below (the paper's, see ../shared/METHOD.md), a YAML
+file (`--config`), then `--set section.key=value` overrides. Every error names the file,
+line, column and field: `FILE:LINE:COLUMN: ga.population: must be >= 2 (got 1)`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tracks.located_yaml import LocatedDocument, SourceError, parse
+
+
+class ConfigError(SourceError):
+    """An invalid configuration value, located in its file or on the command line."""
+
+
+def _field(default: Any, kind: str, doc: str, unit: str = "", **rules: Any):
+    return field(default=default, metadata={"kind": kind, "doc": doc, "unit": unit, **rules})
+
+
+def num(default: float | None, unit: str, doc: str, **rules: Any):
+    """A real number [unit]; rules: min, max, above (exclusive min), optional."""
+    return _field(default, "float", doc, unit, **rules)
+
+
+def integer(default: int, unit: str, doc: str, **rules: Any):
+    """An integer [unit]; rules: min, max."""
+    return _field(default, "int", doc, unit, **rules)
+
+
+def choice(default: str, choices: tuple[str, ...], doc: str):
+    return _field(default, "choice", doc, choices=choices)
+
+
+def flag(default: bool, doc: str):
+    return _field(default, "bool", doc)
+
+
+def text(default: str, doc: str):
+    return _field(default, "str", doc)
+
+
+def int_list(default: tuple[int, ...], unit: str, doc: str, **rules: Any):
+    return _field(default, "int_list", doc, unit, **rules)
+
+
+SENSOR_MODELS = ("basic", "camera", "lidar", "radar_long", "radar_medium")
+SELECTIONS = ("tournament", "top_random", "elitism", "roulette")
+
+
+@dataclass(frozen=True)
+class TrackSection:
+    name: str = text("map6", "built-in track name or path to a track YAML file")
+    progress_cell: float = num(5.0, "px", "grid cell of the geodesic progress field", above=0)
+
+
+@dataclass(frozen=True)
+class VehicleSection:
+    length: float = num(40.0, "px", "car body length", above=0)
+    width: float = num(20.0, "px", "car body width", above=0)
+    lf: float = num(14.0, "px", "centre of gravity to front axle", above=0)
+    lr: float = num(14.0, "px", "centre of gravity to rear axle", above=0)
+    speed: float = num(4.0, "px/tick", "constant forward speed", above=0)
+    dt: float = num(1.0, "tick", "integration step", above=0)
+    max_steer_deg: float = num(40.0, "deg", "steering angle limit", above=0, max=89)
+
+
+@dataclass(frozen=True)
+class SensorSection:
+    model: str = choice("basic", SENSOR_MODELS, "rangefinder model (METHOD.md table)")
+    beams: int = integer(25, "beams", "number of beams over the field of view", min=1, max=1000)
+    fov_deg: float | None = num(None, "deg", "field of view; null = the model's", above=0,
+                                max=360, optional=True)  # fmt: skip
+    max_range: float | None = num(None, "px", "beam length; null = the model's multiple of "
+                                  "the lane width", above=0, optional=True)  # fmt: skip
+    noise_std: float | None = num(None, "1", "noise standard deviation; null = the model's",
+                                  min=0, optional=True)  # fmt: skip
+    backend: str = choice("pymunk", ("pymunk", "batched"), "ray casting implementation")
+
+
+@dataclass(frozen=True)
+class NetworkSection:
+    kind: str = choice("symmetric", ("symmetric", "unconstrained"), "weight constraint")
+    hidden: tuple[int, ...] = int_list((8,), "neurons", "hidden layer sizes, input to output",
+                                       min=1)  # fmt: skip
+    bias: bool = flag(False, "neuron biases (unconstrained only: a bias breaks oddness)")
+
+
+@dataclass(frozen=True)
+class GASection:
+    population: int = integer(200, "chromosomes", "population size", min=2)
+    crossover_probability: float = num(1.0, "1", "probability a pair is crossed", min=0, max=1)
+    mutation_probability: float = num(0.1, "1", "per-gene replacement probability", min=0,
+                                      max=1)  # fmt: skip
+    selection: str = choice("tournament", SELECTIONS, "selection scheme (paper section 6.5)")
+    tournament_size: int = integer(10, "chromosomes", "candidates per tournament", min=1)
+    elite_count: int = integer(10, "chromosomes", "fittest kept or bred by top_random and "
+                               "elitism", min=1)  # fmt: skip
+    crossover_cut_mean: float = num(0.95, "1", "mean cut position, fraction of the chromosome",
+                                    min=0, max=1)  # fmt: skip
+    crossover_cut_std: float = num(0.05, "1", "cut position standard deviation", min=0)
+    gene_low: float = num(-1.0, "1", "lower bound of initial and mutated genes")
+    gene_high: float = num(1.0, "1", "upper bound of initial and mutated genes")
+
+
+@dataclass(frozen=True)
+class EpisodeSection:
+    max_ticks: int = integer(3000, "ticks", "tick cap of one episode", min=1)
+    stall_ticks: int = integer(150, "ticks", "end when progress has not grown for this long",
+                               min=1)  # fmt: skip
+    progress: str = choice("geodesic", ("geodesic", "straight"), "distance term of the fitness")
+
+
+@dataclass(frozen=True)
+class RunSection:
+    seed: int = integer(0, "", "root seed of the run's SeedSequence", min=0)
+    generations: int = integer(100, "generations", "stop after this many generations", min=1)
+    stop_on_success: bool = flag(True, "stop at the first generation whose best reaches the goal")
+    workers: int = integer(0, "processes", "evaluation processes; 0 = all cores", min=0)
+    record: bool = flag(True, "record best.mp4 and plots when the run ends")
+    record_every: int = integer(0, "generations", "also film the best of every K generations "
+                                "into progress.mp4; 0 = off", min=0)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Config:
+    track: TrackSection = field(default_factory=TrackSection)
+    vehicle: VehicleSection = field(default_factory=VehicleSection)
+    sensor: SensorSection = field(default_factory=SensorSection)
+    network: NetworkSection = field(default_factory=NetworkSection)
+    ga: GASection = field(default_factory=GASection)
+    episode: EpisodeSection = field(default_factory=EpisodeSection)
+    run: RunSection = field(default_factory=RunSection)
+
+
+SECTIONS: dict[str, type] = {f.name: f.default_factory for f in dataclasses.fields(Config)}
+
+
+def _check(value: Any, meta: dict, fail) -> Any:
+    """Coerce and check one value against its field's rules; `fail(msg)` builds the error."""
+    kind = meta["kind"]
+    if value is None and meta.get("optional"):
+        return None
+    if kind in ("float", "int"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise fail(f"expected a number (got {value!r})")
+        if kind == "int" and not (isinstance(value, int) or float(value).is_integer()):
+            raise fail(f"expected a whole number (got {value!r})")
+        if not math.isfinite(value):
+            raise fail(f"expected a finite number (got {value!r})")
+        value = int(value) if kind == "int" else float(value)
+        if "min" in meta and value < meta["min"]:
+            raise fail(f"must be >= {meta['min']} (got {value!r})")
+        if "above" in meta and value <= meta["above"]:
+            raise fail(f"must be > {meta['above']} (got {value!r})")
+        if "max" in meta and value > meta["max"]:
+            raise fail(f"must be <= {meta['max']} (got {value!r})")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise fail(f"expected true or false (got {value!r})")
+        return value
+    if kind == "str":
+        if not isinstance(value, str) or not value:
+            raise fail(f"expected a non-empty string (got {value!r})")
+        return value
+    if kind == "choice":
+        if value not in meta["choices"]:
+            raise fail(f"must be one of {', '.join(meta['choices'])} (got {value!r})")
+        return value
+    if kind == "int_list":
+        items = value if isinstance(value, list | tuple) else None
+        if items is None or any(isinstance(v, bool) or not isinstance(v, int) for v in items):
+            raise fail(f"expected a list of whole numbers (got {value!r})")
+        if any(v < meta.get("min", -math.inf) for v in items):
+            raise fail(f"every entry must be >= {meta['min']} (got {value!r})")
+        return tuple(items)
+    raise AssertionError(f"unknown field kind {kind}")
+
+
+def _field_meta(section: str, key: str) -> dict | None:
+    for f in dataclasses.fields(SECTIONS[section]):
+        if f.name == key:
+            return dict(f.metadata)
+    return None
+
+
+def _apply(values: dict[str, dict[str, Any]], section: str, key: str, value: Any, fail) -> None:
+    if section not in SECTIONS:
+        raise fail(f"unknown section (allowed: {', '.join(SECTIONS)})", (section,))
+    meta = _field_meta(section, key)
+    if meta is None:
+        names = ", ".join(f.name for f in dataclasses.fields(SECTIONS[section]))
+        raise fail(f"unknown key (allowed: {names})", (section, key))
+    values.setdefault(section, {})[key] = _check(value, meta, lambda m: fail(m, (section, key)))
+
+
+def _apply_document(values: dict, doc: LocatedDocument) -> None:
+    def fail(message: str, path: tuple) -> ConfigError:
+        return doc.error(path, message, ConfigError)
+
+    if doc.value is None:
+        return
+    if not isinstance(doc.value, dict):
+        raise fail(f"expected a mapping of sections (got {doc.value!r})", ())
+    for section, body in doc.value.items():
+        if section not in SECTIONS:
+            raise fail(f"unknown section (allowed: {', '.join(SECTIONS)})", (section,))
+        if not isinstance(body, dict):
+            raise fail(f"expected a mapping (got {body!r})", (section,))
+        for key, value in body.items():
+            _apply(values, section, key, value, fail)
+
+
+def parse_override(text_: str) -> tuple[str, str, Any]:
+    """`ga.population=50` -> ('ga', 'population', 50); the value is read as YAML."""
+    source = f"--set {text_}"
+    name, sep, raw = text_.partition("=")
+    section, dot, key = name.strip().partition(".")
+    if not sep or not dot or not section or not key:
+        raise ConfigError(source, 0, 0, (), "expected SECTION.KEY=VALUE")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError as exc:
+        raise ConfigError(source, 0, 0, (section, key),
+                          f"cannot read the value ({exc})") from None  # fmt: skip
+    return section, key, value
+
+
+def _cross_checks(config: Config, locate) -> None:
+    """Rules that tie fields together."""
+    ga, net = config.ga, config.network
+    if ga.gene_low >= ga.gene_high:
+        raise locate(("ga", "gene_high"), f"must be > ga.gene_low (got {ga.gene_high!r})")
+    used = {"tournament": ("tournament_size",), "roulette": ()}.get(ga.selection, ("elite_count",))
+    for key in used:
+        if getattr(ga, key) > ga.population:
+            raise locate(("ga", key), f"must be <= ga.population = {ga.population} "
+                         f"(got {getattr(ga, key)})")  # fmt: skip
+    if net.kind == "symmetric" and net.bias:
+        raise locate(("network", "bias"), "a symmetric network has no biases (a bias breaks "
+                     "oddness); use network.kind=unconstrained (got true)")  # fmt: skip
+    if config.vehicle.lf + config.vehicle.lr > config.vehicle.length:
+        raise locate(("vehicle", "lf"), "lf + lr must not exceed the car length "
+                     f"(got {config.vehicle.lf + config.vehicle.lr})")  # fmt: skip
+
+
+def load_config(
+    path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()
+) -> Config:
+    """Defaults, then the YAML file at `path`, then `--set` overrides; validated once."""
+    values: dict[str, dict[str, Any]] = {}
+    doc: LocatedDocument | None = None
+    origin: dict[tuple, str] = {}
+    if path is not None:
+        try:
+            content = Path(path).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(str(path), 1, 1, (), f"cannot read: {exc.strerror}") from None
+        doc = parse(content, str(path), error=ConfigError)
+        _apply_document(values, doc)
+    for item in overrides:
+        section, key, value = parse_override(item)
+
+        def fail(message: str, field_path: tuple, item: str = item) -> ConfigError:
+            return ConfigError(f"--set {item}", 0, 0, field_path, message)
+
+        _apply(values, section, key, value, fail)
+        origin[(section, key)] = item
+    config = Config(**{name: SECTIONS[name](**values.get(name, {})) for name in SECTIONS})
+
+    def locate(field_path: tuple, message: str) -> ConfigError:
+        if field_path in origin:
+            return ConfigError(f"--set {origin[field_path]}", 0, 0, field_path, message)
+        if doc is not None and field_path in doc.locations:
+            return doc.error(field_path, message, ConfigError)
+        return ConfigError(str(path) if path else "<defaults>", 0, 0, field_path, message)
+
+    _cross_checks(config, locate)
+    return config
+
+
+def replace(config: Config, section: str, **changes: Any) -> Config:
+    """A copy of `config` with some fields of one section changed (no validation)."""
+    return dataclasses.replace(
+        config, **{section: dataclasses.replace(getattr(config, section), **changes)}
+    )
+
+
+def _yaml_scalar(value: Any) -> str:
+    if isinstance(value, tuple):
+        value = list(value)
+    return (
+        yaml.safe_dump(value, default_flow_style=True, width=1000)
+        .strip()
+        .removesuffix("\n...")
+        .removesuffix("...")
+        .strip()
+    )
+
+
+def dumps_config(config: Config) -> str:
+    """The resolved config as commented YAML that `load_config` reads back identically."""
+    lines = ["# symnav configuration: every number with its unit in the comment"]
+    for name in SECTIONS:
+        lines.append(f"{name}:")
+        section = getattr(config, name)
+        for f in dataclasses.fields(section):
+            meta = f.metadata
+            unit = f"[{meta['unit']}] " if meta.get("unit") else ""
+            choices = f" ({' | '.join(meta['choices'])})" if "choices" in meta else ""
+            value = _yaml_scalar(getattr(section, f.name))
+            lines.append(f"  {f.name}: {value}  # {unit}{meta['doc']}{choices}")
+    return "\n".join(lines) + "\n"
