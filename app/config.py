@@ -77,20 +77,28 @@ class VehicleSection:
 class SensorSection:
     model: str = choice("basic", SENSOR_MODELS, "rangefinder model (METHOD.md table)")
     beams: int = integer(25, "beams", "number of beams over the field of view", min=1, max=1000)
-    fov_deg: float | None = num(None, "deg", "field of view; null = the model's", above=0,
-                                max=360, optional=True)  # fmt: skip
-    max_range: float | None = num(None, "px", "beam length; null = the model's multiple of "
-                                  "the lane width", above=0, optional=True)  # fmt: skip
-    noise_std: float | None = num(None, "1", "noise standard deviation; null = the model's",
-                                  min=0, optional=True)  # fmt: skip
+    fov_deg: float | None = num(
+        None, "deg", "field of view; null = the model's", above=0, max=360, optional=True
+    )
+    max_range: float | None = num(
+        None,
+        "px",
+        "beam length; null = the model's multiple of the lane width",
+        above=0,
+        optional=True,
+    )
+    noise_std: float | None = num(
+        None, "1", "noise standard deviation; null = the model's", min=0, optional=True
+    )
     backend: str = choice("pymunk", ("pymunk", "batched"), "ray casting implementation")
 
 
 @dataclass(frozen=True)
 class NetworkSection:
     kind: str = choice("symmetric", ("symmetric", "unconstrained"), "weight constraint")
-    hidden: tuple[int, ...] = int_list((8,), "neurons", "hidden layer sizes, input to output",
-                                       min=1)  # fmt: skip
+    hidden: tuple[int, ...] = int_list(
+        (8,), "neurons", "hidden layer sizes, input to output", min=1
+    )
     bias: bool = flag(False, "neuron biases (unconstrained only: a bias breaks oddness)")
 
 
@@ -98,14 +106,15 @@ class NetworkSection:
 class GASection:
     population: int = integer(200, "chromosomes", "population size", min=2)
     crossover_probability: float = num(1.0, "1", "probability a pair is crossed", min=0, max=1)
-    mutation_probability: float = num(0.1, "1", "per-gene replacement probability", min=0,
-                                      max=1)  # fmt: skip
+    mutation_probability: float = num(0.1, "1", "per-gene replacement probability", min=0, max=1)
     selection: str = choice("tournament", SELECTIONS, "selection scheme (paper section 6.5)")
     tournament_size: int = integer(10, "chromosomes", "candidates per tournament", min=1)
-    elite_count: int = integer(10, "chromosomes", "fittest kept or bred by top_random and "
-                               "elitism", min=1)  # fmt: skip
-    crossover_cut_mean: float = num(0.95, "1", "mean cut position, fraction of the chromosome",
-                                    min=0, max=1)  # fmt: skip
+    elite_count: int = integer(
+        10, "chromosomes", "fittest kept or bred by top_random and elitism", min=1
+    )
+    crossover_cut_mean: float = num(
+        0.95, "1", "mean cut position, fraction of the chromosome", min=0, max=1
+    )
     crossover_cut_std: float = num(0.05, "1", "cut position standard deviation", min=0)
     gene_low: float = num(-1.0, "1", "lower bound of initial and mutated genes")
     gene_high: float = num(1.0, "1", "upper bound of initial and mutated genes")
@@ -114,8 +123,7 @@ class GASection:
 @dataclass(frozen=True)
 class EpisodeSection:
     max_ticks: int = integer(3000, "ticks", "tick cap of one episode", min=1)
-    stall_ticks: int = integer(150, "ticks", "end when progress has not grown for this long",
-                               min=1)  # fmt: skip
+    stall_ticks: int = integer(150, "ticks", "end when progress has not grown for this long", min=1)
     progress: str = choice("geodesic", ("geodesic", "straight"), "distance term of the fitness")
 
 
@@ -126,8 +134,12 @@ class RunSection:
     stop_on_success: bool = flag(True, "stop at the first generation whose best reaches the goal")
     workers: int = integer(0, "processes", "evaluation processes; 0 = all cores", min=0)
     record: bool = flag(True, "record best.mp4 and plots when the run ends")
-    record_every: int = integer(0, "generations", "also film the best of every K generations "
-                                "into progress.mp4; 0 = off", min=0)  # fmt: skip
+    record_every: int = integer(
+        0,
+        "generations",
+        "also film the best of every K generations into progress.mp4; 0 = off",
+        min=0,
+    )
 
 
 @dataclass(frozen=True)
@@ -230,8 +242,7 @@ def parse_override(text_: str) -> tuple[str, str, Any]:
     try:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError as exc:
-        raise ConfigError(source, 0, 0, (section, key),
-                          f"cannot read the value ({exc})") from None  # fmt: skip
+        raise ConfigError(source, 0, 0, (section, key), f"cannot read the value ({exc})") from None
     return section, key, value
 
 
@@ -243,14 +254,20 @@ def _cross_checks(config: Config, locate) -> None:
     used = {"tournament": ("tournament_size",), "roulette": ()}.get(ga.selection, ("elite_count",))
     for key in used:
         if getattr(ga, key) > ga.population:
-            raise locate(("ga", key), f"must be <= ga.population = {ga.population} "
-                         f"(got {getattr(ga, key)})")  # fmt: skip
+            raise locate(
+                ("ga", key), f"must be <= ga.population = {ga.population} (got {getattr(ga, key)})"
+            )
     if net.kind == "symmetric" and net.bias:
-        raise locate(("network", "bias"), "a symmetric network has no biases (a bias breaks "
-                     "oddness); use network.kind=unconstrained (got true)")  # fmt: skip
+        raise locate(
+            ("network", "bias"),
+            "a symmetric network has no biases (a bias breaks "
+            "oddness); use network.kind=unconstrained (got true)",
+        )
     if config.vehicle.lf + config.vehicle.lr > config.vehicle.length:
-        raise locate(("vehicle", "lf"), "lf + lr must not exceed the car length "
-                     f"(got {config.vehicle.lf + config.vehicle.lr})")  # fmt: skip
+        raise locate(
+            ("vehicle", "lf"),
+            f"lf + lr must not exceed the car length (got {config.vehicle.lf + config.vehicle.lr})",
+        )
 
 
 def load_config(

@@ -19,6 +19,12 @@ def names() -> list[str]:
     )
 
 
+def is_builtin(name: str | os.PathLike) -> bool:
+    """True when `name` names a shipped track (not a path)."""
+    text = str(name)
+    return "/" not in text and os.sep not in text and (_folder() / f"{text}.yaml").is_file()
+
+
 def resolve(name_or_path: str | os.PathLike) -> Path:
     """A built-in name becomes its file; anything else is taken as a path."""
     text = str(name_or_path)

@@ -1,0 +1,236 @@
+"""The `symnav` command line: argument parsing only; each command's work lives in its module.
+
+Every user-facing error (a bad track, config or file) is printed as one line without a
+traceback and exits with status 2. Heavy modules are imported inside the commands, so that
+`symnav --help` and `symnav tracks list` start fast and never initialise pygame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from tracks.located_yaml import SourceError
+
+EXIT_USAGE = 2
+
+
+class UserError(Exception):
+    """A problem the user can fix (missing file, bad argument); printed without a traceback."""
+
+
+def _size(text: str) -> tuple[int, int]:
+    width, sep, height = text.lower().partition("x")
+    if not sep or not width.isdigit() or not height.isdigit() or int(width) < 2 or int(height) < 2:
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT in pixels, e.g. 800x600 (got {text!r})"
+        )
+    return int(width), int(height)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number (got {text!r})") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1 (got {value})")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number (got {text!r})") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 (got {value})")
+    return value
+
+
+# ---------------------------------------------------------------- tracks
+
+
+def cmd_tracks_list(args: argparse.Namespace) -> int:
+    from tracks import builtin
+
+    for name in builtin.names():
+        print(name)
+    return 0
+
+
+def cmd_tracks_validate(args: argparse.Namespace) -> int:
+    from tracks import io
+
+    status = 0
+    for item in args.tracks:
+        try:
+            track = io.load(item)
+        except SourceError as exc:
+            print(exc, file=sys.stderr)
+            status = EXIT_USAGE
+        else:
+            segments = len(track.segments())
+            print(
+                f"{item}: ok ({track.name}, {segments} segments, {len(track.obstacles)} obstacles)"
+            )
+    return status
+
+
+def cmd_tracks_generate(args: argparse.Namespace) -> int:
+    from tracks import generate, io
+
+    track = generate.generate(args.seed)
+    if args.output is None:
+        sys.stdout.write(io.dumps(track))
+    else:
+        io.save(track, args.output)
+        print(f"wrote {args.output} ({len(track.segments())} segments)", file=sys.stderr)
+    return 0
+
+
+def cmd_tracks_show(args: argparse.Namespace) -> int:
+    from app import display
+    from tracks import io
+
+    track = io.load(args.track)
+    display.ensure_video_driver()
+    from app import render
+
+    image = render.Renderer(track, size=args.size).render(render.Snapshot.of_track(track))
+    render.save_png(image, args.output)
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------- sense
+
+
+def cmd_sense(args: argparse.Namespace) -> int:
+    from app import sense
+
+    reading = sense.read_pose(args.track, args.x, args.y, args.heading, args.sensor, args.beams)
+    if args.json:
+        print(json.dumps(reading))
+    else:
+        print(
+            f"sensor {reading['sensor']}, origin {reading['origin']}, max range "
+            f"{reading['max_range']:g} px"
+        )
+        for angle, value in zip(reading["angles_deg"], reading["ranges"]):
+            print(f"{angle:9.3f} deg  {value:9.3f} px")
+    return 0
+
+
+# ---------------------------------------------------------------- config and training
+
+
+def cmd_config_show(args: argparse.Namespace) -> int:
+    from app.config import dumps_config, load_config
+
+    sys.stdout.write(dumps_config(load_config(args.config, args.set)))
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from app import train
+
+    return train.main(args)
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from app import train
+
+    return train.evaluate_command(args)
+
+
+# ---------------------------------------------------------------- parser
+
+
+def _add(sub, name: str, handler: Callable[[argparse.Namespace], int], help_: str):
+    parser = sub.add_parser(name, help=help_, description=help_)
+    parser.set_defaults(handler=handler)
+    return parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="symnav",
+        description="Evolve symmetric neural-network drivers for a 2D car simulator.",
+    )
+    commands = parser.add_subparsers(title="commands", dest="command", required=True)
+
+    tracks = commands.add_parser("tracks", help="list, validate, generate and draw tracks")
+    tsub = tracks.add_subparsers(dest="tracks_command", required=True)
+    _add(tsub, "list", cmd_tracks_list, "print the built-in track names, one a line")
+    p = _add(tsub, "validate", cmd_tracks_validate, "check track files; exit 2 on any problem")
+    p.add_argument("tracks", nargs="+", metavar="PATH_OR_NAME")
+    p = _add(tsub, "generate", cmd_tracks_generate, "write a new random solvable track")
+    p.add_argument("--seed", type=_non_negative_int, required=True)
+    p.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
+    p = _add(tsub, "show", cmd_tracks_show, "draw a track to a PNG")
+    p.add_argument("track", metavar="TRACK")
+    p.add_argument("-o", "--output", type=Path, required=True)
+    p.add_argument("--size", type=_size, help="image size WxH [px] (default: the world's)")
+
+    p = _add(commands, "sense", cmd_sense, "rangefinder readings of a car at one pose")
+    p.add_argument("track", metavar="TRACK")
+    p.add_argument("--x", type=float, required=True, help="car centre x [px]")
+    p.add_argument("--y", type=float, required=True, help="car centre y [px]")
+    p.add_argument("--heading", type=float, required=True, help="heading [deg], 0 = +x, 90 = +y")
+    p.add_argument(
+        "--sensor",
+        default="basic",
+        choices=("basic", "camera", "lidar", "radar_long", "radar_medium"),
+    )
+    p.add_argument("--beams", type=_positive_int, default=25)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    config = commands.add_parser("config", help="show the resolved configuration")
+    csub = config.add_subparsers(dest="config_command", required=True)
+    p = _add(csub, "show", cmd_config_show, "print the resolved config with units")
+    p.add_argument("--config", type=Path)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+
+    p = _add(commands, "train", cmd_train, "evolve a controller headless")
+    p.add_argument("--config", type=Path, help="YAML config file")
+    p.add_argument("--track", help="built-in name or track file (sets track.name)")
+    p.add_argument("--seed", type=_non_negative_int, help="root seed (sets run.seed)")
+    p.add_argument("--generations", type=_positive_int, help="stop after generation N")
+    p.add_argument("--workers", type=_non_negative_int, help="processes; 0 = all cores")
+    p.add_argument("--out", type=Path, help="run folder (default: a new folder under runs/)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config value, e.g. ga.population=50",
+    )
+    p.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
+    p.add_argument("--keep-going", action="store_true", help="do not stop at the first success")
+    p.add_argument("--no-record", action="store_true", help="skip best.mp4 and plots at the end")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+
+    p = _add(commands, "evaluate", cmd_evaluate, "drive one episode with a saved chromosome")
+    p.add_argument("best", type=Path, metavar="BEST_YAML")
+    p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
+    p.add_argument("--json", action="store_true")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except (SourceError, UserError) as exc:
+        print(f"symnav: {exc}" if isinstance(exc, UserError) else str(exc), file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,218 @@
+"""The files of a run folder: config.yaml, history.csv, best.yaml and the checkpoint.
+
+Every file is written atomically, so a crash or Ctrl-C never leaves one half-written.
+The checkpoint is `checkpoint.npz` (arrays) plus `checkpoint.yaml` (scalars), no pickle.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+from physics.sensors import SensorSpec
+from physics.vehicle import VehicleParams
+
+from agents.episode import EpisodeParams, Setup
+from agents.network import NetworkSpec
+from tracks import builtin
+from tracks.atomic_file import write_bytes_atomic, write_text_atomic
+
+HISTORY_HEADER = (
+    "generation",
+    "best_fitness",
+    "mean_fitness",
+    "median_fitness",
+    "best_progress",
+    "success",
+    "seconds",
+)
+ACTIVATION = "sigmoid(x) - 0.5"
+
+
+@dataclass(frozen=True)
+class HistoryRow:
+    generation: int
+    best_fitness: float  # [px^2/tick]
+    mean_fitness: float  # [px^2/tick]
+    median_fitness: float  # [px^2/tick]
+    best_progress: float  # [1] fraction of the track reached by the generation's best car
+    success: bool
+    seconds: float  # [s] wall time of the generation
+
+    def as_csv(self) -> list[str]:
+        return [
+            str(self.generation),
+            repr(self.best_fitness),
+            repr(self.mean_fitness),
+            repr(self.median_fitness),
+            repr(self.best_progress),
+            str(int(self.success)),
+            f"{self.seconds:.3f}",
+        ]
+
+
+def write_history(path: Path, rows: list[HistoryRow]) -> None:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(HISTORY_HEADER)
+    writer.writerows(row.as_csv() for row in rows)
+    write_text_atomic(path, buffer.getvalue())
+
+
+def read_history(path: Path) -> list[HistoryRow]:
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.DictReader(fh)
+        return [
+            HistoryRow(
+                int(r["generation"]),
+                float(r["best_fitness"]),
+                float(r["mean_fitness"]),
+                float(r["median_fitness"]),
+                float(r["best_progress"]),
+                r["success"] == "1",
+                float(r["seconds"]),
+            )
+            for r in reader
+        ]
+
+
+# ---------------------------------------------------------------- best.yaml
+
+
+def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
+    """best.yaml as plain data, readable without this project."""
+    weights = setup.network.expand(genes[None, :])
+    layers_w = [w[0].tolist() for w in weights.matrices]
+    doc = {
+        "format": 1,
+        "network": {
+            "layers": list(setup.network.layers),
+            "kind": setup.network.kind,
+            "bias": setup.network.bias,
+            "activation": ACTIVATION,
+            "steering": "delta = clip(max_steer_deg * (o1 - o2), -max_steer_deg, max_steer_deg)",
+        },
+        "sensor": dataclasses.asdict(setup.sensor),
+        "vehicle": dataclasses.asdict(setup.vehicle),
+        "episode": dataclasses.asdict(setup.episode),
+        "track": {"name": setup.track.name, "source": setup.track.source},
+        **facts,
+        "genes": [float(g) for g in genes],
+        "weights": layers_w,
+    }
+    if weights.biases is not None:
+        doc["biases"] = [b[0].tolist() for b in weights.biases]
+    return doc
+
+
+def write_best(path: Path, setup: Setup, genes: np.ndarray, facts: dict) -> None:
+    text = yaml.safe_dump(best_document(setup, genes, facts), sort_keys=False, width=120)
+    write_text_atomic(path, text)
+
+
+@dataclass(frozen=True)
+class SavedController:
+    """A chromosome read back from best.yaml, with what it was trained with."""
+
+    genes: np.ndarray
+    network: NetworkSpec
+    sensor: SensorSpec
+    vehicle: VehicleParams
+    episode: EpisodeParams
+    track_name: str
+    track_source: str | None
+
+    def track_reference(self) -> str:
+        """The built-in name, or the file it was trained on when that still exists."""
+        if builtin.is_builtin(self.track_name) or not self.track_source:
+            return self.track_name
+        return self.track_source if Path(self.track_source).exists() else self.track_name
+
+
+def read_best(path: Path) -> SavedController:
+    """Read best.yaml; raises ValueError/KeyError/TypeError on a malformed file."""
+    doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    if not isinstance(doc, dict) or "genes" not in doc or "network" not in doc:
+        raise ValueError(f"{path}: not a symnav best.yaml (no 'network' and 'genes')")
+    net = doc["network"]
+    network = NetworkSpec(tuple(net["layers"]), net["kind"], bool(net["bias"]))
+    genes = np.asarray(doc["genes"], dtype=float)
+    if genes.shape != (network.n_genes,):
+        raise ValueError(
+            f"{path}: genes has {genes.size} values, the network needs {network.n_genes}"
+        )
+    return SavedController(
+        genes=genes,
+        network=network,
+        sensor=SensorSpec(**doc["sensor"]),
+        vehicle=VehicleParams(**doc["vehicle"]),
+        episode=EpisodeParams(**doc["episode"]),
+        track_name=doc["track"]["name"],
+        track_source=doc["track"].get("source"),
+    )
+
+
+# ---------------------------------------------------------------- checkpoint
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """The GA after evaluating `generation`: its population and their fitness."""
+
+    generation: int
+    population: np.ndarray
+    fitness: np.ndarray
+    best_genes: np.ndarray
+    best_fitness: float
+    best_generation: int
+    seed_entropy: int
+
+
+def write_checkpoint(folder: Path, cp: Checkpoint) -> None:
+    """checkpoint.npz holds everything (one atomic write); checkpoint.yaml mirrors it for people."""
+    buffer = io.BytesIO()
+    np.savez(
+        buffer,
+        population=cp.population,
+        fitness=cp.fitness,
+        best_genes=cp.best_genes,
+        generation=np.int64(cp.generation),
+        best_fitness=np.float64(cp.best_fitness),
+        best_generation=np.int64(cp.best_generation),
+        seed_entropy=np.str_(str(cp.seed_entropy)),
+    )
+    write_bytes_atomic(folder / "checkpoint.npz", buffer.getvalue())
+    meta = {
+        "generation": cp.generation,
+        "best_fitness": float(cp.best_fitness),
+        "best_generation": cp.best_generation,
+        "rng": {
+            "kind": "numpy SeedSequence",
+            "entropy": int(cp.seed_entropy),
+            "note": "generation g draws from SeedSequence(entropy, spawn_key=(0, g)) for the GA "
+            "and (1, g, i) for individual i's sensor noise, so this is the whole RNG state",
+        },
+        "arrays": "checkpoint.npz",
+    }
+    write_text_atomic(folder / "checkpoint.yaml", yaml.safe_dump(meta, sort_keys=False))
+
+
+def read_checkpoint(folder: Path) -> Checkpoint:
+    with np.load(folder / "checkpoint.npz", allow_pickle=False) as data:
+        cp = Checkpoint(
+            generation=int(data["generation"]),
+            population=data["population"],
+            fitness=data["fitness"],
+            best_genes=data["best_genes"],
+            best_fitness=float(data["best_fitness"]),
+            best_generation=int(data["best_generation"]),
+            seed_entropy=int(str(data["seed_entropy"])),
+        )
+    if len(cp.population) != len(cp.fitness):
+        raise ValueError(f"{folder}: checkpoint population and fitness lengths differ")
+    return cp

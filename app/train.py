@@ -1,0 +1,338 @@
+"""`symnav train` and `symnav evaluate`: the generation loop and its run folder.
+
+Randomness: one root `SeedSequence(run.seed)`. Generation g's GA draws come from the child
+with spawn key (0, g); individual i of generation g gets (1, g, i) for its sensor noise. So a
+generation's result depends only on the seed, the config and the population, never on the
+worker count, and a resumed run continues exactly where it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+from agents.ga import GAParams, GAState, GeneticAlgorithm
+from physics.sensors import SensorSpec
+from physics.vehicle import VehicleParams
+
+from agents.episode import EpisodeParams, Outcome, Setup, Simulation, progress_measure
+from agents.evaluate import EvaluationError, individual_seeds, make_evaluator
+from agents.network import NetworkSpec
+from app.config import Config, ConfigError, dumps_config, load_config
+from app.run_folder import (
+    Checkpoint,
+    HistoryRow,
+    read_best,
+    read_checkpoint,
+    read_history,
+    write_best,
+    write_checkpoint,
+    write_history,
+)
+from tracks import builtin, io
+from tracks.model import Track
+
+RESUMABLE = {
+    "run.generations",
+    "run.workers",
+    "run.record",
+    "run.record_every",
+    "run.stop_on_success",
+}
+
+
+class TrainingError(Exception):
+    """A run cannot start or continue; printed without a traceback."""
+
+
+def load_track(name: str, vehicle: VehicleParams) -> Track:
+    return io.load(name, vehicle.footprint)
+
+
+def build_setup(config: Config, track: Track) -> Setup:
+    """The simulation pieces a config describes, for one track."""
+    vehicle = VehicleParams(**dataclasses.asdict(config.vehicle))
+    s = config.sensor
+    sensor = SensorSpec.from_model(
+        s.model,
+        track.lane_width,
+        beams=s.beams,
+        fov_deg=s.fov_deg,
+        max_range=s.max_range,
+        noise_std=s.noise_std,
+    )
+    network = NetworkSpec(
+        (s.beams, *config.network.hidden, 2), config.network.kind, config.network.bias
+    )
+    e = config.episode
+    episode = EpisodeParams(e.max_ticks, e.stall_ticks, e.progress, config.track.progress_cell)
+    return Setup(track, vehicle, sensor, network, episode, backend=s.backend)
+
+
+def ga_params(config: Config) -> GAParams:
+    return GAParams(**dataclasses.asdict(config.ga))
+
+
+def ga_rng(seed: int, generation: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, generation)))
+
+
+def summarise(generation: int, outcome: Outcome, total: float, seconds: float) -> HistoryRow:
+    f = np.where(np.isfinite(outcome.fitness), outcome.fitness, -np.inf)
+    best = int(np.argmax(f))
+    return HistoryRow(
+        generation=generation,
+        best_fitness=float(f[best]),
+        mean_fitness=float(np.mean(outcome.fitness)),
+        median_fitness=float(np.median(outcome.fitness)),
+        best_progress=float(outcome.progress[best] / total) if total > 0 else 1.0,
+        success=bool(outcome.success[best]),
+        seconds=seconds,
+    )
+
+
+@dataclass
+class Reporter:
+    """One line a generation on stderr (rich), or nothing when quiet."""
+
+    quiet: bool
+
+    def __post_init__(self):
+        if not self.quiet:
+            from rich.console import Console
+
+            self.console = Console(stderr=True, highlight=False)
+
+    def line(self, text: str) -> None:
+        if not self.quiet:
+            self.console.print(text)
+
+    def generation(self, row: HistoryRow, of: int) -> None:
+        ok = "[bold green]yes[/]" if row.success else "no "
+        self.line(
+            f"gen {row.generation:>4}/{of}  best {row.best_fitness:>10.1f}  "
+            f"mean {row.mean_fitness:>9.1f}  progress {100 * row.best_progress:5.1f} %  "
+            f"success {ok}  {row.seconds:6.2f} s"
+        )
+
+
+def _overrides(args: argparse.Namespace) -> list[str]:
+    items = list(args.set)
+    for flag_value, key in (
+        (args.track, "track.name"),
+        (args.seed, "run.seed"),
+        (args.generations, "run.generations"),
+        (args.workers, "run.workers"),
+    ):
+        if flag_value is not None:
+            items.append(
+                f"{key}={json.dumps(str(flag_value) if key == 'track.name' else flag_value)}"
+            )
+    if args.keep_going:
+        items.append("run.stop_on_success=false")
+    if args.no_record:
+        items.append("run.record=false")
+    return items
+
+
+def _new_folder(out: Path | None) -> Path:
+    if out is not None:
+        if out.exists() and any(out.iterdir()):
+            raise TrainingError(f"{out} exists and is not empty; use --resume {out} to continue it")
+        out.mkdir(parents=True, exist_ok=True)
+        return out
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    for n in range(1000):
+        folder = Path("runs") / (stamp if n == 0 else f"{stamp}-{n}")
+        try:
+            folder.mkdir(parents=True)
+            return folder
+        except FileExistsError:
+            continue
+    raise TrainingError("cannot create a new folder under runs/")
+
+
+def _absolute_track(config: Config) -> Config:
+    """A track given as a file path is stored absolute, so the run resumes from anywhere."""
+    name = config.track.name
+    if builtin.is_builtin(name):
+        return config
+    absolute = str(Path(name).resolve())
+    return dataclasses.replace(config, track=dataclasses.replace(config.track, name=absolute))
+
+
+class Trainer:
+    """Runs generations of one configured run inside its folder."""
+
+    def __init__(self, config: Config, folder: Path, reporter: Reporter):
+        self.config, self.folder, self.reporter = config, folder, reporter
+        self.track = load_track(
+            config.track.name, VehicleParams(**dataclasses.asdict(config.vehicle))
+        )
+        self.setup = build_setup(config, self.track)
+        self.ga = GeneticAlgorithm(ga_params(config), self.setup.network.n_genes)
+        self.total = progress_measure(self.setup.track, self.setup.episode)[1]
+
+    def run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
+        cfg = self.config.run
+        if resume is None:
+            state = self.ga.initialize(ga_rng(cfg.seed, 0))
+            best_genes, best_fitness, best_gen = None, -np.inf, 0
+        else:
+            if resume.generation >= cfg.generations or (
+                cfg.stop_on_success and history and history[-1].success
+            ):
+                self.reporter.line(f"run already finished at generation {resume.generation}")
+                return 0
+            previous = GAState(resume.generation, resume.population)
+            state = self.ga.tell(previous, resume.fitness, ga_rng(cfg.seed, resume.generation))
+            best_genes, best_fitness, best_gen = (
+                resume.best_genes,
+                resume.best_fitness,
+                resume.best_generation,
+            )
+        evaluator = make_evaluator(self.setup, self.config.ga.population, cfg.workers)
+        root = np.random.SeedSequence(cfg.seed)
+        try:
+            while True:
+                g = state.generation
+                started = time.perf_counter()
+                population = self.ga.ask(state)
+                outcome = evaluator.evaluate(population, individual_seeds(root, g, len(population)))
+                row = summarise(g, outcome, self.total, time.perf_counter() - started)
+                history.append(row)
+                i = self.ga.best_index(outcome.fitness)
+                if np.isfinite(outcome.fitness[i]) and outcome.fitness[i] > best_fitness:
+                    best_genes, best_fitness, best_gen = (
+                        population[i].copy(),
+                        float(outcome.fitness[i]),
+                        g,
+                    )
+                    write_best(
+                        self.folder / "best.yaml",
+                        self.setup,
+                        best_genes,
+                        {
+                            "generation": g,
+                            "fitness": best_fitness,
+                            "progress": float(outcome.progress[i]),
+                            "progress_fraction": float(outcome.progress[i] / self.total),
+                            "ticks": int(outcome.ticks[i]),
+                            "success": bool(outcome.success[i]),
+                            "seed": cfg.seed,
+                        },
+                    )
+                write_history(self.folder / "history.csv", history)
+                write_checkpoint(
+                    self.folder,
+                    Checkpoint(
+                        g, population, outcome.fitness, best_genes, best_fitness, best_gen, cfg.seed
+                    ),
+                )
+                self.reporter.generation(row, cfg.generations)
+                if g >= cfg.generations or (cfg.stop_on_success and row.success):
+                    break
+                state = self.ga.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
+        except KeyboardInterrupt:
+            done = history[-1].generation if history else 0
+            self.reporter.line(
+                f"interrupted: checkpoint of generation {done} kept; continue with "
+                f"symnav train --resume {self.folder}"
+            )
+            return 130
+        except EvaluationError as exc:
+            dump = self.folder / "failed_chromosomes.npz"
+            np.savez(dump, indices=exc.indices, genes=exc.genes)
+            raise TrainingError(
+                f"{exc}; their chromosomes are in {dump}; the checkpoint of the "
+                "last finished generation is intact"
+            ) from exc
+        finally:
+            evaluator.close()
+        success = next((r.generation for r in history if r.success), None)
+        self.reporter.line(
+            f"done: {len(history)} generations, best fitness {best_fitness:.1f} "
+            f"(generation {best_gen}), "
+            + (f"first success at generation {success}" if success else "no success")
+            + f"; run folder {self.folder}"
+        )
+        return 0
+
+
+def main(args: argparse.Namespace) -> int:
+    overrides = _overrides(args)
+    reporter = Reporter(args.quiet)
+    try:
+        if args.resume is not None:
+            folder = args.resume
+            if not (folder / "config.yaml").is_file() or not (folder / "checkpoint.npz").is_file():
+                raise TrainingError(
+                    f"{folder} holds no run to resume (config.yaml, checkpoint.npz)"
+                )
+            if args.config is not None:
+                raise TrainingError("--resume takes the run's own config.yaml; drop --config")
+            for item in overrides:
+                key = item.partition("=")[0].strip()
+                if key not in RESUMABLE:
+                    raise TrainingError(
+                        f"{key} cannot change on --resume (only {', '.join(sorted(RESUMABLE))})"
+                    )
+            config = load_config(folder / "config.yaml", overrides)
+            checkpoint = read_checkpoint(folder)
+            history = [
+                r
+                for r in read_history(folder / "history.csv")
+                if r.generation <= checkpoint.generation
+            ]
+            trainer = Trainer(config, folder, reporter)
+            reporter.line(f"resuming {folder} after generation {checkpoint.generation}")
+            return trainer.run(checkpoint, history)
+        config = _absolute_track(load_config(args.config, overrides))
+        trainer = Trainer(config, Path("."), reporter)  # validates the track before making a folder
+        folder = _new_folder(args.out)
+        trainer.folder = folder
+        (folder / "config.yaml").write_text(dumps_config(config), encoding="utf-8")
+        reporter.line(
+            f"training {config.network.kind} network {list(trainer.setup.network.layers)} "
+            f"({trainer.setup.network.n_genes} genes) on {trainer.track.name}, population "
+            f"{config.ga.population}, seed {config.run.seed} -> {folder}"
+        )
+        return trainer.run(None, [])
+    except TrainingError as exc:
+        print(f"symnav train: {exc}", file=sys.stderr)
+        return 2
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    """Drive one episode with a saved chromosome and print its outcome."""
+    try:
+        saved = read_best(args.best)
+    except OSError as exc:
+        raise ConfigError(str(args.best), 0, 0, (), f"cannot read: {exc.strerror}") from None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(str(args.best), 0, 0, (), f"not a valid best.yaml ({exc})") from None
+    track = load_track(args.track or saved.track_reference(), saved.vehicle)
+    setup = Setup(track, saved.vehicle, saved.sensor, saved.network, saved.episode)
+    simulation = Simulation(setup, 1)
+    outcome = simulation.run(saved.genes[None, :], [np.random.SeedSequence(args.seed)])
+    result = {
+        "success": bool(outcome.success[0]),
+        "collided": bool(outcome.collided[0]),
+        "ticks": int(outcome.ticks[0]),
+        "progress": float(outcome.progress[0]),
+        "progress_fraction": float(outcome.progress[0] / simulation.total),
+        "fitness": float(outcome.fitness[0]),
+    }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key}: {value}")
+    return 0
