@@ -1,0 +1,98 @@
+"""The kinematic bicycle car: parameters and pure, batched update functions.
+
+A car's state is a row [x, y, theta, delta]: centre of gravity [px], heading [rad]
+and steering angle [rad], in screen coordinates (x right, y down, theta = 0 along +x,
+theta = pi/2 along +y). Every function here works on arrays of N cars at once and
+never mutates its inputs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tracks.model import CarFootprint
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """The car's size, geometry and motion; defaults from METHOD.md.
+
+    Attributes:
+        length: box length along the heading [px].
+        width: box width across the heading [px].
+        lf: distance from the centre of gravity to the front axle [px].
+        lr: distance from the centre of gravity to the rear axle [px].
+        speed: constant forward speed [px/tick].
+        dt: time step [tick].
+        max_steer_deg: steering limit, either way [deg].
+    """
+
+    length: float = 40.0
+    width: float = 20.0
+    lf: float = 14.0
+    lr: float = 14.0
+    speed: float = 4.0
+    dt: float = 1.0
+    max_steer_deg: float = 40.0
+
+    def __post_init__(self) -> None:
+        positive = ("length", "width", "lf", "lr", "dt")
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"VehicleParams.{name} must be a positive number (got {value})")
+        if not (math.isfinite(self.speed) and self.speed >= 0):
+            raise ValueError(f"VehicleParams.speed must be >= 0 (got {self.speed})")
+        if not 0 < self.max_steer_deg < 90:
+            raise ValueError(
+                f"VehicleParams.max_steer_deg must be in (0, 90) (got {self.max_steer_deg})"
+            )
+
+    @property
+    def footprint(self) -> CarFootprint:
+        """The car's box as the track model knows it."""
+        return CarFootprint(length=self.length, width=self.width)
+
+    @property
+    def max_steer(self) -> float:
+        """Steering limit [rad]."""
+        return math.radians(self.max_steer_deg)
+
+
+def steering_from_outputs(outputs: np.ndarray, max_steer: float) -> np.ndarray:
+    """Steering (N,) [rad] from output neurons (N, 2): max_steer * (o1 - o2), clipped."""
+    outputs = np.asarray(outputs, dtype=float)
+    return np.clip(max_steer * (outputs[:, 0] - outputs[:, 1]), -max_steer, max_steer)
+
+
+def bicycle_step(state: np.ndarray, delta_cmd: np.ndarray, params: VehicleParams) -> np.ndarray:
+    """One tick of the kinematic bicycle (Kong et al. 2015) at the centre of gravity.
+
+    The new steering angle is the command clipped to +-max_steer; the pose then advances
+    with it: beta = atan(lr / (lf + lr) * tan delta), x += v cos(theta + beta) dt,
+    y += v sin(theta + beta) dt, theta += v / lr * sin(beta) dt. Returns a new (N, 4) array.
+    """
+    state = np.asarray(state, dtype=float)
+    limit = params.max_steer
+    delta = np.clip(np.asarray(delta_cmd, dtype=float), -limit, limit)
+    beta = np.arctan(params.lr / (params.lf + params.lr) * np.tan(delta))
+    course = state[:, 2] + beta
+    step = params.speed * params.dt
+    new = np.empty_like(state)
+    new[:, 0] = state[:, 0] + step * np.cos(course)
+    new[:, 1] = state[:, 1] + step * np.sin(course)
+    new[:, 2] = state[:, 2] + step / params.lr * np.sin(beta)
+    new[:, 3] = delta
+    return new
+
+
+def front_centres(state: np.ndarray, params: VehicleParams) -> np.ndarray:
+    """Centres (N, 2) [px] of the cars' front edges: the sensor origin."""
+    state = np.asarray(state, dtype=float)
+    half = params.length / 2.0
+    return np.column_stack(
+        (state[:, 0] + half * np.cos(state[:, 2]), state[:, 1] + half * np.sin(state[:, 2]))
+    )
