@@ -1,0 +1,264 @@
+"""The pymunk world of one track: static wall segments, kinematic car boxes, a collision log.
+
+Every wall segment, obstacle edge and border edge of the track is a static
+`pymunk.Segment` of radius 0; every car is a kinematic body with a box shape. All cars
+share one shape-filter group, so they never touch each other, and their mask lets them
+meet walls only. The collision callback only records who touched what and when; episode
+rules live elsewhere.
+
+Cars are moved by setting poses (all at once through `pymunk.batch`) and stepping the
+space. A move is split into sub-steps so that no point of a car's box travels more than
+`max_substep` px between two checks: a car much faster than its own width still meets a
+thin wall (no tunnelling).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import pymunk
+import pymunk.batch
+
+from physics.vehicle import VehicleParams
+from tracks.model import Track
+
+WALL = 1  # collision_type of wall segments
+CAR = 2  # collision_type of car boxes
+WALL_CATEGORY = 0b01
+CAR_CATEGORY = 0b10
+CAR_GROUP = 1
+WALL_FILTER = pymunk.ShapeFilter(categories=WALL_CATEGORY)
+CAR_FILTER = pymunk.ShapeFilter(group=CAR_GROUP, categories=CAR_CATEGORY, mask=WALL_CATEGORY)
+WALLS_ONLY = pymunk.ShapeFilter(mask=WALL_CATEGORY)
+"""Query filter that sees walls and never cars."""
+
+_POSE_FIELDS = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION  # [angle, x, y]
+
+
+class Collision(NamedTuple):
+    """One contact start: car index, tick, and row of the segment in `World.segments`."""
+
+    car: int
+    tick: int
+    segment: int
+
+
+class World:
+    """A pymunk space holding one track and up to `n_cars` cars.
+
+    Car poses are rows [x, y, theta] ([px], [px], [rad]); methods that take car states
+    accept (k, 4) bicycle states [x, y, theta, delta] and ignore delta.
+    `max_substep` [px] bounds how far any point of a car's box moves between two
+    collision checks; the default, half the car's smaller dimension, catches any wall a
+    car drives through, whatever its speed.
+    """
+
+    def __init__(
+        self,
+        track: Track,
+        n_cars: int,
+        vehicle: VehicleParams | None = None,
+        *,
+        max_substep: float | None = None,
+    ):
+        if n_cars < 0:
+            raise ValueError(f"n_cars must be >= 0 (got {n_cars})")
+        self.track = track
+        self.n_cars = int(n_cars)
+        self.vehicle = vehicle = vehicle or VehicleParams()
+        self.max_substep = (
+            min(vehicle.length, vehicle.width) / 2.0 if max_substep is None else max_substep
+        )
+        if not self.max_substep > 0:
+            raise ValueError(f"max_substep must be > 0 (got {self.max_substep})")
+        self._corner_radius = math.hypot(vehicle.length / 2.0, vehicle.width / 2.0)
+
+        self.space = pymunk.Space()
+        self._segments = track.segments()
+        self._segments.flags.writeable = False
+        self._wall_index: dict[pymunk.Shape, int] = {}
+        for i, (x0, y0, x1, y1) in enumerate(self._segments.tolist()):
+            wall = pymunk.Segment(self.space.static_body, (x0, y0), (x1, y1), 0.0)
+            wall.collision_type = WALL
+            wall.filter = WALL_FILTER
+            self._wall_index[wall] = i
+        self.space.add(*self._wall_index)
+
+        self._bodies = [self._car_body() for _ in range(self.n_cars)]
+        self._car_index = {}
+        for i, body in enumerate(self._bodies):
+            (shape,) = body.shapes
+            self._car_index[shape] = i
+        self._body_car = {body.id: i for i, body in enumerate(self._bodies)}
+        self._probe = self._car_body()
+        self.space.on_collision(CAR, WALL, begin=self._on_begin, separate=self._on_separate)
+
+        self._poses = np.zeros((self.n_cars, 3))
+        self._active = np.zeros(self.n_cars, dtype=bool)
+        self._touching = np.zeros(self.n_cars, dtype=np.int64)
+        self._hit_tick = np.full(self.n_cars, -1, dtype=np.int64)
+        self._log: list[Collision] = []
+        self._tick = 0
+        self._updates = pymunk.batch.Buffer()
+        self.reset()
+
+    def _car_body(self) -> pymunk.Body:
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        box = pymunk.Poly.create_box(body, (self.vehicle.length, self.vehicle.width))
+        box.collision_type = CAR
+        box.filter = CAR_FILTER
+        return body
+
+    # -- collision callbacks: record only -------------------------------------------------
+
+    def _pair(self, arbiter: pymunk.Arbiter) -> tuple[int, pymunk.Shape]:
+        a, b = arbiter.shapes
+        if a.collision_type != CAR:
+            a, b = b, a
+        return self._car_index[a], b
+
+    def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        car, wall = self._pair(arbiter)
+        self._log.append(Collision(car, self._tick, self._wall_index[wall]))
+        self._touching[car] += 1
+        self._hit_tick[car] = self._tick
+
+    def _on_separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        car, _ = self._pair(arbiter)
+        self._touching[car] -= 1
+
+    # -- state ----------------------------------------------------------------------------
+
+    @property
+    def segments(self) -> np.ndarray:
+        """Every static segment as read-only rows (x0, y0, x1, y1) [px]; log indices refer here."""
+        return self._segments
+
+    @property
+    def collisions(self) -> tuple[Collision, ...]:
+        """Every contact start since the last reset, in the order pymunk reported them."""
+        return tuple(self._log)
+
+    @property
+    def tick(self) -> int:
+        """Steps since the last reset."""
+        return self._tick
+
+    @property
+    def active(self) -> np.ndarray:
+        """(n_cars,) True for the cars currently in the space."""
+        return self._active.copy()
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(n_cars, 3) last poses [x, y, theta] of all cars, active or not."""
+        return self._poses.copy()
+
+    # -- moving cars ----------------------------------------------------------------------
+
+    def reset(self, states: np.ndarray | None = None, n: int | None = None) -> None:
+        """Start again: cars 0..n-1 active at `states` (default: all at the track start).
+
+        Clears the log and sets the tick to 0. The space is stepped once, so a car that
+        starts touching a wall is logged at tick 0 and reported by its first `step`.
+        """
+        for i in np.flatnonzero(self._active):
+            self.space.remove(self._bodies[i], *self._bodies[i].shapes)
+        self._active[:] = False
+        if states is None:
+            n = self.n_cars if n is None else n
+            start = self.track.start
+            states = np.tile([start.position[0], start.position[1], start.heading], (n, 1))
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[1] < 3:
+            raise ValueError(f"states must have shape (n, 3) or (n, 4) (got {states.shape})")
+        n = len(states) if n is None else n
+        if n != len(states) or n > self.n_cars:
+            raise ValueError(f"{len(states)} states for n={n} cars in a world of {self.n_cars}")
+        self._log.clear()
+        self._touching[:] = 0
+        self._hit_tick[:] = -1
+        self._tick = 0
+        self._poses[:n] = states[:, :3]
+        for i in range(n):
+            self.space.add(self._bodies[i], *self._bodies[i].shapes)
+        self._active[:n] = True
+        self._index_bodies()
+        self._push()
+        self.space.step(self.vehicle.dt)
+
+    def step(self, new_states: np.ndarray, cars: np.ndarray) -> np.ndarray:
+        """Move active `cars` (k,) to `new_states` (k, 3 or 4) and advance one tick.
+
+        Returns (k,) True for each car that touched a wall at any sub-step of this tick,
+        or still touches one. Cars not listed stay where they are.
+        """
+        cars = np.asarray(cars, dtype=np.intp).reshape(-1)
+        target = np.asarray(new_states, dtype=float)
+        if target.ndim != 2 or target.shape[0] != cars.size or target.shape[1] < 3:
+            raise ValueError(
+                f"new_states must have shape ({cars.size}, 3 or 4) (got {target.shape})"
+            )
+        target = target[:, :3]
+        if cars.size and not self._active[cars].all():
+            raise ValueError(f"cars {cars[~self._active[cars]].tolist()} are not active")
+        if np.unique(cars).size != cars.size:
+            raise ValueError("a car is listed twice")
+        self._tick += 1
+        start = self._poses[cars]
+        delta = target - start
+        delta[:, 2] = (delta[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+        travel = np.hypot(delta[:, 0], delta[:, 1]) + self._corner_radius * np.abs(delta[:, 2])
+        substeps = np.maximum(1, np.ceil(travel / self.max_substep)).astype(np.int64)
+        for s in range(1, int(substeps.max(initial=1)) + 1):
+            if s == 1 and substeps.max(initial=1) == 1:
+                self._poses[cars] = target
+            else:
+                fraction = np.minimum(s, substeps) / substeps
+                self._poses[cars] = np.where(
+                    fraction[:, None] == 1.0, target, start + fraction[:, None] * delta
+                )
+            self._push()
+            self.space.step(self.vehicle.dt)
+        self._poses[cars] = target
+        return (self._hit_tick[cars] == self._tick) | (self._touching[cars] > 0)
+
+    def deactivate(self, cars: np.ndarray) -> None:
+        """Take `cars` out of the space; inactive ones are ignored. They cost nothing after."""
+        for i in np.unique(np.asarray(cars, dtype=np.intp)):
+            if self._active[i]:
+                self.space.remove(self._bodies[i], *self._bodies[i].shapes)
+                self._active[i] = False
+        self._index_bodies()
+
+    def touches_wall(self, x: float, y: float, heading: float) -> bool:
+        """True when a car box centred at (x, y) [px] with `heading` [rad] touches any wall."""
+        self._probe.position = (x, y)
+        self._probe.angle = heading
+        (shape,) = self._probe.shapes
+        return bool(self.space.shape_query(shape))
+
+    # -- pymunk batch I/O -------------------------------------------------------------------
+
+    def _index_bodies(self) -> None:
+        """Learn pymunk's body order, which adding and removing bodies changes."""
+        data = pymunk.batch.Buffer()
+        pymunk.batch.get_space_bodies(
+            self.space, pymunk.batch.BodyFields.BODY_ID | _POSE_FIELDS, data
+        )
+        ids = np.frombuffer(data.int_buf(), dtype=np.uintp)
+        self._records = np.frombuffer(data.float_buf(), dtype=float).reshape(-1, 3).copy()
+        cars = np.array([self._body_car.get(int(i), -1) for i in ids], dtype=np.intp)
+        self._rows = np.flatnonzero(cars >= 0)
+        self._row_cars = cars[self._rows]
+        self._updates = pymunk.batch.Buffer()
+        self._updates.set_float_buf(self._records.reshape(-1))
+
+    def _push(self) -> None:
+        """Write every active car's pose into pymunk in one call."""
+        poses = self._poses[self._row_cars]
+        self._records[self._rows, 0] = poses[:, 2]
+        self._records[self._rows, 1:] = poses[:, :2]
+        pymunk.batch.set_space_bodies(self.space, _POSE_FIELDS, self._updates)
