@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -281,17 +282,17 @@ class Renderer:
             return
         x0, y0, x1, y1 = rect
         for i in range(1, int(track.size[0] // self._grid) + 1):
-            (gx, _), = self._px([(i * self._grid, 0.0)])  # fmt: skip
+            ((gx, _),) = self._px([(i * self._grid, 0.0)])
             pygame.draw.line(surf, self.palette.grid, (gx, y0), (gx, y1))
         for j in range(1, int(track.size[1] // self._grid) + 1):
-            (_, gy), = self._px([(0.0, j * self._grid)])  # fmt: skip
+            ((_, gy),) = self._px([(0.0, j * self._grid)])
             pygame.draw.line(surf, self.palette.grid, (x0, gy), (x1, gy))
 
     def _dot_px(self) -> int:
         return self._len(6.0, minimum=3)
 
     def _draw_goal(self, surf: pygame.Surface, track: Track) -> None:
-        (cx, cy), = self._px([track.goal.position])  # fmt: skip
+        ((cx, cy),) = self._px([track.goal.position])
         radius = self._len(track.goal.radius, minimum=2)
         pygame.draw.circle(surf, self.palette.goal_area, (cx, cy), radius)
         pygame.draw.circle(surf, self.palette.goal, (cx, cy), radius, max(1, self._len(2.0)))
@@ -381,32 +382,43 @@ class Renderer:
         return self._font or None
 
     def text_panel(
-        self, lines: list[str], where: tuple[int, int], *, anchor: str = "topleft"
+        self,
+        rows: Sequence[str | tuple[str, str]],
+        where: tuple[int, int],
+        *,
+        anchor: str = "topleft",
     ) -> pygame.Rect | None:
-        """Draw lines of text on a translucent dark panel; `anchor` names the corner at `where`."""
+        """Draw text on a translucent dark panel; `anchor` names the panel corner at `where`.
+
+        A row is a line of text or a (label, value) pair; values line up in a second column.
+        Returns the panel's rectangle, or None when there is no font or nothing to draw.
+        """
         font = self.font()
-        if font is None or not lines:
+        if font is None or not rows:
             return None
-        images = [font.render(line, True, self.palette.hud_text) for line in lines]
-        pad, gap = 4, 2
-        w = max(img.get_width() for img in images) + 2 * pad
-        h = sum(img.get_height() for img in images) + gap * (len(images) - 1) + 2 * pad
-        rect = pygame.Rect(0, 0, w, h)
+        color = self.palette.hud_text
+        pairs = [(r, "") if isinstance(r, str) else r for r in rows]
+        labels = [font.render(a, True, color) for a, _ in pairs]
+        values = [font.render(b, True, color) if b else None for _, b in pairs]
+        pad, gap, line_h = 4, 10, font.get_linesize() + 2
+        column = max((img.get_width() for img, v in zip(labels, values) if v), default=0)
+        widths = [
+            column + gap + v.get_width() if v else img.get_width() for img, v in zip(labels, values)
+        ]
+        rect = pygame.Rect(0, 0, max(widths) + 2 * pad, line_h * len(pairs) + 2 * pad)
         setattr(rect, anchor, where)
-        panel = pygame.Surface((w, h), pygame.SRCALPHA)
+        panel = pygame.Surface(rect.size, pygame.SRCALPHA)
         panel.fill((0, 0, 0, 160))
         self._surface.blit(panel, rect.topleft)
-        y = rect.top + pad
-        for img in images:
-            self._surface.blit(img, (rect.left + pad, y))
-            y += img.get_height() + gap
+        for i, (label, value) in enumerate(zip(labels, values)):
+            y = rect.top + pad + i * line_h
+            self._surface.blit(label, (rect.left + pad, y))
+            if value is not None:
+                self._surface.blit(value, (rect.left + pad + column + gap, y))
         return rect
 
     def _draw_hud(self, hud: tuple[tuple[str, str], ...]) -> None:
-        if not hud:
-            return
-        width = max(len(label) for label, _ in hud)
-        self.text_panel([f"{label:<{width}}  {value}" for label, value in hud], (6, 6))
+        self.text_panel(hud, (6, 6))
 
 
 def save_png(array: np.ndarray, path: str | os.PathLike) -> None:

@@ -1,0 +1,188 @@
+"""The editor, driven by scripted pygame events under SDL's dummy video driver."""
+
+from __future__ import annotations
+
+import numpy as np
+import pygame
+import pytest
+
+from app.editor import EditorApp, EditorModel, Pick, Tool, load_for_editing, new_track
+from tracks import io as track_io
+
+
+@pytest.fixture
+def app(tmp_path):
+    editor = EditorApp(tmp_path / "drawn.yaml", size=(900, 700))
+    yield editor
+    editor.close()
+
+
+def _px(app: EditorApp, xy) -> tuple[int, int]:
+    x, y = np.rint(app.renderer.to_pixels(xy)).astype(int)
+    return (int(x), int(y))
+
+
+def _key(app: EditorApp, key: int, mod: int = 0) -> None:
+    app.handle(pygame.event.Event(pygame.KEYDOWN, key=key, mod=mod, unicode=""))
+
+
+def _click(app: EditorApp, xy, button: int = 1) -> None:
+    pos = _px(app, xy)
+    app.handle(pygame.event.Event(pygame.MOUSEMOTION, pos=pos, rel=(0, 0), buttons=(0, 0, 0)))
+    app.handle(pygame.event.Event(pygame.MOUSEBUTTONDOWN, pos=pos, button=button))
+    app.handle(pygame.event.Event(pygame.MOUSEBUTTONUP, pos=pos, button=button))
+
+
+def _drag(app: EditorApp, a, b, steps: int = 4) -> None:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    app.handle(pygame.event.Event(pygame.MOUSEBUTTONDOWN, pos=_px(app, a), button=1))
+    for t in np.linspace(0, 1, steps + 1)[1:]:
+        pos = _px(app, a + t * (b - a))
+        app.handle(pygame.event.Event(pygame.MOUSEMOTION, pos=pos, rel=(0, 0), buttons=(1, 0, 0)))
+    app.handle(pygame.event.Event(pygame.MOUSEBUTTONUP, pos=_px(app, b), button=1))
+
+
+def test_draw_wall_obstacle_move_goal_undo_redo_save(app):
+    assert app.model.track.size == (800.0, 600.0) and not app.path.exists()
+    _key(app, pygame.K_2)
+    for point in [(400, 100), (400, 250), (520, 250)]:
+        _click(app, point)
+    _key(app, pygame.K_RETURN)
+    _key(app, pygame.K_3)
+    _drag(app, (200, 400), (260, 470))
+    _key(app, pygame.K_1)
+    _drag(app, (740, 300), (700, 500))
+    assert app.model.track.goal.position == (700.0, 500.0)
+    app.frame()
+
+    _key(app, pygame.K_z, pygame.KMOD_LCTRL)
+    assert app.model.track.goal.position == (740.0, 300.0)
+    _key(app, pygame.K_z, pygame.KMOD_LCTRL | pygame.KMOD_LSHIFT)
+    assert app.model.track.goal.position == (700.0, 500.0)
+    _key(app, pygame.K_z, pygame.KMOD_LCTRL)
+    _key(app, pygame.K_y, pygame.KMOD_LCTRL)
+    assert app.model.dirty
+    _key(app, pygame.K_s, pygame.KMOD_LCTRL)
+    assert app.model.status.startswith("saved"), app.model.status
+    assert not app.model.dirty
+
+    saved = track_io.load(app.path)
+    assert saved.walls == (((400.0, 100.0), (400.0, 250.0), (520.0, 250.0)),)
+    assert [(o.x, o.y, o.width, o.height) for o in saved.obstacles] == [(200, 400, 60, 70)]
+    assert saved.goal.position == (700.0, 500.0) and saved.goal.radius == 20.0
+    assert saved.name == "drawn"
+    app.frame()
+
+
+def test_an_unplayable_track_is_not_written(app):
+    _key(app, pygame.K_s, pygame.KMOD_LCTRL)
+    before = app.path.read_bytes()
+    _key(app, pygame.K_2)
+    _click(app, (100, 250))
+    _click(app, (100, 350), button=3)  # right click adds nothing, ends the wall
+    assert app.model.track.walls == ()  # a one-point wall is dropped
+    _click(app, (100, 250))
+    _click(app, (100, 350))
+    _key(app, pygame.K_RETURN)
+    _key(app, pygame.K_4)
+    _click(app, (100, 300))  # the start on the wall
+    _key(app, pygame.K_s, pygame.KMOD_LCTRL)
+    assert app.path.read_bytes() == before
+    assert app.model.status.startswith("not saved:")
+    assert "start: the car's 40x20 px footprint" in app.model.status
+    assert any("footprint" in line for line in app.status_lines())
+    assert app.model.dirty
+    app.frame()
+
+
+def test_start_pose_goal_radius_delete_and_zoom(app):
+    _key(app, pygame.K_4)
+    _drag(app, (200, 200), (200, 260))  # drag down: heading 90 deg
+    assert app.model.track.start.position == (200.0, 200.0)
+    assert app.model.track.start.heading_deg == 90.0
+    _key(app, pygame.K_RIGHTBRACKET)
+    assert app.model.track.start.heading_deg == 105.0
+    _key(app, pygame.K_5)
+    _drag(app, (600, 300), (640, 300))
+    assert app.model.track.goal == type(app.model.track.goal)((600.0, 300.0), 40.0)
+    app.handle(pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=-1, flipped=False))
+    assert app.model.track.goal.radius == 30.0
+
+    _key(app, pygame.K_3)
+    _drag(app, (300, 100), (340, 140))
+    _key(app, pygame.K_1)
+    scale = app.renderer.view.scale
+    app.handle(pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=2, flipped=False))
+    assert app.renderer.view.scale > scale
+    _click(app, (320, 120))
+    assert app.model.selection == Pick("obstacle", 0)
+    _key(app, pygame.K_DELETE)
+    assert app.model.track.obstacles == ()
+    _key(app, pygame.K_f)
+    assert app.renderer.view.scale == pytest.approx(scale)
+    app.frame()
+
+
+def test_quit_asks_twice_when_there_are_unsaved_changes(app):
+    app.handle(pygame.event.Event(pygame.QUIT))
+    assert not app.running  # nothing changed yet
+    app.running = True
+    app.model.set_start((100, 100))
+    app.handle(pygame.event.Event(pygame.QUIT))
+    assert app.running and "unsaved" in app.model.status
+    app.handle(pygame.event.Event(pygame.QUIT))
+    assert not app.running
+
+
+def test_model_moves_vertices_and_resizes_obstacles_with_snapping(box_track):
+    model = EditorModel(box_track, grid=10.0)
+    model.pending = [(20.0, 20.0), (20.0, 80.0)]
+    model.finish_wall()
+    model.begin_move(model.pick((21.0, 79.0), 3.0), (21.0, 79.0))
+    model.move_to((43.0, 92.0))
+    assert model.finish()
+    assert model.track.walls == (((20.0, 20.0), (40.0, 90.0)),)
+    corner = model.pick((170.0, 170.0), 3.0)
+    assert corner == Pick("corner", 0, 2)
+    model.begin_move(corner, (170.0, 170.0))
+    model.move_to((186.0, 204.0))
+    model.finish()
+    ob = model.track.obstacles[0]
+    assert (ob.x, ob.y, ob.width, ob.height) == (130.0, 130.0, 60.0, 70.0)
+    assert model.selection == Pick("obstacle", 0)
+    model.begin_move(Pick("wall", 0), (30.0, 50.0))
+    model.move_to((-500.0, 30.0))  # the whole wall stops at the world's edge
+    model.finish()
+    assert model.track.walls == (((0.0, 0.0), (20.0, 70.0)),)
+    model.snap = False
+    model.add_wall_point((5.04, 5.06))
+    model.add_wall_point((50.0, 9.0), axis_lock=True)
+    model.finish_wall()
+    assert model.track.walls[-1] == ((5.0, 5.1), (50.0, 5.1))
+    while model.undo():
+        pass
+    assert model.track == box_track and model.can_redo
+
+
+def test_model_refuses_to_delete_start_and_collapses_short_walls(corridor):
+    model = EditorModel(corridor)
+    model.selection = Pick("start")
+    assert not model.delete_selected() and "cannot be deleted" in model.status
+    model.selection = Pick("vertex", 0, 1)
+    assert model.delete_selected()
+    assert len(model.track.walls) == 1  # a wall left with one point disappears
+    model.tool = Tool.SELECT
+    assert model.pick((200.0, 101.0), 2.0) == Pick("wall", 0)
+
+
+def test_opening_an_unplayable_file_keeps_it_editable(tmp_path, corridor):
+    path = tmp_path / "blocked.yaml"
+    blocked = track_io.dumps(corridor).replace("position: [40, 60]", "position: [40, 20]")
+    path.write_text(blocked, encoding="utf-8")
+    track, note = load_for_editing(path)
+    assert track.start.position == (40.0, 20.0) and "not playable" in note
+    path.write_text("format: 1\nsize: [1, 2, 3]\n", encoding="utf-8")
+    with pytest.raises(track_io.TrackFormatError):
+        load_for_editing(path)
+    track, note = load_for_editing(tmp_path / "fresh.yaml")
+    assert track == new_track("fresh") and note.startswith("new track")
