@@ -55,8 +55,12 @@ class _Reader:
     def number(self, value: Any, path: FieldPath, *, positive: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(path, f"expected a number (got {_show(value)})")
-        if not math.isfinite(value):
-            raise self.fail(path, f"expected a finite number (got {value})")
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # an integer too large for a float
+            finite = False
+        if not finite:
+            raise self.fail(path, f"expected a finite number (got {_show(value)})")
         if positive and value <= 0:
             raise self.fail(path, f"must be positive (got {value})")
         return float(value)

@@ -21,6 +21,7 @@ _SCALAR_TAGS = {
     "tag:yaml.org,2002:bool",
     "tag:yaml.org,2002:null",
 }
+_TIMESTAMP = "tag:yaml.org,2002:timestamp"
 
 
 def format_path(path: FieldPath) -> str:
@@ -81,6 +82,8 @@ class _Builder:
             raise self.fail(node, path, f"document too large (more than {self.max_nodes} values)")
         self.locations[path] = (node.start_mark.line + 1, node.start_mark.column + 1)
         if isinstance(node, yaml.ScalarNode):
+            if node.tag == _TIMESTAMP:  # a date-like plain scalar: keep its text, not a date
+                return str(node.value)
             if node.tag not in _SCALAR_TAGS:
                 raise self.fail(node, path, f"unsupported YAML tag (got {node.tag})")
             return self.loader.construct_object(node)
@@ -88,9 +91,13 @@ class _Builder:
             if node.tag != "tag:yaml.org,2002:seq":
                 raise self.fail(node, path, f"unsupported YAML tag (got {node.tag})")
             return [self.build(item, (*path, i)) for i, item in enumerate(node.value)]
-        if isinstance(node, yaml.MappingNode) and node.tag == "tag:yaml.org,2002:map":
+        if isinstance(node, yaml.MappingNode):
+            if node.tag != "tag:yaml.org,2002:map":
+                raise self.fail(node, path, f"unsupported YAML tag (got {node.tag})")
             result: dict[str, Any] = {}
             for key_node, value_node in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    raise self.fail(key_node, path, "merge keys (<<) are not supported")
                 if not isinstance(key_node, yaml.ScalarNode) or key_node.tag not in _SCALAR_TAGS:
                     raise self.fail(key_node, path, "keys must be plain strings")
                 key = str(self.loader.construct_object(key_node))
