@@ -1,0 +1,297 @@
+"""Geodesic progress: how far along a track a position is, measured around walls and obstacles.
+
+A `ProgressField` is a grid of shortest-path distances [px] from every cell to the goal circle,
+8-connected (a side step costs one cell, a diagonal step sqrt(2) cells). A cell is blocked when
+its centre lies within `clearance` of any wall segment, obstacle edge or border edge; with a
+clearance of at least 0.75 cell no step between two free cells can cross a wall (a wall that
+cuts a step passes within sqrt(2)/2 cell of one of its two centres).
+
+Progress is `total - distance_to_goal`, clipped to [0, total], where `total` is the distance
+from the start: 0 at the start, `total` inside the goal. Positions between cell centres are
+interpolated bilinearly from the free cells around them; positions with no free cell around them
+(a car already in a wall) take the value of the nearest free cell.
+
+`is_reachable` answers the solvability question with the same grid: is there a path from the
+start to the goal whose every point keeps half the car's width from every segment?
+
+Only numpy here: no pymunk, no pygame, no scipy.
+"""
+
+from __future__ import annotations
+
+import functools
+import heapq
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tracks.model import CarFootprint, Track
+
+DEFAULT_CELL = 5.0  # [px]
+MIN_CLEARANCE_CELLS = 0.75  # clearance / cell below which a diagonal step could cross a wall
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """Cell layout over the world: cell (row j, column i) has its centre at ((i+.5)c, (j+.5)c)."""
+
+    cell: float
+    rows: int
+    cols: int
+
+    @classmethod
+    def over(cls, track: Track, cell: float) -> _Grid:
+        return cls(
+            cell, max(1, math.ceil(track.size[1] / cell)), max(1, math.ceil(track.size[0] / cell))
+        )
+
+    def centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centre coordinates (x of each column, y of each row) [px]."""
+        return (np.arange(self.cols) + 0.5) * self.cell, (np.arange(self.rows) + 0.5) * self.cell
+
+
+def blocked_cells(track: Track, cell: float, clearance: float) -> np.ndarray:
+    """(rows, cols) True where a cell centre lies closer than `clearance` [px] to a segment."""
+    grid = _Grid.over(track, cell)
+    xs, ys = grid.centres()
+    blocked = np.zeros((grid.rows, grid.cols), dtype=bool)
+    for x0, y0, x1, y1 in track.segments():
+        # Only the cells in the segment's bounding box grown by the clearance can be blocked.
+        i0 = max(0, math.floor((min(x0, x1) - clearance) / cell - 0.5))
+        i1 = min(grid.cols, math.ceil((max(x0, x1) + clearance) / cell + 0.5))
+        j0 = max(0, math.floor((min(y0, y1) - clearance) / cell - 0.5))
+        j1 = min(grid.rows, math.ceil((max(y0, y1) + clearance) / cell + 0.5))
+        if i0 >= i1 or j0 >= j1:
+            continue
+        px, py = np.meshgrid(xs[i0:i1], ys[j0:j1])
+        dx, dy = x1 - x0, y1 - y0
+        t = np.clip(((px - x0) * dx + (py - y0) * dy) / (dx * dx + dy * dy), 0.0, 1.0)
+        near = np.hypot(px - (x0 + t * dx), py - (y0 + t * dy)) < clearance
+        blocked[j0:j1, i0:i1] |= near
+    return blocked
+
+
+def _goal_cells(track: Track, grid: _Grid) -> np.ndarray:
+    """(rows, cols) True for cells whose centre lies in the goal circle, or that hold its centre."""
+    xs, ys = grid.centres()
+    inside = track.goal.contains(xs[None, :], ys[:, None])
+    gx, gy = track.goal.position
+    j = min(grid.rows - 1, max(0, int(gy // grid.cell)))
+    i = min(grid.cols - 1, max(0, int(gx // grid.cell)))
+    inside[j, i] = True
+    return inside
+
+
+def _check_clearance(cell: float, clearance: float) -> None:
+    if not (cell > 0 and math.isfinite(cell)):
+        raise ValueError(f"cell must be a positive number of px (got {cell})")
+    if not clearance >= MIN_CLEARANCE_CELLS * cell:
+        raise ValueError(
+            f"clearance must be at least {MIN_CLEARANCE_CELLS} x cell = "
+            f"{MIN_CLEARANCE_CELLS * cell:g} px so no step crosses a wall "
+            f"(got {clearance})"
+        )
+
+
+def _dijkstra(free: np.ndarray, sources: np.ndarray, cell: float) -> np.ndarray:
+    """Shortest 8-connected distances [px] from the source cells over the free cells (inf: none).
+
+    The grid is padded with one blocked ring so that neighbour indices need no bounds checks.
+    """
+    rows, cols = free.shape
+    width = cols + 2
+    padded = np.zeros((rows + 2, width), dtype=bool)
+    padded[1:-1, 1:-1] = free
+    is_free = padded.ravel().tolist()
+    dist = [math.inf] * len(is_free)
+    diagonal = math.sqrt(2.0) * cell
+    steps = [
+        (-1, cell),
+        (1, cell),
+        (-width, cell),
+        (width, cell),
+        (-width - 1, diagonal),
+        (-width + 1, diagonal),
+        (width - 1, diagonal),
+        (width + 1, diagonal),
+    ]
+    heap = []
+    for j, i in zip(*np.nonzero(sources & free)):
+        k = (int(j) + 1) * width + int(i) + 1
+        dist[k] = 0.0
+        heap.append((0.0, k))
+    heapq.heapify(heap)
+    pop, push = heapq.heappop, heapq.heappush
+    while heap:
+        d, k = pop(heap)
+        if d > dist[k]:
+            continue
+        for offset, cost in steps:
+            n = k + offset
+            if is_free[n] and d + cost < dist[n]:
+                dist[n] = d + cost
+                push(heap, (d + cost, n))
+    return np.array(dist).reshape(rows + 2, width)[1:-1, 1:-1]
+
+
+def _fill_from_neighbours(values: np.ndarray) -> np.ndarray:
+    """Give every non-finite cell the value of the nearest finite one (by grid steps)."""
+    out = values.copy()
+    rows, cols = out.shape
+    while True:
+        missing = ~np.isfinite(out)
+        if not missing.any() or missing.all():
+            return out
+        padded = np.full((rows + 2, cols + 2), np.inf)
+        padded[1:-1, 1:-1] = out
+        best = np.full_like(out, np.inf)
+        for dj in (0, 1, 2):
+            for di in (0, 1, 2):
+                best = np.minimum(best, padded[dj : dj + rows, di : di + cols])
+        out[missing] = best[missing]
+
+
+@dataclass(frozen=True, eq=False)
+class ProgressField:
+    """Geodesic distance to the goal on a grid over one track; see the module docstring."""
+
+    track: Track
+    cell: float  # [px]
+    clearance: float  # [px]
+    distance: np.ndarray  # (rows, cols) [px] to the goal circle; inf in blocked/unreached cells
+    filled: np.ndarray  # (rows, cols) [px] like `distance`, non-finite cells filled from nearby
+    total: float  # [px] geodesic distance from the start to the goal circle
+
+    @classmethod
+    def build(
+        cls, track: Track, cell: float = DEFAULT_CELL, clearance: float | None = None
+    ) -> ProgressField:
+        """Compute the field. `clearance` [px] defaults to 0.75 cell; it may not be smaller.
+
+        Raises ValueError when no free cell joins the start to the goal.
+        """
+        clearance = MIN_CLEARANCE_CELLS * cell if clearance is None else float(clearance)
+        _check_clearance(cell, clearance)
+        grid = _Grid.over(track, cell)
+        free = ~blocked_cells(track, cell, clearance)
+        goal = _goal_cells(track, grid) & free
+        if not goal.any():
+            raise ValueError(
+                f"track {track.name!r}: the goal circle holds no free grid cell "
+                f"(cell {cell:g} px, clearance {clearance:g} px)"
+            )
+        distance = _dijkstra(free, goal, cell)
+        field = cls(track, float(cell), clearance, distance, _fill_from_neighbours(distance), 0.0)
+        sx, sy = track.start.position
+        total = float(field._interpolate(np.array([sx]), np.array([sy]), strict=True)[0])
+        if not math.isfinite(total):
+            raise ValueError(
+                f"track {track.name!r}: the goal cannot be reached from the start "
+                f"on a {cell:g} px grid with {clearance:g} px clearance"
+            )
+        object.__setattr__(field, "total", total)
+        return field
+
+    def _interpolate(self, x: np.ndarray, y: np.ndarray, strict: bool = False) -> np.ndarray:
+        """Bilinear interpolation over the reached cells around each point; with `strict`,
+        inf where none is reached, else the filled value of the cell holding the point."""
+        rows, cols = self.distance.shape
+        u = x / self.cell - 0.5
+        v = y / self.cell - 0.5
+        i0 = np.floor(u).astype(np.int64)
+        j0 = np.floor(v).astype(np.int64)
+        fu, fv = u - i0, v - j0
+        total_w = np.zeros_like(u)
+        total_wd = np.zeros_like(u)
+        for di, dj, w in (
+            (0, 0, (1 - fu) * (1 - fv)),
+            (1, 0, fu * (1 - fv)),
+            (0, 1, (1 - fu) * fv),
+            (1, 1, fu * fv),
+        ):
+            ii = np.clip(i0 + di, 0, cols - 1)
+            jj = np.clip(j0 + dj, 0, rows - 1)
+            d = self.distance[jj, ii]
+            ok = np.isfinite(d) & (w > 0)
+            total_w += np.where(ok, w, 0.0)
+            total_wd += np.where(ok, w * np.where(ok, d, 0.0), 0.0)
+        has = total_w > 0
+        out = np.where(has, total_wd / np.where(has, total_w, 1.0), np.inf)
+        if not strict:
+            ic = np.clip(np.floor(x / self.cell).astype(np.int64), 0, cols - 1)
+            jc = np.clip(np.floor(y / self.cell).astype(np.int64), 0, rows - 1)
+            out = np.where(has, out, self.filled[jc, ic])
+        return out
+
+    def distance_to_goal(self, x, y) -> np.ndarray:
+        """Geodesic distance [px] from positions (x, y) [px] to the goal circle; 0 inside it."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        x, y = np.broadcast_arrays(x, y)
+        d = self._interpolate(x.ravel(), y.ravel()).reshape(x.shape)
+        d = np.where(self.track.goal.contains(x, y), 0.0, d)
+        return np.minimum(d, np.finfo(float).max)
+
+    def progress(self, x, y) -> np.ndarray:
+        """How far along the track [px]: total - distance_to_goal, clipped to [0, total]."""
+        return np.clip(self.total - self.distance_to_goal(x, y), 0.0, self.total)
+
+
+def straight_progress(track: Track, x, y) -> np.ndarray:
+    """The paper's literal reading: Euclidean distance [px] of (x, y) [px] from the start."""
+    sx, sy = track.start.position
+    return np.hypot(np.asarray(x, dtype=float) - sx, np.asarray(y, dtype=float) - sy)
+
+
+@functools.lru_cache(maxsize=32)
+def progress_field(track: Track, cell: float = DEFAULT_CELL) -> ProgressField:
+    """The ProgressField of a track, built once per (track, cell) in this process."""
+    return ProgressField.build(track, cell)
+
+
+def is_reachable(track: Track, footprint: CarFootprint, cell: float = DEFAULT_CELL) -> bool:
+    """True when a car `footprint.width` wide can drive from the start into the goal circle.
+
+    The car's centre must keep footprint.width / 2 from every segment; this is checked on a grid
+    of `cell` px, so a gap is judged to within about one cell.
+    """
+    clearance = max(footprint.width / 2.0, MIN_CLEARANCE_CELLS * cell)
+    grid = _Grid.over(track, cell)
+    free = ~blocked_cells(track, cell, clearance)
+    goal = _goal_cells(track, grid) & free
+    if not goal.any():
+        return False
+    reached = _flood(free, goal)
+    # The start's own cell centre may lie in the clearance band while the start itself is clear.
+    # Any cell centre closer to the start than the clearance is joined to it by a straight line
+    # that no wall crosses (a clear start keeps `clearance` from every segment), and the centre of
+    # the cell holding the start is always that close (clearance >= 0.75 cell > cell / sqrt(2)).
+    xs, ys = grid.centres()
+    sx, sy = track.start.position
+    near = np.hypot(xs[None, :] - sx, ys[:, None] - sy) < clearance
+    return bool((reached & near).any())
+
+
+def _flood(free: np.ndarray, sources: np.ndarray) -> np.ndarray:
+    """(rows, cols) True for the free cells 8-connected to a source cell."""
+    rows, cols = free.shape
+    width = cols + 2
+    padded = np.zeros((rows + 2, width), dtype=bool)
+    padded[1:-1, 1:-1] = free
+    open_ = padded.ravel().tolist()
+    seen = [False] * len(open_)
+    stack = []
+    for j, i in zip(*np.nonzero(sources & free)):
+        k = (int(j) + 1) * width + int(i) + 1
+        seen[k] = True
+        stack.append(k)
+    offsets = (-1, 1, -width, width, -width - 1, -width + 1, width - 1, width + 1)
+    while stack:
+        k = stack.pop()
+        for offset in offsets:
+            n = k + offset
+            if open_[n] and not seen[n]:
+                seen[n] = True
+                stack.append(n)
+    return np.array(seen).reshape(rows + 2, width)[1:-1, 1:-1]
