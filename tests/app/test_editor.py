@@ -7,6 +7,7 @@ import pygame
 import pytest
 
 from app.editor import EditorApp, EditorModel, Pick, Tool, load_for_editing, new_track
+from app.render import PALETTE
 from tracks import io as track_io
 
 
@@ -71,7 +72,13 @@ def test_draw_wall_obstacle_move_goal_undo_redo_save(app):
     assert [(o.x, o.y, o.width, o.height) for o in saved.obstacles] == [(200, 400, 60, 70)]
     assert saved.goal.position == (700.0, 500.0) and saved.goal.radius == 20.0
     assert saved.name == "drawn"
-    app.frame()
+    _key(app, pygame.K_ESCAPE)  # deselect
+    _key(app, pygame.K_F1)  # hide the help
+    assert not app.show_help
+    screen = app.frame()
+    assert tuple(screen.get_at(_px(app, (400, 175))))[:3] == PALETTE.wall
+    assert tuple(screen.get_at(_px(app, (230, 435))))[:3] == PALETTE.obstacle
+    assert tuple(screen.get_at(_px(app, (700, 500))))[:3] == PALETTE.goal
 
 
 def test_an_unplayable_track_is_not_written(app):
@@ -130,7 +137,8 @@ def test_quit_asks_twice_when_there_are_unsaved_changes(app):
     app.model.set_start((100, 100))
     app.handle(pygame.event.Event(pygame.QUIT))
     assert app.running and "unsaved" in app.model.status
-    app.handle(pygame.event.Event(pygame.QUIT))
+    pygame.event.post(pygame.event.Event(pygame.QUIT))
+    app.run(max_frames=10)
     assert not app.running
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from app.render import PALETTE, Beams, Renderer, Snapshot, View, render_track, save_png
+from tracks import builtin, io
 
 
 def _at(image: np.ndarray, renderer: Renderer, xy: tuple[float, float]) -> tuple[int, ...]:
@@ -23,6 +24,36 @@ def test_track_parts_are_where_the_track_says(corridor, size):
     assert _at(image, renderer, corridor.goal.position) == PALETTE.goal
     assert _at(image, renderer, (200.0, 60.0)) == PALETTE.floor
     assert _at(image, renderer, (200.0, 110.0)) == PALETTE.floor
+
+
+def _near(image: np.ndarray, renderer: Renderer, xy, color: tuple[int, ...]) -> bool:
+    """True when `color` is within one pixel of where world point `xy` lands."""
+    px, py = np.rint(renderer.to_pixels(xy)).astype(int)
+    window = image[max(0, py - 1) : py + 2, max(0, px - 1) : px + 2]
+    return bool((window == color).all(axis=-1).any())
+
+
+def _check_track_parts(track, renderer: Renderer) -> None:
+    image = renderer.render(Snapshot(track))
+    assert _at(image, renderer, track.start.position) == PALETTE.start
+    assert _at(image, renderer, track.goal.position) == PALETTE.goal
+    keep_clear = [(track.start.position, 12.0), (track.goal.position, track.goal.radius + 4)]
+    for x0, y0, x1, y1 in track.segments():
+        mid = ((x0 + x1) / 2, (y0 + y1) / 2)
+        if all(np.hypot(mid[0] - c[0], mid[1] - c[1]) > r for c, r in keep_clear):
+            assert _near(image, renderer, mid, PALETTE.wall), (track.name, mid)
+
+
+@pytest.mark.parametrize("name", builtin.names())
+def test_builtin_track_parts_are_drawn(name):
+    track = io.load(name)
+    _check_track_parts(track, Renderer(track, size=(640, 480)))
+
+
+@pytest.mark.parametrize("size", [None, (640, 480), (217, 151)])
+def test_every_segment_is_drawn(box_track, corridor, size):
+    for track in (box_track, corridor):
+        _check_track_parts(track, Renderer(track, size=size))
 
 
 def test_obstacle_is_filled(box_track):
