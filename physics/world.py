@@ -204,7 +204,7 @@ class World:
         target = target[:, :3]
         if cars.size and not self._active[cars].all():
             raise ValueError(f"cars {cars[~self._active[cars]].tolist()} are not active")
-        if np.unique(cars).size != cars.size:
+        if np.count_nonzero(np.bincount(cars, minlength=1) > 1):
             raise ValueError("a car is listed twice")
         self._tick += 1
         start = self._poses[cars]
@@ -212,8 +212,9 @@ class World:
         delta[:, 2] = (delta[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
         travel = np.hypot(delta[:, 0], delta[:, 1]) + self._corner_radius * np.abs(delta[:, 2])
         substeps = np.maximum(1, np.ceil(travel / self.max_substep)).astype(np.int64)
-        for s in range(1, int(substeps.max(initial=1)) + 1):
-            if s == 1 and substeps.max(initial=1) == 1:
+        most = int(substeps.max(initial=1))
+        for s in range(1, most + 1):
+            if most == 1:
                 self._poses[cars] = target
             else:
                 fraction = np.minimum(s, substeps) / substeps

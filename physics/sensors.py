@@ -1,0 +1,250 @@
+"""Front rangefinders: the five sensor models of METHOD.md, pymunk segment queries, noise.
+
+Beams start at the car's front centre, spread evenly over the field of view centred on
+the heading (both edges included), and read the distance [px] to the first wall along
+the beam, or `max_range` when nothing is hit. Cars never see each other.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+from pymunk._chipmunk_cffi import ffi, lib
+
+from physics.world import WALL, WALL_FILTER, WALLS_ONLY, World
+
+# model: (field of view [deg], max range [lane widths], noise kind, noise std)
+MODELS: dict[str, tuple[float, float, str, float]] = {
+    "basic": (180.0, 3.0, "none", 0.0),
+    "camera": (100.0, 1.5, "none", 0.0),
+    "lidar": (145.0, 3.0, "multiplicative", 0.05),
+    "radar_long": (110.0, 5.0, "multiplicative", 0.10),
+    "radar_medium": (160.0, 2.5, "additive", 0.15),
+}
+NOISE_KINDS = ("none", "multiplicative", "additive")
+BACKENDS = ("pymunk",)
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """One rangefinder's configuration.
+
+    Attributes:
+        model: one of MODELS.
+        beams: number of beams.
+        fov_deg: field of view [deg], centred on the heading.
+        max_range: maximum range [px]; readings lie in [0, max_range].
+        noise: 'none'; 'multiplicative', r * N(1, noise_std); or 'additive',
+            r + N(0, noise_std) * max_range.
+        noise_std: standard deviation of the noise: relative to the reading when
+            multiplicative, in units of max_range when additive.
+    """
+
+    model: str
+    beams: int
+    fov_deg: float
+    max_range: float
+    noise: str
+    noise_std: float
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise ValueError(unknown_model(self.model))
+        if (
+            isinstance(self.beams, bool)
+            or not isinstance(self.beams, (int, np.integer))
+            or self.beams < 1
+        ):
+            raise ValueError(f"beams must be an integer >= 1 (got {self.beams!r})")
+        if not (math.isfinite(self.fov_deg) and 0 < self.fov_deg <= 360):
+            raise ValueError(f"fov_deg must be in (0, 360] (got {self.fov_deg})")
+        if not (math.isfinite(self.max_range) and self.max_range > 0):
+            raise ValueError(f"max_range must be a positive number of px (got {self.max_range})")
+        if self.noise not in NOISE_KINDS:
+            raise ValueError(f"noise must be one of {', '.join(NOISE_KINDS)} (got {self.noise!r})")
+        if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
+            raise ValueError(f"noise_std must be >= 0 (got {self.noise_std})")
+
+    @classmethod
+    def from_model(
+        cls,
+        model: str,
+        lane_width: float,
+        beams: int = 25,
+        fov_deg: float | None = None,
+        max_range: float | None = None,
+        noise_std: float | None = None,
+    ) -> SensorSpec:
+        """The METHOD.md defaults of `model` on a track of `lane_width` [px], with overrides."""
+        if model not in MODELS:
+            raise ValueError(unknown_model(model))
+        fov, lanes, noise, std = MODELS[model]
+        return cls(
+            model=model,
+            beams=beams,
+            fov_deg=fov if fov_deg is None else float(fov_deg),
+            max_range=lanes * lane_width if max_range is None else float(max_range),
+            noise=noise,
+            noise_std=std if noise_std is None else float(noise_std),
+        )
+
+    def offsets(self) -> np.ndarray:
+        """(beams,) beam angles [rad] relative to the heading, from -fov/2 to +fov/2.
+
+        Exactly antisymmetric (offsets[k] == -offsets[-1 - k]); one beam looks straight ahead.
+        """
+        if self.beams == 1:
+            return np.zeros(1)
+        k = np.arange(self.beams, dtype=float)
+        half = math.radians(self.fov_deg) / 2.0
+        return half * ((2.0 * k - (self.beams - 1)) / (self.beams - 1))
+
+
+def unknown_model(model: object) -> str:
+    return f"unknown sensor model {model!r}; valid models: {', '.join(MODELS)}"
+
+
+def beam_angles(headings: np.ndarray, spec: SensorSpec) -> np.ndarray:
+    """(N, beams) absolute beam angles [rad] for cars with `headings` (N,) [rad]."""
+    return np.asarray(headings, dtype=float).reshape(-1, 1) + spec.offsets()[None, :]
+
+
+def beam_ends(origins: np.ndarray, headings: np.ndarray, spec: SensorSpec) -> np.ndarray:
+    """(N, beams, 2) far ends [px] of every beam: origin + max_range * direction."""
+    origins = np.asarray(origins, dtype=float).reshape(-1, 2)
+    angles = beam_angles(headings, spec)
+    ends = np.empty((*angles.shape, 2))
+    ends[..., 0] = origins[:, 0:1] + spec.max_range * np.cos(angles)
+    ends[..., 1] = origins[:, 1:2] + spec.max_range * np.sin(angles)
+    return ends
+
+
+def wall_space(segments: np.ndarray) -> pymunk.Space:
+    """A space holding only `segments` (M, 4) [px] as static walls."""
+    space = pymunk.Space()
+    for x0, y0, x1, y1 in np.asarray(segments, dtype=float).tolist():
+        wall = pymunk.Segment(space.static_body, (x0, y0), (x1, y1), 0.0)
+        wall.collision_type = WALL
+        wall.filter = WALL_FILTER
+        space.add(wall)
+    return space
+
+
+def naive_measure(
+    space: pymunk.Space, origins: np.ndarray, headings: np.ndarray, spec: SensorSpec
+) -> np.ndarray:
+    """(N, beams) ranges [px], one `Space.segment_query_first` per beam: the baseline."""
+    origins = np.asarray(origins, dtype=float).reshape(-1, 2)
+    ends = beam_ends(origins, headings, spec)
+    out = np.empty(ends.shape[:2])
+    for i in range(ends.shape[0]):
+        start = (float(origins[i, 0]), float(origins[i, 1]))
+        for j in range(ends.shape[1]):
+            end = (float(ends[i, j, 0]), float(ends[i, j, 1]))
+            info = space.segment_query_first(start, end, 0.0, WALLS_ONLY)
+            out[i, j] = spec.max_range if info is None else info.alpha * spec.max_range
+    return out
+
+
+_INFO_DOUBLES = ffi.sizeof("cpSegmentQueryInfo") // 8
+_ALPHA = ffi.offsetof("cpSegmentQueryInfo", "alpha") // 8
+
+
+class PymunkRangefinder:
+    """Every beam of every car answered by Chipmunk's segment query, with little Python around it.
+
+    Given a World, the queries run in a space of its walls alone (built once), so the cars'
+    boxes, which all overlap at the start of an episode, cost the queries nothing; given a
+    Space, they run in it. Either way the query filter sees walls only. Readings equal
+    `naive_measure` exactly.
+    """
+
+    def __init__(self, space_or_world: pymunk.Space | World, spec: SensorSpec):
+        if isinstance(space_or_world, World):
+            space_or_world = wall_space(space_or_world.segments)
+        self.space = space_or_world
+        self.spec = spec
+        self._filter = ffi.new("cpShapeFilter *", WALLS_ONLY)[0]
+        self._infos = ffi.new("cpSegmentQueryInfo[]", 0)
+        self._slots: list = []  # pointers to each element of _infos, made once
+
+    def measure(self, origins: np.ndarray, headings: np.ndarray) -> np.ndarray:
+        """(N, beams) ranges [px] from `origins` (N, 2) [px] for `headings` (N,) [rad]."""
+        origins = np.ascontiguousarray(origins, dtype=float).reshape(-1, 2)
+        ends = beam_ends(origins, headings, self.spec)
+        n_cars, n_beams = ends.shape[:2]
+        rays = n_cars * n_beams
+        if len(self._infos) < rays:
+            self._infos = ffi.new("cpSegmentQueryInfo[]", rays)
+            self._slots = [self._infos + k for k in range(rays)]
+        starts = ffi.from_buffer("cpVect[]", origins)
+        finish = ffi.from_buffer("cpVect[]", ends)
+        query, space, shape_filter = lib.cpSpaceSegmentQueryFirst, self.space._space, self._filter
+        slots = self._slots
+        for i in range(n_cars):
+            start, k = starts[i], i * n_beams
+            for end, slot in zip(finish[k : k + n_beams], slots[k : k + n_beams]):
+                query(space, start, end, 0.0, shape_filter, slot)
+        table = np.frombuffer(ffi.buffer(self._infos, rays * _INFO_DOUBLES * 8), dtype=float)
+        return table[_ALPHA::_INFO_DOUBLES].reshape(n_cars, n_beams) * self.spec.max_range
+
+
+def make_rangefinder(
+    space_or_world: pymunk.Space | World, spec: SensorSpec, backend: str = "pymunk"
+) -> PymunkRangefinder:
+    """The rangefinder of `backend` (one of BACKENDS) over a world's walls."""
+    if backend == "pymunk":
+        return PymunkRangefinder(space_or_world, spec)
+    raise ValueError(f"unknown sensor backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
+
+
+class BeamNoise:
+    """Per-car sensor noise: car i's draws come from `rngs[i]` alone, in a fixed order.
+
+    The j-th normal variate car i ever uses is the j-th of its generator's stream, whatever
+    other cars share a call, so results do not depend on how a population is split.
+    Variates are drawn `block` ticks at a time, so a generator may be read ahead: give
+    BeamNoise generators of its own.
+    """
+
+    def __init__(self, spec: SensorSpec, rngs: list[np.random.Generator], block: int = 64):
+        if block < 1:
+            raise ValueError(f"block must be >= 1 (got {block})")
+        self.spec = spec
+        self._rngs = list(rngs)
+        self._size = block * spec.beams
+        self._pool = np.empty((len(self._rngs), self._size))
+        self._used = np.full(len(self._rngs), self._size, dtype=np.intp)  # all used: refill
+
+    def apply(self, ranges: np.ndarray, cars: np.ndarray) -> np.ndarray:
+        """Noisy copy of `ranges` (k, beams) [px] for `cars` (k,), clipped to [0, max_range]."""
+        spec = self.spec
+        ranges = np.asarray(ranges, dtype=float)
+        cars = np.asarray(cars, dtype=np.intp).reshape(-1)
+        if ranges.shape != (cars.size, spec.beams):
+            raise ValueError(
+                f"ranges must have shape ({cars.size}, {spec.beams}) (got {ranges.shape})"
+            )
+        if spec.noise == "none" or spec.noise_std == 0:
+            return np.clip(ranges, 0.0, spec.max_range)
+        z = self._draw(cars)
+        if spec.noise == "multiplicative":
+            noisy = ranges * (1.0 + spec.noise_std * z)
+        else:
+            noisy = ranges + (spec.noise_std * spec.max_range) * z
+        return np.clip(noisy, 0.0, spec.max_range, out=noisy)
+
+    def _draw(self, cars: np.ndarray) -> np.ndarray:
+        """(k, beams) standard normal variates, the next `beams` of each car's stream."""
+        beams = self.spec.beams
+        if np.count_nonzero(np.bincount(cars, minlength=1) > 1):
+            raise ValueError("a car is listed twice")
+        for i in cars[self._used[cars] + beams > self._size]:
+            self._pool[i] = self._rngs[i].standard_normal(self._size)
+            self._used[i] = 0
+        z = self._pool[cars[:, None], self._used[cars][:, None] + np.arange(beams)]
+        self._used[cars] += beams
+        return z
