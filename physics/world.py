@@ -7,9 +7,13 @@ meet walls only. The collision callback only records who touched what and when; 
 rules live elsewhere.
 
 Cars are moved by setting poses (all at once through `pymunk.batch`) and stepping the
-space. A move is split into sub-steps so that no point of a car's box travels more than
-`max_substep` px between two checks: a car much faster than its own width still meets a
-thin wall (no tunnelling).
+space. A move is split into sub-steps, linear in position and heading, so that no point
+of a car's box travels more than `max_substep` px between two checks. With the default,
+half the box's smaller dimension, consecutive checked boxes overlap, so a wall across the
+swept path always meets one of them: a car much faster than its own width still meets a
+thin wall (no tunnelling). What a check can miss is only a segment end poking less than
+half a sub-step into the side of the swept band. Sub-steps are counted per car from its
+own move, so a car's result never depends on which other cars move with it.
 """
 
 from __future__ import annotations
@@ -51,8 +55,8 @@ class World:
     Car poses are rows [x, y, theta] ([px], [px], [rad]); methods that take car states
     accept (k, 4) bicycle states [x, y, theta, delta] and ignore delta.
     `max_substep` [px] bounds how far any point of a car's box moves between two
-    collision checks; the default, half the car's smaller dimension, catches any wall a
-    car drives through, whatever its speed.
+    collision checks (default: half the car's smaller dimension; `math.inf` checks end
+    poses only).
     """
 
     def __init__(
@@ -101,7 +105,6 @@ class World:
         self._hit_tick = np.full(self.n_cars, -1, dtype=np.int64)
         self._log: list[Collision] = []
         self._tick = 0
-        self._updates = pymunk.batch.Buffer()
         self.reset()
 
     def _car_body(self) -> pymunk.Body:
@@ -164,9 +167,6 @@ class World:
         Clears the log and sets the tick to 0. The space is stepped once, so a car that
         starts touching a wall is logged at tick 0 and reported by its first `step`.
         """
-        for i in np.flatnonzero(self._active):
-            self.space.remove(self._bodies[i], *self._bodies[i].shapes)
-        self._active[:] = False
         if states is None:
             n = self.n_cars if n is None else n
             start = self.track.start
@@ -177,6 +177,9 @@ class World:
         n = len(states) if n is None else n
         if n != len(states) or n > self.n_cars:
             raise ValueError(f"{len(states)} states for n={n} cars in a world of {self.n_cars}")
+        for i in np.flatnonzero(self._active):
+            self.space.remove(self._bodies[i], *self._bodies[i].shapes)
+        self._active[:] = False
         self._log.clear()
         self._touching[:] = 0
         self._hit_tick[:] = -1
@@ -202,6 +205,8 @@ class World:
                 f"new_states must have shape ({cars.size}, 3 or 4) (got {target.shape})"
             )
         target = target[:, :3]
+        if not np.isfinite(target).all():
+            raise ValueError("new_states must be finite")
         if cars.size and not self._active[cars].all():
             raise ValueError(f"cars {cars[~self._active[cars]].tolist()} are not active")
         if np.count_nonzero(np.bincount(cars, minlength=1) > 1):
