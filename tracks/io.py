@@ -221,21 +221,40 @@ def to_dict(track: Track) -> dict:
     return data
 
 
-class _FlowListDumper(yaml.SafeDumper):
-    """Writes points and polylines on one line each, mappings in block style."""
+class _TrackDumper(yaml.SafeDumper):
+    """Writes the document and the list of walls in block style, and every point, polyline and
+    small mapping (start, goal, an obstacle) on one line: `- {x: 400, y: 110, ...}`."""
+
+
+class _Block(dict):
+    """A mapping always written in block style (the document itself)."""
+
+
+def _flat(value: Any) -> bool:
+    """A scalar, or a list of scalars (a point)."""
+    return not isinstance(value, (list, dict)) or (
+        isinstance(value, list) and all(not isinstance(v, (list, dict)) for v in value)
+    )
 
 
 def _represent_list(dumper: yaml.SafeDumper, data: list):
-    flow = all(not isinstance(v, dict) for v in data)
+    flow = all(_flat(v) for v in data)  # a point or a polyline
     return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
 
 
-_FlowListDumper.add_representer(list, _represent_list)
+def _represent_dict(dumper: yaml.SafeDumper, data: dict):
+    flow = not isinstance(data, _Block) and all(_flat(v) for v in data.values())
+    return dumper.represent_mapping("tag:yaml.org,2002:map", data.items(), flow_style=flow)
+
+
+_TrackDumper.add_representer(list, _represent_list)
+_TrackDumper.add_representer(dict, _represent_dict)
+_TrackDumper.add_representer(_Block, _represent_dict)
 
 
 def dumps(track: Track) -> str:
     """The track as YAML text of format 1."""
-    return yaml.dump(to_dict(track), Dumper=_FlowListDumper, sort_keys=False, width=100)
+    return yaml.dump(_Block(to_dict(track)), Dumper=_TrackDumper, sort_keys=False, width=100)
 
 
 def save(track: Track, path: str | os.PathLike) -> None:
