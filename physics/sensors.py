@@ -149,6 +149,8 @@ def naive_measure(
     return out
 
 
+# cpSegmentQueryInfo read as doubles: the row length and the column of alpha.
+assert ffi.sizeof("cpFloat") == 8 and ffi.sizeof("cpSegmentQueryInfo") % 8 == 0
 _INFO_DOUBLES = ffi.sizeof("cpSegmentQueryInfo") // 8
 _ALPHA = ffi.offsetof("cpSegmentQueryInfo", "alpha") // 8
 

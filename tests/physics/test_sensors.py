@@ -128,6 +128,35 @@ def test_readings_match_an_independent_ray_segment_computation(
     assert got.min() >= 0 and got.max() <= spec.max_range
 
 
+def test_beams_aimed_at_obstacle_corners_do_not_slip_through(rng: np.random.Generator) -> None:
+    """A beam entering an obstacle exactly through a corner stops at that corner.
+
+    (A beam that only grazes a corner may read hit or miss: which one is float rounding.)
+    """
+    track = obstacle_track()
+    spec = SensorSpec("basic", 1, 10.0, 1000.0, "none", 0.0)
+    rangefinder = PymunkRangefinder(World(track, 0), spec)
+    entering = 0
+    for o in track.obstacles:
+        for corner in np.array(o.corners()):
+            origins, _ = random_poses(track, rng, 500)
+            headings = np.arctan2(*(corner - origins).T[::-1])
+            dist = np.hypot(*(corner - origins).T)
+            beyond = corner + 0.5 * np.column_stack((np.cos(headings), np.sin(headings)))
+            inside = (
+                (o.x < beyond[:, 0])
+                & (beyond[:, 0] < o.x + o.width)
+                & (o.y < beyond[:, 1])
+                & (beyond[:, 1] < o.y + o.height)
+            )
+            clear = reference_ranges(track.segments(), origins, headings[:, None], 1000.0)[:, 0]
+            sel = inside & (clear >= dist - 1e-6)  # nothing else in front of the corner
+            got = rangefinder.measure(origins[sel], headings[sel])[:, 0]
+            np.testing.assert_allclose(got, dist[sel], rtol=0, atol=1e-6)
+            entering += sel.sum()
+    assert entering > 500
+
+
 def test_lean_path_equals_the_naive_loop_exactly(rng: np.random.Generator) -> None:
     track = obstacle_track()
     world = World(track, 30)

@@ -75,6 +75,9 @@ def test_reset_clears_the_log_and_places_cars(corridor: Track) -> None:
         world.step(np.zeros((1, 4)), [3])
     with pytest.raises(ValueError):
         world.reset(np.zeros((5, 4)))
+    assert world.active.tolist() == [True, True, False, False]  # a bad reset changes nothing
+    with pytest.raises(ValueError, match="finite"):
+        world.step(np.array([[np.nan, 60.0, 0.0]]), [0])
 
 
 def test_a_car_starting_on_a_wall_is_logged_at_tick_zero(corridor: Track) -> None:
