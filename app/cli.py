@@ -100,8 +100,7 @@ def cmd_tracks_show(args: argparse.Namespace) -> int:
     display.ensure_video_driver()
     from app import render
 
-    image = render.Renderer(track, size=args.size).render(render.Snapshot.of_track(track))
-    render.save_png(image, args.output)
+    render.save_track_png(track, args.output, size=args.size)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
@@ -112,7 +111,9 @@ def cmd_tracks_show(args: argparse.Namespace) -> int:
 def cmd_sense(args: argparse.Namespace) -> int:
     from app import sense
 
-    reading = sense.read_pose(args.track, args.x, args.y, args.heading, args.sensor, args.beams)
+    reading = sense.read_pose(
+        args.track, args.x, args.y, args.heading, args.sensor, args.beams, args.seed
+    )
     if args.json:
         print(json.dumps(reading))
     else:
@@ -187,6 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("basic", "camera", "lidar", "radar_long", "radar_medium"),
     )
     p.add_argument("--beams", type=_positive_int, default=25)
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="noise seed (noisy models)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     config = commands.add_parser("config", help="show the resolved configuration")

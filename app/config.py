@@ -207,17 +207,17 @@ def _field_meta(section: str, key: str) -> dict | None:
 
 def _apply(values: dict[str, dict[str, Any]], section: str, key: str, value: Any, fail) -> None:
     if section not in SECTIONS:
-        raise fail(f"unknown section (allowed: {', '.join(SECTIONS)})", (section,))
+        raise fail(f"unknown section (allowed: {', '.join(SECTIONS)})", (section,), True)
     meta = _field_meta(section, key)
     if meta is None:
         names = ", ".join(f.name for f in dataclasses.fields(SECTIONS[section]))
-        raise fail(f"unknown key (allowed: {names})", (section, key))
+        raise fail(f"unknown key (allowed: {names})", (section, key), True)
     values.setdefault(section, {})[key] = _check(value, meta, lambda m: fail(m, (section, key)))
 
 
 def _apply_document(values: dict, doc: LocatedDocument) -> None:
-    def fail(message: str, path: tuple) -> ConfigError:
-        return doc.error(path, message, ConfigError)
+    def fail(message: str, path: tuple, at_key: bool = False) -> ConfigError:
+        return (doc.key_error if at_key else doc.error)(path, message, ConfigError)
 
     if doc.value is None:
         return
@@ -225,7 +225,7 @@ def _apply_document(values: dict, doc: LocatedDocument) -> None:
         raise fail(f"expected a mapping of sections (got {doc.value!r})", ())
     for section, body in doc.value.items():
         if section not in SECTIONS:
-            raise fail(f"unknown section (allowed: {', '.join(SECTIONS)})", (section,))
+            raise fail(f"unknown section (allowed: {', '.join(SECTIONS)})", (section,), True)
         if not isinstance(body, dict):
             raise fail(f"expected a mapping (got {body!r})", (section,))
         for key, value in body.items():
@@ -287,7 +287,7 @@ def load_config(
     for item in overrides:
         section, key, value = parse_override(item)
 
-        def fail(message: str, field_path: tuple, item: str = item) -> ConfigError:
+        def fail(message: str, field_path: tuple, at_key: bool = False, item=item) -> ConfigError:
             return ConfigError(f"--set {item}", 0, 0, field_path, message)
 
         _apply(values, section, key, value, fail)

@@ -108,7 +108,7 @@ class Reporter:
         if not self.quiet:
             from rich.console import Console
 
-            self.console = Console(stderr=True, highlight=False)
+            self.console = Console(stderr=True, highlight=False, soft_wrap=True)
 
     def line(self, text: str) -> None:
         if not self.quiet:

@@ -46,7 +46,9 @@ class _Reader:
         for key in value:
             if key not in required and key not in optional:
                 allowed = ", ".join(sorted((*required, *optional)))
-                raise self.fail((*path, key), f"unknown key (allowed: {allowed})")
+                raise self.doc.key_error(
+                    (*path, key), f"unknown key (allowed: {allowed})", TrackFormatError
+                )
         for key in required:
             if key not in value:
                 raise self.fail(path, f"missing required key '{key}'")

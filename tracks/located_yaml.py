@@ -6,7 +6,7 @@ the number of nodes visited, so that a small file full of aliases cannot expand 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import yaml
@@ -52,6 +52,7 @@ class LocatedDocument:
     source: str
     value: Any
     locations: dict[FieldPath, tuple[int, int]]
+    key_locations: dict[FieldPath, tuple[int, int]] = field(default_factory=dict)
 
     def where(self, path: FieldPath) -> tuple[int, int]:
         """Location of the value at `path`, or of its nearest parent that exists."""
@@ -65,12 +66,18 @@ class LocatedDocument:
         line, column = self.where(path)
         return error(self.source, line, column, path, message)
 
+    def key_error(self, path: FieldPath, message: str, error: type[SourceError] = SourceError):
+        """An error located at the key of the mapping entry `path` (e.g. an unknown key)."""
+        line, column = self.key_locations.get(path) or self.where(path)
+        return error(self.source, line, column, path, message)
+
 
 class _Builder:
     def __init__(self, source: str, loader: yaml.SafeLoader, max_nodes: int, error: type):
         self.source, self.loader, self.max_nodes, self.error = source, loader, max_nodes, error
         self.visited = 0
         self.locations: dict[FieldPath, tuple[int, int]] = {}
+        self.key_locations: dict[FieldPath, tuple[int, int]] = {}
 
     def fail(self, node: yaml.Node, path: FieldPath, message: str) -> SourceError:
         mark = node.start_mark
@@ -103,6 +110,8 @@ class _Builder:
                 key = str(self.loader.construct_object(key_node))
                 if key in result:
                     raise self.fail(key_node, (*path, key), "duplicate key")
+                mark = key_node.start_mark
+                self.key_locations[(*path, key)] = (mark.line + 1, mark.column + 1)
                 result[key] = self.build(value_node, (*path, key))
             return result
         raise self.fail(node, path, f"unsupported YAML node (got {node.tag})")
@@ -125,6 +134,6 @@ def parse(
             return LocatedDocument(source, None, {(): (1, 1)})
         builder = _Builder(source, loader, max_nodes, error)
         value = builder.build(node, ())
-        return LocatedDocument(source, value, builder.locations)
+        return LocatedDocument(source, value, builder.locations, builder.key_locations)
     finally:
         loader.dispose()

@@ -1,0 +1,135 @@
+"""The run configuration: defaults, overrides, located errors, round trip."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from agents.ga import GAParams
+from app.config import SECTIONS, Config, ConfigError, dumps_config, load_config
+from physics.vehicle import VehicleParams
+
+
+def test_defaults_are_the_papers():
+    c = load_config()
+    assert (c.ga.population, c.ga.crossover_probability, c.ga.mutation_probability) == (
+        200,
+        1.0,
+        0.1,
+    )
+    assert (c.ga.selection, c.ga.tournament_size) == ("tournament", 10)
+    assert (c.ga.crossover_cut_mean, c.ga.crossover_cut_std) == (0.95, 0.05)
+    assert (c.sensor.model, c.sensor.beams) == ("basic", 25)
+    assert (c.network.kind, c.network.hidden, c.network.bias) == ("symmetric", (8,), False)
+    assert c.track.name == "map6"
+
+
+def test_sections_mirror_the_domain_parameters():
+    """Config sections and the domain dataclasses they build share names and defaults."""
+    c = Config()
+    assert dataclasses.asdict(c.ga) == dataclasses.asdict(GAParams())
+    assert dataclasses.asdict(c.vehicle) == dataclasses.asdict(VehicleParams())
+
+
+def test_overrides_apply_in_order():
+    c = load_config(
+        None,
+        [
+            "ga.population=50",
+            "sensor.beams=15",
+            "network.hidden=[8, 4]",
+            "ga.population=60",
+            "sensor.fov_deg=120",
+        ],
+    )
+    assert c.ga.population == 60
+    assert c.sensor.beams == 15
+    assert c.network.hidden == (8, 4)
+    assert c.sensor.fov_deg == 120.0
+
+
+def test_dump_then_load_is_identity(tmp_path):
+    c = load_config(None, ["ga.selection=elitism", "sensor.model=lidar", "run.seed=7"])
+    path = tmp_path / "c.yaml"
+    path.write_text(dumps_config(c))
+    assert load_config(path) == c
+
+
+def test_every_number_has_a_unit_in_the_dump():
+    numeric = {
+        f"{name}.{f.name}": f.metadata["unit"]
+        for name in SECTIONS
+        for f in dataclasses.fields(SECTIONS[name])
+        if f.metadata["kind"] in ("int", "float", "int_list")
+    }
+    assert {k for k, unit in numeric.items() if not unit} == {"run.seed"}
+    dump = dumps_config(Config())
+    for key, unit in numeric.items():
+        if unit:
+            assert f"  {key.split('.')[1]}: " in dump and f"# [{unit}]" in dump
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("ga.population=1", "--set ga.population=1: ga.population: must be >= 2 (got 1)"),
+        ("ga.mutation_probability=1.5", "ga.mutation_probability: must be <= 1 (got 1.5)"),
+        ("ga.crossover_probability=-0.1", "ga.crossover_probability: must be >= 0 (got -0.1)"),
+        ("sensor.beams=0", "sensor.beams: must be >= 1 (got 0)"),
+        ("sensor.beams=2.5", "sensor.beams: expected a whole number (got 2.5)"),
+        ("sensor.model=sonar", "sensor.model: must be one of basic, camera, lidar"),
+        ("ga.selection=best", "ga.selection: must be one of tournament, top_random"),
+        ("ga.colour=1", "ga.colour: unknown key (allowed: population"),
+        ("gaa.population=1", "gaa: unknown section (allowed: track, vehicle"),
+        ("vehicle.speed=.nan", "vehicle.speed: expected a finite number (got nan)"),
+        ("vehicle.speed=0", "vehicle.speed: must be > 0 (got 0.0)"),
+        ("network.hidden=[8, 0]", "network.hidden: every entry must be >= 1"),
+        ("network.bias=true", "network.bias: a symmetric network has no biases"),
+        ("run.stop_on_success=maybe", "run.stop_on_success: expected true or false"),
+        ("population=3", "--set population=3: <document>: expected SECTION.KEY=VALUE"),
+        ("ga.gene_high=-2", "ga.gene_high: must be > ga.gene_low (got -2.0)"),
+    ],
+)
+def test_bad_override_names_the_field(override, message):
+    with pytest.raises(ConfigError) as err:
+        load_config(None, [override])
+    assert message in str(err.value)
+    assert str(err.value).startswith(f"--set {override}: ")
+
+
+def test_file_errors_name_file_line_and_column(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("ga:\n  population: 50\n  selection: best\nsensor:\n  beams: 0\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert str(err.value).startswith(f"{path}:3:14: ga.selection: must be one of")
+
+
+def test_file_unknown_key_and_section(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("ga:\n  population: 50\n  popsize: 3\n")
+    with pytest.raises(ConfigError, match=r":3:3: ga.popsize: unknown key"):
+        load_config(path)
+    path.write_text("# comment\ngenetic:\n  population: 50\n")
+    with pytest.raises(ConfigError, match=r":2:1: genetic: unknown section"):
+        load_config(path)
+
+
+def test_file_syntax_error_is_located(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("ga:\n  population: [1, 2\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml:\d+:\d+: <document>: YAML syntax error"):
+        load_config(path)
+
+
+def test_cross_check_located_in_file(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("ga:\n  population: 5\n  selection: elitism\n  elite_count: 6\n")
+    with pytest.raises(ConfigError, match=r"c.yaml:4:16: ga.elite_count: must be <= ga.population"):
+        load_config(path)
+
+
+def test_missing_file():
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config("/nonexistent/config.yaml")

@@ -1,0 +1,123 @@
+"""Training runs end to end through the CLI: files, determinism, resume, errors."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+import yaml
+
+from app.cli import main
+from app.run_folder import HISTORY_HEADER, read_best, read_checkpoint
+
+TINY = [
+    "--set",
+    "ga.population=12",
+    "--set",
+    "ga.tournament_size=3",
+    "--set",
+    "sensor.beams=7",
+    "--set",
+    "episode.max_ticks=120",
+    "--set",
+    "episode.stall_ticks=40",
+    "--no-record",
+    "-q",
+]
+
+
+def _train(tmp_path, name, *extra):
+    out = tmp_path / name
+    status = main(["train", "--track", "map1", "--seed", "3", "--out", str(out), *TINY, *extra])
+    return status, out
+
+
+def _history(folder):
+    with open(folder / "history.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], [r[:-1] for r in rows[1:]]  # drop the wall-clock seconds column
+
+
+def test_tiny_run_writes_the_run_folder(tmp_path):
+    status, out = _train(tmp_path, "run", "--generations", "3", "--keep-going")
+    assert status == 0
+    header, rows = _history(out)
+    assert tuple(header) == HISTORY_HEADER
+    assert [int(r[0]) for r in rows] == [1, 2, 3]
+    assert all(r[5] in ("0", "1") for r in rows)
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["ga"]["population"] == 12 and config["sensor"]["beams"] == 7
+    best = yaml.safe_load((out / "best.yaml").read_text())
+    assert best["network"]["layers"] == [7, 8, 2]
+    assert best["network"]["kind"] == "symmetric"
+    assert len(best["genes"]) == 8 * 3 + 2 * 4
+    w1 = np.array(best["weights"][0])
+    assert w1.shape == (8, 7)
+    np.testing.assert_array_equal(w1[:, ::-1], -w1)  # odd symmetry, visible without symnav
+    cp = read_checkpoint(out)
+    assert cp.generation == 3 and cp.population.shape == (12, 32)
+    assert float(max(float(r[1]) for r in rows)) == pytest.approx(best["fitness"])
+
+
+def test_same_seed_same_history_whatever_the_workers(tmp_path):
+    _, one = _train(tmp_path, "w1", "--generations", "3", "--keep-going", "--workers", "1")
+    _, two = _train(tmp_path, "w2", "--generations", "3", "--keep-going", "--workers", "2")
+    assert _history(one) == _history(two)
+    np.testing.assert_array_equal(read_checkpoint(one).population, read_checkpoint(two).population)
+    np.testing.assert_array_equal(
+        read_best(one / "best.yaml").genes, read_best(two / "best.yaml").genes
+    )
+
+
+def test_resume_equals_uninterrupted(tmp_path):
+    _, whole = _train(tmp_path, "whole", "--generations", "4", "--keep-going", "--workers", "1")
+    _, part = _train(tmp_path, "part", "--generations", "2", "--keep-going", "--workers", "1")
+    assert len(_history(part)[1]) == 2
+    status = main(["train", "--resume", str(part), "--generations", "4", "--workers", "1", "-q"])
+    assert status == 0
+    assert _history(part) == _history(whole)
+    np.testing.assert_array_equal(
+        read_checkpoint(part).population, read_checkpoint(whole).population
+    )
+
+
+def test_evaluate_reproduces_the_best(tmp_path, capsys):
+    _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going", "--workers", "1")
+    capsys.readouterr()
+    assert main(["evaluate", str(out / "best.yaml"), "--track", "map1", "--json"]) == 0
+    import json
+
+    result = json.loads(capsys.readouterr().out)
+    assert set(result) == {
+        "success",
+        "collided",
+        "ticks",
+        "progress",
+        "progress_fraction",
+        "fitness",
+    }
+    best = yaml.safe_load((out / "best.yaml").read_text())
+    assert result["fitness"] == pytest.approx(best["fitness"])
+    assert result["ticks"] == best["ticks"]
+
+
+def test_out_folder_not_empty_is_refused(tmp_path, capsys):
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("")
+    assert main(["train", "--out", str(tmp_path / "full"), *TINY]) == 2
+    assert "exists and is not empty" in capsys.readouterr().err
+
+
+def test_bad_config_exits_2_without_traceback(tmp_path, capsys):
+    assert main(["train", "--out", str(tmp_path / "r"), "--set", "ga.population=1", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "ga.population: must be >= 2 (got 1)" in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_resume_refuses_changing_the_experiment(tmp_path, capsys):
+    _, out = _train(tmp_path, "run", "--generations", "1", "--keep-going", "--workers", "1")
+    assert main(["train", "--resume", str(out), "--set", "ga.population=50", "-q"]) == 2
+    assert "ga.population cannot change on --resume" in capsys.readouterr().err
