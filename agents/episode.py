@@ -11,11 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from agents.network import NetworkSpec, forward, subset
 from physics.sensors import BeamNoise, SensorSpec, make_rangefinder
 from physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
 from physics.world import World
-
-from agents.network import NetworkSpec, forward, subset
 from tracks.model import Track
 from tracks.progress import progress_field, straight_progress
 

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from physics.sensors import SensorSpec
-from physics.vehicle import VehicleParams
 
 from agents.episode import EpisodeParams, Setup
 from agents.network import NetworkSpec
+from physics.sensors import SensorSpec
+from physics.vehicle import VehicleParams
 from tracks import builtin
 from tracks.atomic_file import write_bytes_atomic, write_text_atomic
 

@@ -18,12 +18,10 @@ from datetime import datetime
 from pathlib import Path
 
 import numpy as np
-from agents.ga import GAParams, GAState, GeneticAlgorithm
-from physics.sensors import SensorSpec
-from physics.vehicle import VehicleParams
 
 from agents.episode import EpisodeParams, Outcome, Setup, Simulation, progress_measure
 from agents.evaluate import EvaluationError, individual_seeds, make_evaluator
+from agents.ga import GAParams, GAState, GeneticAlgorithm
 from agents.network import NetworkSpec
 from app.config import Config, ConfigError, dumps_config, load_config
 from app.run_folder import (
@@ -36,6 +34,8 @@ from app.run_folder import (
     write_checkpoint,
     write_history,
 )
+from physics.sensors import SensorSpec
+from physics.vehicle import VehicleParams
 from tracks import builtin, io
 from tracks.model import Track
 
