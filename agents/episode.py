@@ -8,6 +8,7 @@ from its own generator, so a car's episode does not depend on which cars share i
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,6 +54,10 @@ class Outcome:
     success: np.ndarray  # bool: reached the goal without touching anything
 
 
+TickCallback = Callable[[int, np.ndarray, np.ndarray, np.ndarray], None]
+"""`on_tick(tick, states (cars, 4), ranges (cars, beams) [px], progress (cars,) [px])`."""
+
+
 @dataclass
 class Trace:
     """Tick-by-tick record of the cars of an episode (for video, plots and the viewer)."""
@@ -90,9 +95,18 @@ class Simulation:
         self.start_state = np.array([start.position[0], start.position[1], start.heading, 0.0])
 
     def run(
-        self, genes: np.ndarray, seeds: list[np.random.SeedSequence], trace: Trace | None = None
+        self,
+        genes: np.ndarray,
+        seeds: list[np.random.SeedSequence],
+        trace: Trace | None = None,
+        on_tick: TickCallback | None = None,
     ) -> Outcome:
-        """Drive one episode for each chromosome (row of `genes`) and return per-car outcomes."""
+        """Drive one episode for each chromosome (row of `genes`) and return per-car outcomes.
+
+        `on_tick`, when given, is called after every tick with the rows a `Trace` would get:
+        the new states, the ranges the cars steered by (measured before the step) and the
+        progress, NaN for cars already done. It must not modify the arrays.
+        """
         n = len(genes)
         if n > self.capacity:
             raise ValueError(f"batch of {n} cars exceeds the world's capacity {self.capacity}")
@@ -131,16 +145,19 @@ class Simulation:
             best[active] = np.maximum(best[active], now)
             last_gain[active[gained]] = tick
             stalled = tick - last_gain[active] >= setup.episode.stall_ticks
-            if trace is not None:
+            if trace is not None or on_tick is not None:
                 full = np.full((n, 4), np.nan)
                 full[active] = new
-                trace.states.append(full)
                 rng_full = np.full((n, ranges.shape[1]), np.nan)
                 rng_full[active] = ranges
-                trace.ranges.append(rng_full)
                 prog_full = np.full(n, np.nan)
                 prog_full[active] = now
-                trace.progress.append(prog_full)
+                if trace is not None:
+                    trace.states.append(full)
+                    trace.ranges.append(rng_full)
+                    trace.progress.append(prog_full)
+                if on_tick is not None:
+                    on_tick(tick, full, rng_full, prog_full)
 
             collided[active[hit]] = True
             success[active[at_goal]] = True
