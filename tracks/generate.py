@@ -253,19 +253,45 @@ def generate(
     cols x rows lane-wide cells [lane_width px each] plus a 20 px margin make the world (the
     default 14 x 9 gives 1160 x 760 px). The corridor covers roughly 20-30 % of the cells, turns
     both ways and holds obstacles in about `obstacle_rate` of the cells that may hold one, each
-    leaving a gap of at least footprint.width + gap_margin px. With `min_segments` > 0 the lattice
-    grows (deterministically) until `Track.segments()` has at least that many rows: a knob for
-    benchmarks.
+    leaving a gap of at least footprint.width + gap_margin px.
+
+    `min_segments` is a knob for benchmarks: the walls are then split into collinear pieces (see
+    `split_walls`) until `Track.segments()` has at least that many rows; the geometry, and so
+    every sensor reading, stays that of the same seed without it. For a larger world instead,
+    raise cols and rows.
     """
-    if cols < 3 or rows < 3:
-        raise ValueError(f"the lattice needs at least 3 x 3 cells (got {cols} x {rows})")
+    if cols < 4 or rows < 4:
+        raise ValueError(f"the lattice needs at least 4 x 4 cells (got {cols} x {rows})")
     if lane_width - footprint.width - gap_margin < 0.35 * lane_width:
         raise ValueError(f"lane_width {lane_width:g} px leaves no room for obstacles")
     track = _generate(seed, cols, rows, lane_width, obstacle_rate, footprint, gap_margin)
-    while len(track.segments()) < min_segments:
-        cols, rows = math.ceil(cols * 1.25), math.ceil(rows * 1.25)
-        track = _generate(seed, cols, rows, lane_width, obstacle_rate, footprint, gap_margin)
+    if len(track.segments()) < min_segments:
+        track = split_walls(track, min_segments)
+        track = replace(
+            track,
+            description=track.description.replace(
+                f"generate(seed={seed}", f"generate(seed={seed}, min_segments={min_segments}", 1
+            ),
+        )
     return replace(track, name=name) if name is not None else track
+
+
+def split_walls(track: Track, min_segments: int) -> Track:
+    """The same track with every wall cut into equal collinear pieces, so that
+    `track.segments()` has at least `min_segments` rows (obstacle and border edges stay whole).
+    Walls already in several pieces are split piece by piece."""
+    pieces = sum(len(line) - 1 for line in track.walls)
+    fixed = len(track.segments()) - pieces
+    if not track.walls or fixed + pieces >= min_segments:
+        return track
+    k = math.ceil((min_segments - fixed) / pieces)
+    walls = []
+    for line in track.walls:
+        points = [line[0]]
+        for (ax, ay), (bx, by) in zip(line[:-1], line[1:]):
+            points.extend((ax + (bx - ax) * i / k, ay + (by - ay) * i / k) for i in range(1, k + 1))
+        walls.append(tuple(points))
+    return replace(track, walls=tuple(walls))
 
 
 def _generate(
@@ -278,8 +304,9 @@ def _generate(
     gap_margin: float,
 ) -> Track:
     rng = np.random.default_rng(np.random.SeedSequence(seed))
-    for _ in range(1000):
-        length = int(rng.integers(int(0.20 * cols * rows), int(0.30 * cols * rows) + 1))
+    for attempt in range(1000):
+        # Three turns take four runs of at least two cells: nine cells with the start.
+        length = max(9, int(rng.integers(int(0.20 * cols * rows), int(0.30 * cols * rows) + 1)))
         path = _walk(rng, cols, rows, length, min_run=2, max_run=max(4, min(cols, rows) // 2 + 1))
         if path is None:
             continue
@@ -289,7 +316,7 @@ def _generate(
         obstacles = _obstacles(
             rng, path, lane_width, DEFAULT_MARGIN, obstacle_rate, footprint, gap_margin
         )
-        if obstacle_rate > 0 and not obstacles:
+        if obstacle_rate > 0 and not obstacles and attempt < 100:  # small lattices may have none
             continue
         call = f"seed={seed}"
         if (cols, rows) != (DEFAULT_COLS, DEFAULT_ROWS):
@@ -302,7 +329,8 @@ def _generate(
             call += f", footprint={footprint}, gap_margin={gap_margin:g}"
         description = (
             f"Random track: tracks.generate.generate({call}); "
-            f"{left} left and {right} right turns, {_count(len(obstacles), 'obstacle')}."
+            f"{_count(left, 'left turn')}, {_count(right, 'right turn')}, "
+            f"{_count(len(obstacles), 'obstacle')}."
         )
         return corridor_track(
             f"random-{seed}",

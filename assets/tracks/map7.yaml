@@ -1,6 +1,6 @@
 format: 1
 name: map7
-description: 'Random track: tracks.generate.generate(seed=7); 5 left and 6 right turns, 3 obstacles.'
+description: 'Random track: tracks.generate.generate(seed=7); 5 left turns, 6 right turns, 3 obstacles.'
 size: [1160, 760]
 lane_width: 80
 start: {position: [1100, 540], heading: 180}

@@ -1,6 +1,6 @@
 format: 1
 name: map8
-description: 'Random track: tracks.generate.generate(seed=8); 5 left and 4 right turns, 6 obstacles.'
+description: 'Random track: tracks.generate.generate(seed=8); 5 left turns, 4 right turns, 6 obstacles.'
 size: [1160, 760]
 lane_width: 80
 start: {position: [1100, 540], heading: 180}

@@ -1,6 +1,6 @@
 format: 1
 name: map9
-description: 'Random track: tracks.generate.generate(seed=9); 4 left and 4 right turns, 1 obstacle.'
+description: 'Random track: tracks.generate.generate(seed=9); 4 left turns, 4 right turns, 1 obstacle.'
 size: [1160, 760]
 lane_width: 80
 start: {position: [1100, 700], heading: 270}
