@@ -1,0 +1,74 @@
+"""The ten built-in tracks and the JSON Schema of the format."""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+
+import pytest
+import yaml
+
+from tracks import builtin, io
+from tracks.geometry import box_corners, box_touches_segments
+from tracks.model import CarFootprint
+from tracks.progress import is_reachable
+
+NAMES = [f"map{i}" for i in range(1, 11)]
+
+
+def _schema() -> dict:
+    return json.loads(resources.files("assets.schema").joinpath("track.schema.json").read_text())
+
+
+def test_names_in_natural_order():
+    assert builtin.names() == NAMES
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_builtin_is_valid(name):
+    track = io.load(name)
+    assert track.name == name
+    assert track.description
+    assert track.size[0] <= 1200 and track.size[1] <= 800
+    assert track.lane_width == 80
+    assert 20 <= track.goal.radius <= 40
+    assert is_reachable(track, CarFootprint())
+    car = box_corners(*track.start.position, track.start.heading, 40.0, 20.0)
+    assert not box_touches_segments(car, track.segments()).any()
+    for line in track.walls:  # horizontal and vertical walls, like the paper's maps
+        for (ax, ay), (bx, by) in zip(line[:-1], line[1:]):
+            assert ax == bx or ay == by
+
+
+def test_difficulty_rises():
+    tracks = {name: io.load(name) for name in NAMES}
+    assert tracks["map1"].obstacles == () and len(tracks["map1"].walls) == 4
+    assert all(not tracks[f"map{i}"].obstacles for i in range(1, 6))
+    assert len(tracks["map6"].obstacles) >= 4
+    assert len(tracks["map10"].obstacles) > len(tracks["map6"].obstacles)
+    for number in (7, 8, 9):
+        assert "generate(seed=" in tracks[f"map{number}"].description
+
+
+def test_schema_is_draft_2020_12():
+    schema = _schema()
+    assert schema["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+    top = set(schema["properties"])
+    assert top == {"format", "name", "description", "size", "lane_width", "start", "goal",
+                   "walls", "obstacles"}  # fmt: skip
+    assert set(schema["required"]) == {"format", "size", "start", "goal", "walls"}
+
+
+def test_schema_accepts_every_builtin_and_rejects_bad_files():
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = _schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    for name in NAMES:
+        data = yaml.safe_load(builtin.resolve(name).read_text(encoding="utf-8"))
+        assert list(validator.iter_errors(data)) == [], name
+    data = yaml.safe_load(builtin.resolve("map1").read_text(encoding="utf-8"))
+    for bad in ({**data, "colour": "red"}, {**data, "size": [1000]},
+                {**data, "goal": {"position": [1, 2], "radius": 0}},
+                {**data, "walls": [[[20, 110]]]}):  # fmt: skip
+        assert list(validator.iter_errors(bad)), bad
