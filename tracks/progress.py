@@ -9,7 +9,9 @@ cuts a step passes within sqrt(2)/2 cell of one of its two centres).
 Progress is `total - distance_to_goal`, clipped to [0, total], where `total` is the distance
 from the start: 0 at the start, `total` inside the goal. Positions between cell centres are
 interpolated bilinearly from the free cells around them; positions with no free cell around them
-(a car already in a wall) take the value of the nearest free cell.
+(a car already in a wall) take the value of the nearest free cell a few cells away, and any
+position further from every reached cell (beyond a wall, out of the corridor) the largest
+distance of the field, so progress there is 0.
 
 `is_reachable` answers the solvability question with the same grid: is there a path from the
 start to the goal whose every point keeps half the car's width from every segment?
@@ -135,21 +137,25 @@ def _dijkstra(free: np.ndarray, sources: np.ndarray, cell: float) -> np.ndarray:
     return np.array(dist).reshape(rows + 2, width)[1:-1, 1:-1]
 
 
-def _fill_from_neighbours(values: np.ndarray) -> np.ndarray:
-    """Give every non-finite cell the value of the nearest finite one (by grid steps)."""
+def _fill_from_neighbours(values: np.ndarray, rings: int) -> np.ndarray:
+    """Fill non-finite cells up to `rings` steps from a finite one with the value of the nearest
+    finite cell (the smallest, on ties); cells further away get the largest finite value."""
     out = values.copy()
     rows, cols = out.shape
-    while True:
+    padded = np.full((rows + 2, cols + 2), np.inf)
+    for _ in range(rings):
         missing = ~np.isfinite(out)
-        if not missing.any() or missing.all():
+        if not missing.any():
             return out
-        padded = np.full((rows + 2, cols + 2), np.inf)
         padded[1:-1, 1:-1] = out
         best = np.full_like(out, np.inf)
         for dj in (0, 1, 2):
             for di in (0, 1, 2):
-                best = np.minimum(best, padded[dj : dj + rows, di : di + cols])
+                np.minimum(best, padded[dj : dj + rows, di : di + cols], out=best)
         out[missing] = best[missing]
+    finite = np.isfinite(out)
+    out[~finite] = out[finite].max() if finite.any() else 0.0
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,7 +188,8 @@ class ProgressField:
                 f"(cell {cell:g} px, clearance {clearance:g} px)"
             )
         distance = _dijkstra(free, goal, cell)
-        field = cls(track, float(cell), clearance, distance, _fill_from_neighbours(distance), 0.0)
+        filled = _fill_from_neighbours(distance, rings=math.ceil(clearance / cell) + 2)
+        field = cls(track, float(cell), clearance, distance, filled, total=0.0)
         sx, sy = track.start.position
         total = float(field._interpolate(np.array([sx]), np.array([sy]), strict=True)[0])
         if not math.isfinite(total):
