@@ -251,9 +251,15 @@ def straight_progress(track: Track, x, y) -> np.ndarray:
     return np.hypot(np.asarray(x, dtype=float) - sx, np.asarray(y, dtype=float) - sy)
 
 
-@functools.lru_cache(maxsize=32)
 def progress_field(track: Track, cell: float = DEFAULT_CELL) -> ProgressField:
-    """The ProgressField of a track, built once per (track, cell) in this process."""
+    """The ProgressField of a track, built once per (track, cell) in this process.
+
+    Tracks are frozen values: equal tracks (whatever file they came from) share one field."""
+    return _cached_field(track, float(cell))
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_field(track: Track, cell: float) -> ProgressField:
     return ProgressField.build(track, cell)
 
 

@@ -129,6 +129,8 @@ def test_straight_progress(corridor):
 
 def test_cache_per_track_and_cell(corridor):
     assert progress_field(corridor) is progress_field(corridor)
+    assert progress_field(corridor) is progress_field(corridor, 5.0)
+    assert progress_field(corridor) is progress_field(corridor, cell=5)
     assert progress_field(corridor) is progress_field(replace(corridor, source="elsewhere.yaml"))
     assert progress_field(corridor, 10.0) is not progress_field(corridor)
     assert progress_field(corridor, 10.0).cell == 10.0
