@@ -148,6 +148,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return train.evaluate_command(args)
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from app import compare
+
+    return compare.run(args)
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -215,6 +221,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep-going", action="store_true", help="do not stop at the first success")
     p.add_argument("--no-record", action="store_true", help="skip best.mp4 and plots at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+
+    p = _add(commands, "compare", cmd_compare, "generations to success over seeds and kinds")
+    p.add_argument("--config", type=Path, help="YAML config file")
+    p.add_argument("--track", help="built-in name or track file")
+    p.add_argument("--kinds", default="symmetric,unconstrained", help="comma-separated")
+    p.add_argument("--seeds", default="5", help="N (0..N-1), A-B, or a comma list")
+    p.add_argument("--generations", type=_positive_int, default=100)
+    p.add_argument("--workers", type=_non_negative_int)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--out", type=Path, default=Path("runs/compare"), help="folder of the runs")
+    p.add_argument("-q", "--quiet", action="store_true")
 
     p = _add(commands, "evaluate", cmd_evaluate, "drive one episode with a saved chromosome")
     p.add_argument("best", type=Path, metavar="BEST_YAML")

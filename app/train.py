@@ -37,6 +37,7 @@ from app.run_folder import (
 from physics.sensors import SensorSpec
 from physics.vehicle import VehicleParams
 from tracks import builtin, io
+from tracks.atomic_file import write_text_atomic
 from tracks.model import Track
 
 RESUMABLE = {
@@ -159,7 +160,7 @@ def _new_folder(out: Path | None) -> Path:
     raise TrainingError("cannot create a new folder under runs/")
 
 
-def _absolute_track(config: Config) -> Config:
+def with_absolute_track(config: Config) -> Config:
     """A track given as a file path is stored absolute, so the run resumes from anywhere."""
     name = config.track.name
     if builtin.is_builtin(name):
@@ -266,6 +267,19 @@ class Trainer:
         return 0
 
 
+def start_run(trainer: Trainer, folder: Path) -> int:
+    """Write the resolved config into a new run folder and train from generation 1."""
+    trainer.folder = folder
+    config = trainer.config
+    write_text_atomic(folder / "config.yaml", dumps_config(config))
+    trainer.reporter.line(
+        f"training {config.network.kind} network {list(trainer.setup.network.layers)} "
+        f"({trainer.setup.network.n_genes} genes) on {trainer.track.name}, population "
+        f"{config.ga.population}, seed {config.run.seed} -> {folder}"
+    )
+    return trainer.run(None, [])
+
+
 def main(args: argparse.Namespace) -> int:
     overrides = _overrides(args)
     reporter = Reporter(args.quiet)
@@ -294,17 +308,9 @@ def main(args: argparse.Namespace) -> int:
             trainer = Trainer(config, folder, reporter)
             reporter.line(f"resuming {folder} after generation {checkpoint.generation}")
             return trainer.run(checkpoint, history)
-        config = _absolute_track(load_config(args.config, overrides))
+        config = with_absolute_track(load_config(args.config, overrides))
         trainer = Trainer(config, Path("."), reporter)  # validates the track before making a folder
-        folder = _new_folder(args.out)
-        trainer.folder = folder
-        (folder / "config.yaml").write_text(dumps_config(config), encoding="utf-8")
-        reporter.line(
-            f"training {config.network.kind} network {list(trainer.setup.network.layers)} "
-            f"({trainer.setup.network.n_genes} genes) on {trainer.track.name}, population "
-            f"{config.ga.population}, seed {config.run.seed} -> {folder}"
-        )
-        return trainer.run(None, [])
+        return start_run(trainer, _new_folder(args.out))
     except TrainingError as exc:
         print(f"symnav train: {exc}", file=sys.stderr)
         return 2
