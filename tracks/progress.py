@@ -204,8 +204,9 @@ class ProgressField:
         """Bilinear interpolation over the reached cells around each point; with `strict`,
         inf where none is reached, else the filled value of the cell holding the point."""
         rows, cols = self.distance.shape
-        u = x / self.cell - 0.5
-        v = y / self.cell - 0.5
+        # Positions off the grid are clipped to just outside it (this also keeps casts in range).
+        u = np.clip(x / self.cell - 0.5, -1.0, cols)
+        v = np.clip(y / self.cell - 0.5, -1.0, rows)
         i0 = np.floor(u).astype(np.int64)
         j0 = np.floor(v).astype(np.int64)
         fu, fv = u - i0, v - j0
@@ -226,22 +227,28 @@ class ProgressField:
         has = total_w > 0
         out = np.where(has, total_wd / np.where(has, total_w, 1.0), np.inf)
         if not strict:
-            ic = np.clip(np.floor(x / self.cell).astype(np.int64), 0, cols - 1)
-            jc = np.clip(np.floor(y / self.cell).astype(np.int64), 0, rows - 1)
+            ic = np.clip(np.floor(u + 0.5), 0, cols - 1).astype(np.int64)
+            jc = np.clip(np.floor(v + 0.5), 0, rows - 1).astype(np.int64)
             out = np.where(has, out, self.filled[jc, ic])
         return out
 
     def distance_to_goal(self, x, y) -> np.ndarray:
-        """Geodesic distance [px] from positions (x, y) [px] to the goal circle; 0 inside it."""
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
-        x, y = np.broadcast_arrays(x, y)
-        d = self._interpolate(x.ravel(), y.ravel()).reshape(x.shape)
-        d = np.where(self.track.goal.contains(x, y), 0.0, d)
-        return np.minimum(d, np.finfo(float).max)
+        """Geodesic distance [px] from positions (x, y) [px] to the goal circle; 0 inside it.
+
+        Finite for every finite position, in the world or not; NaN where x or y is NaN/inf."""
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        known = np.isfinite(x) & np.isfinite(y)
+        # Clipping to just beyond the world changes neither the grid cell nor goal membership.
+        width, height = self.track.size
+        xs = np.clip(np.where(known, x, 0.0), -self.cell, width + self.cell)
+        ys = np.clip(np.where(known, y, 0.0), -self.cell, height + self.cell)
+        d = self._interpolate(xs.ravel(), ys.ravel()).reshape(x.shape)
+        d = np.where(self.track.goal.contains(xs, ys), 0.0, d)
+        return np.where(known, d, np.nan)
 
     def progress(self, x, y) -> np.ndarray:
-        """How far along the track [px]: total - distance_to_goal, clipped to [0, total]."""
+        """How far along the track [px]: total - distance_to_goal, clipped to [0, total]
+        (NaN where a coordinate is not finite)."""
         return np.clip(self.total - self.distance_to_goal(x, y), 0.0, self.total)
 
 

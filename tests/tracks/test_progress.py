@@ -106,12 +106,18 @@ def test_positions_in_walls_and_outside_are_finite(corridor, rng):
     field = ProgressField.build(corridor)
     on_walls = np.array([[100.0, 20.0], [250.0, 100.0], [0.0, 0.0], [400.0, 120.0]])
     assert np.all(np.isfinite(field.distance_to_goal(on_walls[:, 0], on_walls[:, 1])))
-    x = rng.uniform(-50, 450, 1000)
-    y = rng.uniform(-50, 170, 1000)
+    x = np.concatenate((rng.uniform(-50, 450, 1000), [1e300, -1e300, 1e12]))
+    y = np.concatenate((rng.uniform(-50, 170, 1000), [60.0, 1e300, -1e12]))
     d = field.distance_to_goal(x, y)
     p = field.progress(x, y)
     assert np.all(np.isfinite(d)) and np.all(np.isfinite(p))
     assert np.all((p >= 0) & (p <= field.total))
+
+
+def test_unknown_positions_give_nan(corridor):
+    field = ProgressField.build(corridor)
+    p = field.progress(np.array([np.nan, 100.0, np.inf, 100.0]), np.array([60.0, np.nan, 60, 60]))
+    assert np.isnan(p[:3]).all() and np.isfinite(p[3])
 
 
 def test_touching_a_wall_takes_the_value_beside_it(corridor):
