@@ -265,7 +265,7 @@ def progress_field(track: Track, cell: float = DEFAULT_CELL) -> ProgressField:
     return _cached_field(track, float(cell))
 
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=16)  # a field of a 1160 x 760 px map holds ~0.6 MB
 def _cached_field(track: Track, cell: float) -> ProgressField:
     return ProgressField.build(track, cell)
 
