@@ -140,7 +140,10 @@ class Simulation:
             ticks[active] = tick
 
             at_goal = goal.contains(new[:, 0], new[:, 1]) & ~hit
+            # The pose of a colliding tick is inside a wall: it earns no progress ("distance
+            # before the first collision"), and a thin wall's far side is never counted.
             now = np.where(at_goal, self.total, self.progress(new[:, 0], new[:, 1]))
+            now[hit] = 0.0
             gained = now > best[active]
             best[active] = np.maximum(best[active], now)
             last_gain[active[gained]] = tick

@@ -1,6 +1,6 @@
 format: 1
 name: map6
-description: 'Training track for generalisation: turns both ways and five obstacles.'
+description: 'Training track for generalisation: turns both ways and five obstacles 25 px deep.'
 size: [1160, 760]
 lane_width: 80
 start: {position: [60, 140], heading: 0}
@@ -24,8 +24,8 @@ walls:
 - [[980, 180], [980, 580]]
 - [[1060, 100], [1060, 660]]
 obstacles:
-- {x: 205, y: 100, width: 30, height: 35}
-- {x: 420, y: 285, width: 35, height: 30}
-- {x: 605, y: 385, width: 30, height: 35}
-- {x: 1025, y: 365, width: 35, height: 30}
-- {x: 765, y: 580, width: 30, height: 35}
+- {x: 205, y: 100, width: 30, height: 25}
+- {x: 420, y: 285, width: 25, height: 30}
+- {x: 605, y: 395, width: 30, height: 25}
+- {x: 1035, y: 365, width: 25, height: 30}
+- {x: 765, y: 580, width: 30, height: 25}
