@@ -124,10 +124,75 @@ class ProcessEvaluator:
         self.pool.shutdown(wait=True, cancel_futures=True)
 
 
-def make_evaluator(setup: Setup, population: int, workers: int):
-    """Serial for one worker, processes otherwise; `workers=0` means all cores."""
+class RayEvaluator:
+    """Evaluates chunks of a generation on Ray actors, one Simulation each (built once).
+
+    `address=None` starts a local Ray instance with `workers` CPUs; otherwise it connects to
+    the cluster at `address` ("auto", "ray://host:10001", ...). Ray is an optional extra.
+    """
+
+    def __init__(self, setup: Setup, population: int, workers: int, address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise RuntimeError("the ray backend needs Ray: pip install 'symnav[ray]'") from None
+        self.ray = ray
+        self._started_here = not ray.is_initialized()
+        if self._started_here:
+            options = {"num_cpus": workers} if address is None else {"address": address}
+            ray.init(include_dashboard=False, log_to_driver=False, **options)
+        self.chunk = -(-population // workers)
+        actor = ray.remote(num_cpus=1)(_SimulationActor)
+        self.actors = [actor.remote(setup, self.chunk) for _ in range(workers)]
+
+    def evaluate(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
+        bounds = [(lo, min(lo + self.chunk, len(genes))) for lo in range(0, len(genes), self.chunk)]
+        refs = [
+            actor.run.remote(genes[lo:hi], seeds[lo:hi])
+            for actor, (lo, hi) in zip(self.actors, bounds)
+        ]
+        parts = []
+        for ref, (lo, hi) in zip(refs, bounds):
+            try:
+                parts.append(self.ray.get(ref))
+            except (self.ray.exceptions.RayError, ArithmeticError, ValueError) as exc:
+                raise EvaluationError(
+                    f"a Ray worker failed on individuals {lo}..{hi - 1}: {exc}",
+                    np.arange(lo, hi),
+                    genes[lo:hi],
+                ) from exc
+        return _concat(parts)
+
+    def close(self) -> None:
+        for actor in self.actors:
+            self.ray.kill(actor)
+        if self._started_here:
+            self.ray.shutdown()
+
+
+class _SimulationActor:
+    """A Ray actor holding one Simulation (decorated with ray.remote at run time)."""
+
+    def __init__(self, setup: Setup, capacity: int):
+        self.simulation = Simulation(setup, capacity)
+
+    def run(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
+        return self.simulation.run(genes, seeds)
+
+
+BACKENDS = ("local", "ray")
+
+
+def make_evaluator(
+    setup: Setup, population: int, workers: int, backend: str = "local", address: str | None = None
+):
+    """Serial for one local worker, processes for several, or Ray; `workers=0`: all cores."""
     workers = workers or default_workers()
     workers = max(1, min(workers, population))
+    if backend == "ray":
+        return RayEvaluator(setup, population, workers, address)
+    if backend != "local":
+        raise ValueError(f"unknown backend {backend!r} (valid: {', '.join(BACKENDS)})")
     if workers == 1:
         return SerialEvaluator(setup, population)
     return ProcessEvaluator(setup, population, workers)

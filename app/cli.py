@@ -154,6 +154,82 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return compare.run(args)
 
 
+# ---------------------------------------------------------------- seeing a controller or track
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds (got {text!r})") from None
+    if not 0 <= value <= 60:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 60 s (got {value})")
+    return value
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from app import record
+
+    summary = record.record_best(
+        args.source,
+        args.output,
+        track=args.track,
+        fps=args.fps,
+        size=args.size,
+        seed=args.seed,
+        hold=args.hold,
+    )
+    (episode,) = summary.episodes
+    width, height = summary.size
+    print(
+        f"wrote {summary.path}: {summary.frames} frames, {width}x{height} px at {summary.fps} "
+        f"fps ({episode.ticks} ticks, {episode.result}) in {summary.seconds:.1f} s",
+        file=sys.stderr,
+    )
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from app import plots
+
+    if not args.run_dir.is_dir():
+        raise UserError(f"{args.run_dir} is not a run folder")
+    for path in plots.plot_run(args.run_dir, seed=args.seed):
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from app import viewer
+
+    try:
+        return viewer.run_viewer(args.best, track=args.track, size=args.size, seed=args.seed)
+    except viewer.NoDisplayError as exc:
+        raise UserError(str(exc)) from None
+
+
+def cmd_edit(args: argparse.Namespace) -> int:
+    from app import display
+    from tracks import builtin
+
+    path: Path = args.file
+    if not path.exists():
+        if builtin.is_builtin(str(path)):
+            raise UserError(
+                f"{path} is a built-in track, not a file; edit a copy: "
+                f"cp {builtin.resolve(str(path))} {path}.yaml && symnav edit {path}.yaml"
+            )
+        if path.suffix.lower() not in (".yaml", ".yml"):
+            raise UserError(f"a new track file needs a .yaml name (got {path})")
+        if not path.parent.is_dir():
+            raise UserError(f"folder {path.parent} does not exist")
+    if display.ensure_video_driver() == "dummy":
+        raise UserError("edit needs a display (no DISPLAY or WAYLAND_DISPLAY set)")
+    from app import editor
+
+    return editor.run_editor(path, size=args.size or (1100, 760))
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -218,6 +294,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a config value, e.g. ga.population=50",
     )
     p.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="where generations are evaluated (ray: pip install 'symnav[ray]')",
+    )
+    p.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
     p.add_argument("--keep-going", action="store_true", help="do not stop at the first success")
     p.add_argument("--no-record", action="store_true", help="skip best.mp4 and plots at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
@@ -238,6 +321,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
     p.add_argument("--json", action="store_true")
+
+    p = _add(commands, "record", cmd_record, "film a saved chromosome's episode to an MP4")
+    p.add_argument("source", type=Path, metavar="BEST_YAML_OR_RUN_DIR")
+    p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mp4")
+    p.add_argument("--fps", type=_positive_int, default=30, help="frames [ticks] a second")
+    p.add_argument("--size", type=_size, help="frame size WxH [px] (default: the world's)")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
+    p.add_argument("--hold", type=_seconds, default=1.0, help="show the last frame this long [s]")
+
+    p = _add(commands, "plot", cmd_plot, "write fitness, trajectory and steering PNGs of a run")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
+
+    p = _add(commands, "view", cmd_view, "watch a saved chromosome drive, in a window")
+    p.add_argument("best", type=Path, metavar="BEST_YAML")
+    p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
+    p.add_argument("--size", type=_size, default=(1100, 760), help="window size WxH [px]")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
+
+    p = _add(commands, "edit", cmd_edit, "edit a track file in a window (a new one if missing)")
+    p.add_argument("file", type=Path, metavar="FILE.yaml")
+    p.add_argument("--size", type=_size, help="window size WxH [px] (default: 1100x760)")
     return parser
 
 

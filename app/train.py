@@ -172,8 +172,16 @@ def with_absolute_track(config: Config) -> Config:
 class Trainer:
     """Runs generations of one configured run inside its folder."""
 
-    def __init__(self, config: Config, folder: Path, reporter: Reporter):
+    def __init__(
+        self,
+        config: Config,
+        folder: Path,
+        reporter: Reporter,
+        backend: str = "local",
+        address: str | None = None,
+    ):
         self.config, self.folder, self.reporter = config, folder, reporter
+        self.backend, self.address = backend, address
         self.track = load_track(
             config.track.name, VehicleParams(**dataclasses.asdict(config.vehicle))
         )
@@ -199,7 +207,12 @@ class Trainer:
                 resume.best_fitness,
                 resume.best_generation,
             )
-        evaluator = make_evaluator(self.setup, self.config.ga.population, cfg.workers)
+        try:
+            evaluator = make_evaluator(
+                self.setup, self.config.ga.population, cfg.workers, self.backend, self.address
+            )
+        except RuntimeError as exc:
+            raise TrainingError(str(exc)) from exc
         root = np.random.SeedSequence(cfg.seed)
         try:
             while True:
@@ -305,11 +318,12 @@ def main(args: argparse.Namespace) -> int:
                 for r in read_history(folder / "history.csv")
                 if r.generation <= checkpoint.generation
             ]
-            trainer = Trainer(config, folder, reporter)
+            trainer = Trainer(config, folder, reporter, args.backend, args.address)
             reporter.line(f"resuming {folder} after generation {checkpoint.generation}")
             return trainer.run(checkpoint, history)
         config = with_absolute_track(load_config(args.config, overrides))
-        trainer = Trainer(config, Path("."), reporter)  # validates the track before making a folder
+        # Building the trainer validates the track before a folder is made.
+        trainer = Trainer(config, Path("."), reporter, args.backend, args.address)
         return start_run(trainer, _new_folder(args.out))
     except TrainingError as exc:
         print(f"symnav train: {exc}", file=sys.stderr)
