@@ -29,7 +29,7 @@ TINY = [
 
 def _train(tmp_path, name, *extra):
     out = tmp_path / name
-    status = main(["train", "--track", "map1", "--seed", "3", "--out", str(out), *TINY, *extra])
+    status = main(["train", "--track", "map6", "--seed", "3", "--out", str(out), *TINY, *extra])
     return status, out
 
 
@@ -85,7 +85,7 @@ def test_resume_equals_uninterrupted(tmp_path):
 def test_evaluate_reproduces_the_best(tmp_path, capsys):
     _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going", "--workers", "1")
     capsys.readouterr()
-    assert main(["evaluate", str(out / "best.yaml"), "--track", "map1", "--json"]) == 0
+    assert main(["evaluate", str(out / "best.yaml"), "--track", "map6", "--json"]) == 0
     import json
 
     result = json.loads(capsys.readouterr().out)
@@ -121,3 +121,61 @@ def test_resume_refuses_changing_the_experiment(tmp_path, capsys):
     _, out = _train(tmp_path, "run", "--generations", "1", "--keep-going", "--workers", "1")
     assert main(["train", "--resume", str(out), "--set", "ga.population=50", "-q"]) == 2
     assert "ga.population cannot change on --resume" in capsys.readouterr().err
+
+
+class _FailingEvaluator:
+    """Wraps a real evaluator; raises `error` when asked for generation `at` (1-based call)."""
+
+    def __init__(self, inner, at, error):
+        self.inner, self.at, self.error, self.calls = inner, at, error, 0
+
+    def evaluate(self, genes, seeds):
+        self.calls += 1
+        if self.calls == self.at:
+            raise self.error(genes)
+        return self.inner.evaluate(genes, seeds)
+
+    def close(self):
+        self.inner.close()
+
+
+def _patch_evaluator(monkeypatch, at, error):
+    import app.train
+
+    real = app.train.make_evaluator
+    monkeypatch.setattr(app.train, "make_evaluator",
+                        lambda *a, **k: _FailingEvaluator(real(*a, **k), at, error))  # fmt: skip
+
+
+def test_ctrl_c_keeps_the_checkpoint_and_resume_completes(tmp_path, monkeypatch):
+    _, whole = _train(tmp_path, "whole", "--generations", "4", "--keep-going", "--workers", "1")
+
+    def interrupt(genes):
+        return KeyboardInterrupt()
+
+    _patch_evaluator(monkeypatch, 3, interrupt)
+    status, part = _train(tmp_path, "part", "--generations", "4", "--keep-going", "--workers", "1")
+    assert status == 130
+    assert read_checkpoint(part).generation == 2
+    assert len(_history(part)[1]) == 2
+    monkeypatch.undo()
+    assert main(["train", "--resume", str(part), "--workers", "1", "-q"]) == 0
+    assert _history(part) == _history(whole)
+
+
+def test_worker_failure_stops_the_run_with_the_chromosomes(tmp_path, monkeypatch, capsys):
+    from agents.evaluate import EvaluationError
+
+    def failure(genes):
+        return EvaluationError("a worker process died while evaluating individuals 0..5",
+                               np.arange(6), np.asarray(genes[:6]))  # fmt: skip
+
+    _patch_evaluator(monkeypatch, 2, failure)
+    status, out = _train(tmp_path, "run", "--generations", "4", "--keep-going", "--workers", "1")
+    assert status == 2
+    err = capsys.readouterr().err
+    assert "worker process died" in err and "failed_chromosomes.npz" in err
+    assert read_checkpoint(out).generation == 1
+    with np.load(out / "failed_chromosomes.npz") as dump:
+        np.testing.assert_array_equal(dump["indices"], np.arange(6))
+        assert dump["genes"].shape == (6, 32)
