@@ -1,0 +1,72 @@
+"""The command line for tracks, sensing and config: output, exit codes, errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from app.cli import main
+from tracks import io
+
+
+def test_tracks_list(capsys):
+    assert main(["tracks", "list"]) == 0
+    assert capsys.readouterr().out.split() == [f"map{i}" for i in range(1, 11)]
+
+
+def test_validate_ok_and_bad(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(io.dumps(io.load("map1")).replace("radius: 30", "radius: -3"))
+    assert main(["tracks", "validate", "map1", "map6"]) == 0
+    assert main(["tracks", "validate", "map1", str(bad)]) == 2
+    captured = capsys.readouterr()
+    line = next(n for n, t in enumerate(bad.read_text().splitlines(), 1) if "radius" in t)
+    assert captured.err.strip().startswith(f"{bad}:{line}:")
+    assert "goal.radius: must be positive (got -3)" in captured.err
+    assert "Traceback" not in captured.err
+
+
+def test_validate_missing_file(tmp_path, capsys):
+    assert main(["tracks", "validate", str(tmp_path / "nope.yaml")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_generate_is_deterministic_and_valid(tmp_path):
+    a, b, c = tmp_path / "a.yaml", tmp_path / "b.yaml", tmp_path / "c.yaml"
+    assert main(["tracks", "generate", "--seed", "11", "-o", str(a)]) == 0
+    assert main(["tracks", "generate", "--seed", "11", "-o", str(b)]) == 0
+    assert main(["tracks", "generate", "--seed", "12", "-o", str(c)]) == 0
+    assert a.read_text() == b.read_text() != c.read_text()
+    io.load(a)
+
+
+def test_sense_json(capsys):
+    args = ["sense", "map1", "--x", "100", "--y", "140", "--heading", "0", "--beams", "5"]
+    assert main([*args, "--json"]) == 0
+    reading = json.loads(capsys.readouterr().out)
+    assert set(reading) == {"origin", "angles_deg", "ranges", "max_range", "sensor"}
+    assert reading["origin"] == [120.0, 140.0]  # the front centre of a 40 px car
+    assert reading["angles_deg"] == [-90.0, -45.0, 0.0, 45.0, 90.0]
+    assert reading["max_range"] == 240.0  # 3 lane widths of 80 px
+    up, _, ahead, _, down = reading["ranges"]
+    assert up == pytest.approx(40.0) and down == pytest.approx(40.0)  # walls at y = 100, 180
+    assert ahead == pytest.approx(240.0)
+
+
+def test_sense_pose_in_a_wall_is_refused(capsys):
+    assert main(["sense", "map1", "--x", "100", "--y", "105", "--heading", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "touches a wall or obstacle" in err and "Traceback" not in err
+
+
+def test_config_show_prints_units(capsys):
+    assert main(["config", "show", "--set", "ga.population=20"]) == 0
+    out = capsys.readouterr().out
+    assert "  population: 20  # [chromosomes] population size" in out
+    assert "  speed: 4.0  # [px/tick] constant forward speed" in out
+
+
+def test_bad_set_exits_2(capsys):
+    assert main(["config", "show", "--set", "sensor.beams=0"]) == 2
+    assert "--set sensor.beams=0: sensor.beams: must be >= 1 (got 0)" in capsys.readouterr().err
