@@ -4,12 +4,13 @@
 ShapeFilter())` answers on a space whose only shapes are static radius-0 `pymunk.Segment`s,
 for N origins x B beams at once, compiled by numba (`cache=True`, no fastmath, one thread).
 
-How: the segments are binned once into a uniform grid. For each car the grid yields the
-segments within `max_range` of its origin and inside its beam fan (a few, on corridor
-tracks); all B beams are then tested against those candidates, candidate-major, so the
-inner loop over beams is branch-free and vectorises. Every test repeats Chipmunk's own
-floating-point operations in Chipmunk's order, so the readings equal pymunk's bit for bit
-(tested to 1e-6 px), grazing rays included.
+How: the segments are binned once into a uniform grid (cells of max_range / 2). For each car
+the grid yields the segments within `max_range` of its origin that its beam fan can reach (a
+few on corridor tracks), split into those nearer and farther than max_range / 2. All B beams
+are tested against the near ones, then only the beams still open against the far ones;
+candidate-major, so the inner loop runs over beams, has no branches and vectorises. Every
+test repeats Chipmunk's own floating-point operations in Chipmunk's order, so the readings
+equal pymunk's bit for bit in every case we tried (tested to 1e-6 px), grazing rays included.
 
 Conventions (Chipmunk's: cpShapeSegmentQuery, cpSegmentShapeSegmentQuery, cpBBSegmentQuery,
 cpBBTree's segment query and cpSpaceSegmentQueryFirst, as in pymunk 7 / Munk2D):
@@ -157,8 +158,8 @@ class BatchedRaycaster:
         self._scratch = _Scratch(
             stamp=np.zeros(m + 1, dtype=np.int64),  # last car that gathered segment s; [m]: counter
             cand=np.empty((8, m)),  # per candidate: sax, say, sbx, sby, nx, ny, d, id
-            beams=np.empty((3, b)),  # per beam: dx, dy, best alpha
-            win=np.empty(b, dtype=np.int64),  # per beam: the candidate giving the best alpha
+            beams=np.empty((6, b)),  # per beam: dx, dy, best alpha; the same, compacted
+            win=np.empty((3, b), dtype=np.int64),  # the best alpha's candidate; compacted; beam
         )
         self._out = np.empty((0, b))
 
@@ -259,19 +260,21 @@ def _gather(
     ox: float, oy: float, ux: float, uy: float, reach: float, max_range: float,
     seg: np.ndarray, normals: np.ndarray, x0: float, y0: float, cell: float, nx: int, ny: int,
     pad: float, start: np.ndarray, ids: np.ndarray, stamp: np.ndarray, cand: np.ndarray,
-) -> tuple[int, bool]:  # fmt: skip
-    """Candidates of one car into cand[:, :K]: segments near the disc of radius max_range that
-    some part of the fan could reach (along u, no beam reaches below `reach`). Returns K and
-    whether the origin lies on a candidate (Chipmunk's point query at distance 0)."""
+) -> tuple[int, int, bool]:  # fmt: skip
+    """One car's candidates: the segments within max_range of the origin that some beam of the
+    fan could reach (along u no beam reaches below `reach`). Those nearer than max_range / 2
+    go to cand[:, :k_near], the others to cand[:, k_far:]. Returns k_near, k_far, and whether
+    the origin lies on a candidate (Chipmunk's point query at distance 0)."""
     m = seg.shape[0]
     stamp[m] += 1
     tag = stamp[m]
     r = max_range + pad
+    near2 = 0.25 * max_range * max_range
     i0 = max(int(math.floor((ox - r - x0) / cell)), 0)
     i1 = min(int(math.floor((ox + r - x0) / cell)), nx - 1)
     j0 = max(int(math.floor((oy - r - y0) / cell)), 0)
     j1 = min(int(math.floor((oy + r - y0) / cell)), ny - 1)
-    k = 0
+    k_near, k_far = 0, m
     on_wall = False
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
@@ -294,26 +297,53 @@ def _gather(
                 dist2 = px * px + py * py
                 if dist2 > r * r:
                     continue  # beyond every beam's tip
+                if dist2 < near2:
+                    w = k_near
+                    k_near += 1
+                else:
+                    k_far -= 1
+                    w = k_far
                 nxs, nys = normals[s, 0], normals[s, 1]
-                cand[0, k], cand[1, k], cand[2, k], cand[3, k] = sax, say, sbx, sby
-                cand[4, k], cand[5, k] = nxs, nys
-                cand[6, k] = sax * nxs + say * nys
-                cand[7, k] = s
+                cand[0, w], cand[1, w], cand[2, w], cand[3, w] = sax, say, sbx, sby
+                cand[4, w], cand[5, w] = nxs, nys
+                cand[6, w] = sax * nxs + say * nys
+                cand[7, w] = s
                 if math.sqrt(dist2) <= 0.0:
                     on_wall = True
-                    cand[6, k] = np.nan  # marks "origin on this segment" for _exact
-                k += 1
-    return k, on_wall
+                    cand[6, w] = np.nan  # marks "origin on this segment" for _exact
+    return k_near, k_far, on_wall
+
+
+@njit(cache=True, error_model="numpy")
+def _sweep(
+    cand: np.ndarray, k0: int, k1: int, n_beams: int, bdx: np.ndarray, bdy: np.ndarray,
+    best: np.ndarray, win: np.ndarray,
+) -> None:  # fmt: skip
+    """Candidates k0..k1 against beams 0..n_beams, candidate-major: the inner loop over beams
+    has no branches and vectorises. Lowers best[b] (alpha) and records its candidate in win[b]."""
+    for k in range(k0, k1):
+        sax, say, sbx, sby = cand[0, k], cand[1, k], cand[2, k], cand[3, k]
+        nxs, nys, ad = cand[4, k], cand[5, k], -cand[6, k]
+        for b in range(n_beams):
+            dx, dy = bdx[b], bdy[b]
+            cross = (dx * say - dy * sax) * (dx * sby - dy * sbx)
+            bd = (dx * nxs + dy * nys) + ad
+            t = ad / (ad - bd)
+            hit = (cross <= 0.0) & (ad * bd < 0.0) & (t < best[b])
+            best[b] = t if hit else best[b]
+            win[b] = k if hit else win[b]
 
 
 @njit(cache=True, error_model="numpy")
 def _exact(
-    cand: np.ndarray, k_count: int, seg: np.ndarray, ox: float, oy: float, dx: float, dy: float,
-    check_bb: bool,
+    cand: np.ndarray, k_near: int, k_far: int, seg: np.ndarray, ox: float, oy: float, dx: float,
+    dy: float, check_bb: bool,
 ) -> float:  # fmt: skip
-    """One beam, candidate by candidate, as pymunk's query: the first alpha passing both tests."""
+    """One beam, candidate by candidate, as pymunk's query: the least alpha passing both tests."""
     best = 1.0
-    for k in range(k_count):
+    for k in range(seg.shape[0]):
+        if k_near <= k < k_far:
+            continue
         a = 0.0 if math.isnan(cand[6, k]) else _alpha(cand, k, dx, dy)
         if a < best and (not check_bb or _bb_hit(seg, int(cand[7, k]), ox, oy, dx, dy)):
             best = a
@@ -328,9 +358,11 @@ def _measure(
     cand: np.ndarray, beams: np.ndarray, win: np.ndarray, out: np.ndarray,
 ) -> None:  # fmt: skip
     """Fill out (N, B) with ranges [px]; see the module docstring for the conventions."""
-    n_beams = offsets.shape[0]
-    check_bb = seg.shape[0] > 1  # a one-shape BB tree is a bare leaf: no box test
-    bdx, bdy, best = beams[0], beams[1], beams[2]
+    n_beams, m = offsets.shape[0], seg.shape[0]
+    check_bb = m > 1  # a one-shape BB tree is a bare leaf: no box test
+    bdx, bdy, best, udx, udy, ubest = beams[0], beams[1], beams[2], beams[3], beams[4], beams[5]
+    bwin, uwin, ubeam = win[0], win[1], win[2]
+    done = 0.5 * (1.0 - 1e-9)  # a beam with a hit below this alpha can't meet a far candidate
     for n in range(origins.shape[0]):
         ox, oy, h = origins[n, 0], origins[n, 1], headings[n]
         if not (math.isfinite(ox) and math.isfinite(oy) and math.isfinite(h)):
@@ -341,31 +373,34 @@ def _measure(
             bdx[b] = (ox + max_range * math.cos(angle)) - ox  # cpvsub(end, start)
             bdy[b] = (oy + max_range * math.sin(angle)) - oy
             best[b] = 1.0
-            win[b] = -1
-        k_count, on_wall = _gather(ox, oy, math.cos(h + fan[0]), math.sin(h + fan[0]), fan[1],
-                                   max_range, seg, normals, x0, y0, cell, nx, ny, pad, start,
-                                   ids, stamp, cand)  # fmt: skip
+            bwin[b] = -1
+        k_near, k_far, on_wall = _gather(
+            ox, oy, math.cos(h + fan[0]), math.sin(h + fan[0]), fan[1], max_range, seg,
+            normals, x0, y0, cell, nx, ny, pad, start, ids, stamp, cand,
+        )  # fmt: skip
         if on_wall:
             for b in range(n_beams):
-                out[n, b] = _exact(cand, k_count, seg, ox, oy, bdx[b], bdy[b], check_bb) * max_range
+                alpha = _exact(cand, k_near, k_far, seg, ox, oy, bdx[b], bdy[b], check_bb)
+                out[n, b] = alpha * max_range
             continue
-        for k in range(k_count):  # candidate-major: the loop over beams has no branches
-            sax, say, sbx, sby = cand[0, k], cand[1, k], cand[2, k], cand[3, k]
-            nxs, nys, ad = cand[4, k], cand[5, k], -cand[6, k]
-            for b in range(n_beams):
-                dx, dy = bdx[b], bdy[b]
-                cross = (dx * say - dy * sax) * (dx * sby - dy * sbx)
-                bd = (dx * nxs + dy * nys) + ad
-                t = ad / (ad - bd)
-                hit = (cross <= 0.0) & (ad * bd < 0.0) & (t < best[b])
-                best[b] = t if hit else best[b]
-                win[b] = k if hit else win[b]
+        _sweep(cand, 0, k_near, n_beams, bdx, bdy, best, bwin)
+        u = 0  # the beams still open go on to the far candidates, packed
+        for b in range(n_beams):
+            if best[b] >= done:
+                udx[u], udy[u], ubest[u], uwin[u], ubeam[u] = bdx[b], bdy[b], best[b], bwin[b], b
+                u += 1
+        if u and k_far < m:
+            _sweep(cand, k_far, m, u, udx, udy, ubest, uwin)
+            for q in range(u):
+                best[ubeam[q]], bwin[ubeam[q]] = ubest[q], uwin[q]
         for b in range(n_beams):
             alpha = best[b]
-            if check_bb and win[b] >= 0:
-                s = int(cand[7, win[b]])
-                if not _bb_hit(seg, s, ox, oy, bdx[b], bdy[b]):
-                    alpha = _exact(cand, k_count, seg, ox, oy, bdx[b], bdy[b], check_bb)
+            if (
+                check_bb
+                and bwin[b] >= 0
+                and not _bb_hit(seg, int(cand[7, bwin[b]]), ox, oy, bdx[b], bdy[b])
+            ):  # the rare graze the box test rejects: redo this beam as pymunk does
+                alpha = _exact(cand, k_near, k_far, seg, ox, oy, bdx[b], bdy[b], check_bb)
             out[n, b] = alpha * max_range
 
 
