@@ -88,7 +88,9 @@ def _build_grid(segments: np.ndarray, cell: float) -> _Grid:
     hi = np.maximum(segments[:, :2], segments[:, 2:])
     pad = _PAD_REL * (float((hi.max(axis=0) - lo.min(axis=0)).max()) + 1.0)
     x0, y0 = lo.min(axis=0) - 2.0 * pad
-    nx, ny = (max(1, math.ceil(s / cell)) for s in hi.max(axis=0) + 2.0 * pad - (x0, y0))
+    w, h = hi.max(axis=0) + 2.0 * pad - (x0, y0)
+    cell = max(cell, math.sqrt(w * h / max(4096, 16 * len(segments))))  # bounded memory
+    nx, ny = max(1, math.ceil(w / cell)), max(1, math.ceil(h / cell))
     cells, owners = [], []
     for i, (a, b, n) in enumerate(zip(lo, hi, normals)):
         i0, j0 = np.floor((a - pad - (x0, y0)) / cell).astype(int)
@@ -123,7 +125,8 @@ class BatchedRaycaster:
         segments: (M, 4) rows x0, y0, x1, y1 [px], the static walls.
         max_range: beam length [px], > 0.
         offsets: (B,) beam angles relative to the heading [rad].
-        cell_size: grid cell edge [px]; `default_cell_size(max_range)` when None.
+        cell_size: grid cell edge [px]; `default_cell_size(max_range)` when None; grown so the
+            grid has at most max(4096, 16 M) cells.
 
     Not thread-safe: one raycaster reuses its scratch buffers on every call.
     """
@@ -145,8 +148,11 @@ class BatchedRaycaster:
         self.offsets = np.ascontiguousarray(offsets, dtype=np.float64).reshape(-1)
         if not np.isfinite(self.offsets).all():
             raise ValueError("offsets must be finite")
-        self.cell_size = float(cell_size or default_cell_size(self.max_range))
-        self._grid = _build_grid(seg, self.cell_size)
+        cell = default_cell_size(self.max_range) if cell_size is None else float(cell_size)
+        if not (math.isfinite(cell) and cell > 0.0):
+            raise ValueError(f"cell_size must be a positive number of px, got {cell_size!r}")
+        self._grid = _build_grid(seg, cell)
+        self.cell_size = self._grid.cell  # grown when the world would need too many cells
         self._normals = segment_normals(seg)
         m, b = len(seg), len(self.offsets)
         if b:  # the fan: its middle direction and how far behind it any beam can reach
@@ -220,6 +226,11 @@ def _cp_max(a: float, b: float) -> float:
 
 
 @njit(cache=True, error_model="numpy")
+def _clamp(v: float, lo: float, hi: float) -> float:
+    return min(max(v, lo), hi)
+
+
+@njit(cache=True, error_model="numpy")
 def _bb_hit(seg: np.ndarray, s: int, ox: float, oy: float, dx: float, dy: float) -> bool:
     """cpBBSegmentQuery of segment s's bounding box is finite (the beam meets the box)."""
     ax, ay, bx, by = seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3]
@@ -270,10 +281,10 @@ def _gather(
     tag = stamp[m]
     r = max_range + pad
     near2 = 0.25 * max_range * max_range
-    i0 = max(int(math.floor((ox - r - x0) / cell)), 0)
-    i1 = min(int(math.floor((ox + r - x0) / cell)), nx - 1)
-    j0 = max(int(math.floor((oy - r - y0) / cell)), 0)
-    j1 = min(int(math.floor((oy + r - y0) / cell)), ny - 1)
+    i0 = int(_clamp(math.floor((ox - r - x0) / cell), 0.0, nx))
+    i1 = int(_clamp(math.floor((ox + r - x0) / cell), -1.0, nx - 1))
+    j0 = int(_clamp(math.floor((oy - r - y0) / cell), 0.0, ny))
+    j1 = int(_clamp(math.floor((oy + r - y0) / cell), -1.0, ny - 1))
     k_near, k_far = 0, m
     on_wall = False
     for j in range(j0, j1 + 1):

@@ -303,6 +303,20 @@ def test_non_finite_poses_read_nan() -> None:
     assert np.isnan(rc.measure([[50.0, 100.0]], [np.inf])).all()
 
 
+def test_tiny_and_huge_ranges_and_far_origins() -> None:
+    rng = np.random.default_rng(12)
+    segments = _random_segments(rng, 600.0, 400.0, 30)
+    origins = np.vstack((rng.uniform(0, 1, (30, 2)) * (600, 400), _poses_on(segments, rng, 10)))
+    headings = rng.uniform(-4, 4, 40)
+    for max_range in (1e-3, 0.5, 1e5):
+        _check(segments, origins, headings, max_range=max_range)
+    # a tiny range would ask for billions of cells: the grid grows its cells instead
+    assert BatchedRaycaster(segments, 1e-3, FAN).cell_size > 1.0
+    far = np.array([[1e30, 5.0], [-1e300, 1e300], [5e20, -7e20]])
+    got = BatchedRaycaster(segments, R, FAN).measure(far, [0.0, 1.0, 2.0])
+    assert (got == R).all()
+
+
 def test_bad_arguments_raise() -> None:
     for bad in (0.0, -1.0, math.nan, math.inf):
         with pytest.raises(ValueError):
@@ -311,6 +325,9 @@ def test_bad_arguments_raise() -> None:
         BatchedRaycaster(np.array([[0.0, 0.0, math.nan, 1.0]]), R, FAN)
     with pytest.raises(ValueError):
         BatchedRaycaster(ROOM, R, [0.0, math.inf])
+    for bad in (0.0, -5.0, math.nan):
+        with pytest.raises(ValueError):
+            BatchedRaycaster(ROOM, R, FAN, cell_size=bad)
 
 
 def test_from_world_takes_any_world_and_spec() -> None:
