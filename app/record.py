@@ -1,0 +1,480 @@
+"""`symnav record`: film a chromosome's episode into an H.264 MP4, frame by frame.
+
+Frame k shows the car at its pose after tick k (k = 0 is the start pose), the beams it
+measured there (the readings it steers by on tick k + 1), its trail so far and a HUD. An
+episode of T ticks gives T + 1 frames, then its last frame is held for `hold` seconds
+(round(hold * fps) more frames). Frames go to the encoder while the simulation runs
+(`Simulation.run(on_tick=...)`), so memory does not grow with the episode's length. The MP4
+(H.264, yuv420p, even sides, `+faststart`) is written by PyAV to a hidden temporary file
+beside the output and renamed over it only once complete.
+
+The sensor noise of a replay comes from `SeedSequence(seed)`, as in `symnav evaluate`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from agents.episode import Outcome, Setup, Simulation, Trace
+from app import display
+from app.render import Beams, Renderer, Snapshot
+from app.run_folder import read_best
+from physics.sensors import beam_angles
+from physics.vehicle import front_centres
+from tracks import io as track_io
+from tracks.located_yaml import SourceError
+
+import pygame  # isort: skip  (app.render has silenced pygame's banner)
+
+DEFAULT_FPS = 30  # [frames/s]
+DEFAULT_HOLD = 1.0  # [s] the last frame of each episode stays this long
+
+
+class ControllerError(SourceError):
+    """A best.yaml or run folder that cannot be read: `PATH: what is wrong`."""
+
+    def __init__(self, source: str, message: str):
+        super().__init__(source, 0, 0, (), message)
+        self.args = (f"{source}: {message}",)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A saved chromosome ready to drive: its simulation set-up and its generation."""
+
+    setup: Setup
+    genes: np.ndarray
+    generation: int | None  # the generation it came from, when best.yaml says
+    path: Path  # the best.yaml it was read from
+
+
+def best_yaml_path(path: str | os.PathLike) -> Path:
+    """`path` itself, or the best.yaml inside it when it is a run folder."""
+    path = Path(path)
+    if path.is_dir():
+        best = path / "best.yaml"
+        if not best.is_file():
+            raise ControllerError(str(path), "no best.yaml in this run folder")
+        return best
+    return path
+
+
+def load_controller(path: str | os.PathLike, track: str | os.PathLike | None = None) -> Controller:
+    """Read best.yaml (or a run folder's) and load its track, or `track` instead.
+
+    Raises `ControllerError` for a missing or malformed best.yaml and `TrackFormatError`
+    for a bad track (both `SourceError`s).
+    """
+    best = best_yaml_path(path)
+    try:
+        saved = read_best(best)
+        doc = yaml.safe_load(best.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ControllerError(str(best), f"cannot read: {exc.strerror}") from None
+    except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
+        raise ControllerError(str(best), f"not a valid best.yaml ({exc})") from None
+    loaded = track_io.load(track or saved.track_reference(), saved.vehicle.footprint)
+    setup = Setup(loaded, saved.vehicle, saved.sensor, saved.network, saved.episode)
+    generation = doc.get("generation")
+    return Controller(setup, saved.genes, generation if isinstance(generation, int) else None, best)
+
+
+def result_label(outcome: Outcome, max_ticks: int, car: int = 0) -> str:
+    """How car `car`'s episode ended: goal, crashed, tick cap or stalled."""
+    if outcome.success[car]:
+        return "goal"
+    if outcome.collided[car]:
+        return "crashed"
+    return "tick cap" if int(outcome.ticks[car]) >= max_ticks else "stalled"
+
+
+class Framer:
+    """Snapshots of one car: pose, beams, trail and HUD (tick, steering, progress, fitness)."""
+
+    def __init__(self, setup: Setup, total: float, generation: int | None = None):
+        self.setup = setup
+        self.total = total  # [px] progress at the goal
+        self.generation = generation
+
+    def hud(self, tick: int, pose: np.ndarray, best: float, result: str | None) -> list:
+        """HUD rows: tick, steering [deg], progress [%], fitness so far, generation, result."""
+        fitness = best * best / tick if tick > 0 else 0.0
+        progress = 100.0 * best / self.total if self.total > 0 else 100.0
+        rows = [
+            ("tick", f"{tick}"),
+            ("steering", f"{math.degrees(pose[3]):+.1f} deg"),
+            ("progress", f"{progress:.1f} %"),
+            ("fitness", f"{fitness:.1f}"),
+        ]
+        if self.generation is not None:
+            rows.append(("generation", f"{self.generation}"))
+        if result is not None:
+            rows.append(("result", result))
+        return rows
+
+    def snapshot(
+        self,
+        tick: int,
+        pose: np.ndarray,
+        ranges: np.ndarray | None,
+        best: float,
+        trail: np.ndarray,
+        *,
+        result: str | None = None,
+        crashed: bool = False,
+        extra_hud: tuple[tuple[str, str], ...] = (),
+    ) -> Snapshot:
+        """The frame of `pose` (x, y, θ, δ) after `tick` ticks.
+
+        `ranges` (beams,) [px] were measured at `pose`; `best` is the best progress so far
+        [px]; `trail` (K, 2) [px] the path up to the pose.
+        """
+        beams = None
+        if ranges is not None:
+            spec = self.setup.sensor
+            beams = Beams(
+                origins=front_centres(pose[None, :], self.setup.vehicle),
+                angles=beam_angles(pose[None, 2], spec),
+                ranges=np.asarray(ranges, dtype=float)[None, :],
+                max_range=spec.max_range,
+            )
+        v = self.setup.vehicle
+        return Snapshot(
+            track=self.setup.track,
+            cars=pose[None, :3],
+            car_size=(v.length, v.width),
+            beams=beams,
+            trail=trail,
+            hud=(*self.hud(tick, pose, best, result), *extra_hud),
+            crashed=np.array([crashed]),
+        )
+
+
+def measure_at(simulation: Simulation, pose: np.ndarray) -> np.ndarray:
+    """Noise-free ranges (beams,) [px] of a car at `pose`, e.g. at the episode's end."""
+    poses = pose[None, :]
+    origins = front_centres(poses, simulation.setup.vehicle)
+    return simulation.rangefinder.measure(origins, poses[:, 2])[0]
+
+
+def film_episode(
+    simulation: Simulation,
+    genes: np.ndarray,
+    seed: np.random.SeedSequence,
+    framer: Framer,
+    emit: Callable[[Snapshot], None],
+) -> Outcome:
+    """Drive one episode of `genes` and `emit` a snapshot per pose while it runs.
+
+    Emits ticks + 1 snapshots; the last one carries the result and the crash colour.
+    """
+    trail = np.empty((simulation.setup.episode.max_ticks + 1, 2))
+    trail[0] = simulation.start_state[:2]
+    last = {"pose": simulation.start_state.copy(), "best": 0.0}
+
+    def on_tick(tick: int, states: np.ndarray, ranges: np.ndarray, progress: np.ndarray) -> None:
+        # `ranges` were measured at the previous pose: that pose's frame is complete now
+        emit(framer.snapshot(tick - 1, last["pose"], ranges[0], last["best"], trail[:tick]))
+        last["pose"] = states[0].copy()
+        last["best"] = max(last["best"], float(progress[0]))
+        trail[tick] = states[0, :2]
+
+    outcome = simulation.run(np.atleast_2d(genes)[:1], [seed], on_tick=on_tick)
+    pose, ticks = last["pose"], int(outcome.ticks[0])
+    emit(
+        framer.snapshot(
+            ticks,
+            pose,
+            measure_at(simulation, pose),
+            float(outcome.progress[0]),
+            trail[: ticks + 1],
+            result=result_label(outcome, simulation.setup.episode.max_ticks),
+            crashed=bool(outcome.collided[0]),
+        )
+    )
+    return outcome
+
+
+@dataclass(frozen=True)
+class Replay:
+    """One car's whole episode as arrays, pose by pose (for the viewer and the plots)."""
+
+    poses: np.ndarray  # (T + 1, 4) x, y [px], θ, δ [rad]: the start, then after each tick
+    ranges: np.ndarray  # (T + 1, beams) [px] measured at each pose (the last noise-free)
+    best: np.ndarray  # (T + 1,) [px] best progress so far
+    outcome: Outcome
+    total: float  # [px] progress at the goal
+
+    @property
+    def ticks(self) -> int:
+        return len(self.poses) - 1
+
+
+def replay(simulation: Simulation, genes: np.ndarray, seed: np.random.SeedSequence) -> Replay:
+    """Drive one episode of `genes` and keep it whole (memory grows with its length)."""
+    trace = Trace()
+    outcome = simulation.run(np.atleast_2d(genes)[:1], [seed], trace=trace)
+    poses = np.vstack([simulation.start_state[None, :], *(s[:1] for s in trace.states)])
+    ranges = np.vstack([*(r[:1] for r in trace.ranges), measure_at(simulation, poses[-1])[None]])
+    progress = np.array([0.0, *(float(p[0]) for p in trace.progress)])
+    return Replay(poses, ranges, np.maximum.accumulate(progress), outcome, simulation.total)
+
+
+# ---------------------------------------------------------------- the encoder
+
+
+class EncoderError(RuntimeError):
+    """This PyAV build has no H.264 encoder."""
+
+
+def _h264_encoder(av) -> str:
+    """libx264 (in PyAV's wheels), else OpenH264."""
+    for name in ("libx264", "libopenh264"):
+        try:
+            av.codec.Codec(name, "w")
+        except ValueError:  # UnknownCodecError
+            continue
+        return name
+    raise EncoderError("this PyAV has no H.264 encoder (libx264 or libopenh264)")
+
+
+class Mp4Writer:
+    """H.264 (libx264, yuv420p) MP4 through PyAV; written to a temporary file, then renamed.
+
+    Use as a context manager: on an exception the temporary file is removed and `out` is
+    left as it was. Frames are (H, W, 3) uint8 RGB arrays of the size given, both sides even.
+    """
+
+    def __init__(
+        self,
+        out: str | os.PathLike,
+        size: tuple[int, int],
+        fps: int = DEFAULT_FPS,
+        *,
+        crf: int = 23,
+        preset: str = "veryfast",
+    ):
+        import av
+
+        width, height = size
+        if width % 2 or height % 2 or width < 2 or height < 2:
+            raise ValueError(f"H.264 in yuv420p needs even frame sides (got {width}x{height})")
+        self.out = Path(out)
+        self.size = (width, height)
+        self.fps = fps
+        self.frames = 0
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        fd, partial = tempfile.mkstemp(
+            dir=self.out.parent, prefix=f".{self.out.name}.", suffix=".partial"
+        )
+        os.close(fd)
+        self.partial = Path(partial)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self.partial, 0o666 & ~umask)  # mkstemp makes 0600; a video is for sharing
+        self._av = av
+        self._container = av.open(
+            str(self.partial), mode="w", format="mp4", options={"movflags": "+faststart"}
+        )
+        try:
+            stream = self._container.add_stream(_h264_encoder(av), rate=fps)
+            stream.width, stream.height = width, height
+            stream.pix_fmt = "yuv420p"
+            stream.codec_context.time_base = Fraction(1, fps)
+            if stream.codec_context.name == "libx264":
+                stream.options = {"crf": str(crf), "preset": preset}
+        except BaseException:
+            self.abort()
+            raise
+        self._stream = stream
+
+    def write(self, image: np.ndarray) -> None:
+        """Encode one frame: an RGB (H, W, 3) or RGBX (H, W, 4) uint8 array."""
+        if image.shape[:2] != (self.size[1], self.size[0]) or image.shape[2:] not in ((3,), (4,)):
+            raise ValueError(
+                f"frame of shape {image.shape}, expected ({self.size[1]}, {self.size[0]}, 3 or 4)"
+            )
+        rgb = "rgb24" if image.shape[2] == 3 else "rgba"
+        frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format=rgb)
+        frame = frame.reformat(format="yuv420p", interpolation="BILINEAR")
+        frame.pts = self.frames
+        frame.time_base = Fraction(1, self.fps)
+        self._container.mux(self._stream.encode(frame))
+        self.frames += 1
+
+    def write_surface(self, surface: pygame.Surface) -> None:
+        """Encode a pygame surface of the writer's size (faster than going through RGB)."""
+        width, height = surface.get_size()
+        data = pygame.image.tobytes(surface, "RGBX")  # the surface's own layout: no packing
+        self.write(np.frombuffer(data, dtype=np.uint8).reshape(height, width, 4))
+
+    def close(self) -> Path:
+        """Flush the encoder, finish the file and move it to `out`; returns `out`."""
+        self._container.mux(self._stream.encode(None))
+        self._container.close()
+        with open(self.partial, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(self.partial, self.out)
+        return self.out
+
+    def abort(self) -> None:
+        """Drop the unfinished file."""
+        try:
+            self._container.close()
+        except Exception:  # noqa: BLE001  (already failing; the file is discarded anyway)
+            pass
+        self.partial.unlink(missing_ok=True)
+
+    def __enter__(self) -> Mp4Writer:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.abort()
+
+
+# ---------------------------------------------------------------- public
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One filmed episode."""
+
+    generation: int | None
+    ticks: int
+    frames: int  # ticks + 1 + held frames
+    result: str  # goal, crashed, tick cap or stalled
+    success: bool
+    collided: bool
+    fitness: float  # [px^2/tick]
+    progress: float  # [1] fraction of the track
+
+
+@dataclass(frozen=True)
+class RecordSummary:
+    """What a recording wrote. `ticks` add up over episodes; `success` is the last one's."""
+
+    path: Path
+    frames: int
+    size: tuple[int, int]  # (width, height) [px]
+    fps: int
+    seconds: float  # [s] wall time of simulating, drawing and encoding
+    episodes: tuple[EpisodeResult, ...]
+
+    @property
+    def ticks(self) -> int:
+        return sum(e.ticks for e in self.episodes)
+
+    @property
+    def success(self) -> bool:
+        return bool(self.episodes) and self.episodes[-1].success
+
+
+def record_episodes(
+    setup: Setup,
+    items: Sequence[tuple[int | None, np.ndarray]],
+    out: str | os.PathLike,
+    *,
+    fps: int = DEFAULT_FPS,
+    size: tuple[int, int] | None = None,
+    seed: int = 0,
+    hold: float = DEFAULT_HOLD,
+) -> RecordSummary:
+    """Film one episode per (generation, genes) item, one after another, into one MP4."""
+    if fps < 1:
+        raise ValueError(f"fps must be >= 1 (got {fps})")
+    started = time.perf_counter()
+    display.ensure_video_driver()
+    simulation = Simulation(setup, 1)
+    renderer = Renderer(setup.track, size=size)
+    framer = Framer(setup, simulation.total)
+    held = max(0, round(hold * fps))
+    episodes = []
+    with Mp4Writer(out, renderer.size, fps) as writer:
+        for generation, genes in items:
+            framer.generation = generation
+            first = writer.frames
+
+            def emit(snapshot: Snapshot) -> None:
+                writer.write_surface(renderer.draw(snapshot))
+
+            outcome = film_episode(
+                simulation, np.asarray(genes, float), np.random.SeedSequence(seed), framer, emit
+            )
+            for _ in range(held):  # the renderer's surface still shows the last frame
+                writer.write_surface(renderer.surface)
+            episodes.append(
+                EpisodeResult(
+                    generation=generation,
+                    ticks=int(outcome.ticks[0]),
+                    frames=writer.frames - first,
+                    result=result_label(outcome, setup.episode.max_ticks),
+                    success=bool(outcome.success[0]),
+                    collided=bool(outcome.collided[0]),
+                    fitness=float(outcome.fitness[0]),
+                    progress=float(outcome.progress[0] / simulation.total)
+                    if simulation.total > 0
+                    else 1.0,
+                )
+            )
+        frames = writer.frames
+    return RecordSummary(
+        Path(out), frames, renderer.size, fps, time.perf_counter() - started, tuple(episodes)
+    )
+
+
+def record_best(
+    best_yaml: str | os.PathLike,
+    out: str | os.PathLike,
+    *,
+    track: str | os.PathLike | None = None,
+    fps: int = DEFAULT_FPS,
+    size: tuple[int, int] | None = None,
+    seed: int = 0,
+    hold: float = DEFAULT_HOLD,
+) -> RecordSummary:
+    """Film the chromosome of best.yaml (or of a run folder) for one episode into `out`.
+
+    `track` replaces the track it was trained on; `size` is the frame (width, height) [px]
+    (default: the world at one pixel per px), rounded up to even sides.
+    """
+    controller = load_controller(best_yaml, track)
+    return record_episodes(
+        controller.setup,
+        [(controller.generation, controller.genes)],
+        out,
+        fps=fps,
+        size=size,
+        seed=seed,
+        hold=hold,
+    )
+
+
+def record_generations(
+    setup: Setup,
+    items: Sequence[tuple[int, np.ndarray]],
+    out: str | os.PathLike,
+    fps: int = DEFAULT_FPS,
+    size: tuple[int, int] | None = None,
+    *,
+    seed: int = 0,
+    hold: float = DEFAULT_HOLD,
+) -> RecordSummary:
+    """Film the best of several generations, in the order given, into one MP4.
+
+    `items` are (generation, genes) pairs; each episode shows its generation in the HUD
+    and ends with its last frame held for `hold` seconds.
+    """
+    return record_episodes(setup, items, out, fps=fps, size=size, seed=seed, hold=hold)
