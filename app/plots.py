@@ -1,0 +1,188 @@
+"""`symnav plot RUN_DIR`: the paper's three pictures of a run, as PNGs in its folder.
+
+- fitness.png: best, mean and median fitness per generation, the first success marked;
+- trajectory.png: the track, the best car's path and its outline every few ticks
+  ("vehicle maneuvering steps");
+- steering.png: the best car's steering angle [deg] against tick.
+
+The best car is best.yaml's chromosome driven again on the run's track (sensor noise from
+`SeedSequence(0)`, as `symnav evaluate` and `symnav record` do). matplotlib is imported
+inside the functions and only its Agg canvas is used (no pyplot, no window, no global
+figure state), so importing this module stays light and it works headless.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from agents.episode import Simulation
+from app.record import Controller, ControllerError, Replay, load_controller, replay, result_label
+from app.run_folder import HistoryRow, read_history
+from tracks.atomic_file import write_bytes_atomic
+from tracks.geometry import box_corners
+from tracks.model import Track
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+DPI = 120
+OUTLINES = 30  # about this many car outlines along the trajectory
+
+
+def _figure(width_in: float, height_in: float) -> Figure:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def _save(figure: Figure, path: Path) -> Path:
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    write_bytes_atomic(path, buffer.getvalue())
+    return path
+
+
+def fitness_figure(history: list[HistoryRow]) -> Figure:
+    """Best, mean and median fitness per generation; the first success marked."""
+    from matplotlib.ticker import MaxNLocator
+
+    figure = _figure(7.0, 4.0)
+    ax = figure.add_subplot()
+    gens = np.array([r.generation for r in history])
+    for key, label, style in (
+        ("best_fitness", "best", dict(color="tab:blue", lw=2.0)),
+        ("mean_fitness", "mean", dict(color="tab:orange", lw=1.2)),
+        ("median_fitness", "median", dict(color="tab:green", lw=1.2, ls="--")),
+    ):
+        values = np.array([getattr(r, key) for r in history], dtype=float)
+        values[~np.isfinite(values)] = np.nan
+        ax.plot(gens, values, label=label, marker="." if len(gens) < 40 else None, **style)
+    first = next((r for r in history if r.success), None)
+    if first is not None:
+        ax.axvline(first.generation, color="tab:red", lw=1.0, ls=":")
+        ax.plot([first.generation], [first.best_fitness], "*", color="tab:red", ms=14,
+                label=f"first success (generation {first.generation})")  # fmt: skip
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness [px²/tick]")
+    ax.set_title("fitness per generation" + ("" if first else " (no success yet)"))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    if len(gens):
+        ax.set_xlim(gens.min() - 0.5, gens.max() + 0.5)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    return figure
+
+
+def draw_track(ax: Axes, track: Track) -> None:
+    """Walls, obstacles, the start (green) and the goal (red) in world px, y down."""
+    from matplotlib.patches import Circle, Rectangle
+
+    w, h = track.size
+    ax.add_patch(Rectangle((0, 0), w, h, facecolor="white", edgecolor="black", lw=2))
+    for ob in track.obstacles:
+        ax.add_patch(Rectangle((ob.x, ob.y), ob.width, ob.height, facecolor="0.6",
+                               edgecolor="black", lw=0.8))  # fmt: skip
+    for line in track.walls:
+        xy = np.asarray(line, dtype=float)
+        ax.plot(xy[:, 0], xy[:, 1], color="black", lw=1.6, solid_capstyle="round")
+    g = track.goal
+    ax.add_patch(Circle(g.position, g.radius, facecolor="#ffd6d6", edgecolor="red", lw=1.2))
+    ax.plot(*g.position, "o", color="red", ms=4)
+    s = track.start
+    tip = np.array(s.position) + 0.6 * track.lane_width * np.array(
+        (math.cos(s.heading), math.sin(s.heading))
+    )
+    ax.annotate("", xy=tip, xytext=s.position, arrowprops=dict(arrowstyle="->", color="green"))
+    ax.plot(*s.position, "o", color="green", ms=6)
+    ax.set_xlim(-0.01 * w, 1.01 * w)
+    ax.set_ylim(1.01 * h, -0.01 * h)  # screen convention: y grows downwards
+    ax.set_aspect("equal")
+
+
+def trajectory_figure(controller: Controller, run: Replay) -> Figure:
+    """The track with the car's path and its outline every few ticks."""
+    from matplotlib.patches import Polygon
+
+    track, vehicle = controller.setup.track, controller.setup.vehicle
+    w, h = track.size
+    width_in = 9.0
+    figure = _figure(width_in, max(2.5, width_in * h / w + 0.6))
+    ax = figure.add_subplot()
+    draw_track(ax, track)
+    poses = run.poses
+    step = vehicle.speed * vehicle.dt  # [px/tick]
+    car_ticks = math.ceil(vehicle.length / step) if step > 0 else 1  # a car length apart
+    every = max(1, math.ceil(run.ticks / OUTLINES), car_ticks // 2)
+    for k in range(0, len(poses), every):
+        corners = box_corners(*poses[k, :3], vehicle.length, vehicle.width)
+        ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor="tab:blue", lw=0.7,
+                             alpha=0.75))  # fmt: skip
+    last = box_corners(*poses[-1, :3], vehicle.length, vehicle.width)
+    crashed = bool(run.outcome.collided[0])
+    ax.add_patch(Polygon(last, closed=True, facecolor="0.6" if crashed else "tab:blue",
+                         edgecolor="black", lw=1.0, alpha=0.9))  # fmt: skip
+    ax.plot(poses[:, 0], poses[:, 1], color="tab:orange", lw=1.5)
+    result = result_label(run.outcome, controller.setup.episode.max_ticks)
+    generation = "" if controller.generation is None else f"generation {controller.generation}, "
+    ax.set_title(
+        f"{track.name}: {generation}{result} after {run.ticks} ticks, "
+        f"progress {100 * run.best[-1] / run.total:.1f} %, outline every {every} ticks"
+        if run.total > 0
+        else f"{track.name}: {generation}{result} after {run.ticks} ticks"
+    )
+    ax.set_xlabel("x [px]")
+    ax.set_ylabel("y [px]")
+    return figure
+
+
+def steering_figure(controller: Controller, run: Replay) -> Figure:
+    """Steering angle [deg] against tick, with the steering limits."""
+    figure = _figure(7.0, 3.5)
+    ax = figure.add_subplot()
+    ticks = np.arange(1, run.ticks + 1)
+    ax.plot(ticks, np.degrees(run.poses[1:, 3]), color="tab:blue", lw=1.2)
+    limit = controller.setup.vehicle.max_steer_deg
+    for y in (-limit, limit):
+        ax.axhline(y, color="0.5", lw=0.8, ls="--")
+    ax.axhline(0.0, color="0.7", lw=0.6)
+    ax.set_ylim(-1.1 * limit, 1.1 * limit)
+    ax.set_xlim(0, max(1, run.ticks))
+    ax.set_xlabel("tick")
+    ax.set_ylabel("steering angle [deg]")
+    ax.set_title("steering angle (positive turns clockwise on screen)")
+    ax.grid(True, alpha=0.3)
+    return figure
+
+
+def plot_run(run_dir: str | os.PathLike, *, seed: int = 0) -> list[Path]:
+    """Write fitness.png, and with a best.yaml trajectory.png and steering.png, into `run_dir`.
+
+    Returns the paths written. Raises `ControllerError` when the folder has no history.csv
+    or an unreadable best.yaml, and `TrackFormatError` when the run's track cannot be loaded.
+    """
+    folder = Path(run_dir)
+    history_path = folder / "history.csv"
+    if not history_path.is_file():
+        raise ControllerError(str(folder), "not a run folder (no history.csv)")
+    try:
+        history = read_history(history_path)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ControllerError(str(history_path), f"not a valid history ({exc})") from None
+    written = [_save(fitness_figure(history), folder / "fitness.png")]
+    if not (folder / "best.yaml").is_file():
+        return written
+    controller = load_controller(folder)
+    run = replay(Simulation(controller.setup, 1), controller.genes, np.random.SeedSequence(seed))
+    written.append(_save(trajectory_figure(controller, run), folder / "trajectory.png"))
+    written.append(_save(steering_figure(controller, run), folder / "steering.png"))
+    return written
