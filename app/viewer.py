@@ -1,0 +1,192 @@
+"""`symnav view BEST_YAML --track NAME_OR_PATH`: watch a chromosome drive, in a window.
+
+The episode is simulated once when the viewer opens or restarts (a few milliseconds per
+hundred ticks) and played back through `app.render.Renderer` at the chosen speed; the
+pictures are the ones `symnav record` films. Keys: space pauses, r restarts, n restarts with
+a new sensor-noise seed, + and − change speed, b toggles beams, q, Esc or closing the window
+quits. Tests drive `ViewerApp.handle(event)` and `ViewerApp.frame()` under SDL's dummy
+video driver, which they must allow explicitly (`headless=True`).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from agents.episode import Simulation
+from app import display
+from app.record import Controller, Framer, load_controller, replay, result_label
+from app.render import Renderer
+
+import pygame  # isort: skip  (app.render has silenced pygame's banner)
+
+SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)  # playback speed factors
+TICKS_PER_SECOND = 30.0  # [ticks/s] at speed 1x, as `symnav record` films at 30 fps
+KEYS = "space pause, r restart, n new noise seed, +/- speed, b beams, q quit"
+_FASTER = {pygame.K_PLUS, pygame.K_EQUALS, pygame.K_KP_PLUS}
+_SLOWER = {pygame.K_MINUS, pygame.K_KP_MINUS, pygame.K_UNDERSCORE}
+
+
+class NoDisplayError(RuntimeError):
+    """There is no display to open the viewer window on."""
+
+
+class ViewerApp:
+    """The viewer window: pygame events → playback state, frames drawn by `Renderer`."""
+
+    def __init__(
+        self,
+        controller: Controller,
+        *,
+        size: tuple[int, int] = (1100, 760),
+        seed: int = 0,
+        fps: int = 60,
+        headless: bool = False,
+    ):
+        if display.ensure_video_driver() == "dummy" and not headless:
+            raise NoDisplayError(
+                "view needs a display (no DISPLAY or WAYLAND_DISPLAY set); "
+                "use symnav record to film the episode instead"
+            )
+        self.controller = controller
+        self.fps = fps  # [frames/s] the window's frame rate
+        self.seed = seed
+        setup = controller.setup
+        self.simulation = Simulation(setup, 1)
+        self.framer = Framer(setup, self.simulation.total, controller.generation)
+        self.screen = display.open_window(size, f"symnav view {controller.path}")
+        self.renderer = Renderer(setup.track, size=self.screen.get_size(), even=False, margin=10)
+        self.running = True
+        self.paused = False
+        self.speed_index = SPEEDS.index(1.0)
+        self._drive()
+
+    # -- playback ---------------------------------------------------------------------------
+
+    @property
+    def speed(self) -> float:
+        """Playback speed factor (1 = TICKS_PER_SECOND ticks a second)."""
+        return SPEEDS[self.speed_index]
+
+    @property
+    def tick(self) -> int:
+        """The tick on screen (0 = the start pose)."""
+        return min(int(self._position), self.episode.ticks)
+
+    @property
+    def finished(self) -> bool:
+        """True when the last pose of the episode is on screen."""
+        return self.tick >= self.episode.ticks
+
+    def _drive(self) -> None:
+        genes = self.controller.genes
+        self.episode = replay(self.simulation, genes, np.random.SeedSequence(self.seed))
+        self._position = 0.0
+
+    def restart(self, *, new_seed: bool = False) -> None:
+        """Back to the start pose; with `new_seed`, drive again with the next noise seed."""
+        if new_seed:
+            self.seed += 1
+            self._drive()
+        self._position = 0.0
+        self.paused = False
+
+    def advance(self) -> None:
+        """Move playback on by one window frame (nothing while paused or at the end)."""
+        if not self.paused and not self.finished:
+            self._position += self.speed * TICKS_PER_SECOND / self.fps
+
+    # -- events -----------------------------------------------------------------------------
+
+    def handle(self, event: pygame.event.Event) -> None:
+        """Apply one pygame event."""
+        if event.type == pygame.QUIT:
+            self.running = False
+        elif event.type == pygame.VIDEORESIZE:
+            self.renderer.resize(event.size)
+        elif event.type == pygame.KEYDOWN:
+            self._key(event.key, getattr(event, "unicode", ""))
+
+    def _key(self, key: int, text: str) -> None:
+        if key in (pygame.K_q, pygame.K_ESCAPE):
+            self.running = False
+        elif key == pygame.K_SPACE:
+            self.paused = not self.paused
+        elif key == pygame.K_r:
+            self.restart()
+        elif key == pygame.K_n:
+            self.restart(new_seed=True)
+        elif key == pygame.K_b:
+            self.renderer.show_beams = not self.renderer.show_beams
+        elif key in _FASTER or text == "+":
+            self.speed_index = min(self.speed_index + 1, len(SPEEDS) - 1)
+        elif key in _SLOWER or text in ("-", "−"):
+            self.speed_index = max(self.speed_index - 1, 0)
+
+    # -- drawing ----------------------------------------------------------------------------
+
+    def status(self) -> str:
+        """The playback line: speed, pause, noise seed."""
+        state = "paused" if self.paused else ("end: r restarts" if self.finished else "playing")
+        return f"{state}  |  speed {self.speed:g}x  |  noise seed {self.seed}"
+
+    def frame(self) -> pygame.Surface:
+        """Draw the current tick to the window and return the window surface."""
+        run, k = self.episode, self.tick
+        done = k >= run.ticks
+        snapshot = self.framer.snapshot(
+            k,
+            run.poses[k],
+            run.ranges[k],
+            float(run.best[k]),
+            run.poses[: k + 1, :2],
+            result=result_label(run.outcome, self.controller.setup.episode.max_ticks)
+            if done
+            else None,
+            crashed=done and bool(run.outcome.collided[0]),
+        )
+        surf = self.renderer.draw(snapshot)
+        where = (6, self.renderer.size[1] - 6)
+        self.renderer.text_panel([self.status(), KEYS], where, anchor="bottomleft")
+        screen = pygame.display.get_surface() or self.screen
+        screen.blit(surf, (0, 0))
+        pygame.display.flip()
+        return screen
+
+    def run(self, *, max_frames: int | None = None) -> None:
+        """Handle events, draw and advance until the user quits (or after `max_frames`)."""
+        clock = pygame.time.Clock()
+        frames = 0
+        while self.running and (max_frames is None or frames < max_frames):
+            for event in pygame.event.get():
+                self.handle(event)
+            self.frame()
+            self.advance()
+            frames += 1
+            clock.tick(self.fps)
+
+    def close(self) -> None:
+        """Close the window."""
+        display.close_window()
+
+
+def run_viewer(
+    best_yaml: str | os.PathLike,
+    *,
+    track: str | os.PathLike | None = None,
+    size: tuple[int, int] = (1100, 760),
+    seed: int = 0,
+) -> int:
+    """`symnav view`: open the viewer on best.yaml (or a run folder); returns an exit code.
+
+    Raises `ControllerError`/`TrackFormatError` for bad files and `NoDisplayError` when
+    there is no display.
+    """
+    controller = load_controller(best_yaml, track)
+    app = ViewerApp(controller, size=size, seed=seed)
+    try:
+        app.run()
+    finally:
+        app.close()
+    return 0
