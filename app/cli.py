@@ -170,15 +170,18 @@ def _seconds(text: str) -> float:
 def cmd_record(args: argparse.Namespace) -> int:
     from app import record
 
-    summary = record.record_best(
-        args.source,
-        args.output,
-        track=args.track,
-        fps=args.fps,
-        size=args.size,
-        seed=args.seed,
-        hold=args.hold,
-    )
+    try:
+        summary = record.record_best(
+            args.source,
+            args.output,
+            track=args.track,
+            fps=args.fps,
+            size=args.size,
+            seed=args.seed,
+            hold=args.hold,
+        )
+    except record.EncoderError as exc:
+        raise UserError(str(exc)) from None
     (episode,) = summary.episodes
     width, height = summary.size
     print(

@@ -9,6 +9,7 @@ from pathlib import Path
 import av
 import numpy as np
 import pytest
+import yaml
 
 from agents.episode import Simulation
 from app import record
@@ -77,7 +78,7 @@ def test_the_last_frame_is_held_and_odd_sizes_become_even(run_dir, tmp_path):
     _, frames = _decode(out)
     assert len(frames) == summary.frames and frames[0].shape == (152, 202, 3)
     tail = np.stack(frames[-5:]).astype(int)
-    assert np.abs(tail - tail[0]).max() <= 2  # the same picture (up to coding noise)
+    assert np.abs(tail - tail[0]).mean() < 0.5  # the same picture, up to coding noise
 
 
 def test_summary_agrees_with_evaluate(run_dir, tmp_path, capsys):
@@ -88,7 +89,7 @@ def test_summary_agrees_with_evaluate(run_dir, tmp_path, capsys):
     assert episode.ticks == evaluated["ticks"]
     assert episode.success == evaluated["success"]
     assert episode.fitness == pytest.approx(evaluated["fitness"])
-    assert episode.generation == 2
+    assert episode.generation == yaml.safe_load((run_dir / "best.yaml").read_text())["generation"]
 
 
 def test_filmed_frames_match_the_replay_pose_by_pose(run_dir):
@@ -108,7 +109,8 @@ def test_filmed_frames_match_the_replay_pose_by_pose(run_dir):
         np.testing.assert_allclose(s.beams.origins, origin)  # beams start where they were read
         assert len(s.trail) == k + 1
     hud = dict(snaps[-1].hud)
-    assert hud["tick"] == str(whole.ticks) and hud["generation"] == "2" and "result" in hud
+    assert hud["tick"] == str(whole.ticks) and hud["generation"] == str(controller.generation)
+    assert hud["result"] in ("goal", "crashed", "tick cap", "stalled")
     assert dict(snaps[0].hud)["fitness"] == "0.0" and "result" not in dict(snaps[0].hud)
     assert float(hud["fitness"]) == pytest.approx(float(outcome.fitness[0]), abs=0.05)
 

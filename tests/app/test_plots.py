@@ -1,0 +1,85 @@
+"""symnav plot: the three PNGs of a tiny run, and the module stays light to import."""
+
+from __future__ import annotations
+
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from app.cli import main
+from app.plots import fitness_figure, plot_run
+from app.record import ControllerError
+from app.run_folder import HistoryRow, write_history
+from tests.app.test_record import train_tiny_run
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    return train_tiny_run(tmp_path_factory.mktemp("run") / "run", track="map6")
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == PNG_MAGIC and data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def test_plot_run_writes_the_three_pictures(run_dir):
+    written = plot_run(run_dir)
+    assert [p.name for p in written] == ["fitness.png", "trajectory.png", "steering.png"]
+    for path in written:
+        assert path.parent == run_dir
+        width, height = _png_size(path)
+        assert width > 300 and height > 200
+    width, height = _png_size(run_dir / "trajectory.png")
+    assert 1.1 < width / height < 1.8  # map6 is 1160 x 760 px: the figure keeps its shape
+    assert not list(run_dir.glob(".*.tmp"))
+
+
+def test_without_best_yaml_only_fitness_is_drawn(run_dir, tmp_path):
+    folder = tmp_path / "partial"
+    folder.mkdir()
+    shutil.copy(run_dir / "history.csv", folder)
+    assert [p.name for p in plot_run(folder)] == ["fitness.png"]
+
+
+def test_first_success_is_marked():
+    rows = [
+        HistoryRow(g, 10.0 * g, 5.0 * g, 4.0 * g, 0.3 * g, g >= 3, 0.1) for g in range(1, 5)
+    ] + [HistoryRow(5, float("-inf"), float("nan"), 0.0, 0.0, False, 0.1)]
+    ax = fitness_figure(rows).axes[0]
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert "first success (generation 3)" in labels
+    assert "no success" in fitness_figure(rows[:2]).axes[0].get_title()
+
+
+def test_errors_for_folders_that_are_not_runs(tmp_path):
+    with pytest.raises(ControllerError, match="no history.csv"):
+        plot_run(tmp_path)
+    write_history(tmp_path / "history.csv", [])
+    (tmp_path / "best.yaml").write_text("genes: [1]\n", encoding="utf-8")
+    with pytest.raises(ControllerError, match="not a valid best.yaml"):
+        plot_run(tmp_path)
+
+
+def test_cli_plot(run_dir, tmp_path, capsys):
+    assert main(["plot", str(run_dir)]) == 0
+    assert capsys.readouterr().err.count("wrote") == 3
+    assert main(["plot", str(tmp_path / "missing")]) == 2
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "no history.csv" in capsys.readouterr().err
+
+
+def test_importing_the_cli_and_plots_loads_no_heavy_modules():
+    code = (
+        "import sys, app.cli; light = [m for m in ('pygame', 'matplotlib', 'av') "
+        "if m in sys.modules]; import app.plots; print(light, 'matplotlib' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["[]", "False"]
