@@ -167,7 +167,6 @@ class BatchedRaycaster:
             beams=np.empty((6, b)),  # per beam: dx, dy, best alpha; the same, compacted
             win=np.empty((3, b), dtype=np.int64),  # the best alpha's candidate; compacted; beam
         )
-        self._out = np.empty((0, b))
 
     @classmethod
     def from_world(cls, world: Any, spec: Any, cell_size: float | None = None) -> BatchedRaycaster:
@@ -183,18 +182,16 @@ class BatchedRaycaster:
     ) -> np.ndarray:
         """Ranges (N, B) [px] from origins (N, 2) [px] along headings (N,) [rad].
 
-        Without `out` the result is a view of a buffer this raycaster reuses: the next call
-        overwrites it, so copy it to keep it. With `out` (float64 (N, B), C-contiguous) the
-        ranges are written there and `out` is returned.
+        Returns a new array, like the pymunk rangefinders; with `out` (C-contiguous float64
+        (N, B)) the ranges are written there instead and `out` is returned. Either way the
+        kernel allocates nothing: its scratch buffers live with the raycaster.
         """
         o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 2)
         h = np.ascontiguousarray(headings, dtype=np.float64).reshape(-1)
         if len(h) != len(o):
             raise ValueError(f"{len(o)} origins but {len(h)} headings")
         if out is None:
-            if len(self._out) < len(o):
-                self._out = np.empty((max(len(o), 2 * len(self._out)), self.n_beams))
-            out = self._out[: len(o)]
+            out = np.empty((len(o), self.n_beams))
         elif (
             out.shape != (len(o), self.n_beams)
             or out.dtype != np.float64

@@ -47,7 +47,7 @@ def _reference(
 def _check(segments, origins, headings, offsets=FAN, max_range=R, **kw) -> np.ndarray:
     """Measure, compare with pymunk to 1e-6 px on every beam, return the readings."""
     rc = BatchedRaycaster(np.asarray(segments, dtype=float), max_range, offsets, **kw)
-    got = rc.measure(origins, headings).copy()
+    got = rc.measure(origins, headings)
     want = _reference(segments, origins, headings, offsets, max_range)
     np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-6)
     return got
@@ -279,10 +279,12 @@ def test_shapes_dtypes_and_buffer_reuse() -> None:
         np.testing.assert_allclose(
             got, _reference(segments, origins, headings, FAN), rtol=0.0, atol=1e-6
         )
-    out = np.empty((4, 25))
     origins, headings = rng.uniform(100, 500, (4, 2)), rng.uniform(-4, 4, 4)
+    first = rc.measure(origins, headings)
+    assert rc.measure(origins[::-1], headings[::-1]) is not first  # a new array each call
+    out = np.empty((4, 25))
     assert rc.measure(origins, headings, out=out) is out
-    np.testing.assert_array_equal(out, rc.measure(origins, headings))
+    np.testing.assert_array_equal(out, first)
     with pytest.raises(ValueError):
         rc.measure(origins, headings, out=np.empty((4, 24)))
     with pytest.raises(ValueError):
