@@ -326,6 +326,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
 
     p = _add(commands, "record", cmd_record, "film a saved chromosome's episode to an MP4")
+    p.epilog = (
+        "One frame a tick: an episode of T ticks gives T + 1 frames (the start pose, then each "
+        "tick), then round(hold * fps) copies of the last one. H.264, yuv420p, even sides."
+    )
     p.add_argument("source", type=Path, metavar="BEST_YAML_OR_RUN_DIR")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mp4")
@@ -345,6 +349,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
 
     p = _add(commands, "edit", cmd_edit, "edit a track file in a window (a new one if missing)")
+    p.epilog = (
+        "A missing FILE.yaml starts a new track, written on the first save. A built-in track "
+        "name such as map1 is not a file and is refused: copy its file (the error prints the "
+        "cp command) and edit the copy."
+    )
     p.add_argument("file", type=Path, metavar="FILE.yaml")
     p.add_argument("--size", type=_size, help="window size WxH [px] (default: 1100x760)")
     return parser

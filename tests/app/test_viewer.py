@@ -1,4 +1,4 @@
-"""symnav view, driven with scripted pygame events under SDL's dummy video driver."""
+"""symnav view driven with scripted pygame events under the dummy video driver; edit refusals."""
 
 from __future__ import annotations
 
@@ -147,3 +147,27 @@ def test_run_loop_stops_on_a_posted_quit(viewer):
 
 def test_window_title_names_the_file(viewer):
     assert Path(pygame.display.get_caption()[0].split()[-1]).name == "best.yaml"
+
+
+# ---------------------------------------------------------------- symnav edit: what it refuses
+
+
+def test_edit_refuses_a_builtin_name_with_a_copy_hint(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["edit", "map1"]) == 2
+    err = capsys.readouterr().err
+    assert "built-in track" in err and "cp " in err and "map1.yaml" in err
+    assert not (tmp_path / "map1").exists()
+
+
+def test_edit_refuses_new_files_without_yaml_or_folder(tmp_path, capsys):
+    assert main(["edit", str(tmp_path / "notes")]) == 2
+    assert "needs a .yaml name" in capsys.readouterr().err
+    assert main(["edit", str(tmp_path / "missing" / "t.yaml")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_edit_needs_a_display(tmp_path, capsys):
+    assert main(["edit", str(tmp_path / "new.yaml")]) == 2
+    assert "needs a display" in capsys.readouterr().err
+    assert not (tmp_path / "new.yaml").exists()
