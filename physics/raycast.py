@@ -10,7 +10,10 @@ few on corridor tracks), split into those nearer and farther than max_range / 2.
 are tested against the near ones, then only the beams still open against the far ones;
 candidate-major, so the inner loop runs over beams, has no branches and vectorises. Every
 test repeats Chipmunk's own floating-point operations in Chipmunk's order, so the readings
-equal pymunk's bit for bit in every case we tried (tested to 1e-6 px), grazing rays included.
+are pymunk's, grazing rays included (tested to 1e-6 px). They are bit for bit the same but for
+about 4 beams in a million, 1 ulp apart (< 1e-13 px): where two walls are hit at the same point
+with alphas an ulp apart, pymunk's tree can skip the box entered at its current best alpha
+and keep the larger one; the kernel always keeps the smaller.
 
 Conventions (Chipmunk's: cpShapeSegmentQuery, cpSegmentShapeSegmentQuery, cpBBSegmentQuery,
 cpBBTree's segment query and cpSpaceSegmentQueryFirst, as in pymunk 7 / Munk2D):

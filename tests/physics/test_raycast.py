@@ -116,6 +116,27 @@ def test_builtin_tracks_match_pymunk(name: str) -> None:
     _check(segments, origins, headings, max_range=3 * track.lane_width)
 
 
+def test_a_track_of_split_walls_matches_pymunk() -> None:
+    # every wall cut into short collinear pieces: beams through their shared endpoints abound
+    from tracks.generate import generate
+
+    track = generate(1, min_segments=500)
+    segments = track.segments()
+    rng = np.random.default_rng(10)
+    sx, sy = track.start.position
+    origins = np.vstack(
+        (
+            rng.uniform(0, 1, (40, 2)) * track.size,
+            np.column_stack((sx + rng.uniform(-30, 30, 20), sy + rng.uniform(-20, 20, 20))),
+            np.round(_poses_on(segments, rng, 20)),
+        )
+    )
+    headings = rng.uniform(-math.pi, math.pi, len(origins))
+    headings[::2] = rng.integers(-4, 5, len(headings[::2])) * (math.pi / 2)  # along the walls
+    assert len(segments) >= 500
+    _check(segments, origins, headings, max_range=3 * track.lane_width)
+
+
 def test_builtin_track_matches_the_project_rangefinder() -> None:
     from physics.sensors import PymunkRangefinder, SensorSpec
     from physics.world import World
