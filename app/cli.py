@@ -322,7 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = _add(commands, "evaluate", cmd_evaluate, "drive one episode with a saved chromosome")
     p.add_argument("best", type=Path, metavar="BEST_YAML")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
+    p.add_argument(
+        "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
+    )
     p.add_argument("--json", action="store_true")
 
     p = _add(commands, "record", cmd_record, "film a saved chromosome's episode to an MP4")
@@ -335,18 +337,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mp4")
     p.add_argument("--fps", type=_positive_int, default=30, help="frames [ticks] a second")
     p.add_argument("--size", type=_size, help="frame size WxH [px] (default: the world's)")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
+    p.add_argument(
+        "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
+    )
     p.add_argument("--hold", type=_seconds, default=1.0, help="show the last frame this long [s]")
 
     p = _add(commands, "plot", cmd_plot, "write fitness, trajectory and steering PNGs of a run")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
+    p.add_argument(
+        "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
+    )
 
     p = _add(commands, "view", cmd_view, "watch a saved chromosome drive, in a window")
     p.add_argument("best", type=Path, metavar="BEST_YAML")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
     p.add_argument("--size", type=_size, default=(1100, 760), help="window size WxH [px]")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="sensor noise seed")
+    p.add_argument(
+        "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
+    )
 
     p = _add(commands, "edit", cmd_edit, "edit a track file in a window (a new one if missing)")
     p.epilog = (

@@ -164,7 +164,7 @@ def steering_figure(controller: Controller, run: Replay) -> Figure:
     return figure
 
 
-def plot_run(run_dir: str | os.PathLike, *, seed: int = 0) -> list[Path]:
+def plot_run(run_dir: str | os.PathLike, *, seed: int | None = None) -> list[Path]:
     """Write fitness.png, and with a best.yaml trajectory.png and steering.png, into `run_dir`.
 
     Returns the paths written. Raises `ControllerError` when the folder has no history.csv
@@ -181,8 +181,8 @@ def plot_run(run_dir: str | os.PathLike, *, seed: int = 0) -> list[Path]:
     written = [_save(fitness_figure(history), folder / "fitness.png")]
     if not (folder / "best.yaml").is_file():
         return written
-    controller = load_controller(folder)
-    run = replay(Simulation(controller.setup, 1), controller.genes, np.random.SeedSequence(seed))
+    controller = load_controller(folder, seed=seed)
+    run = replay(Simulation(controller.setup, 1), controller.genes, controller.noise)
     written.append(_save(trajectory_figure(controller, run), folder / "trajectory.png"))
     written.append(_save(steering_figure(controller, run), folder / "steering.png"))
     return written

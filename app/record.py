@@ -8,7 +8,8 @@ episode of T ticks gives T + 1 frames, then its last frame is held for `hold` se
 (H.264, yuv420p, even sides, `+faststart`) is written by PyAV to a hidden temporary file
 beside the output and renamed over it only once complete.
 
-The sensor noise of a replay comes from `SeedSequence(seed)`, as in `symnav evaluate`.
+The sensor noise of a replay is, by default, the noise its training episode had (best.yaml's
+`noise_seed`); `seed=N` replays with `SeedSequence(N)` instead, as in `symnav evaluate`.
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ class Controller:
     genes: np.ndarray
     generation: int | None  # the generation it came from, when best.yaml says
     path: Path  # the best.yaml it was read from
+    noise: np.random.SeedSequence  # sensor noise of the replay
 
 
 def best_yaml_path(path: str | os.PathLike) -> Path:
@@ -69,7 +71,9 @@ def best_yaml_path(path: str | os.PathLike) -> Path:
     return path
 
 
-def load_controller(path: str | os.PathLike, track: str | os.PathLike | None = None) -> Controller:
+def load_controller(
+    path: str | os.PathLike, track: str | os.PathLike | None = None, seed: int | None = None
+) -> Controller:
     """Read best.yaml (or a run folder's) and load its track, or `track` instead.
 
     Raises `ControllerError` for a missing or malformed best.yaml and `TrackFormatError`
@@ -86,7 +90,8 @@ def load_controller(path: str | os.PathLike, track: str | os.PathLike | None = N
     loaded = track_io.load(track or saved.track_reference(), saved.vehicle.footprint)
     setup = Setup(loaded, saved.vehicle, saved.sensor, saved.network, saved.episode)
     generation = doc.get("generation")
-    return Controller(setup, saved.genes, generation if isinstance(generation, int) else None, best)
+    generation = generation if isinstance(generation, int) else None
+    return Controller(setup, saved.genes, generation, best, saved.noise_seed(seed))
 
 
 def result_label(outcome: Outcome, max_ticks: int, car: int = 0) -> str:
@@ -392,7 +397,10 @@ def record_episodes(
     seed: int = 0,
     hold: float = DEFAULT_HOLD,
 ) -> RecordSummary:
-    """Film one episode per (generation, genes) item, one after another, into one MP4."""
+    """Film one episode per (generation, genes[, noise SeedSequence]) item into one MP4.
+
+    An item without its own SeedSequence drives with `SeedSequence(seed)`.
+    """
     if fps < 1:
         raise ValueError(f"fps must be >= 1 (got {fps})")
     started = time.perf_counter()
@@ -403,7 +411,7 @@ def record_episodes(
     held = max(0, round(hold * fps))
     episodes = []
     with Mp4Writer(out, renderer.size, fps) as writer:
-        for generation, genes in items:
+        for generation, genes, *noise in items:
             framer.generation = generation
             first = writer.frames
 
@@ -411,7 +419,11 @@ def record_episodes(
                 writer.write_surface(renderer.draw(snapshot))
 
             outcome = film_episode(
-                simulation, np.asarray(genes, float), np.random.SeedSequence(seed), framer, emit
+                simulation,
+                np.asarray(genes, float),
+                noise[0] if noise else np.random.SeedSequence(seed),
+                framer,
+                emit,
             )
             for _ in range(held):  # the renderer's surface still shows the last frame
                 writer.write_surface(renderer.surface)
@@ -442,22 +454,22 @@ def record_best(
     track: str | os.PathLike | None = None,
     fps: int = DEFAULT_FPS,
     size: tuple[int, int] | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     hold: float = DEFAULT_HOLD,
 ) -> RecordSummary:
     """Film the chromosome of best.yaml (or of a run folder) for one episode into `out`.
 
     `track` replaces the track it was trained on; `size` is the frame (width, height) [px]
-    (default: the world at one pixel per px), rounded up to even sides.
+    (default: the world at one pixel per px), rounded up to even sides; `seed` None replays
+    the training episode's own sensor noise.
     """
-    controller = load_controller(best_yaml, track)
+    controller = load_controller(best_yaml, track, seed)
     return record_episodes(
         controller.setup,
-        [(controller.generation, controller.genes)],
+        [(controller.generation, controller.genes, controller.noise)],
         out,
         fps=fps,
         size=size,
-        seed=seed,
         hold=hold,
     )
 

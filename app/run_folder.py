@@ -126,6 +126,14 @@ class SavedController:
     episode: EpisodeParams
     track_name: str
     track_source: str | None
+    noise_entropy: int | None = None  # the training episode's noise SeedSequence, when saved
+    noise_spawn_key: tuple[int, ...] = ()
+
+    def noise_seed(self, override: int | None = None) -> np.random.SeedSequence:
+        """`SeedSequence(override)`, or by default the one its training episode used."""
+        if override is not None or self.noise_entropy is None:
+            return np.random.SeedSequence(override or 0)
+        return np.random.SeedSequence(self.noise_entropy, spawn_key=self.noise_spawn_key)
 
     def track_reference(self) -> str:
         """The built-in name, or the file it was trained on when that still exists."""
@@ -142,6 +150,7 @@ def read_best(path: Path) -> SavedController:
     net = doc["network"]
     network = NetworkSpec(tuple(net["layers"]), net["kind"], bool(net["bias"]))
     genes = np.asarray(doc["genes"], dtype=float)
+    noise = doc.get("noise_seed")
     if genes.shape != (network.n_genes,):
         raise ValueError(
             f"{path}: genes has {genes.size} values, the network needs {network.n_genes}"
@@ -154,6 +163,8 @@ def read_best(path: Path) -> SavedController:
         episode=EpisodeParams(**doc["episode"]),
         track_name=doc["track"]["name"],
         track_source=doc["track"].get("source"),
+        noise_entropy=int(noise["entropy"]) if noise else None,
+        noise_spawn_key=tuple(int(k) for k in noise["spawn_key"]) if noise else (),
     )
 
 

@@ -240,7 +240,8 @@ class Trainer:
                             "progress_fraction": float(outcome.progress[i] / self.total),
                             "ticks": int(outcome.ticks[i]),
                             "success": bool(outcome.success[i]),
-                            "seed": cfg.seed,
+                            "individual": i,
+                            "noise_seed": {"entropy": cfg.seed, "spawn_key": [1, g, i]},
                         },
                     )
                 write_history(self.folder / "history.csv", history)
@@ -341,7 +342,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     track = load_track(args.track or saved.track_reference(), saved.vehicle)
     setup = Setup(track, saved.vehicle, saved.sensor, saved.network, saved.episode)
     simulation = Simulation(setup, 1)
-    outcome = simulation.run(saved.genes[None, :], [np.random.SeedSequence(args.seed)])
+    outcome = simulation.run(saved.genes[None, :], [saved.noise_seed(args.seed)])
     result = {
         "success": bool(outcome.success[0]),
         "collided": bool(outcome.collided[0]),

@@ -40,7 +40,7 @@ class ViewerApp:
         controller: Controller,
         *,
         size: tuple[int, int] = (1100, 760),
-        seed: int = 0,
+        seed: int | None = None,
         fps: int = 60,
         headless: bool = False,
     ):
@@ -51,7 +51,7 @@ class ViewerApp:
             )
         self.controller = controller
         self.fps = fps  # [frames/s] the window's frame rate
-        self.seed = seed
+        self.seed = seed  # None: the controller's own noise (its training episode's)
         setup = controller.setup
         self.simulation = Simulation(setup, 1)
         self.framer = Framer(setup, self.simulation.total, controller.generation)
@@ -81,13 +81,14 @@ class ViewerApp:
 
     def _drive(self) -> None:
         genes = self.controller.genes
-        self.episode = replay(self.simulation, genes, np.random.SeedSequence(self.seed))
+        noise = self.controller.noise if self.seed is None else np.random.SeedSequence(self.seed)
+        self.episode = replay(self.simulation, genes, noise)
         self._position = 0.0
 
     def restart(self, *, new_seed: bool = False) -> None:
         """Back to the start pose; with `new_seed`, drive again with the next noise seed."""
         if new_seed:
-            self.seed += 1
+            self.seed = 0 if self.seed is None else self.seed + 1
             self._drive()
         self._position = 0.0
         self.paused = False
@@ -129,7 +130,8 @@ class ViewerApp:
     def status(self) -> str:
         """The playback line: speed, pause, noise seed."""
         state = "paused" if self.paused else ("end: r restarts" if self.finished else "playing")
-        return f"{state}  |  speed {self.speed:g}x  |  noise seed {self.seed}"
+        noise = "training episode's" if self.seed is None else self.seed
+        return f"{state}  |  speed {self.speed:g}x  |  noise seed {noise}"
 
     def frame(self) -> pygame.Surface:
         """Draw the current tick to the window and return the window surface."""
@@ -176,15 +178,15 @@ def run_viewer(
     *,
     track: str | os.PathLike | None = None,
     size: tuple[int, int] = (1100, 760),
-    seed: int = 0,
+    seed: int | None = None,
 ) -> int:
     """`symnav view`: open the viewer on best.yaml (or a run folder); returns an exit code.
 
     Raises `ControllerError`/`TrackFormatError` for bad files and `NoDisplayError` when
     there is no display.
     """
-    controller = load_controller(best_yaml, track)
-    app = ViewerApp(controller, size=size, seed=seed)
+    controller = load_controller(best_yaml, track, seed)
+    app = ViewerApp(controller, size=size)
     try:
         app.run()
     finally:

@@ -83,7 +83,9 @@ def test_resume_equals_uninterrupted(tmp_path):
 
 
 def test_evaluate_reproduces_the_best(tmp_path, capsys):
-    _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going", "--workers", "1")
+    """With a noisy sensor: evaluate replays the best's own training noise by default."""
+    _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going", "--workers", "1",
+                    "--set", "sensor.model=lidar")  # fmt: skip
     capsys.readouterr()
     assert main(["evaluate", str(out / "best.yaml"), "--track", "map6", "--json"]) == 0
     import json
@@ -98,8 +100,12 @@ def test_evaluate_reproduces_the_best(tmp_path, capsys):
         "fitness",
     }
     best = yaml.safe_load((out / "best.yaml").read_text())
-    assert result["fitness"] == pytest.approx(best["fitness"])
+    assert result["fitness"] == best["fitness"]
     assert result["ticks"] == best["ticks"]
+    assert best["noise_seed"] == {
+        "entropy": 3,
+        "spawn_key": [1, best["generation"], best["individual"]],
+    }
 
 
 def test_out_folder_not_empty_is_refused(tmp_path, capsys):

@@ -109,9 +109,12 @@ def test_b_toggles_beams(viewer):
 
 
 def test_n_drives_again_with_the_next_noise_seed(viewer):
+    assert viewer.seed is None  # the training episode's own noise
     _frames(viewer, 4)
     _key(viewer, pygame.K_n)
-    assert viewer.seed == 1 and viewer.tick == 0
+    assert viewer.seed == 0 and viewer.tick == 0
+    _key(viewer, pygame.K_n)
+    assert viewer.seed == 1
 
 
 def test_the_frame_follows_the_car(viewer):
