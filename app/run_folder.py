@@ -172,15 +172,52 @@ def read_best(path: Path) -> SavedController:
 
 
 @dataclass(frozen=True)
+class Leaders:
+    """The best individual of every generation so far (row g-1 = generation g)."""
+
+    genes: np.ndarray
+    fitness: np.ndarray
+    individual: np.ndarray
+
+    @property
+    def best_generation(self) -> int:
+        finite = np.where(np.isfinite(self.fitness), self.fitness, -np.inf)
+        return int(np.argmax(finite)) + 1 if len(finite) else 0
+
+    @property
+    def best_fitness(self) -> float:
+        return float(self.fitness[self.best_generation - 1]) if len(self.fitness) else -np.inf
+
+    def append(self, genes: np.ndarray, fitness: float, individual: int) -> Leaders:
+        return Leaders(
+            np.vstack([self.genes, genes[None, :]]),
+            np.append(self.fitness, fitness),
+            np.append(self.individual, individual),
+        )
+
+    def every(self, k: int, seed: int) -> list[tuple[int, np.ndarray, np.random.SeedSequence]]:
+        """(generation, genes, its training noise) for generation 1 and every k-th, and the last."""
+        last = len(self.fitness)
+        picks = sorted({1, last, *range(k, last + 1, k)} - {0})
+        return [
+            (
+                g,
+                self.genes[g - 1],
+                np.random.SeedSequence(seed, spawn_key=(1, g, int(self.individual[g - 1]))),
+            )
+            for g in picks
+        ]
+
+
+@dataclass(frozen=True)
 class Checkpoint:
-    """The GA after evaluating `generation`: its population and their fitness."""
+    """The run after evaluating `generation`: that population and its fitness, plus the
+    leaders of every generation so far (for best.yaml and progress videos)."""
 
     generation: int
-    population: np.ndarray
-    fitness: np.ndarray
-    best_genes: np.ndarray
-    best_fitness: float
-    best_generation: int
+    population: np.ndarray  # (population, genes)
+    fitness: np.ndarray  # (population,) [px^2/tick]
+    leaders: Leaders
     seed_entropy: int
 
 
@@ -189,26 +226,27 @@ def write_checkpoint(folder: Path, cp: Checkpoint) -> None:
     buffer = io.BytesIO()
     np.savez(
         buffer,
+        generation=np.int64(cp.generation),
         population=cp.population,
         fitness=cp.fitness,
-        best_genes=cp.best_genes,
-        generation=np.int64(cp.generation),
-        best_fitness=np.float64(cp.best_fitness),
-        best_generation=np.int64(cp.best_generation),
+        leader_genes=cp.leaders.genes,
+        leader_fitness=cp.leaders.fitness,
+        leader_individual=cp.leaders.individual,
         seed_entropy=np.str_(str(cp.seed_entropy)),
     )
     write_bytes_atomic(folder / "checkpoint.npz", buffer.getvalue())
     meta = {
         "generation": cp.generation,
-        "best_fitness": float(cp.best_fitness),
-        "best_generation": cp.best_generation,
+        "best_generation": cp.leaders.best_generation,
+        "best_fitness": cp.leaders.best_fitness,
         "rng": {
             "kind": "numpy SeedSequence",
             "entropy": int(cp.seed_entropy),
             "note": "generation g draws from SeedSequence(entropy, spawn_key=(0, g)) for the GA "
             "and (1, g, i) for individual i's sensor noise, so this is the whole RNG state",
         },
-        "arrays": "checkpoint.npz",
+        "arrays": "checkpoint.npz: generation, population, fitness, leader_genes, "
+        "leader_fitness, leader_individual, seed_entropy",
     }
     write_text_atomic(folder / "checkpoint.yaml", yaml.safe_dump(meta, sort_keys=False))
 
@@ -219,11 +257,11 @@ def read_checkpoint(folder: Path) -> Checkpoint:
             generation=int(data["generation"]),
             population=data["population"],
             fitness=data["fitness"],
-            best_genes=data["best_genes"],
-            best_fitness=float(data["best_fitness"]),
-            best_generation=int(data["best_generation"]),
+            leaders=Leaders(
+                data["leader_genes"], data["leader_fitness"], data["leader_individual"]
+            ),
             seed_entropy=int(str(data["seed_entropy"])),
         )
-    if len(cp.population) != len(cp.fitness):
-        raise ValueError(f"{folder}: checkpoint population and fitness lengths differ")
+    if len(cp.population) != len(cp.fitness) or len(cp.leaders.fitness) != cp.generation:
+        raise ValueError(f"{folder}: checkpoint arrays disagree in length")
     return cp

@@ -27,6 +27,7 @@ from app.config import Config, ConfigError, dumps_config, load_config
 from app.run_folder import (
     Checkpoint,
     HistoryRow,
+    Leaders,
     read_best,
     read_checkpoint,
     read_history,
@@ -38,6 +39,7 @@ from physics.sensors import SensorSpec
 from physics.vehicle import VehicleParams
 from tracks import builtin, io
 from tracks.atomic_file import write_text_atomic
+from tracks.located_yaml import SourceError
 from tracks.model import Track
 
 RESUMABLE = {
@@ -190,11 +192,14 @@ class Trainer:
         self.total = progress_measure(self.setup.track, self.setup.episode)[1]
 
     def run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
+        """Train from generation 1 (`resume` None) or after a checkpoint; returns an exit code."""
         cfg = self.config.run
+        n_genes = self.setup.network.n_genes
         if resume is None:
             state = self.ga.initialize(ga_rng(cfg.seed, 0))
-            best_genes, best_fitness, best_gen = None, -np.inf, 0
+            leaders = Leaders(np.empty((0, n_genes)), np.empty(0), np.empty(0, dtype=np.int64))
         else:
+            leaders = resume.leaders
             if resume.generation >= cfg.generations or (
                 cfg.stop_on_success and history and history[-1].success
             ):
@@ -202,11 +207,6 @@ class Trainer:
                 return 0
             previous = GAState(resume.generation, resume.population)
             state = self.ga.tell(previous, resume.fitness, ga_rng(cfg.seed, resume.generation))
-            best_genes, best_fitness, best_gen = (
-                resume.best_genes,
-                resume.best_fitness,
-                resume.best_generation,
-            )
         try:
             evaluator = make_evaluator(
                 self.setup, self.config.ga.population, cfg.workers, self.backend, self.address
@@ -223,33 +223,13 @@ class Trainer:
                 row = summarise(g, outcome, self.total, time.perf_counter() - started)
                 history.append(row)
                 i = self.ga.best_index(outcome.fitness)
-                if np.isfinite(outcome.fitness[i]) and outcome.fitness[i] > best_fitness:
-                    best_genes, best_fitness, best_gen = (
-                        population[i].copy(),
-                        float(outcome.fitness[i]),
-                        g,
-                    )
-                    write_best(
-                        self.folder / "best.yaml",
-                        self.setup,
-                        best_genes,
-                        {
-                            "generation": g,
-                            "fitness": best_fitness,
-                            "progress": float(outcome.progress[i]),
-                            "progress_fraction": float(outcome.progress[i] / self.total),
-                            "ticks": int(outcome.ticks[i]),
-                            "success": bool(outcome.success[i]),
-                            "individual": i,
-                            "noise_seed": {"entropy": cfg.seed, "spawn_key": [1, g, i]},
-                        },
-                    )
+                improved = leaders.best_fitness < outcome.fitness[i]
+                leaders = leaders.append(population[i], outcome.fitness[i], i)
+                if improved:
+                    self._write_best(g, i, population[i], outcome)
                 write_history(self.folder / "history.csv", history)
                 write_checkpoint(
-                    self.folder,
-                    Checkpoint(
-                        g, population, outcome.fitness, best_genes, best_fitness, best_gen, cfg.seed
-                    ),
+                    self.folder, Checkpoint(g, population, outcome.fitness, leaders, cfg.seed)
                 )
                 self.reporter.generation(row, cfg.generations)
                 if g >= cfg.generations or (cfg.stop_on_success and row.success):
@@ -272,12 +252,50 @@ class Trainer:
         finally:
             evaluator.close()
         success = next((r.generation for r in history if r.success), None)
+        best = leaders.best_generation
         self.reporter.line(
-            f"done: {len(history)} generations, best fitness {best_fitness:.1f} "
-            f"(generation {best_gen}), "
+            f"done: {len(history)} generations, best fitness {leaders.best_fitness:.1f} "
+            f"(generation {best}), "
             + (f"first success at generation {success}" if success else "no success")
             + f"; run folder {self.folder}"
         )
+        if cfg.record:
+            return self._record(leaders)
+        return 0
+
+    def _write_best(self, g: int, i: int, genes: np.ndarray, outcome: Outcome) -> None:
+        facts = {
+            "generation": g,
+            "individual": i,
+            "fitness": float(outcome.fitness[i]),
+            "progress": float(outcome.progress[i]),
+            "progress_fraction": float(outcome.progress[i] / self.total),
+            "ticks": int(outcome.ticks[i]),
+            "success": bool(outcome.success[i]),
+            "noise_seed": {"entropy": self.config.run.seed, "spawn_key": [1, g, i]},
+        }
+        write_best(self.folder / "best.yaml", self.setup, genes, facts)
+
+    def _record(self, leaders: Leaders) -> int:
+        """best.mp4, the plots and, with run.record_every, progress.mp4; failures are reported."""
+        from app import plots, record
+
+        folder, every = self.folder, self.config.run.record_every
+        try:
+            self.reporter.line(f"recording {folder / 'best.mp4'} ...")
+            summary = record.record_best(folder / "best.yaml", folder / "best.mp4")
+            self.reporter.line(f"  {summary.frames} frames in {summary.seconds:.1f} s")
+            if every:
+                items = leaders.every(every, self.config.run.seed)
+                self.reporter.line(
+                    f"recording {folder / 'progress.mp4'} ({len(items)} episodes) ..."
+                )
+                record.record_generations(self.setup, items, folder / "progress.mp4")
+            for path in plots.plot_run(folder):
+                self.reporter.line(f"wrote {path}")
+        except (SourceError, record.EncoderError, OSError) as exc:
+            print(f"symnav train: the run is complete but recording failed: {exc}", file=sys.stderr)
+            return 1
         return 0
 
 
