@@ -200,36 +200,46 @@ class ProgressField:
         object.__setattr__(field, "total", total)
         return field
 
+    @functools.cached_property
+    def _tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Flat lookup tables padded by edge copies (1 cell before, 2 after on each axis), so
+        that the four neighbours of any clipped position index them without clipping:
+        (reached 0/1, distance or 0, filled distance, row stride)."""
+        reached = np.isfinite(self.distance)
+        pad = ((1, 2), (1, 2))
+        weight = np.pad(reached.astype(float), pad, mode="edge")
+        value = np.pad(np.where(reached, self.distance, 0.0), pad, mode="edge")
+        filled = np.pad(self.filled, pad, mode="edge")
+        return weight.ravel(), value.ravel(), filled.ravel(), weight.shape[1]
+
     def _interpolate(self, x: np.ndarray, y: np.ndarray, strict: bool = False) -> np.ndarray:
         """Bilinear interpolation over the reached cells around each point; with `strict`,
         inf where none is reached, else the filled value of the cell holding the point."""
         rows, cols = self.distance.shape
+        weight, value, filled, stride = self._tables
         # Positions off the grid are clipped to just outside it (this also keeps casts in range).
         u = np.clip(x / self.cell - 0.5, -1.0, cols)
         v = np.clip(y / self.cell - 0.5, -1.0, rows)
-        i0 = np.floor(u).astype(np.int64)
-        j0 = np.floor(v).astype(np.int64)
+        i0, j0 = np.floor(u), np.floor(v)
         fu, fv = u - i0, v - j0
+        k = (j0.astype(np.int64) + 1) * stride + (i0.astype(np.int64) + 1)
         total_w = np.zeros_like(u)
         total_wd = np.zeros_like(u)
-        for di, dj, w in (
-            (0, 0, (1 - fu) * (1 - fv)),
-            (1, 0, fu * (1 - fv)),
-            (0, 1, (1 - fu) * fv),
-            (1, 1, fu * fv),
+        for offset, w in (
+            (0, (1 - fu) * (1 - fv)),
+            (1, fu * (1 - fv)),
+            (stride, (1 - fu) * fv),
+            (stride + 1, fu * fv),
         ):
-            ii = np.clip(i0 + di, 0, cols - 1)
-            jj = np.clip(j0 + dj, 0, rows - 1)
-            d = self.distance[jj, ii]
-            ok = np.isfinite(d) & (w > 0)
-            total_w += np.where(ok, w, 0.0)
-            total_wd += np.where(ok, w * np.where(ok, d, 0.0), 0.0)
+            total_w += w * weight[k + offset]
+            total_wd += w * value[k + offset]
         has = total_w > 0
         out = np.where(has, total_wd / np.where(has, total_w, 1.0), np.inf)
         if not strict:
-            ic = np.clip(np.floor(u + 0.5), 0, cols - 1).astype(np.int64)
-            jc = np.clip(np.floor(v + 0.5), 0, rows - 1).astype(np.int64)
-            out = np.where(has, out, self.filled[jc, ic])
+            centre = (np.floor(v + 0.5).astype(np.int64) + 1) * stride + (
+                np.floor(u + 0.5).astype(np.int64) + 1
+            )
+            out = np.where(has, out, filled[centre])
         return out
 
     def distance_to_goal(self, x, y) -> np.ndarray:
