@@ -183,13 +183,14 @@ def _layer_sum(w: np.ndarray, x: np.ndarray) -> np.ndarray:
     batch; and for antisymmetric rows a mirrored input gives exactly ``-z``.
     """
     k = w.shape[2]
+    h = k // 2
+    terms = w * x[:, None, :]  # (P, out, k): every product at once
+    pairs = terms[:, :, :h] + terms[:, :, : k - h - 1 : -1]  # outer pairs, (P, out, h)
     z = np.zeros(w.shape[:2])
-    for j in range(k // 2):
-        m = k - 1 - j
-        z += w[:, :, j] * x[:, j, None] + w[:, :, m] * x[:, m, None]
+    for j in range(h):  # a fixed order of element-wise adds (no reduction, no BLAS)
+        z += pairs[:, :, j]
     if k % 2:
-        c = k // 2
-        z += w[:, :, c] * x[:, c, None]
+        z += terms[:, :, h]
     return z
 
 
