@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -76,6 +77,9 @@ _worker_simulation: Simulation | None = None
 
 def _worker_init(setup: Setup, capacity: int) -> None:
     global _worker_simulation
+    # Ctrl-C reaches the whole process group: only the parent handles it (it keeps the last
+    # checkpoint and shuts the pool down), so a worker never dies half-way through a chunk.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _worker_simulation = Simulation(setup, capacity)
 
 

@@ -233,6 +233,12 @@ def cmd_edit(args: argparse.Namespace) -> int:
     return editor.run_editor(path, size=args.size or (1100, 760))
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from app import bench
+
+    return bench.run(args)
+
+
 # ---------------------------------------------------------------- parser
 
 
@@ -318,6 +324,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--out", type=Path, default=Path("runs/compare"), help="folder of the runs")
     p.add_argument("-q", "--quiet", action="store_true")
+
+    p = _add(commands, "bench", cmd_bench, "measure sensor, tick and generation speed")
+    p.add_argument("--track", default="map6", help="track for the ray and tick measurements")
+    p.add_argument("--cars", type=_positive_int, default=200)
+    p.add_argument("--beams", type=_positive_int, default=25)
+    p.add_argument("--workers", type=_non_negative_int, default=0, help="0 = all cores")
+    p.add_argument(
+        "--backend",
+        choices=("pymunk", "batched"),
+        default="pymunk",
+        help="sensor path of the generation timing",
+    )
+    p.add_argument("--repeats", type=_positive_int, default=20)
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the random poses")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = _add(commands, "evaluate", cmd_evaluate, "drive one episode with a saved chromosome")
     p.add_argument("best", type=Path, metavar="BEST_YAML")

@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pymunk
 from pymunk._chipmunk_cffi import ffi, lib
 
 from physics.world import WALL, WALL_FILTER, WALLS_ONLY, World
+
+if TYPE_CHECKING:
+    from physics.raycast import BatchedRaycaster
 
 # model: (field of view [deg], max range [lane widths], noise kind, noise std)
 MODELS: dict[str, tuple[float, float, str, float]] = {
@@ -25,7 +29,7 @@ MODELS: dict[str, tuple[float, float, str, float]] = {
     "radar_medium": (160.0, 2.5, "additive", 0.15),
 }
 NOISE_KINDS = ("none", "multiplicative", "additive")
-BACKENDS = ("pymunk",)
+BACKENDS = ("pymunk", "batched")
 
 
 @dataclass(frozen=True)
@@ -196,10 +200,17 @@ class PymunkRangefinder:
 
 def make_rangefinder(
     space_or_world: pymunk.Space | World, spec: SensorSpec, backend: str = "pymunk"
-) -> PymunkRangefinder:
-    """The rangefinder of `backend` (one of BACKENDS) over a world's walls."""
+) -> PymunkRangefinder | BatchedRaycaster:
+    """The rangefinder of `backend` (one of BACKENDS) over a world's walls: the lean pymunk
+    segment query, or the compiled batched kernel of physics/raycast.py (same readings)."""
     if backend == "pymunk":
         return PymunkRangefinder(space_or_world, spec)
+    if backend == "batched":
+        from physics.raycast import BatchedRaycaster  # numba: imported only when asked for
+
+        if not isinstance(space_or_world, World):
+            raise TypeError("the batched backend reads its segments from a World")
+        return BatchedRaycaster.from_world(space_or_world, spec)
     raise ValueError(f"unknown sensor backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
 
 

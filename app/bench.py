@@ -1,0 +1,156 @@
+"""`symnav bench`: how fast the sensor paths, whole ticks and whole generations are.
+
+Everything is measured in one run on the same random legal poses: rays/s of the naive
+per-beam `segment_query_first` loop (the baseline), the default pymunk path and the batched
+kernel, with their largest difference from the baseline; car-ticks/s of whole ticks (sense,
+forward pass, vehicle update, pymunk step) with each path; the seconds of one generation
+(the seeded initial population) with one worker and with all; a worker's peak memory.
+The best of several repeats is reported, since other load on the machine only slows runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import time
+from pathlib import Path
+
+import numpy as np
+
+from agents.episode import Simulation
+from agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers, individual_seeds
+from app.config import load_config
+from app.train import Reporter, Trainer, ga_rng, load_track
+from physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
+from physics.vehicle import VehicleParams, front_centres
+from physics.world import World
+from tracks.model import Track
+
+
+def legal_poses(track: Track, world: World, n: int, rng: np.random.Generator) -> np.ndarray:
+    """`n` random poses (x, y, heading) [px, rad] whose car box touches nothing."""
+    poses: list[tuple[float, float, float]] = []
+    w, h = track.size
+    for _ in range(1000 * n):
+        x, y, heading = rng.uniform(0, w), rng.uniform(0, h), rng.uniform(-np.pi, np.pi)
+        if not world.touches_wall(x, y, heading):
+            poses.append((x, y, heading))
+            if len(poses) == n:
+                return np.array(poses)
+    raise RuntimeError(f"could not place {n} cars on {track.name}")
+
+
+def _best_rate(count: int, call, repeats: int) -> float:
+    call()  # warm-up (JIT, caches)
+    best = min(_timed(call) for _ in range(repeats))
+    return count / best
+
+
+def _timed(call) -> float:
+    started = time.perf_counter()
+    call()
+    return time.perf_counter() - started
+
+
+def ray_rates(track: Track, cars: int, beams: int, repeats: int, seed: int) -> dict:
+    vehicle = VehicleParams()
+    world = World(track, cars, vehicle)
+    spec = SensorSpec.from_model("basic", track.lane_width, beams=beams)
+    poses = legal_poses(track, world, cars, np.random.default_rng(seed))
+    world.reset(np.column_stack([poses, np.zeros(cars)]))  # the cars stand where they sense
+    states = np.column_stack([poses, np.zeros(cars)])
+    origins, headings = front_centres(states, vehicle), poses[:, 2]
+    lean, batched = PymunkRangefinder(world, spec), make_rangefinder(world, spec, "batched")
+    reference = naive_measure(world.space, origins, headings, spec)
+    rays = cars * beams
+    return {
+        "rays_per_s": {
+            "naive": _best_rate(
+                rays,
+                lambda: naive_measure(world.space, origins, headings, spec),
+                max(2, repeats // 4),
+            ),
+            "pymunk": _best_rate(rays, lambda: lean.measure(origins, headings), repeats),
+            "batched": _best_rate(rays, lambda: batched.measure(origins, headings), repeats),
+        },
+        "max_abs_diff_px": {
+            "pymunk": float(np.max(np.abs(lean.measure(origins, headings) - reference))),
+            "batched": float(np.max(np.abs(batched.measure(origins, headings) - reference))),
+        },
+    }
+
+
+def _generation(config_overrides: list[str], track_name: str):
+    config = load_config(None, [f"track.name={track_name}", *config_overrides])
+    trainer = Trainer(config, Path("."), Reporter(quiet=True))
+    population = trainer.ga.ask(trainer.ga.initialize(ga_rng(config.run.seed, 0)))
+    seeds = individual_seeds(np.random.SeedSequence(config.run.seed), 1, len(population))
+    return trainer.setup, population, seeds
+
+
+def tick_rates(track_name: str, cars: int, repeats: int) -> dict:
+    """Car-ticks/s of whole episodes of the seeded initial population, per sensor path."""
+    rates = {}
+    for backend in ("pymunk", "batched"):
+        setup, population, seeds = _generation(
+            [f"ga.population={cars}", f"sensor.backend={backend}"], track_name
+        )
+        simulation = Simulation(setup, cars)
+        car_ticks = int(simulation.run(population, seeds).ticks.sum())
+        rates[backend] = _best_rate(
+            car_ticks, lambda s=simulation, p=population, q=seeds: s.run(p, q), repeats
+        )
+    return rates
+
+
+def generation_seconds(track_name: str, workers: int, repeats: int, backend: str) -> dict:
+    setup, population, seeds = _generation([f"sensor.backend={backend}"], track_name)
+    serial = SerialEvaluator(setup, len(population))
+    one = min(_timed(lambda: serial.evaluate(population, seeds)) for _ in range(repeats))
+    started = time.perf_counter()
+    pool = ProcessEvaluator(setup, len(population), workers)
+    pool.evaluate(population, seeds)  # workers up, worlds built, kernels compiled
+    start_up = time.perf_counter() - started
+    try:
+        many = min(_timed(lambda: pool.evaluate(population, seeds)) for _ in range(repeats))
+    finally:
+        pool.close()
+    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return {
+        "generation_s": {"one_worker": one, "all_workers": many},
+        "workers": workers,
+        "pool_start_s": start_up,
+        "worker_peak_rss_mb": peak_kb / 1024.0,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    track = load_track(args.track, VehicleParams())
+    result = {
+        "track": track.name,
+        "segments": int(len(track.segments())),
+        "cars": args.cars,
+        "beams": args.beams,
+    }
+    result.update(ray_rates(track, args.cars, args.beams, args.repeats, args.seed))
+    result["car_ticks_per_s"] = tick_rates(args.track, args.cars, max(1, args.repeats // 4))
+    result.update(generation_seconds("map6", args.workers or default_workers(), 3, args.backend))
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    r = result
+    print(f"{r['track']}: {r['segments']} segments, {r['cars']} cars x {r['beams']} beams")
+    for name, rate in r["rays_per_s"].items():
+        diff = r["max_abs_diff_px"].get(name)
+        extra = f"  (max |diff| from naive {diff:.3g} px)" if diff is not None else ""
+        print(f"  rays/s {name:>8}: {rate / 1e6:8.2f} M{extra}")
+    for name, rate in r["car_ticks_per_s"].items():
+        print(f"  car-ticks/s {name:>8}: {rate / 1e3:8.1f} k")
+    g = r["generation_s"]
+    print(
+        f"  map6 generation ({args.backend}): {g['one_worker']:.3f} s on 1 worker, "
+        f"{g['all_workers']:.3f} s on {r['workers']} ({g['one_worker'] / g['all_workers']:.2f}x); "
+        f"pool start {r['pool_start_s']:.2f} s; worker peak RSS {r['worker_peak_rss_mb']:.0f} MB"
+    )
+    return 0
