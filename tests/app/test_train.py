@@ -84,8 +84,17 @@ def test_resume_equals_uninterrupted(tmp_path):
 
 def test_evaluate_reproduces_the_best(tmp_path, capsys):
     """With a noisy sensor: evaluate replays the best's own training noise by default."""
-    _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going", "--workers", "1",
-                    "--set", "sensor.model=lidar")  # fmt: skip
+    _, out = _train(
+        tmp_path,
+        "run",
+        "--generations",
+        "2",
+        "--keep-going",
+        "--workers",
+        "1",
+        "--set",
+        "sensor.model=lidar",
+    )
     capsys.readouterr()
     assert main(["evaluate", str(out / "best.yaml"), "--track", "map6", "--json"]) == 0
     import json
@@ -149,8 +158,9 @@ def _patch_evaluator(monkeypatch, at, error):
     import app.train
 
     real = app.train.make_evaluator
-    monkeypatch.setattr(app.train, "make_evaluator",
-                        lambda *a, **k: _FailingEvaluator(real(*a, **k), at, error))  # fmt: skip
+    monkeypatch.setattr(
+        app.train, "make_evaluator", lambda *a, **k: _FailingEvaluator(real(*a, **k), at, error)
+    )
 
 
 def test_ctrl_c_keeps_the_checkpoint_and_resume_completes(tmp_path, monkeypatch):
@@ -173,8 +183,11 @@ def test_worker_failure_stops_the_run_with_the_chromosomes(tmp_path, monkeypatch
     from agents.evaluate import EvaluationError
 
     def failure(genes):
-        return EvaluationError("a worker process died while evaluating individuals 0..5",
-                               np.arange(6), np.asarray(genes[:6]))  # fmt: skip
+        return EvaluationError(
+            "a worker process died while evaluating individuals 0..5",
+            np.arange(6),
+            np.asarray(genes[:6]),
+        )
 
     _patch_evaluator(monkeypatch, 2, failure)
     status, out = _train(tmp_path, "run", "--generations", "4", "--keep-going", "--workers", "1")
@@ -185,3 +198,19 @@ def test_worker_failure_stops_the_run_with_the_chromosomes(tmp_path, monkeypatch
     with np.load(out / "failed_chromosomes.npz") as dump:
         np.testing.assert_array_equal(dump["indices"], np.arange(6))
         assert dump["genes"].shape == (6, 32)
+
+
+def test_batched_sensor_backend_gives_the_same_run(tmp_path):
+    _, pymunk_run = _train(tmp_path, "p", "--generations", "2", "--keep-going", "--workers", "1")
+    _, batched = _train(
+        tmp_path,
+        "b",
+        "--generations",
+        "2",
+        "--keep-going",
+        "--workers",
+        "1",
+        "--set",
+        "sensor.backend=batched",
+    )
+    assert _history(pymunk_run) == _history(batched)
