@@ -14,6 +14,14 @@ swept path always meets one of them: a car much faster than its own width still 
 thin wall (no tunnelling). What a check can miss is only a segment end poking less than
 half a sub-step into the side of the swept band. Sub-steps are counted per car from its
 own move, so a car's result never depends on which other cars move with it.
+
+The cars are sharded over several spaces, each with its own copy of the walls: car i
+lives in shard i // shard_size. Chipmunk's broadphase enumerates every overlapping pair of
+car boxes before the shape filter rejects it, and every episode starts with all cars
+stacked on the start pose, so one space of n stacked cars pays for n (n - 1) / 2 pairs
+each step; shards of k cars pay for k (k - 1) / 2 each, at a small fixed cost per shard
+and step. A car meets the same walls in the same sequence of steps whichever shard holds
+it, so sharding changes no result. A shard without active cars is not stepped.
 """
 
 from __future__ import annotations
@@ -39,6 +47,10 @@ WALLS_ONLY = pymunk.ShapeFilter(mask=WALL_CATEGORY)
 """Query filter that sees walls and never cars."""
 
 _POSE_FIELDS = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION  # [angle, x, y]
+SHARD_SIZE = 8
+"""Default cars per space. Measured on map6 with 200 cars stacked on the start pose (World.step
+per tick): one space 840 us, shards of 32 cars 170 us, 16 and 8 135 us, 4 175 us, 1 550 us;
+below 8 the fixed cost of each shard's batch write and step outweighs the pairs saved."""
 
 
 class Collision(NamedTuple):
@@ -50,13 +62,17 @@ class Collision(NamedTuple):
 
 
 class World:
-    """A pymunk space holding one track and up to `n_cars` cars.
+    """The pymunk spaces holding one track and up to `n_cars` cars.
 
     Car poses are rows [x, y, theta] ([px], [px], [rad]); methods that take car states
     accept (k, 4) bicycle states [x, y, theta, delta] and ignore delta.
     `max_substep` [px] bounds how far any point of a car's box moves between two
     collision checks (default: half the car's smaller dimension; `math.inf` checks end
-    poses only).
+    poses only). `shard_size` is the number of cars per space (default SHARD_SIZE).
+
+    `spaces` holds the shards in order; `space` is the first shard (all walls and cars
+    0..shard_size-1, so every car when n_cars <= shard_size). Queries that see walls
+    only (`WALLS_ONLY`) give the same answers in any shard.
     """
 
     def __init__(
@@ -66,46 +82,66 @@ class World:
         vehicle: VehicleParams | None = None,
         *,
         max_substep: float | None = None,
+        shard_size: int | None = None,
     ):
         if n_cars < 0:
             raise ValueError(f"n_cars must be >= 0 (got {n_cars})")
         self.track = track
-        self.n_cars = int(n_cars)
+        self.n_cars = n = int(n_cars)
         self.vehicle = vehicle = vehicle or VehicleParams()
         self.max_substep = (
             min(vehicle.length, vehicle.width) / 2.0 if max_substep is None else max_substep
         )
         if not self.max_substep > 0:
             raise ValueError(f"max_substep must be > 0 (got {self.max_substep})")
+        self.shard_size = k = SHARD_SIZE if shard_size is None else int(shard_size)
+        if k < 1:
+            raise ValueError(f"shard_size must be >= 1 (got {shard_size})")
         self._corner_radius = math.hypot(vehicle.length / 2.0, vehicle.width / 2.0)
 
-        self.space = pymunk.Space()
         self._segments = track.segments()
         self._segments.flags.writeable = False
         self._wall_index: dict[pymunk.Shape, int] = {}
-        for i, (x0, y0, x1, y1) in enumerate(self._segments.tolist()):
-            wall = pymunk.Segment(self.space.static_body, (x0, y0), (x1, y1), 0.0)
-            wall.collision_type = WALL
-            wall.filter = WALL_FILTER
-            self._wall_index[wall] = i
-        self.space.add(*self._wall_index)
+        n_shards = max(1, -(-n // k))
+        self.spaces: tuple[pymunk.Space, ...] = tuple(self._wall_space() for _ in range(n_shards))
+        self.space = self.spaces[0]
 
-        self._bodies = [self._car_body() for _ in range(self.n_cars)]
+        self._bodies = [self._car_body() for _ in range(n)]
         self._car_index = {}
         for i, body in enumerate(self._bodies):
             (shape,) = body.shapes
             self._car_index[shape] = i
         self._body_car = {body.id: i for i, body in enumerate(self._bodies)}
         self._probe = self._car_body()
-        self.space.on_collision(CAR, WALL, begin=self._on_begin, separate=self._on_separate)
 
-        self._poses = np.zeros((self.n_cars, 3))
-        self._active = np.zeros(self.n_cars, dtype=bool)
-        self._touching = np.zeros(self.n_cars, dtype=np.int64)
-        self._hit_tick = np.full(self.n_cars, -1, dtype=np.int64)
+        self._poses = np.zeros((n, 3))
+        self._active = np.zeros(n, dtype=bool)
+        self._touching = np.zeros(n, dtype=np.int64)
+        self._hit_tick = np.full(n, -1, dtype=np.int64)
         self._log: list[Collision] = []
         self._tick = 0
+        # pymunk batch records [angle, x, y] of every body of every shard: shard j owns rows
+        # j * (k + 1) onwards, in pymunk's body order (its cars and its static body).
+        self._shard = np.arange(n) // k
+        self._block = k + 1
+        self._records = np.zeros((n_shards * self._block, 3))
+        self._row_car = np.full(len(self._records), -1, dtype=np.intp)
+        self._buffers: list[pymunk.batch.Buffer | None] = [None] * n_shards
+        self._live: list[tuple[pymunk.Space, pymunk.batch.Buffer]] = []
         self.reset()
+
+    def _wall_space(self) -> pymunk.Space:
+        space = pymunk.Space()
+        walls = []
+        for i, (x0, y0, x1, y1) in enumerate(self._segments.tolist()):
+            wall = pymunk.Segment(space.static_body, (x0, y0), (x1, y1), 0.0)
+            wall.collision_type = WALL
+            wall.filter = WALL_FILTER
+            self._wall_index[wall] = i
+            walls.append(wall)
+        space.add(*walls)
+        space.on_collision(CAR, WALL, begin=self._on_begin, separate=self._on_separate)
+        return space
 
     def _car_body(self) -> pymunk.Body:
         body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -141,7 +177,8 @@ class World:
 
     @property
     def collisions(self) -> tuple[Collision, ...]:
-        """Every contact start since the last reset, in the order pymunk reported them."""
+        """Every contact start since the last reset, in tick order; within one sub-step shard
+        by shard, each in the order pymunk reported them."""
         return tuple(self._log)
 
     @property
@@ -151,7 +188,7 @@ class World:
 
     @property
     def active(self) -> np.ndarray:
-        """(n_cars,) True for the cars currently in the space."""
+        """(n_cars,) True for the cars currently in the spaces."""
         return self._active.copy()
 
     @property
@@ -164,7 +201,7 @@ class World:
     def reset(self, states: np.ndarray | None = None, n: int | None = None) -> None:
         """Start again: cars 0..n-1 active at `states` (default: all at the track start).
 
-        Clears the log and sets the tick to 0. The space is stepped once, so a car that
+        Clears the log and sets the tick to 0. The spaces are stepped once, so a car that
         starts touching a wall is logged at tick 0 and reported by its first `step`.
         """
         if states is None:
@@ -177,8 +214,9 @@ class World:
         n = len(states) if n is None else n
         if n != len(states) or n > self.n_cars:
             raise ValueError(f"{len(states)} states for n={n} cars in a world of {self.n_cars}")
-        for i in np.flatnonzero(self._active):
-            self.space.remove(self._bodies[i], *self._bodies[i].shapes)
+        was_active = np.flatnonzero(self._active)
+        for i in was_active:
+            self.spaces[self._shard[i]].remove(self._bodies[i], *self._bodies[i].shapes)
         self._active[:] = False
         self._log.clear()
         self._touching[:] = 0
@@ -186,11 +224,12 @@ class World:
         self._tick = 0
         self._poses[:n] = states[:, :3]
         for i in range(n):
-            self.space.add(self._bodies[i], *self._bodies[i].shapes)
+            self.spaces[self._shard[i]].add(self._bodies[i], *self._bodies[i].shapes)
         self._active[:n] = True
-        self._index_bodies()
+        self._index_bodies(np.union1d(self._shard[was_active], self._shard[:n]))
         self._push()
-        self.space.step(self.vehicle.dt)
+        for space, _ in self._live:
+            space.step(self.vehicle.dt)
 
     def step(self, new_states: np.ndarray, cars: np.ndarray) -> np.ndarray:
         """Move active `cars` (k,) to `new_states` (k, 3 or 4) and advance one tick.
@@ -218,6 +257,7 @@ class World:
         travel = np.hypot(delta[:, 0], delta[:, 1]) + self._corner_radius * np.abs(delta[:, 2])
         substeps = np.maximum(1, np.ceil(travel / self.max_substep)).astype(np.int64)
         most = int(substeps.max(initial=1))
+        dt = self.vehicle.dt
         for s in range(1, most + 1):
             if most == 1:
                 self._poses[cars] = target
@@ -227,17 +267,20 @@ class World:
                     fraction[:, None] == 1.0, target, start + fraction[:, None] * delta
                 )
             self._push()
-            self.space.step(self.vehicle.dt)
+            for space, _ in self._live:
+                space.step(dt)
         self._poses[cars] = target
         return (self._hit_tick[cars] == self._tick) | (self._touching[cars] > 0)
 
     def deactivate(self, cars: np.ndarray) -> None:
-        """Take `cars` out of the space; inactive ones are ignored. They cost nothing after."""
-        for i in np.unique(np.asarray(cars, dtype=np.intp)):
-            if self._active[i]:
-                self.space.remove(self._bodies[i], *self._bodies[i].shapes)
-                self._active[i] = False
-        self._index_bodies()
+        """Take `cars` out of the spaces; inactive ones are ignored. They cost nothing after,
+        and a shard whose cars are all inactive is no longer stepped."""
+        cars = np.unique(np.asarray(cars, dtype=np.intp))
+        cars = cars[self._active[cars]]
+        for i in cars:
+            self.spaces[self._shard[i]].remove(self._bodies[i], *self._bodies[i].shapes)
+        self._active[cars] = False
+        self._index_bodies(np.unique(self._shard[cars]))
 
     def touches_wall(self, x: float, y: float, heading: float) -> bool:
         """True when a car box centred at (x, y) [px] with `heading` [rad] touches any wall."""
@@ -248,23 +291,37 @@ class World:
 
     # -- pymunk batch I/O -------------------------------------------------------------------
 
-    def _index_bodies(self) -> None:
-        """Learn pymunk's body order, which adding and removing bodies changes."""
-        data = pymunk.batch.Buffer()
-        pymunk.batch.get_space_bodies(
-            self.space, pymunk.batch.BodyFields.BODY_ID | _POSE_FIELDS, data
-        )
-        ids = np.frombuffer(data.int_buf(), dtype=np.uintp)
-        self._records = np.frombuffer(data.float_buf(), dtype=float).reshape(-1, 3).copy()
-        cars = np.array([self._body_car.get(int(i), -1) for i in ids], dtype=np.intp)
-        self._rows = np.flatnonzero(cars >= 0)
-        self._row_cars = cars[self._rows]
-        self._updates = pymunk.batch.Buffer()
-        self._updates.set_float_buf(self._records.reshape(-1))
+    def _index_bodies(self, shards: np.ndarray) -> None:
+        """Learn pymunk's body order in `shards`, which adding and removing bodies changes."""
+        for j in shards.tolist():
+            space, first = self.spaces[j], j * self._block
+            data = pymunk.batch.Buffer()
+            pymunk.batch.get_space_bodies(
+                space, pymunk.batch.BodyFields.BODY_ID | _POSE_FIELDS, data
+            )
+            ids = np.frombuffer(data.int_buf(), dtype=np.uintp)
+            block = self._records[first : first + len(ids)]
+            block[:] = np.frombuffer(data.float_buf(), dtype=float).reshape(-1, 3)
+            self._row_car[first : first + self._block] = -1
+            self._row_car[first : first + len(ids)] = [self._body_car.get(int(i), -1) for i in ids]
+            if np.any(self._row_car[first : first + len(ids)] >= 0):
+                buffer = pymunk.batch.Buffer()
+                buffer.set_float_buf(block.reshape(-1))
+                self._buffers[j] = buffer
+            else:
+                self._buffers[j] = None
+        self._rows = np.flatnonzero(self._row_car >= 0)
+        self._row_cars = self._row_car[self._rows]
+        self._live = [
+            (space, buffer)
+            for space, buffer in zip(self.spaces, self._buffers)
+            if buffer is not None
+        ]
 
     def _push(self) -> None:
-        """Write every active car's pose into pymunk in one call."""
+        """Write every active car's pose into pymunk, one call per live shard."""
         poses = self._poses[self._row_cars]
         self._records[self._rows, 0] = poses[:, 2]
         self._records[self._rows, 1:] = poses[:, :2]
-        pymunk.batch.set_space_bodies(self.space, _POSE_FIELDS, self._updates)
+        for space, buffer in self._live:
+            pymunk.batch.set_space_bodies(space, _POSE_FIELDS, buffer)

@@ -1,4 +1,5 @@
-"""The pymunk world: walls, kinematic cars, the collision log, no tunnelling, no interaction."""
+"""The pymunk world: walls, kinematic cars, the collision log, no tunnelling, no interaction,
+cars sharded over several spaces."""
 
 from __future__ import annotations
 
@@ -13,7 +14,31 @@ from physics.world import CAR, WALL, Collision, World
 from tracks.geometry import box_corners, box_touches_segments
 from tracks.model import Goal, Start, Track
 
+TOP_WALL = 0  # row of the corridor's y = 20 wall in corridor.segments()
 BOTTOM_WALL = 1  # row of the corridor's y = 100 wall in corridor.segments()
+
+
+def boxes_per_space(world: World) -> list[int]:
+    return [sum(isinstance(s, pymunk.Poly) for s in space.shapes) for space in world.spaces]
+
+
+def body_poses(world: World) -> list[list[tuple[float, float, float]]]:
+    """Per space, the sorted poses (x, y, angle) pymunk holds for the car bodies in it."""
+    return [
+        sorted((*s.body.position, s.body.angle) for s in space.shapes if isinstance(s, pymunk.Poly))
+        for space in world.spaces
+    ]
+
+
+def assert_bodies_in_place(world: World) -> None:
+    """Each space holds its own active cars (car i in space i // k) at their poses, and its
+    walls' static body where it was made."""
+    expected: list[list[tuple[float, float, float]]] = [[] for _ in world.spaces]
+    for i in np.flatnonzero(world.active):
+        expected[i // world.shard_size].append(tuple(world.poses[i].tolist()))
+    assert body_poses(world) == [sorted(poses) for poses in expected]
+    for space in world.spaces:
+        assert (*space.static_body.position, space.static_body.angle) == (0.0, 0.0, 0.0)
 
 
 def thin_wall_track() -> Track:
@@ -158,17 +183,21 @@ def test_touches_wall_agrees_with_plain_geometry(
     assert 50 < sum(got) < 350  # both outcomes well represented
 
 
-def test_cars_in_one_space_do_not_interact(box_track: Track, rng: np.random.Generator) -> None:
-    """N cars driven together give exactly the per-car results of each driven alone."""
-    n, ticks = 8, 120
+@pytest.mark.parametrize("shard_size", [1, 3, None])
+def test_cars_do_not_interact_in_one_space_or_across_shards(
+    box_track: Track, rng: np.random.Generator, shard_size: int | None
+) -> None:
+    """N cars driven together give exactly the per-car results of each driven alone, whether
+    they share a space or not: shards of 1 and 3 cars, and the default (8: two shards)."""
+    n, ticks = 10, 120
     params = VehicleParams(speed=14.0, max_steer_deg=60.0)  # fast: 1 or 2 sub-steps per tick
     start = np.column_stack(
         (np.full(n, 60.0), np.linspace(40.0, 260.0, n), rng.uniform(-0.5, 0.5, n), np.zeros(n))
     )
     steering = rng.uniform(-1.0, 1.0, (ticks, n))
 
-    def run(cars: np.ndarray):
-        world = World(box_track, len(cars), params)
+    def run(cars: np.ndarray, shard_size: int | None = None):
+        world = World(box_track, len(cars), params, shard_size=shard_size)
         world.reset(start[cars])
         states, local = start[cars].copy(), np.arange(len(cars))
         hit_tick = np.full(len(cars), -1)
@@ -185,10 +214,107 @@ def test_cars_in_one_space_do_not_interact(box_track: Track, rng: np.random.Gene
         log = {(int(cars[c.car]), c.tick, c.segment) for c in world.collisions}
         return {int(cars[i]): hit_tick[i] for i in range(len(cars))}, log, states
 
-    together_hits, together_log, together_states = run(np.arange(n))
+    together_hits, together_log, together_states = run(np.arange(n), shard_size)
     assert sum(t > 0 for t in together_hits.values()) >= n // 2  # collisions did happen
     for i in range(n):
         alone_hits, alone_log, alone_states = run(np.array([i]))
         assert alone_hits[i] == together_hits[i]
         assert alone_log == {entry for entry in together_log if entry[0] == i}
         np.testing.assert_array_equal(alone_states[0], together_states[i])
+
+
+def test_shards_hold_every_wall_and_their_own_cars(corridor: Track) -> None:
+    world = World(corridor, 5, shard_size=2)
+    assert world.shard_size == 2 and len(world.spaces) == 3 and world.space is world.spaces[0]
+    rows = sorted(map(tuple, corridor.segments().tolist()))
+    for space in world.spaces:
+        walls = [s for s in space.shapes if isinstance(s, pymunk.Segment)]
+        assert sorted((*w.a, *w.b) for w in walls) == rows
+        assert all(w.body.body_type == pymunk.Body.STATIC for w in walls)
+    assert boxes_per_space(world) == [2, 2, 1]
+    world.reset(np.column_stack((40.0 + 50.0 * np.arange(5), np.full(5, 60.0), np.zeros(5))))
+    assert_bodies_in_place(world)
+    assert [p[0] for shard in body_poses(world) for p in shard] == [40.0, 90.0, 140.0, 190.0, 240.0]
+
+    assert len(World(corridor, 0).spaces) == 1  # a space (for `space` and queries) even then
+    assert len(World(corridor, 16, shard_size=8).spaces) == 2
+    assert len(World(corridor, 17, shard_size=8).spaces) == 3
+    with pytest.raises(ValueError, match="shard_size"):
+        World(corridor, 3, shard_size=0)
+
+
+def test_collision_log_across_shards(corridor: Track) -> None:
+    """Contacts are logged once per contact start in every shard, with the right car and
+    tick; within one tick shard by shard (in pymunk's order within a shard)."""
+    world = World(corridor, 6, shard_size=2)
+
+    def logged_since(start: int) -> list[Collision]:
+        log = world.collisions
+        keys = [(c.tick, c.car // world.shard_size) for c in log]
+        assert keys == sorted(keys)
+        return sorted(log[start:])
+
+    y = np.array([60.0, 92.0, 60.0, 60.0, 92.0, 28.0])  # cars 1, 4 and 5 start on a wall
+    world.reset(np.column_stack((np.full(6, 100.0), y, np.zeros(6))))
+    assert logged_since(0) == [
+        Collision(1, 0, BOTTOM_WALL),
+        Collision(4, 0, BOTTOM_WALL),
+        Collision(5, 0, TOP_WALL),
+    ]
+    y = np.array([92.0, 92.0, 60.0, 28.0, 92.0, 28.0])  # cars 0 and 3 reach a wall too
+    hits = world.step(np.column_stack((np.full(6, 104.0), y, np.zeros(6))), np.arange(6))
+    assert hits.tolist() == [True, True, False, True, True, True]
+    assert logged_since(3) == [Collision(0, 1, BOTTOM_WALL), Collision(3, 1, TOP_WALL)]
+
+    world.deactivate([0, 1, 4])  # shard 0 empties; shard 2 keeps car 5
+    cars = np.array([5, 3, 2])  # any order
+    hits = world.step(np.array([[108.0, 60.0, 0.0], [108.0, 60.0, 0.0], [108.0, 93.0, 0.0]]), cars)
+    assert hits.tolist() == [False, False, True]
+    assert logged_since(5) == [Collision(2, 2, BOTTOM_WALL)]
+    hits = world.step(np.array([[112.0, 27.0, 0.0], [112.0, 27.0, 0.0]]), [5, 3])
+    assert hits.tolist() == [True, True]  # back on the wall: a new contact, logged again
+    assert logged_since(6) == [Collision(3, 3, TOP_WALL), Collision(5, 3, TOP_WALL)]
+    assert_bodies_in_place(world)
+
+
+def test_reset_and_deactivate_across_shards(corridor: Track) -> None:
+    world = World(corridor, 5, shard_size=2)
+    world.deactivate([0, 1, 4])  # shards 0 and 2 empty
+    assert boxes_per_space(world) == [0, 2, 0]
+    assert world.active.tolist() == [False, False, True, True, False]
+    assert world.step(np.array([[60.0, 60.0, 0.0], [60.0, 92.0, 0.0]]), [2, 3]).tolist() == [
+        False,
+        True,
+    ]
+    assert world.collisions == (Collision(3, 1, BOTTOM_WALL),)
+    assert_bodies_in_place(world)
+    with pytest.raises(ValueError, match="not active"):
+        world.step(np.zeros((1, 3)), [4])
+
+    world.reset(n=3)  # cars 0..2: shard 0 full again, shard 1 half, shard 2 empty
+    assert boxes_per_space(world) == [2, 1, 0]
+    assert world.active.tolist() == [True, True, True, False, False]
+    assert world.collisions == () and world.tick == 0
+    assert world.step(np.array([[44.0, 60.0, 0.0], [44.0, 91.0, 0.0]]), [0, 2]).tolist() == [
+        False,
+        True,
+    ]
+    assert world.collisions == (Collision(2, 1, BOTTOM_WALL),)
+    assert_bodies_in_place(world)
+
+    states = np.column_stack((np.full(5, 40.0), [60.0, 60.0, 60.0, 60.0, 91.0], np.zeros(5)))
+    world.reset(states)  # every shard again; car 4 (alone in shard 2) starts on the wall
+    assert boxes_per_space(world) == [2, 2, 1]
+    assert world.collisions == (Collision(4, 0, BOTTOM_WALL),)
+    world.deactivate(np.arange(5))
+    assert boxes_per_space(world) == [0, 0, 0]
+    assert world.step(np.zeros((0, 3)), []).shape == (0,)  # nothing to step
+    world.reset()
+    assert boxes_per_space(world) == [2, 2, 1] and world.collisions == ()
+    assert not world.step(world.poses + [4.0, 0.0, 0.0], np.arange(5)).any()
+    assert_bodies_in_place(world)
+    world.reset(n=1)  # shards 1 and 2 empty again
+    assert boxes_per_space(world) == [1, 0, 0]
+    assert world.step(np.array([[50.0, 93.0, 0.0]]), [0])[0]
+    assert world.collisions == (Collision(0, 1, BOTTOM_WALL),)
+    assert_bodies_in_place(world)
