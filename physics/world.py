@@ -6,8 +6,8 @@ share one shape-filter group, so they never touch each other, and their mask let
 meet walls only. The collision callback only records who touched what and when; episode
 rules live elsewhere.
 
-Cars are moved by setting poses (all at once through `pymunk.batch`) and stepping the
-space. A move is split into sub-steps, linear in position and heading, so that no point
+Cars are moved by setting poses (all of a space's at once, as `pymunk.batch` does) and
+stepping the space. A move is split into sub-steps, linear in position and heading, so that no point
 of a car's box travels more than `max_substep` px between two checks. With the default,
 half the box's smaller dimension, consecutive checked boxes overlap, so a wall across the
 swept path always meets one of them: a car much faster than its own width still meets a
@@ -21,7 +21,9 @@ car boxes before the shape filter rejects it, and every episode starts with all 
 stacked on the start pose, so one space of n stacked cars pays for n (n - 1) / 2 pairs
 each step; shards of k cars pay for k (k - 1) / 2 each, at a small fixed cost per shard
 and step. A car meets the same walls in the same sequence of steps whichever shard holds
-it, so sharding changes no result. A shard without active cars is not stepped.
+it, so sharding changes no result. A shard without active cars is not stepped. Stepping
+all live shards `most` times per tick (the sub-steps of the car that needs most) keeps every
+car's sequence of steps what it was with one space.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from typing import NamedTuple
 import numpy as np
 import pymunk
 import pymunk.batch
+from pymunk._chipmunk_cffi import ffi, lib
 
 from physics.vehicle import VehicleParams
 from tracks.model import Track
@@ -47,10 +50,13 @@ WALLS_ONLY = pymunk.ShapeFilter(mask=WALL_CATEGORY)
 """Query filter that sees walls and never cars."""
 
 _POSE_FIELDS = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION  # [angle, x, y]
+_SET_BODY = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")  # what set_space_bodies calls
 SHARD_SIZE = 8
-"""Default cars per space. Measured on map6 with 200 cars stacked on the start pose (World.step
-per tick): one space 840 us, shards of 32 cars 170 us, 16 and 8 135 us, 4 175 us, 1 550 us;
-below 8 the fixed cost of each shard's batch write and step outweighs the pairs saved."""
+"""Default cars per space, measured (map6, 2-core machine, best of 8; World.step per tick with
+200 cars stacked on the start pose): one space 680 us, shards of 32 cars 132 us, 16: 96 us,
+12: 91 us, 8: 88 us, 6: 89 us, 4: 99 us, 2: 122 us, 1: 242 us. Below 8 the fixed cost of
+each shard's pose write and step outweighs the pairs saved; whole episodes of an initial and
+of a trained population run equally fast (within 3 %) with 6 to 16."""
 
 
 class Collision(NamedTuple):
@@ -126,8 +132,12 @@ class World:
         self._block = k + 1
         self._records = np.zeros((n_shards * self._block, 3))
         self._row_car = np.full(len(self._records), -1, dtype=np.intp)
-        self._buffers: list[pymunk.batch.Buffer | None] = [None] * n_shards
-        self._live: list[tuple[pymunk.Space, pymunk.batch.Buffer]] = []
+        self._batches = [
+            _Batch(space, self._records[j * self._block : (j + 1) * self._block])
+            for j, space in enumerate(self.spaces)
+        ]
+        self._live: list[_Batch] = []  # the batches of the shards holding an active car
+        self._read = pymunk.batch.Buffer()
         self.reset()
 
     def _wall_space(self) -> pymunk.Space:
@@ -227,9 +237,7 @@ class World:
             self.spaces[self._shard[i]].add(self._bodies[i], *self._bodies[i].shapes)
         self._active[:n] = True
         self._index_bodies(np.union1d(self._shard[was_active], self._shard[:n]))
-        self._push()
-        for space, _ in self._live:
-            space.step(self.vehicle.dt)
+        self._advance()
 
     def step(self, new_states: np.ndarray, cars: np.ndarray) -> np.ndarray:
         """Move active `cars` (k,) to `new_states` (k, 3 or 4) and advance one tick.
@@ -257,7 +265,6 @@ class World:
         travel = np.hypot(delta[:, 0], delta[:, 1]) + self._corner_radius * np.abs(delta[:, 2])
         substeps = np.maximum(1, np.ceil(travel / self.max_substep)).astype(np.int64)
         most = int(substeps.max(initial=1))
-        dt = self.vehicle.dt
         for s in range(1, most + 1):
             if most == 1:
                 self._poses[cars] = target
@@ -266,9 +273,7 @@ class World:
                 self._poses[cars] = np.where(
                     fraction[:, None] == 1.0, target, start + fraction[:, None] * delta
                 )
-            self._push()
-            for space, _ in self._live:
-                space.step(dt)
+            self._advance()
         self._poses[cars] = target
         return (self._hit_tick[cars] == self._tick) | (self._touching[cars] > 0)
 
@@ -277,6 +282,8 @@ class World:
         and a shard whose cars are all inactive is no longer stepped."""
         cars = np.unique(np.asarray(cars, dtype=np.intp))
         cars = cars[self._active[cars]]
+        if cars.size == 0:
+            return
         for i in cars:
             self.spaces[self._shard[i]].remove(self._bodies[i], *self._bodies[i].shapes)
         self._active[cars] = False
@@ -293,35 +300,58 @@ class World:
 
     def _index_bodies(self, shards: np.ndarray) -> None:
         """Learn pymunk's body order in `shards`, which adding and removing bodies changes."""
+        data, fields = self._read, pymunk.batch.BodyFields.BODY_ID | _POSE_FIELDS
         for j in shards.tolist():
-            space, first = self.spaces[j], j * self._block
-            data = pymunk.batch.Buffer()
-            pymunk.batch.get_space_bodies(
-                space, pymunk.batch.BodyFields.BODY_ID | _POSE_FIELDS, data
-            )
-            ids = np.frombuffer(data.int_buf(), dtype=np.uintp)
-            block = self._records[first : first + len(ids)]
-            block[:] = np.frombuffer(data.float_buf(), dtype=float).reshape(-1, 3)
+            first = j * self._block
+            data.clear()
+            pymunk.batch.get_space_bodies(self.spaces[j], fields, data)
+            ids = np.frombuffer(data.int_buf(), dtype=np.uintp).tolist()
+            cars = [self._body_car.get(i, -1) for i in ids]
+            self._records[first : first + len(ids)] = np.frombuffer(
+                data.float_buf(), dtype=float
+            ).reshape(-1, 3)
             self._row_car[first : first + self._block] = -1
-            self._row_car[first : first + len(ids)] = [self._body_car.get(int(i), -1) for i in ids]
-            if np.any(self._row_car[first : first + len(ids)] >= 0):
-                buffer = pymunk.batch.Buffer()
-                buffer.set_float_buf(block.reshape(-1))
-                self._buffers[j] = buffer
-            else:
-                self._buffers[j] = None
+            self._row_car[first : first + len(ids)] = cars
+            self._batches[j].live = max(cars, default=-1) >= 0
         self._rows = np.flatnonzero(self._row_car >= 0)
         self._row_cars = self._row_car[self._rows]
-        self._live = [
-            (space, buffer)
-            for space, buffer in zip(self.spaces, self._buffers)
-            if buffer is not None
-        ]
+        self._live = [batch for batch in self._batches if batch.live]
 
-    def _push(self) -> None:
-        """Write every active car's pose into pymunk, one call per live shard."""
+    # With a shard of a few cars, the Python around each of pymunk's calls costs more than
+    # the call: `pymunk.batch.set_space_bodies` builds its C arguments anew every time and
+    # `Space.step` runs bookkeeping for objects added or removed inside callbacks and for
+    # post-step callbacks, none of which World uses. So the same two Chipmunk calls are
+    # made directly, with arguments made once per shard.
+
+    def _advance(self) -> None:
+        """Write every active car's pose into pymunk and step every shard holding an active
+        car once (what `set_space_bodies` and `Space.step` do, minus their Python)."""
         poses = self._poses[self._row_cars]
         self._records[self._rows, 0] = poses[:, 2]
         self._records[self._rows, 1:] = poses[:, :2]
-        for space, buffer in self._live:
-            pymunk.batch.set_space_bodies(space, _POSE_FIELDS, buffer)
+        set_bodies, step, dt = lib.cpSpaceEachBody, lib.cpSpaceStep, self.vehicle.dt
+        for batch in self._live:
+            batch.floats.num = 0
+            set_bodies(batch.space, _SET_BODY, batch.data)
+            step(batch.space, dt)
+
+
+class _Batch:
+    """What `pymunk.batch.set_space_bodies(space, _POSE_FIELDS, buffer)` hands Chipmunk for
+    one shard, made once: its records (a view of World._records), read from the start
+    (`num` is the read position, reset before each call as set_space_bodies does)."""
+
+    __slots__ = ("space", "floats", "ints", "data", "live", "_keep")
+
+    def __init__(self, space: pymunk.Space, records: np.ndarray):
+        self.space = space._space
+        self._keep = ffi.from_buffer("cpFloat[]", records.reshape(-1))
+        self.floats = ffi.new("pmFloatArray *")
+        self.floats.arr = self._keep
+        self.floats.max = self.floats.num = len(self._keep)
+        self.ints = ffi.new("pmIntArray *")
+        self.data = ffi.new("pmBatchedData *")
+        self.data.fields = _POSE_FIELDS.value
+        self.data.floatArray = self.floats
+        self.data.intArray = self.ints
+        self.live = False

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pymunk
 import pytest
+from pymunk._chipmunk_cffi import lib
 
 from physics.vehicle import VehicleParams, bicycle_step
 from physics.world import CAR, WALL, Collision, World
@@ -266,7 +267,10 @@ def test_collision_log_across_shards(corridor: Track) -> None:
     assert hits.tolist() == [True, True, False, True, True, True]
     assert logged_since(3) == [Collision(0, 1, BOTTOM_WALL), Collision(3, 1, TOP_WALL)]
 
-    world.deactivate([0, 1, 4])  # shard 0 empties; shard 2 keeps car 5
+    world.deactivate([0, 1])  # shard 0 empties
+    world.deactivate([4])  # shard 2 keeps car 5
+    assert world.active.tolist() == [False, False, True, True, False, True]
+    assert boxes_per_space(world) == [0, 2, 1]
     cars = np.array([5, 3, 2])  # any order
     hits = world.step(np.array([[108.0, 60.0, 0.0], [108.0, 60.0, 0.0], [108.0, 93.0, 0.0]]), cars)
     assert hits.tolist() == [False, False, True]
@@ -318,3 +322,25 @@ def test_reset_and_deactivate_across_shards(corridor: Track) -> None:
     assert world.step(np.array([[50.0, 93.0, 0.0]]), [0])[0]
     assert world.collisions == (Collision(0, 1, BOTTOM_WALL),)
     assert_bodies_in_place(world)
+
+
+def test_only_shards_with_active_cars_are_stepped(corridor: Track) -> None:
+    world = World(corridor, 5, shard_size=2)
+
+    def steps() -> list[int]:
+        return [lib.cpSpaceGetTimestamp(space._space) for space in world.spaces]
+
+    assert steps() == [1, 1, 1]  # reset steps once
+    world.deactivate([2, 3])
+    before = steps()
+    world.step(np.array([[44.0, 60.0, 0.0]]), [4])  # shard 0 steps too: its cars stand still
+    assert np.subtract(steps(), before).tolist() == [1, 0, 1]
+    before = steps()
+    world.step(np.array([[100.0, 60.0, 0.0]]), [0])  # 60 px: 6 sub-steps, for every live shard
+    assert np.subtract(steps(), before).tolist() == [6, 0, 6]
+    world.deactivate([0, 1, 4])
+    before = steps()
+    world.step(np.zeros((0, 3)), [])
+    assert steps() == before
+    world.reset(n=3)
+    assert np.subtract(steps(), before).tolist() == [1, 1, 0]
