@@ -83,7 +83,12 @@ def cmd_tracks_validate(args: argparse.Namespace) -> int:
 def cmd_tracks_generate(args: argparse.Namespace) -> int:
     from tracks import generate, io
 
-    track = generate.generate(args.seed)
+    try:
+        track = generate.generate(
+            args.seed, cols=args.cols, rows=args.rows, min_segments=args.min_segments
+        )
+    except ValueError as exc:
+        raise UserError(f"cannot generate that track: {exc}") from None
     if args.output is None:
         sys.stdout.write(io.dumps(track))
     else:
@@ -263,6 +268,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = _add(tsub, "generate", cmd_tracks_generate, "write a new random solvable track")
     p.add_argument("--seed", type=_non_negative_int, required=True)
     p.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
+    p.add_argument("--cols", type=_positive_int, default=14, help="lattice columns [lanes]")
+    p.add_argument("--rows", type=_positive_int, default=9, help="lattice rows [lanes]")
+    p.add_argument(
+        "--min-segments",
+        type=_non_negative_int,
+        default=0,
+        help="cut walls into pieces until there are this many segments (benchmarks)",
+    )
     p = _add(tsub, "show", cmd_tracks_show, "draw a track to a PNG")
     p.add_argument("track", metavar="TRACK")
     p.add_argument("-o", "--output", type=Path, required=True)
