@@ -37,6 +37,20 @@ def individual_seeds(root: np.random.SeedSequence, generation: int, n: int):
     ]
 
 
+def _chunks(n: int, chunk: int) -> list[tuple[int, int]]:
+    """Contiguous [lo, hi) index ranges of at most `chunk` individuals covering 0..n-1."""
+    return [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
+
+
+def _failure(what: str, lo: int, hi: int, genes: np.ndarray, exc: BaseException):
+    """The error for a failed chunk: which individuals, their chromosomes and the cause."""
+    return EvaluationError(
+        f"{what} individuals {lo}..{hi - 1}: {type(exc).__name__}: {exc}",
+        np.arange(lo, hi),
+        genes[lo:hi],
+    )
+
+
 def _concat(parts: list[Outcome]) -> Outcome:
     return Outcome(
         **{k: np.concatenate([getattr(p, k) for p in parts]) for k in Outcome.__dataclass_fields__}
@@ -102,7 +116,7 @@ class ProcessEvaluator:
         )
 
     def evaluate(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
-        bounds = [(lo, min(lo + self.chunk, len(genes))) for lo in range(0, len(genes), self.chunk)]
+        bounds = _chunks(len(genes), self.chunk)
         futures = [self.pool.submit(_worker_run, genes[lo:hi], seeds[lo:hi]) for lo, hi in bounds]
         parts = []
         for (lo, hi), future in zip(bounds, futures):
@@ -110,18 +124,12 @@ class ProcessEvaluator:
                 parts.append(future.result())
             except BrokenProcessPool as exc:
                 self.close()
-                raise EvaluationError(
-                    f"a worker process died while evaluating individuals {lo}..{hi - 1} ({exc})",
-                    np.arange(lo, hi),
-                    genes[lo:hi],
+                raise _failure(
+                    "a worker process died while evaluating", lo, hi, genes, exc
                 ) from exc
             except (ArithmeticError, ValueError, RuntimeError, MemoryError, OSError) as exc:
                 self.close()
-                raise EvaluationError(
-                    f"evaluating individuals {lo}..{hi - 1} failed: {type(exc).__name__}: {exc}",
-                    np.arange(lo, hi),
-                    genes[lo:hi],
-                ) from exc
+                raise _failure("evaluating failed on", lo, hi, genes, exc) from exc
         return _concat(parts)
 
     def close(self) -> None:
@@ -150,7 +158,7 @@ class RayEvaluator:
         self.actors = [actor.remote(setup, self.chunk) for _ in range(workers)]
 
     def evaluate(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
-        bounds = [(lo, min(lo + self.chunk, len(genes))) for lo in range(0, len(genes), self.chunk)]
+        bounds = _chunks(len(genes), self.chunk)
         refs = [
             actor.run.remote(genes[lo:hi], seeds[lo:hi])
             for actor, (lo, hi) in zip(self.actors, bounds)
@@ -160,11 +168,7 @@ class RayEvaluator:
             try:
                 parts.append(self.ray.get(ref))
             except (self.ray.exceptions.RayError, ArithmeticError, ValueError) as exc:
-                raise EvaluationError(
-                    f"a Ray worker failed on individuals {lo}..{hi - 1}: {exc}",
-                    np.arange(lo, hi),
-                    genes[lo:hi],
-                ) from exc
+                raise _failure("a Ray worker failed on", lo, hi, genes, exc) from exc
         return _concat(parts)
 
     def close(self) -> None:
