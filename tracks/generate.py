@@ -31,7 +31,8 @@ DEFAULT_ROWS = 9
 DEFAULT_MARGIN = 20.0  # [px] between the lattice and the world border
 GOAL_RADIUS = 30.0  # [px]
 DEFAULT_OBSTACLE_RATE = 0.6  # share of the cells that may hold an obstacle and get one
-DEFAULT_GAP_MARGIN = 20.0  # [px] beyond the car's width left free beside an obstacle
+DEFAULT_GAP_MARGIN = 35.0  # [px] beyond the car's width left free beside an obstacle
+MIN_DEPTH_SHARE = 0.2  # the shallowest obstacle, as a share of the lane width
 _CAR = CarFootprint()
 
 
@@ -192,7 +193,7 @@ def _obstacles(
         if len(steps) != 1 or k - last < 2 or rng.random() >= rate:
             continue
         ((dc, _),) = steps
-        depth = float(rng.integers(int(0.35 * size), int(max_depth) + 1))  # across the lane
+        depth = float(rng.integers(int(MIN_DEPTH_SHARE * size), int(max_depth) + 1))  # across
         span = float(rng.integers(int(0.25 * size), int(0.5 * size) + 1))  # along the lane
         along = float(rng.integers(0, int(size - span) + 1))
         side = int(rng.integers(2))
@@ -262,7 +263,7 @@ def generate(
     """
     if cols < 4 or rows < 4:
         raise ValueError(f"the lattice needs at least 4 x 4 cells (got {cols} x {rows})")
-    if lane_width - footprint.width - gap_margin < 0.35 * lane_width:
+    if lane_width - footprint.width - gap_margin < MIN_DEPTH_SHARE * lane_width:
         raise ValueError(f"lane_width {lane_width:g} px leaves no room for obstacles")
     track = _generate(seed, cols, rows, lane_width, obstacle_rate, footprint, gap_margin)
     if len(track.segments()) < min_segments:

@@ -32,6 +32,6 @@ walls:
 - [[980, 100], [980, 420]]
 - [[1140, 500], [1140, 580]]
 obstacles:
-- {x: 955, y: 551, width: 24, height: 29}
-- {x: 766, y: 100, width: 27, height: 37}
-- {x: 314, y: 386, width: 25, height: 34}
+- {x: 955, y: 564, width: 24, height: 16}
+- {x: 766, y: 100, width: 27, height: 23}
+- {x: 314, y: 399, width: 25, height: 21}

@@ -28,9 +28,9 @@ walls:
 - [[900, 100], [900, 500]]
 - [[1140, 500], [1140, 580]]
 obstacles:
-- {x: 865, y: 360, width: 35, height: 31}
-- {x: 700, y: 298, width: 40, height: 30}
-- {x: 523, y: 541, width: 33, height: 39}
-- {x: 388, y: 356, width: 32, height: 23}
-- {x: 210, y: 100, width: 25, height: 35}
-- {x: 260, y: 435, width: 31, height: 28}
+- {x: 879, y: 360, width: 21, height: 31}
+- {x: 715, y: 298, width: 25, height: 30}
+- {x: 523, y: 555, width: 33, height: 25}
+- {x: 401, y: 356, width: 19, height: 23}
+- {x: 210, y: 100, width: 25, height: 21}
+- {x: 260, y: 435, width: 18, height: 28}
