@@ -24,6 +24,8 @@ Weights are always batched over a population ``P``: ``matrices[l]`` has shape ``
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from operator import index
 from typing import Literal
@@ -38,7 +40,9 @@ def odd_sigmoid(x: np.ndarray | float) -> np.ndarray:
     """``1 / (1 + exp(-x)) - 0.5``, computed as ``0.5 * tanh(x / 2)``.
 
     The two are the same function; the tanh form never overflows, has no cancellation near 0
-    and is exactly odd in floating point (``odd_sigmoid(-x) == -odd_sigmoid(x)``).
+    and is exactly odd in floating point (``odd_sigmoid(-x) == -odd_sigmoid(x)``). This is
+    numpy's tanh; :func:`forward` applies the same formula compiled, with libm's tanh, which can
+    be an ulp away from numpy's (numpy uses SIMD tanh on some CPUs).
     """
     return 0.5 * np.tanh(0.5 * np.asarray(x, dtype=np.float64))
 
@@ -174,40 +178,92 @@ def subset(weights: Weights, idx: np.ndarray | list[int] | slice) -> Weights:
     return Weights(mats, biases)
 
 
-def _layer_sum(w: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``z[p, i] = sum_j w[p, i, j] * x[p, j]`` with a fixed, mirror-symmetric summation order.
+def _layer(w: np.ndarray, x: np.ndarray, bias: np.ndarray, has_bias: bool, out: np.ndarray) -> None:
+    """``out[p, i] = odd_sigmoid(z[p, i])`` of one layer, ``z`` summed in the fixed order below.
 
-    Terms are added pairwise from the outside in, ``(w_j x_j + w_{k-1-j} x_{k-1-j})`` for
-    ``j = 0 .. k//2 - 1``, then the middle term for odd ``k``. Every element is computed by the
-    same sequence of scalar IEEE operations, so the result for one individual never depends on the
-    batch; and for antisymmetric rows a mirrored input gives exactly ``-z``.
+    ``z[p, i] = sum_j w[p, i, j] * x[p, j]``, the terms added pairwise from the outside in,
+    ``(w_j x_j + w_{k-1-j} x_{k-1-j})`` for ``j = 0 .. k//2 - 1`` starting from 0.0, then the
+    middle term for odd ``k``, then ``bias[p, i]`` when ``has_bias``. Every element is computed by
+    the same sequence of scalar IEEE operations (no fastmath: no reassociation, no fused
+    multiply-add), so the result for one individual never depends on the batch; for
+    antisymmetric rows a mirrored input gives exactly ``-z``, and libm's tanh is odd.
+
+    Four neurons are summed side by side (each in its own order): four independent chains of
+    adds instead of one keep the FPU busy; the last ``out % 4`` neurons go one at a time.
     """
-    k = w.shape[2]
+    pop, n_out, k = w.shape
     h = k // 2
-    terms = w * x[:, None, :]  # (P, out, k): every product at once
-    pairs = terms[:, :, :h] + terms[:, :, : k - h - 1 : -1]  # outer pairs, (P, out, h)
-    z = np.zeros(w.shape[:2])
-    for j in range(h):  # a fixed order of element-wise adds (no reduction, no BLAS)
-        z += pairs[:, :, j]
-    if k % 2:
-        z += terms[:, :, h]
-    return z
+    for p in range(pop):
+        i = 0
+        while i < n_out:
+            if i + 4 <= n_out:
+                z0 = z1 = z2 = z3 = 0.0
+                for j in range(h):
+                    a, b, m = x[p, j], x[p, k - 1 - j], k - 1 - j
+                    z0 += w[p, i, j] * a + w[p, i, m] * b
+                    z1 += w[p, i + 1, j] * a + w[p, i + 1, m] * b
+                    z2 += w[p, i + 2, j] * a + w[p, i + 2, m] * b
+                    z3 += w[p, i + 3, j] * a + w[p, i + 3, m] * b
+                if k % 2:
+                    c = x[p, h]
+                    z0 += w[p, i, h] * c
+                    z1 += w[p, i + 1, h] * c
+                    z2 += w[p, i + 2, h] * c
+                    z3 += w[p, i + 3, h] * c
+                if has_bias:
+                    z0 += bias[p, i]
+                    z1 += bias[p, i + 1]
+                    z2 += bias[p, i + 2]
+                    z3 += bias[p, i + 3]
+                out[p, i] = 0.5 * math.tanh(0.5 * z0)
+                out[p, i + 1] = 0.5 * math.tanh(0.5 * z1)
+                out[p, i + 2] = 0.5 * math.tanh(0.5 * z2)
+                out[p, i + 3] = 0.5 * math.tanh(0.5 * z3)
+                i += 4
+            else:
+                z = 0.0
+                for j in range(h):
+                    z += w[p, i, j] * x[p, j] + w[p, i, k - 1 - j] * x[p, k - 1 - j]
+                if k % 2:
+                    z += w[p, i, h] * x[p, h]
+                if has_bias:
+                    z += bias[p, i]
+                out[p, i] = 0.5 * math.tanh(0.5 * z)
+                i += 1
+
+
+@functools.cache
+def _layer_kernel():
+    """:func:`_layer` compiled by numba (``cache=True``, no fastmath), on first use: numba is
+    imported only by processes that run a network, not by every command that reads a spec."""
+    from numba import njit
+
+    return njit(cache=True, error_model="numpy")(_layer)
+
+
+_NO_BIAS = np.zeros((0, 0))
 
 
 def forward(weights: Weights, inputs: np.ndarray) -> np.ndarray:
-    """Run ``P`` networks on their own inputs ``(P, in)`` -> outputs ``(P, out)`` in (-0.5, 0.5).
+    """Run ``P`` networks on their own inputs ``(P, in)`` -> outputs ``(P, out)`` in [-0.5, 0.5].
 
-    Individual ``p``'s output is bit-identical whatever the batch it is evaluated in (size, other
-    members, order): only element-wise operations are used, no BLAS.
+    One compiled call per layer (:func:`_layer_kernel`), whatever ``P`` (0 and 1 included), so
+    individual ``p``'s output is bit-identical whatever the batch it is evaluated in (size, other
+    members, order): a fixed scalar summation order, no BLAS. The activation is libm's tanh,
+    which may differ from numpy's :func:`odd_sigmoid` (SIMD on some CPUs) by an ulp.
     """
-    x = np.asarray(inputs, dtype=np.float64)
-    if x.ndim != 2 or x.shape != (weights.population, weights.layers[0]):
+    x = np.ascontiguousarray(inputs, dtype=np.float64)
+    matrices, biases = weights.matrices, weights.biases
+    if x.shape != (matrices[0].shape[0], matrices[0].shape[2]):
         raise ValueError(
             f"inputs must have shape ({weights.population}, {weights.layers[0]}), got {x.shape}"
         )
-    for layer, w in enumerate(weights.matrices):
-        z = _layer_sum(w, x)
-        if weights.biases is not None:
-            z += weights.biases[layer]
-        x = odd_sigmoid(z)
+    layer_kernel = _layer_kernel()
+    for layer, w in enumerate(matrices):
+        out = np.empty(w.shape[:2])
+        if biases is None:
+            layer_kernel(w, x, _NO_BIAS, False, out)
+        else:
+            layer_kernel(w, x, biases[layer], True, out)
+        x = out
     return x

@@ -254,3 +254,90 @@ def test_outputs_are_in_the_open_half_interval() -> None:
     spec = NetworkSpec((25, 8, 2), "unconstrained")
     out = forward(spec.expand(_random_genes(spec, 50) * 50.0), _inputs(50, 25))
     assert np.all(np.abs(out) <= 0.5)
+
+
+# --- the compiled kernel against a numpy reference ---------------------------------------
+
+
+def _reference_layer(w: np.ndarray, x: np.ndarray, b: np.ndarray | None, tanh) -> np.ndarray:
+    """One layer in plain numpy, in the kernel's summation order: outer pairs from 0.0, the
+    middle term for odd k, then the bias; then 0.5 * tanh(0.5 * z) with the given tanh."""
+    k = w.shape[2]
+    h = k // 2
+    terms = w * x[:, None, :]
+    pairs = terms[:, :, :h] + terms[:, :, : k - h - 1 : -1]
+    z = np.zeros(w.shape[:2])
+    for j in range(h):
+        z += pairs[:, :, j]
+    if k % 2:
+        z += terms[:, :, h]
+    if b is not None:
+        z += b
+    return 0.5 * tanh(0.5 * z)
+
+
+def _libm_tanh(z: np.ndarray) -> np.ndarray:
+    return np.array([math.tanh(v) for v in z.ravel()]).reshape(z.shape)
+
+
+REFERENCE_SPECS = [
+    NetworkSpec((25, 8, 2), "symmetric"),
+    NetworkSpec((24, 7, 6, 2), "symmetric"),
+    NetworkSpec((5, 3, 2), "symmetric"),
+    NetworkSpec((1, 1, 2), "symmetric"),
+    NetworkSpec((25, 8, 2), "unconstrained"),
+    NetworkSpec((25, 8, 2), "unconstrained", bias=True),
+    NetworkSpec((15, 9, 5, 1), "unconstrained", bias=True),
+]
+
+
+@pytest.mark.parametrize("spec", REFERENCE_SPECS)
+def test_every_layer_matches_numpy(spec: NetworkSpec) -> None:
+    """Each compiled layer, fed the same inputs, agrees with numpy (np.tanh) to 1e-15 relative
+    (numpy's tanh may be a SIMD one, an ulp off libm's)."""
+    pop = 300
+    weights = spec.expand(_random_genes(spec, pop, seed=4) * 4.0)
+    x = _inputs(pop, spec.layers[0], seed=5)
+    for layer, w in enumerate(weights.matrices):
+        b = None if weights.biases is None else weights.biases[layer]
+        single = Weights((w,), None if b is None else (b,))
+        out = forward(single, x)
+        np.testing.assert_allclose(out, _reference_layer(w, x, b, np.tanh), rtol=1e-15, atol=0)
+        x = out
+
+
+@pytest.mark.parametrize("spec", REFERENCE_SPECS)
+def test_forward_is_the_reference_with_libm_tanh_exactly(spec: NetworkSpec) -> None:
+    """With the tanh of the math module (libm's, as numba's) the reference is bit-identical:
+    the kernel repeats its operations in its order (no reassociation, no fused multiply-add)."""
+    pop = 120
+    weights = spec.expand(_random_genes(spec, pop, seed=6) * 4.0)
+    x0 = _inputs(pop, spec.layers[0], seed=7)
+    x = x0
+    for layer, w in enumerate(weights.matrices):
+        b = None if weights.biases is None else weights.biases[layer]
+        x = _reference_layer(w, x, b, _libm_tanh)
+    assert np.array_equal(forward(weights, x0), x)
+    np.testing.assert_allclose(forward(weights, x0), x, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("n_out", [1, 3, 4, 5, 8, 9])
+def test_every_neuron_of_a_wide_or_narrow_layer(n_out: int) -> None:
+    """Neurons summed four at a time and the remainder one at a time agree with numpy alike."""
+    spec = NetworkSpec((11, n_out), "unconstrained", bias=True)
+    weights = spec.expand(_random_genes(spec, 17, seed=8))
+    x = _inputs(17, 11, seed=9) - 0.5
+    w, b = weights.matrices[0], weights.biases[0]
+    assert np.array_equal(forward(weights, x), _reference_layer(w, x, b, _libm_tanh))
+    for p in range(17):
+        alone = forward(subset(weights, [p]), x[p : p + 1])
+        assert np.array_equal(alone[0], forward(weights, x)[p])
+
+
+def test_forward_accepts_non_contiguous_and_integer_inputs() -> None:
+    spec = NetworkSpec((6, 4, 2), "symmetric")
+    weights = spec.expand(_random_genes(spec, 5))
+    x = _inputs(5, 12)[:, ::2]
+    assert np.array_equal(forward(weights, x), forward(weights, np.ascontiguousarray(x)))
+    ints = np.arange(30).reshape(5, 6) % 3
+    assert np.array_equal(forward(weights, ints), forward(weights, ints.astype(float)))
