@@ -16,7 +16,11 @@ distance of the field, so progress there is 0.
 `is_reachable` answers the solvability question with the same grid: is there a path from the
 start to the goal whose every point keeps half the car's width from every segment?
 
-Only numpy here: no pymunk, no pygame, no scipy.
+Only numpy and numba here: no pymunk, no pygame, no scipy. The per-tick lookups
+(`distance_to_goal`, `progress`) are one call of `_lookup`, compiled by numba on first use
+(`cache=True`, no fastmath), which repeats the numpy reference's floating-point operations in
+order: the same values, bit for bit (`_distance_to_goal_numpy`, `_progress_numpy`; tested on
+every built-in track).
 """
 
 from __future__ import annotations
@@ -242,10 +246,44 @@ class ProgressField:
             out = np.where(has, out, filled[centre])
         return out
 
+    @functools.cached_property
+    def _kernel_args(self) -> tuple:
+        """The arguments of :func:`_lookup` after the positions, the mode and the output."""
+        weight, value, filled, stride = self._tables
+        rows, cols = self.distance.shape
+        width, height = self.track.size
+        gx, gy = self.track.goal.position
+        r = self.track.goal.radius
+        return (weight, value, filled, int(stride), float(self.cell), int(rows), int(cols),
+                float(width), float(height), float(gx), float(gy), float(r * r))  # fmt: skip
+
+    def _query(self, x, y, progress: bool) -> np.ndarray:
+        """distance_to_goal (or, with `progress`, progress): one call of the compiled `_lookup`."""
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        if x.shape != y.shape:
+            x, y = np.broadcast_arrays(x, y)
+        shape = x.shape
+        xs = np.ascontiguousarray(x).reshape(-1)
+        ys = np.ascontiguousarray(y).reshape(-1)
+        out = np.empty(xs.shape[0])
+        _lookup_kernel()(xs, ys, progress, out, *self._kernel_args, self.total)
+        return out.reshape(shape)
+
     def distance_to_goal(self, x, y) -> np.ndarray:
         """Geodesic distance [px] from positions (x, y) [px] to the goal circle; 0 inside it.
 
-        Finite for every finite position, in the world or not; NaN where x or y is NaN/inf."""
+        Finite for every finite position, in the world or not; NaN where x or y is NaN/inf.
+        Compiled: the same values, bit for bit, as :meth:`_distance_to_goal_numpy`."""
+        return self._query(x, y, False)
+
+    def progress(self, x, y) -> np.ndarray:
+        """How far along the track [px]: total - distance_to_goal, clipped to [0, total]
+        (NaN where a coordinate is not finite)."""
+        return self._query(x, y, True)
+
+    def _distance_to_goal_numpy(self, x, y) -> np.ndarray:
+        """The numpy reference of :meth:`distance_to_goal` (the compiled path must equal it)."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         known = np.isfinite(x) & np.isfinite(y)
         # Clipping to just beyond the world changes neither the grid cell nor goal membership.
@@ -256,10 +294,62 @@ class ProgressField:
         d = np.where(self.track.goal.contains(xs, ys), 0.0, d)
         return np.where(known, d, np.nan)
 
-    def progress(self, x, y) -> np.ndarray:
-        """How far along the track [px]: total - distance_to_goal, clipped to [0, total]
-        (NaN where a coordinate is not finite)."""
-        return np.clip(self.total - self.distance_to_goal(x, y), 0.0, self.total)
+    def _progress_numpy(self, x, y) -> np.ndarray:
+        """The numpy reference of :meth:`progress`."""
+        return np.clip(self.total - self._distance_to_goal_numpy(x, y), 0.0, self.total)
+
+
+def _lookup(
+    x: np.ndarray, y: np.ndarray, progress: bool, out: np.ndarray, weight: np.ndarray,
+    value: np.ndarray, filled: np.ndarray, stride: int, cell: float, rows: int, cols: int,
+    width: float, height: float, gx: float, gy: float, r2: float, total: float,
+) -> None:  # fmt: skip
+    """`ProgressField._distance_to_goal_numpy` (or `_progress_numpy`) point by point, repeating
+    its floating-point operations in its order (no fastmath), so the values are the same."""
+    for n in range(x.shape[0]):
+        px, py = x[n], y[n]
+        if not (math.isfinite(px) and math.isfinite(py)):
+            out[n] = np.nan
+            continue
+        # distance_to_goal's clip to just beyond the world, then _interpolate's to the grid
+        px = min(max(px, -cell), width + cell)
+        py = min(max(py, -cell), height + cell)
+        dx, dy = px - gx, py - gy
+        if dx * dx + dy * dy <= r2:
+            d = 0.0
+        else:
+            u = min(max(px / cell - 0.5, -1.0), float(cols))
+            v = min(max(py / cell - 0.5, -1.0), float(rows))
+            i0, j0 = math.floor(u), math.floor(v)
+            fu, fv = u - i0, v - j0
+            k = (int(j0) + 1) * stride + (int(i0) + 1)
+            w00, w10 = (1 - fu) * (1 - fv), fu * (1 - fv)
+            w01, w11 = (1 - fu) * fv, fu * fv
+            total_w = 0.0 + w00 * weight[k]
+            total_w += w10 * weight[k + 1]
+            total_w += w01 * weight[k + stride]
+            total_w += w11 * weight[k + stride + 1]
+            total_wd = 0.0 + w00 * value[k]
+            total_wd += w10 * value[k + 1]
+            total_wd += w01 * value[k + stride]
+            total_wd += w11 * value[k + stride + 1]
+            if total_w > 0:
+                d = total_wd / total_w
+            else:
+                d = filled[(int(math.floor(v + 0.5)) + 1) * stride + int(math.floor(u + 0.5)) + 1]
+        if progress:  # np.clip(total - d, 0, total): maximum, then minimum
+            d = total - d
+            d = d if d > 0.0 else 0.0
+            d = d if d < total else total
+        out[n] = d
+
+
+@functools.cache
+def _lookup_kernel():
+    """:func:`_lookup` compiled by numba on first use (numba is imported only when needed)."""
+    from numba import njit
+
+    return njit(cache=True, error_model="numpy")(_lookup)
 
 
 def straight_progress(track: Track, x, y) -> np.ndarray:

@@ -199,3 +199,75 @@ def test_every_builtin_has_a_field(name):
     assert field.progress(*track.start.position) == 0.0
     assert field.progress(*track.goal.position) == field.total
     assert field.total > math.dist(track.start.position, track.goal.position) - track.goal.radius
+
+
+# --- the compiled lookup against the numpy reference ------------------------------------
+
+
+def _probe_points(track: Track, cell: float, rng: np.random.Generator, n: int):
+    """Random points over and around the world, some on cell centres and cell edges, some on
+    the goal circle's rim, some far away or not finite."""
+    w, h = track.size
+    x = rng.uniform(-0.2 * w, 1.2 * w, n)
+    y = rng.uniform(-0.2 * h, 1.2 * h, n)
+    q = n // 8
+    x[:q] = np.round(x[:q] / (0.5 * cell)) * 0.5 * cell  # centres and edges of cells
+    y[:q] = np.round(y[:q] / (0.5 * cell)) * 0.5 * cell
+    gx, gy = track.goal.position
+    angle = rng.uniform(0, 2 * np.pi, q)
+    x[q : 2 * q] = gx + track.goal.radius * np.cos(angle)
+    y[q : 2 * q] = gy + track.goal.radius * np.sin(angle)
+    far = np.array([np.nan, 1.0, np.inf, -np.inf, 1e300, -1e300, 1e12, 0.0, w, -cell, w + cell])
+    x = np.concatenate((x, far, np.full(far.size, 10.0)))
+    y = np.concatenate((y, far[::-1], far))
+    return x, y
+
+
+@pytest.mark.parametrize("name", builtin.names())
+def test_compiled_lookup_is_the_numpy_one_exactly(name):
+    track = io.load(name)
+    field = progress_field(track)
+    x, y = _probe_points(track, field.cell, np.random.default_rng(7), 40_000)
+    d = field.distance_to_goal(x, y)
+    assert np.array_equal(d, field._distance_to_goal_numpy(x, y), equal_nan=True)
+    assert np.array_equal(field.progress(x, y), field._progress_numpy(x, y), equal_nan=True)
+    # The probes reach every branch: inside the goal, bilinear, the nearest-cell fallback, NaN.
+    known = np.isfinite(x) & np.isfinite(y)
+    strict = field._interpolate(np.clip(x[known], -5, 1e4), np.clip(y[known], -5, 1e4), True)
+    assert np.isinf(strict).sum() > 100 and np.isfinite(strict).sum() > 1000
+    assert (d == 0.0).sum() > 100 and np.isnan(d).sum() == (~known).sum() > 0
+
+
+@pytest.mark.parametrize("fixture", ["corridor", "box_track", "thin_wall"])
+def test_compiled_lookup_on_small_tracks_and_coarse_grids(fixture, request):
+    track = request.getfixturevalue(fixture)
+    for cell, clearance in ((5.0, None), (10.0, 8.0), (2.5, None)):
+        field = ProgressField.build(track, cell=cell, clearance=clearance)
+        x, y = _probe_points(track, cell, np.random.default_rng(8), 5_000)
+        assert np.array_equal(
+            field.distance_to_goal(x, y), field._distance_to_goal_numpy(x, y), equal_nan=True
+        )
+        assert np.array_equal(field.progress(x, y), field._progress_numpy(x, y), equal_nan=True)
+
+
+def test_distance_to_goal_of_unknown_positions_is_nan(corridor):
+    field = ProgressField.build(corridor)
+    x = np.array([np.nan, 100.0, np.inf, -np.inf, 100.0, 100.0])
+    y = np.array([60.0, np.nan, 60.0, 60.0, np.inf, 60.0])
+    d = field.distance_to_goal(x, y)
+    assert np.isnan(d[:5]).all() and np.isfinite(d[5])
+    assert np.isnan(field.distance_to_goal(np.nan, np.nan))
+
+
+def test_lookup_shapes_and_input_kinds(corridor):
+    field = ProgressField.build(corridor)
+    states = np.column_stack([np.linspace(40, 360, 9), np.full(9, 60.0), np.zeros((9, 2))])
+    columns = field.progress(states[:, 0], states[:, 1])  # strided views, as episodes pass
+    assert np.array_equal(columns, field._progress_numpy(states[:, 0], states[:, 1]))
+    assert np.array_equal(
+        field.progress([100, 200], 60), field.progress([100.0, 200.0], [60.0] * 2)
+    )
+    assert field.distance_to_goal(100, 60).shape == ()
+    assert field.distance_to_goal(np.zeros((2, 0)), 60.0).shape == (2, 0)
+    grid = field.progress(np.linspace(40, 360, 5)[None, :], np.linspace(30, 90, 3)[:, None])
+    assert grid.shape == (3, 5)
