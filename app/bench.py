@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     }
     result.update(ray_rates(track, args.cars, args.beams, args.repeats, args.seed))
     result["car_ticks_per_s"] = tick_rates(args.track, args.cars, max(1, args.repeats // 4))
-    result.update(generation_seconds("map6", args.workers or default_workers(), 3, args.backend))
+    result.update(generation_seconds("map6", args.workers or default_workers(), 7, args.backend))
     if args.json:
         print(json.dumps(result))
         return 0
