@@ -19,7 +19,6 @@ from agents.episode import EpisodeParams, Setup
 from agents.network import NetworkSpec
 from physics.sensors import SensorSpec
 from physics.vehicle import VehicleParams
-from tracks import builtin
 from tracks.atomic_file import write_bytes_atomic, write_text_atomic
 
 HISTORY_HEADER = (
@@ -136,10 +135,12 @@ class SavedController:
         return np.random.SeedSequence(self.noise_entropy, spawn_key=self.noise_spawn_key)
 
     def track_reference(self) -> str:
-        """The built-in name, or the file it was trained on when that still exists."""
-        if builtin.is_builtin(self.track_name) or not self.track_source:
-            return self.track_name
-        return self.track_source if Path(self.track_source).exists() else self.track_name
+        """The file it was trained on while that exists, else its name (a built-in's).
+
+        The file comes first: a track of one's own may carry a built-in's name."""
+        if self.track_source and Path(self.track_source).is_file():
+            return self.track_source
+        return self.track_name
 
 
 def read_best(path: Path) -> SavedController:

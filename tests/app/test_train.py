@@ -214,3 +214,17 @@ def test_batched_sensor_backend_gives_the_same_run(tmp_path):
         "sensor.backend=batched",
     )
     assert _history(pymunk_run) == _history(batched)
+
+
+def test_replays_use_the_trained_file_even_with_a_builtin_name(tmp_path):
+    """A track file of one's own named like a built-in is replayed from the file."""
+    from tracks import io
+
+    own = tmp_path / "mine.yaml"
+    own.write_text(io.dumps(io.load("map6")).replace("name: map6", "name: map1"))
+    out = tmp_path / "run"
+    args = ["train", "--track", str(own), "--out", str(out), "--generations", "1", *TINY]
+    assert main(args) == 0
+    saved = read_best(out / "best.yaml")
+    assert saved.track_name == "map1"
+    assert saved.track_reference() == str(own.resolve())
