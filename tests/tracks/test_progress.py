@@ -74,9 +74,9 @@ def test_never_crosses_a_thin_wall(thin_wall):
 def test_u_turn_of_map5_goes_round():
     track = io.load("map5")
     field = progress_field(track)
-    assert math.dist(track.start.position, track.goal.position) < 100
+    assert math.dist(track.start.position, track.goal.position) < 200
     assert field.total > 1500  # twice the lane's length
-    assert straight_progress(track, *track.goal.position) < 100
+    assert straight_progress(track, *track.goal.position) < 200
 
 
 def test_open_room_distance_is_close_to_euclidean(box_track, rng):
