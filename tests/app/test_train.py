@@ -228,3 +228,40 @@ def test_replays_use_the_trained_file_even_with_a_builtin_name(tmp_path):
     saved = read_best(out / "best.yaml")
     assert saved.track_name == "map1"
     assert saved.track_reference() == str(own.resolve())
+
+
+def test_training_ends_with_videos_and_plots(tmp_path):
+    """Default recording: best.mp4, the three plots, and progress.mp4 with run.record_every."""
+    import av
+
+    out = tmp_path / "run"
+    tiny = [a for a in TINY if a != "--no-record"]
+    args = [
+        "train",
+        "--track",
+        "map6",
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--generations",
+        "3",
+        "--keep-going",
+        "--workers",
+        "1",
+        "--set",
+        "run.record_every=2",
+        *tiny,
+    ]
+    assert main(args) == 0
+    for name in ("best.mp4", "progress.mp4", "fitness.png", "trajectory.png", "steering.png"):
+        assert (out / name).stat().st_size > 0, name
+    best = yaml.safe_load((out / "best.yaml").read_text())
+    with av.open(str(out / "best.mp4")) as video:
+        stream = video.streams.video[0]
+        assert stream.codec_context.name == "h264"
+        frames = sum(1 for _ in video.decode(stream))
+    assert frames == best["ticks"] + 1 + 30  # a frame a tick, the start pose, 1 s held at 30 fps
+    with av.open(str(out / "progress.mp4")) as video:
+        progress_frames = sum(1 for _ in video.decode(video.streams.video[0]))
+    assert progress_frames > frames  # generations 1, 2 and 3 one after another
