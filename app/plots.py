@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from agents.episode import Simulation
-from app.record import Controller, ControllerError, Replay, load_controller, replay, result_label
-from app.run_folder import HistoryRow, read_history
+from app.record import Replay, replay, result_label
+from app.run_folder import Controller, ControllerError, HistoryRow, load_controller, read_history
 from tracks.atomic_file import write_bytes_atomic
 from tracks.geometry import box_corners
 from tracks.model import Track

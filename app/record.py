@@ -24,74 +24,18 @@ from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from agents.episode import Outcome, Setup, Simulation, Trace
 from app import display
 from app.render import Beams, Renderer, Snapshot
-from app.run_folder import read_best
+from app.run_folder import load_controller
 from physics.sensors import beam_angles
 from physics.vehicle import front_centres
-from tracks import io as track_io
-from tracks.located_yaml import SourceError
 
 import pygame  # isort: skip  (app.render has silenced pygame's banner)
 
 DEFAULT_FPS = 30  # [frames/s]
 DEFAULT_HOLD = 1.0  # [s] the last frame of each episode stays this long
-
-
-class ControllerError(SourceError):
-    """A best.yaml or run folder that cannot be read: `PATH: what is wrong`."""
-
-    def __init__(self, source: str, message: str):
-        super().__init__(source, 0, 0, (), message)
-        self.args = (f"{source}: {message}",)
-
-
-@dataclass(frozen=True)
-class Controller:
-    """A saved chromosome ready to drive: its simulation set-up and its generation."""
-
-    setup: Setup
-    genes: np.ndarray
-    generation: int | None  # the generation it came from, when best.yaml says
-    path: Path  # the best.yaml it was read from
-    noise: np.random.SeedSequence  # sensor noise of the replay
-
-
-def best_yaml_path(path: str | os.PathLike) -> Path:
-    """`path` itself, or the best.yaml inside it when it is a run folder."""
-    path = Path(path)
-    if path.is_dir():
-        best = path / "best.yaml"
-        if not best.is_file():
-            raise ControllerError(str(path), "no best.yaml in this run folder")
-        return best
-    return path
-
-
-def load_controller(
-    path: str | os.PathLike, track: str | os.PathLike | None = None, seed: int | None = None
-) -> Controller:
-    """Read best.yaml (or a run folder's) and load its track, or `track` instead.
-
-    Raises `ControllerError` for a missing or malformed best.yaml and `TrackFormatError`
-    for a bad track (both `SourceError`s).
-    """
-    best = best_yaml_path(path)
-    try:
-        saved = read_best(best)
-        doc = yaml.safe_load(best.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ControllerError(str(best), f"cannot read: {exc.strerror}") from None
-    except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
-        raise ControllerError(str(best), f"not a valid best.yaml ({exc})") from None
-    loaded = track_io.load(track or saved.track_reference(), saved.vehicle.footprint)
-    setup = Setup(loaded, saved.vehicle, saved.sensor, saved.network, saved.episode)
-    generation = doc.get("generation")
-    generation = generation if isinstance(generation, int) else None
-    return Controller(setup, saved.genes, generation, best, saved.noise_seed(seed))
 
 
 def result_label(outcome: Outcome, max_ticks: int, car: int = 0) -> str:

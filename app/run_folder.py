@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +20,9 @@ from agents.episode import EpisodeParams, Setup
 from agents.network import NetworkSpec
 from physics.sensors import SensorSpec
 from physics.vehicle import VehicleParams
+from tracks import io as track_io
 from tracks.atomic_file import write_bytes_atomic, write_text_atomic
+from tracks.located_yaml import SourceError
 
 HISTORY_HEADER = (
     "generation",
@@ -125,6 +128,7 @@ class SavedController:
     episode: EpisodeParams
     track_name: str
     track_source: str | None
+    generation: int | None = None  # the generation it came from, when saved
     noise_entropy: int | None = None  # the training episode's noise SeedSequence, when saved
     noise_spawn_key: tuple[int, ...] = ()
 
@@ -164,6 +168,7 @@ def read_best(path: Path) -> SavedController:
         episode=EpisodeParams(**doc["episode"]),
         track_name=doc["track"]["name"],
         track_source=doc["track"].get("source"),
+        generation=doc["generation"] if isinstance(doc.get("generation"), int) else None,
         noise_entropy=int(noise["entropy"]) if noise else None,
         noise_spawn_key=tuple(int(k) for k in noise["spawn_key"]) if noise else (),
     )
@@ -266,3 +271,56 @@ def read_checkpoint(folder: Path) -> Checkpoint:
     if len(cp.population) != len(cp.fitness) or len(cp.leaders.fitness) != cp.generation:
         raise ValueError(f"{folder}: checkpoint arrays disagree in length")
     return cp
+
+
+# ---------------------------------------------------------------- replays
+
+
+class ControllerError(SourceError):
+    """A best.yaml or run folder that cannot be read: `PATH: what is wrong`."""
+
+    def __init__(self, source: str, message: str):
+        super().__init__(source, 0, 0, (), message)
+        self.args = (f"{source}: {message}",)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A saved chromosome ready to drive: its simulation set-up and its generation."""
+
+    setup: Setup
+    genes: np.ndarray
+    generation: int | None  # the generation it came from, when best.yaml says
+    path: Path  # the best.yaml it was read from
+    noise: np.random.SeedSequence  # sensor noise of the replay
+
+
+def best_yaml_path(path: str | os.PathLike) -> Path:
+    """`path` itself, or the best.yaml inside it when it is a run folder."""
+    path = Path(path)
+    if path.is_dir():
+        best = path / "best.yaml"
+        if not best.is_file():
+            raise ControllerError(str(path), "no best.yaml in this run folder")
+        return best
+    return path
+
+
+def load_controller(
+    path: str | os.PathLike, track: str | os.PathLike | None = None, seed: int | None = None
+) -> Controller:
+    """Read best.yaml (or a run folder's) and load its track, or `track` instead.
+
+    Raises `ControllerError` for a missing or malformed best.yaml and `TrackFormatError`
+    for a bad track (both `SourceError`s).
+    """
+    best = best_yaml_path(path)
+    try:
+        saved = read_best(best)
+    except OSError as exc:
+        raise ControllerError(str(best), f"cannot read: {exc.strerror}") from None
+    except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
+        raise ControllerError(str(best), f"not a valid best.yaml ({exc})") from None
+    loaded = track_io.load(track or saved.track_reference(), saved.vehicle.footprint)
+    setup = Setup(loaded, saved.vehicle, saved.sensor, saved.network, saved.episode)
+    return Controller(setup, saved.genes, saved.generation, best, saved.noise_seed(seed))

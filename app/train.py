@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import io as io_bytes
 import json
 import sys
 import time
@@ -23,12 +24,12 @@ from agents.episode import EpisodeParams, Outcome, Setup, Simulation, progress_m
 from agents.evaluate import EvaluationError, individual_seeds, make_evaluator
 from agents.ga import GAParams, GAState, GeneticAlgorithm
 from agents.network import NetworkSpec
-from app.config import Config, ConfigError, dumps_config, load_config
+from app.config import Config, dumps_config, load_config
 from app.run_folder import (
     Checkpoint,
     HistoryRow,
     Leaders,
-    read_best,
+    load_controller,
     read_checkpoint,
     read_history,
     write_best,
@@ -38,7 +39,7 @@ from app.run_folder import (
 from physics.sensors import SensorSpec
 from physics.vehicle import VehicleParams
 from tracks import builtin, io
-from tracks.atomic_file import write_text_atomic
+from tracks.atomic_file import write_bytes_atomic, write_text_atomic
 from tracks.located_yaml import SourceError
 from tracks.model import Track
 
@@ -214,6 +215,7 @@ class Trainer:
         except RuntimeError as exc:
             raise TrainingError(str(exc)) from exc
         root = np.random.SeedSequence(cfg.seed)
+        written = resume.generation if resume is not None else 0  # last checkpoint on disk
         try:
             while True:
                 g = state.generation
@@ -231,20 +233,22 @@ class Trainer:
                 write_checkpoint(
                     self.folder, Checkpoint(g, population, outcome.fitness, leaders, cfg.seed)
                 )
+                written = g
                 self.reporter.generation(row, cfg.generations)
                 if g >= cfg.generations or (cfg.stop_on_success and row.success):
                     break
                 state = self.ga.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
         except KeyboardInterrupt:
-            done = history[-1].generation if history else 0
+            kept = f"checkpoint of generation {written} kept" if written else "no generation done"
             self.reporter.line(
-                f"interrupted: checkpoint of generation {done} kept; continue with "
-                f"symnav train --resume {self.folder}"
+                f"interrupted: {kept}; continue with symnav train --resume {self.folder}"
             )
             return 130
         except EvaluationError as exc:
             dump = self.folder / "failed_chromosomes.npz"
-            np.savez(dump, indices=exc.indices, genes=exc.genes)
+            buffer = io_bytes.BytesIO()
+            np.savez(buffer, indices=exc.indices, genes=exc.genes)
+            write_bytes_atomic(dump, buffer.getvalue())
             raise TrainingError(
                 f"{exc}; their chromosomes are in {dump}; the checkpoint of the "
                 "last finished generation is intact"
@@ -312,16 +316,31 @@ def start_run(trainer: Trainer, folder: Path) -> int:
     return trainer.run(None, [])
 
 
+def continue_run(trainer: Trainer) -> int:
+    """Resume the run in `trainer.folder` after its checkpoint; with none yet (stopped during
+    generation 1), start it again from generation 1."""
+    folder = trainer.folder
+    if not (folder / "checkpoint.npz").is_file():
+        trainer.reporter.line(f"{folder} has no checkpoint yet: starting from generation 1")
+        return start_run(trainer, folder)
+    try:
+        checkpoint = read_checkpoint(folder)
+        rows = read_history(folder / "history.csv")
+    except (OSError, KeyError, ValueError) as exc:
+        raise TrainingError(f"{folder}: cannot read its checkpoint or history ({exc})") from exc
+    history = [r for r in rows if r.generation <= checkpoint.generation]
+    trainer.reporter.line(f"resuming {folder} after generation {checkpoint.generation}")
+    return trainer.run(checkpoint, history)
+
+
 def main(args: argparse.Namespace) -> int:
     overrides = _overrides(args)
     reporter = Reporter(args.quiet)
     try:
         if args.resume is not None:
             folder = args.resume
-            if not (folder / "config.yaml").is_file() or not (folder / "checkpoint.npz").is_file():
-                raise TrainingError(
-                    f"{folder} holds no run to resume (config.yaml, checkpoint.npz)"
-                )
+            if not (folder / "config.yaml").is_file():
+                raise TrainingError(f"{folder} holds no run to resume (no config.yaml)")
             if args.config is not None:
                 raise TrainingError("--resume takes the run's own config.yaml; drop --config")
             for item in overrides:
@@ -331,15 +350,7 @@ def main(args: argparse.Namespace) -> int:
                         f"{key} cannot change on --resume (only {', '.join(sorted(RESUMABLE))})"
                     )
             config = load_config(folder / "config.yaml", overrides)
-            checkpoint = read_checkpoint(folder)
-            history = [
-                r
-                for r in read_history(folder / "history.csv")
-                if r.generation <= checkpoint.generation
-            ]
-            trainer = Trainer(config, folder, reporter, args.backend, args.address)
-            reporter.line(f"resuming {folder} after generation {checkpoint.generation}")
-            return trainer.run(checkpoint, history)
+            return continue_run(Trainer(config, folder, reporter, args.backend, args.address))
         config = with_absolute_track(load_config(args.config, overrides))
         # Building the trainer validates the track before a folder is made.
         trainer = Trainer(config, Path("."), reporter, args.backend, args.address)
@@ -351,16 +362,9 @@ def main(args: argparse.Namespace) -> int:
 
 def evaluate_command(args: argparse.Namespace) -> int:
     """Drive one episode with a saved chromosome and print its outcome."""
-    try:
-        saved = read_best(args.best)
-    except OSError as exc:
-        raise ConfigError(str(args.best), 0, 0, (), f"cannot read: {exc.strerror}") from None
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ConfigError(str(args.best), 0, 0, (), f"not a valid best.yaml ({exc})") from None
-    track = load_track(args.track or saved.track_reference(), saved.vehicle)
-    setup = Setup(track, saved.vehicle, saved.sensor, saved.network, saved.episode)
-    simulation = Simulation(setup, 1)
-    outcome = simulation.run(saved.genes[None, :], [saved.noise_seed(args.seed)])
+    controller = load_controller(args.best, args.track, args.seed)
+    simulation = Simulation(controller.setup, 1)
+    outcome = simulation.run(controller.genes[None, :], [controller.noise])
     result = {
         "success": bool(outcome.success[0]),
         "collided": bool(outcome.collided[0]),

@@ -16,8 +16,9 @@ import numpy as np
 
 from agents.episode import Simulation
 from app import display
-from app.record import Controller, Framer, load_controller, replay, result_label
+from app.record import Framer, replay, result_label
 from app.render import Renderer
+from app.run_folder import Controller, load_controller
 
 import pygame  # isort: skip  (app.render has silenced pygame's banner)
 

@@ -12,8 +12,7 @@ import pytest
 
 from app.cli import main
 from app.plots import fitness_figure, plot_run
-from app.record import ControllerError
-from app.run_folder import HistoryRow, write_history
+from app.run_folder import ControllerError, HistoryRow, write_history
 from tests.app.test_record import train_tiny_run
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -15,15 +15,14 @@ from agents.episode import Simulation
 from app import record
 from app.cli import main
 from app.record import (
-    ControllerError,
     Framer,
     Mp4Writer,
     film_episode,
-    load_controller,
     record_best,
     record_generations,
     replay,
 )
+from app.run_folder import ControllerError, load_controller
 from physics.vehicle import front_centres
 
 SMALL = (240, 160)  # [px] frame size of most tests: quick to encode and decode

@@ -265,3 +265,25 @@ def test_training_ends_with_videos_and_plots(tmp_path):
     with av.open(str(out / "progress.mp4")) as video:
         progress_frames = sum(1 for _ in video.decode(video.streams.video[0]))
     assert progress_frames > frames  # generations 1, 2 and 3 one after another
+
+
+def test_evaluate_refuses_a_malformed_best_yaml(tmp_path, capsys):
+    bad = tmp_path / "best.yaml"
+    bad.write_text("network: [unclosed\n")
+    assert main(["evaluate", str(bad), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}: not a valid best.yaml" in err and "Traceback" not in err
+
+
+def test_resume_of_a_run_stopped_before_its_first_checkpoint(tmp_path, monkeypatch):
+    def interrupt(genes):
+        return KeyboardInterrupt()
+
+    _patch_evaluator(monkeypatch, 1, interrupt)
+    status, out = _train(tmp_path, "run", "--generations", "2", "--keep-going", "--workers", "1")
+    assert status == 130 and (out / "config.yaml").is_file()
+    assert not (out / "checkpoint.npz").exists()
+    monkeypatch.undo()
+    assert main(["train", "--resume", str(out), "--workers", "1", "-q"]) == 0
+    _, whole = _train(tmp_path, "whole", "--generations", "2", "--keep-going", "--workers", "1")
+    assert _history(out) == _history(whole)

@@ -9,7 +9,7 @@ import pygame
 import pytest
 
 from app.cli import main
-from app.record import load_controller
+from app.run_folder import load_controller
 from app.viewer import SPEEDS, TICKS_PER_SECOND, NoDisplayError, ViewerApp
 from tests.app.test_record import train_tiny_run
 
