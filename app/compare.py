@@ -9,14 +9,22 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import statistics
 import sys
 from pathlib import Path
 
-from app.config import load_config
+from app.config import Config, load_config
 from app.run_folder import read_history
-from app.train import Reporter, Trainer, start_run, with_absolute_track
+from app.train import (
+    Reporter,
+    Trainer,
+    TrainingError,
+    continue_run,
+    start_run,
+    with_absolute_track,
+)
 from tracks.atomic_file import write_text_atomic
 
 
@@ -32,6 +40,43 @@ def _seeds(text: str) -> list[int]:
 
 def first_success(folder: Path) -> int | None:
     return next((r.generation for r in read_history(folder / "history.csv") if r.success), None)
+
+
+def _same_experiment(a: Config, b: Config) -> bool:
+    """Equal but for what may change on --resume (generations, workers, recording)."""
+    return (
+        dataclasses.replace(
+            a,
+            run=dataclasses.replace(
+                a.run,
+                **{
+                    key: getattr(b.run, key)
+                    for key in (
+                        "generations",
+                        "workers",
+                        "record",
+                        "record_every",
+                        "stop_on_success",
+                    )
+                },
+            ),
+        )
+        == b
+    )
+
+
+def _run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
+    """Train in `folder`: from generation 1, or on from its checkpoint when an earlier call
+    left the same experiment there; a folder holding another experiment is an error."""
+    trainer = Trainer(config, folder, reporter)
+    if not (folder / "config.yaml").is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        return start_run(trainer, folder)
+    if not _same_experiment(load_config(folder / "config.yaml"), config):
+        raise TrainingError(
+            f"{folder} holds a run of another configuration; remove it or choose another --out"
+        )
+    return continue_run(trainer)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,13 +101,13 @@ def run(args: argparse.Namespace) -> int:
             if args.workers is not None:
                 overrides.append(f"run.workers={args.workers}")
             config = with_absolute_track(load_config(args.config, overrides))
-            if not (folder / "history.csv").is_file() or first_success(folder) is None:
-                folder.mkdir(parents=True, exist_ok=True)
-                for stale in folder.iterdir():  # an unfinished earlier attempt: start over
-                    stale.unlink()
-                status = start_run(Trainer(config, folder, quiet), folder)
-                if status != 0:
-                    return status
+            try:
+                status = _run_or_continue(config, folder, quiet)
+            except TrainingError as exc:
+                print(f"symnav compare: {exc}", file=sys.stderr)
+                return 2
+            if status != 0:
+                return status
             generations = len(read_history(folder / "history.csv"))
             found = first_success(folder)
             rows.append((kind, seed, found, generations))

@@ -1,0 +1,52 @@
+"""`symnav compare`: a table over kinds and seeds; reruns reuse and continue runs."""
+
+from __future__ import annotations
+
+from app.cli import main
+from app.run_folder import read_checkpoint
+
+COMMON = [
+    "--track",
+    "map6",
+    "--kinds",
+    "symmetric",
+    "--seeds",
+    "2",
+    "--workers",
+    "1",
+    "-q",
+    "--set",
+    "ga.population=12",
+    "--set",
+    "ga.tournament_size=3",
+    "--set",
+    "sensor.beams=7",
+    "--set",
+    "episode.max_ticks=120",
+]
+
+
+def test_table_and_reuse(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", *COMMON, "--generations", "2", "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "| symmetric | 2 |" in table
+    assert (out / "compare.csv").read_text().splitlines()[0] == (
+        "kind,seed,generations_to_success,generations_run"
+    )
+    first = read_checkpoint(out / "symmetric-seed0")
+    stamp = (out / "symmetric-seed0" / "checkpoint.npz").stat().st_mtime_ns
+    assert main(["compare", *COMMON, "--generations", "2", "--out", str(out)]) == 0
+    assert (out / "symmetric-seed0" / "checkpoint.npz").stat().st_mtime_ns == stamp  # reused
+    assert main(["compare", *COMMON, "--generations", "3", "--out", str(out)]) == 0
+    later = read_checkpoint(out / "symmetric-seed0")
+    assert later.generation in (first.generation, 3)  # succeeded already, or trained on to 3
+    assert later.leaders.genes[: first.generation].tolist() == first.leaders.genes.tolist()
+
+
+def test_another_configuration_in_the_folder_is_refused(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", *COMMON, "--generations", "1", "--out", str(out)]) == 0
+    changed = [*COMMON, "--set", "ga.mutation_probability=0.2"]
+    assert main(["compare", *changed, "--generations", "1", "--out", str(out)]) == 2
+    assert "holds a run of another configuration" in capsys.readouterr().err
