@@ -29,14 +29,6 @@ class EvaluationError(RuntimeError):
         self.genes = genes
 
 
-def individual_seeds(root: np.random.SeedSequence, generation: int, n: int):
-    """The noise seed of each individual of a generation: spawned from the run's root."""
-    return [
-        np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, 1, generation, i))
-        for i in range(n)
-    ]
-
-
 def _chunks(n: int, chunk: int) -> list[tuple[int, int]]:
     """Contiguous [lo, hi) index ranges of at most `chunk` individuals covering 0..n-1."""
     return [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
@@ -77,9 +69,11 @@ class SerialEvaluator:
 
     def evaluate(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
         outcomes = []
-        for lo in range(0, len(genes), self.capacity):
-            hi = lo + self.capacity
-            outcomes.append(self.simulation.run(genes[lo:hi], seeds[lo:hi]))
+        for lo, hi in _chunks(len(genes), self.capacity):
+            try:
+                outcomes.append(self.simulation.run(genes[lo:hi], seeds[lo:hi]))
+            except Exception as exc:  # re-raised with the chromosomes and the cause attached
+                raise _failure("evaluating failed on", lo, hi, genes, exc) from exc
         return _concat(outcomes)
 
     def close(self) -> None:
@@ -127,7 +121,7 @@ class ProcessEvaluator:
                 raise _failure(
                     "a worker process died while evaluating", lo, hi, genes, exc
                 ) from exc
-            except (ArithmeticError, ValueError, RuntimeError, MemoryError, OSError) as exc:
+            except Exception as exc:  # whatever the worker raised: re-raised with its cause
                 self.close()
                 raise _failure("evaluating failed on", lo, hi, genes, exc) from exc
         return _concat(parts)
@@ -167,7 +161,7 @@ class RayEvaluator:
         for ref, (lo, hi) in zip(refs, bounds):
             try:
                 parts.append(self.ray.get(ref))
-            except (self.ray.exceptions.RayError, ArithmeticError, ValueError) as exc:
+            except Exception as exc:  # RayError or the task's own: re-raised with its cause
                 raise _failure("a Ray worker failed on", lo, hi, genes, exc) from exc
         return _concat(parts)
 

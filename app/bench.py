@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from agents.episode import Simulation
-from agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers, individual_seeds
+from agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
+from agents.seeding import ga_rng, individual_seeds
 from app.config import load_config
-from app.train import Reporter, Trainer, ga_rng, load_track
+from app.train import Reporter, Trainer, load_track
 from physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from physics.vehicle import VehicleParams, front_centres
 from physics.world import World
@@ -85,7 +86,7 @@ def _generation(config_overrides: list[str], track_name: str):
     config = load_config(None, [f"track.name={track_name}", *config_overrides])
     trainer = Trainer(config, Path("."), Reporter(quiet=True))
     population = trainer.ga.ask(trainer.ga.initialize(ga_rng(config.run.seed, 0)))
-    seeds = individual_seeds(np.random.SeedSequence(config.run.seed), 1, len(population))
+    seeds = individual_seeds(config.run.seed, 1, len(population))
     return trainer.setup, population, seeds
 
 

@@ -18,6 +18,7 @@ import yaml
 
 from agents.episode import EpisodeParams, Setup
 from agents.network import NetworkSpec
+from agents.seeding import noise_seed
 from physics.sensors import SensorSpec
 from physics.vehicle import VehicleParams
 from tracks import io as track_io
@@ -209,7 +210,7 @@ class Leaders:
             (
                 g,
                 self.genes[g - 1],
-                np.random.SeedSequence(seed, spawn_key=(1, g, int(self.individual[g - 1]))),
+                noise_seed(seed, g, int(self.individual[g - 1])),
             )
             for g in picks
         ]

@@ -1,7 +1,6 @@
 """`symnav train` and `symnav evaluate`: the generation loop and its run folder.
 
-Randomness: one root `SeedSequence(run.seed)`. Generation g's GA draws come from the child
-with spawn key (0, g); individual i of generation g gets (1, g, i) for its sensor noise. So a
+Randomness: one root `SeedSequence(run.seed)`, its streams named in agents/seeding.py. A
 generation's result depends only on the seed, the config and the population, never on the
 worker count, and a resumed run continues exactly where it stopped.
 """
@@ -21,9 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from agents.episode import EpisodeParams, Outcome, Setup, Simulation, progress_measure
-from agents.evaluate import EvaluationError, individual_seeds, make_evaluator
+from agents.evaluate import EvaluationError, make_evaluator
 from agents.ga import GAParams, GAState, GeneticAlgorithm
 from agents.network import NetworkSpec
+from agents.seeding import ga_rng, individual_seeds, noise_seed
 from app.config import Config, dumps_config, load_config
 from app.run_folder import (
     Checkpoint,
@@ -82,10 +82,6 @@ def build_setup(config: Config, track: Track) -> Setup:
 
 def ga_params(config: Config) -> GAParams:
     return GAParams(**dataclasses.asdict(config.ga))
-
-
-def ga_rng(seed: int, generation: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, generation)))
 
 
 def summarise(generation: int, outcome: Outcome, total: float, seconds: float) -> HistoryRow:
@@ -214,14 +210,15 @@ class Trainer:
             )
         except RuntimeError as exc:
             raise TrainingError(str(exc)) from exc
-        root = np.random.SeedSequence(cfg.seed)
         written = resume.generation if resume is not None else 0  # last checkpoint on disk
         try:
             while True:
                 g = state.generation
                 started = time.perf_counter()
                 population = self.ga.ask(state)
-                outcome = evaluator.evaluate(population, individual_seeds(root, g, len(population)))
+                outcome = evaluator.evaluate(
+                    population, individual_seeds(cfg.seed, g, len(population))
+                )
                 row = summarise(g, outcome, self.total, time.perf_counter() - started)
                 history.append(row)
                 i = self.ga.best_index(outcome.fitness)
@@ -276,7 +273,10 @@ class Trainer:
             "progress_fraction": float(outcome.progress[i] / self.total),
             "ticks": int(outcome.ticks[i]),
             "success": bool(outcome.success[i]),
-            "noise_seed": {"entropy": self.config.run.seed, "spawn_key": [1, g, i]},
+            "noise_seed": {
+                "entropy": self.config.run.seed,
+                "spawn_key": list(noise_seed(self.config.run.seed, g, i).spawn_key),
+            },
         }
         write_best(self.folder / "best.yaml", self.setup, genes, facts)
 

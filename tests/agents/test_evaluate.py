@@ -9,13 +9,9 @@ import numpy as np
 import pytest
 
 from agents.episode import EpisodeParams, Setup, Simulation
-from agents.evaluate import (
-    EvaluationError,
-    ProcessEvaluator,
-    SerialEvaluator,
-    individual_seeds,
-)
+from agents.evaluate import EvaluationError, ProcessEvaluator, SerialEvaluator
 from agents.network import NetworkSpec
+from agents.seeding import individual_seeds
 from physics.sensors import SensorSpec
 from physics.vehicle import VehicleParams
 from tracks import io
@@ -45,7 +41,7 @@ def _same(a, b):
 def test_split_and_order_do_not_change_results(setup):
     """A noisy sensor, cars in batches of 10 vs 3 vs 1 vs shuffled: bit-identical outcomes."""
     genes = _genes(setup, 10)
-    seeds = individual_seeds(np.random.SeedSequence(4), 2, 10)
+    seeds = individual_seeds(4, 2, 10)
     whole = SerialEvaluator(setup, 10).evaluate(genes, seeds)
     small = SerialEvaluator(setup, 3).evaluate(genes, seeds)
     _same(whole, small)
@@ -60,7 +56,7 @@ def test_split_and_order_do_not_change_results(setup):
 
 def test_process_pool_equals_serial(setup):
     genes = _genes(setup, 12)
-    seeds = individual_seeds(np.random.SeedSequence(9), 1, 12)
+    seeds = individual_seeds(9, 1, 12)
     pool = ProcessEvaluator(setup, 12, 2)
     try:
         _same(pool.evaluate(genes, seeds), SerialEvaluator(setup, 12).evaluate(genes, seeds))
@@ -71,7 +67,7 @@ def test_process_pool_equals_serial(setup):
 def test_worker_error_names_the_chromosomes(setup):
     genes = _genes(setup, 6)
     genes[4, 0] = np.nan  # a non-finite chromosome makes a non-finite pose in the worker
-    seeds = individual_seeds(np.random.SeedSequence(0), 1, 6)
+    seeds = individual_seeds(0, 1, 6)
     pool = ProcessEvaluator(setup, 6, 2)
     with pytest.raises(EvaluationError) as err:
         pool.evaluate(genes, seeds)
@@ -82,10 +78,20 @@ def test_worker_error_names_the_chromosomes(setup):
 
 def test_killed_worker_is_reported(setup):
     genes = _genes(setup, 6)
-    seeds = individual_seeds(np.random.SeedSequence(0), 1, 6)
+    seeds = individual_seeds(0, 1, 6)
     pool = ProcessEvaluator(setup, 6, 2)
     pool.evaluate(genes, seeds)  # workers are up
     victim = next(iter(pool.pool._processes))
     os.kill(victim, signal.SIGKILL)
     with pytest.raises(EvaluationError, match="worker process died"):
         pool.evaluate(genes, seeds)
+
+
+def test_serial_error_names_the_chromosomes(setup):
+    genes = _genes(setup, 6)
+    genes[1, 0] = np.inf
+    seeds = individual_seeds(0, 1, 6)
+    with pytest.raises(EvaluationError, match=r"individuals 0\.\.2") as err:
+        SerialEvaluator(setup, 3).evaluate(genes, seeds)
+    np.testing.assert_array_equal(err.value.genes, genes[0:3])
+    assert err.value.__cause__ is not None
