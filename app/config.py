@@ -15,6 +15,10 @@ from typing import Any
 
 import yaml
 
+from agents.ga import SELECTIONS
+from agents.network import KINDS
+from physics.sensors import BACKENDS as SENSOR_BACKENDS
+from physics.sensors import MODELS
 from tracks.located_yaml import LocatedDocument, SourceError, parse
 
 
@@ -52,8 +56,7 @@ def int_list(default: tuple[int, ...], unit: str, doc: str, **rules: Any):
     return _field(default, "int_list", doc, unit, **rules)
 
 
-SENSOR_MODELS = ("basic", "camera", "lidar", "radar_long", "radar_medium")
-SELECTIONS = ("tournament", "top_random", "elitism", "roulette")
+SENSOR_MODELS = tuple(MODELS)
 
 
 @dataclass(frozen=True)
@@ -90,12 +93,12 @@ class SensorSection:
     noise_std: float | None = num(
         None, "1", "noise standard deviation; null = the model's", min=0, optional=True
     )
-    backend: str = choice("pymunk", ("pymunk", "batched"), "ray casting implementation")
+    backend: str = choice("pymunk", SENSOR_BACKENDS, "ray casting implementation")
 
 
 @dataclass(frozen=True)
 class NetworkSection:
-    kind: str = choice("symmetric", ("symmetric", "unconstrained"), "weight constraint")
+    kind: str = choice("symmetric", KINDS, "weight constraint")
     hidden: tuple[int, ...] = int_list(
         (8,), "neurons", "hidden layer sizes, input to output", min=1
     )
@@ -247,26 +250,39 @@ def parse_override(text_: str) -> tuple[str, str, Any]:
 
 
 def _cross_checks(config: Config, locate) -> None:
-    """Rules that tie fields together."""
-    ga, net = config.ga, config.network
+    """Rules that tie fields together. `locate(fields, message)` names the first field and
+    points at whichever of them the user wrote."""
+    ga, net, sensor, vehicle = config.ga, config.network, config.sensor, config.vehicle
     if ga.gene_low >= ga.gene_high:
-        raise locate(("ga", "gene_high"), f"must be > ga.gene_low (got {ga.gene_high!r})")
+        raise locate(
+            (("ga", "gene_high"), ("ga", "gene_low")),
+            f"must be > ga.gene_low = {ga.gene_low!r} (got {ga.gene_high!r})",
+        )
     used = {"tournament": ("tournament_size",), "roulette": ()}.get(ga.selection, ("elite_count",))
     for key in used:
         if getattr(ga, key) > ga.population:
             raise locate(
-                ("ga", key), f"must be <= ga.population = {ga.population} (got {getattr(ga, key)})"
+                (("ga", key), ("ga", "population"), ("ga", "selection")),
+                f"must be <= ga.population = {ga.population} (got {getattr(ga, key)})",
             )
     if net.kind == "symmetric" and net.bias:
         raise locate(
-            ("network", "bias"),
-            "a symmetric network has no biases (a bias breaks "
-            "oddness); use network.kind=unconstrained (got true)",
+            (("network", "bias"), ("network", "kind")),
+            "a symmetric network has no biases (a bias breaks oddness); use "
+            "network.kind=unconstrained (got true)",
         )
-    if config.vehicle.lf + config.vehicle.lr > config.vehicle.length:
+    if sensor.noise_std is not None and MODELS[sensor.model][2] == "none":
         raise locate(
-            ("vehicle", "lf"),
-            f"lf + lr must not exceed the car length (got {config.vehicle.lf + config.vehicle.lr})",
+            (("sensor", "noise_std"), ("sensor", "model")),
+            f"the {sensor.model} sensor is noise-free; noisy models: "
+            f"{', '.join(m for m, row in MODELS.items() if row[2] != 'none')} "
+            f"(got {sensor.noise_std!r})",
+        )
+    if vehicle.lf + vehicle.lr > vehicle.length:
+        raise locate(
+            (("vehicle", "lf"), ("vehicle", "lr"), ("vehicle", "length")),
+            f"lf + lr must not exceed the car length {vehicle.length!r} "
+            f"(got {vehicle.lf + vehicle.lr!r})",
         )
 
 
@@ -294,12 +310,15 @@ def load_config(
         origin[(section, key)] = item
     config = Config(**{name: SECTIONS[name](**values.get(name, {})) for name in SECTIONS})
 
-    def locate(field_path: tuple, message: str) -> ConfigError:
-        if field_path in origin:
-            return ConfigError(f"--set {origin[field_path]}", 0, 0, field_path, message)
-        if doc is not None and field_path in doc.locations:
-            return doc.error(field_path, message, ConfigError)
-        return ConfigError(str(path) if path else "<defaults>", 0, 0, field_path, message)
+    def locate(fields: tuple[tuple, ...], message: str) -> ConfigError:
+        named = fields[0]
+        for field_path in fields:
+            if field_path in origin:
+                return ConfigError(f"--set {origin[field_path]}", 0, 0, named, message)
+            if doc is not None and field_path in doc.locations:
+                line, column = doc.locations[field_path]
+                return ConfigError(doc.source, line, column, named, message)
+        return ConfigError(str(path) if path else "<defaults>", 0, 0, named, message)
 
     _cross_checks(config, locate)
     return config

@@ -88,7 +88,8 @@ def test_every_number_has_a_unit_in_the_dump():
         ("network.bias=true", "network.bias: a symmetric network has no biases"),
         ("run.stop_on_success=maybe", "run.stop_on_success: expected true or false"),
         ("population=3", "--set population=3: <document>: expected SECTION.KEY=VALUE"),
-        ("ga.gene_high=-2", "ga.gene_high: must be > ga.gene_low (got -2.0)"),
+        ("ga.gene_high=-2", "ga.gene_high: must be > ga.gene_low = -1.0 (got -2.0)"),
+        ("sensor.noise_std=0.1", "sensor.noise_std: the basic sensor is noise-free"),
     ],
 )
 def test_bad_override_names_the_field(override, message):
@@ -133,3 +134,12 @@ def test_cross_check_located_in_file(tmp_path):
 def test_missing_file():
     with pytest.raises(ConfigError, match="cannot read"):
         load_config("/nonexistent/config.yaml")
+
+
+def test_cross_check_points_at_the_field_the_file_holds(tmp_path):
+    """ga.tournament_size is not in the file; the error points at ga.population, which is."""
+    path = tmp_path / "c.yaml"
+    path.write_text("# small run\nga:\n  population: 5\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert str(err.value).startswith(f"{path}:3:15: ga.tournament_size: must be <= ga.population")
