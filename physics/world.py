@@ -37,6 +37,7 @@ import pymunk.batch
 from pymunk._chipmunk_cffi import ffi, lib
 
 from physics.vehicle import VehicleParams
+from tracks.geometry import box_corners, box_leaves_rect, box_overlaps_rects, obstacle_rects
 from tracks.model import Track
 
 WALL = 1  # collision_type of wall segments
@@ -107,6 +108,7 @@ class World:
 
         self._segments = track.segments()
         self._segments.flags.writeable = False
+        self._obstacle_rects = obstacle_rects(track.obstacles)
         self._wall_index: dict[pymunk.Shape, int] = {}
         n_shards = max(1, -(-n // k))
         self.spaces: tuple[pymunk.Space, ...] = tuple(self._wall_space() for _ in range(n_shards))
@@ -290,11 +292,19 @@ class World:
         self._index_bodies(np.unique(self._shard[cars]))
 
     def touches_wall(self, x: float, y: float, heading: float) -> bool:
-        """True when a car box centred at (x, y) [px] with `heading` [rad] touches any wall."""
+        """True when a car box centred at (x, y) [px] with `heading` [rad] is not a legal pose:
+        it touches a wall segment, obstacle edge or border edge (a pymunk query), lies inside
+        or overlaps an obstacle's interior, or reaches outside the world (plain geometry: a box
+        wholly inside an obstacle or outside the world touches no segment)."""
         self._probe.position = (x, y)
         self._probe.angle = heading
         (shape,) = self._probe.shapes
-        return bool(self.space.shape_query(shape))
+        if self.space.shape_query(shape):
+            return True
+        corners = box_corners(x, y, heading, self.vehicle.length, self.vehicle.width)
+        return box_leaves_rect(corners, (0.0, 0.0, *self.track.size)) or bool(
+            box_overlaps_rects(corners, self._obstacle_rects).any()
+        )
 
     # -- pymunk batch I/O -------------------------------------------------------------------
 

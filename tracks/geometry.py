@@ -1,4 +1,7 @@
-"""Plain 2D geometry over numpy arrays: car boxes and segment tests. No pymunk here."""
+"""Plain 2D geometry over numpy arrays: car boxes, segment and rectangle tests. No pymunk here.
+
+Rectangles are axis-aligned rows (x0, y0, x1, y1) [px] with x0 < x1 and y0 < y1.
+"""
 
 from __future__ import annotations
 
@@ -70,3 +73,53 @@ def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarr
     length2 = dx * dx + dy * dy
     t = np.clip(((px - ax) * dx + (py - ay) * dy) / np.where(length2 > 0, length2, 1.0), 0, 1)
     return np.hypot(px - (ax + t * dx), py - (ay + t * dy))
+
+
+def obstacle_rects(obstacles) -> np.ndarray:
+    """(M, 4) rows (x0, y0, x1, y1) [px] of obstacles given as top-left x, y, width, height."""
+    rows = [(o.x, o.y, o.x + o.width, o.y + o.height) for o in obstacles]
+    return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+def points_in_rects(points: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """(N, M) True where a point (N, 2) lies strictly inside a rectangle (M, 4) (not on an edge)."""
+    px, py = points[:, 0:1], points[:, 1:2]
+    return (
+        (px > rects[None, :, 0])
+        & (px < rects[None, :, 2])
+        & (py > rects[None, :, 1])
+        & (py < rects[None, :, 3])
+    )
+
+
+def box_overlaps_rects(corners: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """(M,) True where the convex box given by its corners (4, 2) shares an area with the
+    interior of a rectangle (M, 4): the box lies inside it, holds it, or the two cross.
+    Touching along an edge or at a corner only does not count (that is a segment test).
+
+    Separating axes: x, y and the box's two edge directions; the two overlap when their
+    projections overlap by more than zero on every axis.
+    """
+    rects = np.asarray(rects, dtype=float).reshape(-1, 4)
+    overlap = (
+        (corners[:, 0].min() < rects[:, 2])
+        & (rects[:, 0] < corners[:, 0].max())
+        & (corners[:, 1].min() < rects[:, 3])
+        & (rects[:, 1] < corners[:, 1].max())
+    )
+    rect_corners = np.stack(  # (M, 4, 2)
+        (rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]), axis=1
+    )
+    for axis in (corners[1] - corners[0], corners[2] - corners[1]):
+        box = corners @ axis
+        rect = rect_corners @ axis
+        overlap &= (box.min() < rect.max(axis=1)) & (rect.min(axis=1) < box.max())
+    return overlap
+
+
+def box_leaves_rect(corners: np.ndarray, rect: tuple[float, float, float, float]) -> bool:
+    """True when any corner of the box (4, 2) lies outside the rectangle (x0, y0, x1, y1)
+    (on its edge is inside), so part of the box is outside it."""
+    x0, y0, x1, y1 = rect
+    xs, ys = corners[:, 0], corners[:, 1]
+    return bool(((xs < x0) | (xs > x1) | (ys < y0) | (ys > y1)).any())

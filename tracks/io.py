@@ -10,11 +10,18 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from tracks import builtin
 from tracks.atomic_file import write_text_atomic
-from tracks.geometry import box_corners, box_touches_segments
+from tracks.geometry import (
+    box_corners,
+    box_overlaps_rects,
+    box_touches_segments,
+    obstacle_rects,
+    points_in_rects,
+)
 from tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse
 from tracks.model import DEFAULT_LANE_WIDTH, CarFootprint, Goal, Obstacle, Start, Track
 
@@ -155,18 +162,30 @@ def _read(doc: LocatedDocument, default_name: str) -> Track:
 
 
 def check_playable(track: Track, footprint: CarFootprint, doc: LocatedDocument | None = None):
-    """Raise TrackFormatError when the start footprint touches a wall or the goal is unreachable."""
+    """Raise TrackFormatError when the start footprint touches a wall or lies in (or overlaps)
+    an obstacle, when the goal's centre lies inside an obstacle, or when the goal is unreachable.
+
+    (Start and goal positions outside the world are refused by the reader already.)"""
     from tracks.progress import is_reachable  # grid search; imported late to keep io light
 
     source = track.source or "<track>"
     doc = doc or LocatedDocument(source, None, {})
+    rects = obstacle_rects(track.obstacles)
     corners = box_corners(*track.start.position, track.start.heading, footprint.length,
                           footprint.width)  # fmt: skip
-    if box_touches_segments(corners, track.segments()).any():
+    touches = box_touches_segments(corners, track.segments()).any()
+    if touches or box_overlaps_rects(corners, rects).any():
         raise doc.error(("start",), f"the car's {footprint.length:g}x{footprint.width:g} px "
                         "footprint at the start touches a wall or obstacle "
                         f"(got position {list(track.start.position)}, "
                         f"heading {track.start.heading_deg:g})", TrackFormatError)  # fmt: skip
+    inside = np.flatnonzero(points_in_rects(np.array([track.goal.position]), rects)[0])
+    if inside.size:
+        ob = track.obstacles[inside[0]]
+        raise doc.error(("goal",), "the goal lies inside an obstacle (got goal at "
+                        f"{list(track.goal.position)}, obstacles[{inside[0]}] at x={ob.x:g}, "
+                        f"y={ob.y:g}, width={ob.width:g}, height={ob.height:g})",
+                        TrackFormatError)  # fmt: skip
     if not is_reachable(track, footprint):
         raise doc.error(("goal",), "the goal cannot be reached from the start by a car "
                         f"{footprint.width:g} px wide (got goal at {list(track.goal.position)})",

@@ -2,9 +2,10 @@
 
 A `ProgressField` is a grid of shortest-path distances [px] from every cell to the goal circle,
 8-connected (a side step costs one cell, a diagonal step sqrt(2) cells). A cell is blocked when
-its centre lies within `clearance` of any wall segment, obstacle edge or border edge; with a
-clearance of at least 0.75 cell no step between two free cells can cross a wall (a wall that
-cuts a step passes within sqrt(2)/2 cell of one of its two centres).
+its centre lies within `clearance` of any wall segment, obstacle edge or border edge, or inside
+an obstacle; with a clearance of at least 0.75 cell no step between two free cells can cross a
+wall (a wall that cuts a step passes within sqrt(2)/2 cell of one of its two centres), so no
+path enters an obstacle's interior.
 
 Progress is `total - distance_to_goal`, clipped to [0, total], where `total` is the distance
 from the start: 0 at the start, `total` inside the goal. Positions between cell centres are
@@ -58,10 +59,16 @@ class _Grid:
 
 
 def blocked_cells(track: Track, cell: float, clearance: float) -> np.ndarray:
-    """(rows, cols) True where a cell centre lies closer than `clearance` [px] to a segment."""
+    """(rows, cols) True where a cell centre lies closer than `clearance` [px] to a segment,
+    or inside an obstacle rectangle."""
     grid = _Grid.over(track, cell)
     xs, ys = grid.centres()
     blocked = np.zeros((grid.rows, grid.cols), dtype=bool)
+    for ob in track.obstacles:
+        # A centre on an obstacle's edge is within `clearance` of it: blocked below anyway.
+        across = (xs > ob.x) & (xs < ob.x + ob.width)
+        down = (ys > ob.y) & (ys < ob.y + ob.height)
+        blocked |= down[:, None] & across[None, :]
     for x0, y0, x1, y1 in track.segments():
         # Only the cells in the segment's bounding box grown by the clearance can be blocked.
         i0 = max(0, math.floor((min(x0, x1) - clearance) / cell - 0.5))
@@ -373,8 +380,9 @@ def _cached_field(track: Track, cell: float) -> ProgressField:
 def is_reachable(track: Track, footprint: CarFootprint, cell: float = DEFAULT_CELL) -> bool:
     """True when a car `footprint.width` wide can drive from the start into the goal circle.
 
-    The car's centre must keep footprint.width / 2 from every segment; this is checked on a grid
-    of `cell` px, so a gap is judged to within about one cell.
+    The car's centre must keep footprint.width / 2 from every segment and stay out of every
+    obstacle; this is checked on a grid of `cell` px, so a gap is judged to within about one
+    cell.
     """
     clearance = max(footprint.width / 2.0, MIN_CLEARANCE_CELLS * cell)
     grid = _Grid.over(track, cell)

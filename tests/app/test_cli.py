@@ -60,6 +60,40 @@ def test_sense_pose_in_a_wall_is_refused(capsys):
     assert "touches a wall or obstacle" in err and "Traceback" not in err
 
 
+def test_sense_pose_outside_the_world_is_refused(capsys):
+    assert main(["sense", "map6", "--x", "-500", "--y", "-500", "--heading", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "car at (-500, -500) heading 0 deg touches a wall or obstacle" in err
+    assert "Traceback" not in err
+
+
+def test_sense_pose_inside_an_obstacle_is_refused(tmp_path, capsys):
+    room = tmp_path / "room.yaml"
+    room.write_text(
+        "format: 1\nsize: [600, 400]\nstart: {position: [100, 200], heading: 0}\n"
+        "goal: {position: [500, 200], radius: 20}\nwalls: []\n"
+        "obstacles:\n  - {x: 200, y: 100, width: 200, height: 200}\n"
+    )
+    assert main(["sense", str(room), "--x", "100", "--y", "200", "--heading", "0"]) == 0
+    capsys.readouterr()
+    assert main(["sense", str(room), "--x", "300", "--y", "200", "--heading", "30"]) == 2
+    err = capsys.readouterr().err
+    assert "car at (300, 200) heading 30 deg touches a wall or obstacle" in err
+    assert "Traceback" not in err
+
+
+def test_validate_refuses_start_and_goal_inside_an_obstacle(tmp_path, capsys):
+    track = tmp_path / "inside.yaml"
+    track.write_text(
+        "format: 1\nsize: [600, 400]\nstart: {position: [250, 200], heading: 0}\n"
+        "goal: {position: [350, 200], radius: 20}\nwalls: []\n"
+        "obstacles:\n  - {x: 200, y: 100, width: 200, height: 200}\n"
+    )
+    assert main(["tracks", "validate", str(track)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{track}:3:") and "touches a wall or obstacle" in err
+
+
 def test_config_show_prints_units(capsys):
     assert main(["config", "show", "--set", "ga.population=20"]) == 0
     out = capsys.readouterr().out

@@ -12,8 +12,8 @@ from pymunk._chipmunk_cffi import lib
 
 from physics.vehicle import VehicleParams, bicycle_step
 from physics.world import CAR, WALL, Collision, World
-from tracks.geometry import box_corners, box_touches_segments
-from tracks.model import Goal, Start, Track
+from tracks.geometry import box_corners, box_overlaps_rects, box_touches_segments
+from tracks.model import Goal, Obstacle, Start, Track
 
 TOP_WALL = 0  # row of the corridor's y = 20 wall in corridor.segments()
 BOTTOM_WALL = 1  # row of the corridor's y = 100 wall in corridor.segments()
@@ -182,6 +182,71 @@ def test_touches_wall_agrees_with_plain_geometry(
     expected = [box_touches_segments(box_corners(*p, 40.0, 20.0), segments).any() for p in poses]
     assert got == expected
     assert 50 < sum(got) < 350  # both outcomes well represented
+
+
+def big_obstacle_track() -> Track:
+    """An open 300 x 300 px room with a 100 x 100 px obstacle in the middle."""
+    return Track(
+        name="big_obstacle",
+        size=(300.0, 300.0),
+        start=Start((40.0, 150.0), 0.0),
+        goal=Goal((260.0, 150.0), 20.0),
+        walls=(),
+        obstacles=(Obstacle(100.0, 100.0, 100.0, 100.0),),
+    )
+
+
+def test_touches_wall_inside_an_obstacle() -> None:
+    world = World(big_obstacle_track(), 0)
+    assert world.touches_wall(150.0, 150.0, 0.3)  # wholly inside: no edge touched
+    assert world.touches_wall(150.0, 100.0, 0.0)  # across an edge
+    assert not world.touches_wall(50.0, 150.0, 0.0)
+
+
+def test_touches_wall_outside_the_world(box_track: Track) -> None:
+    world = World(box_track, 0)
+    assert world.touches_wall(-500.0, -500.0, 0.0)
+    assert world.touches_wall(150.0, 340.0, 1.0)  # wholly below the world
+    assert world.touches_wall(320.0, 150.0, 0.0)  # wholly right of it
+    assert not world.touches_wall(50.0, 50.0, 0.0)
+
+
+def test_touches_wall_agrees_with_segments_obstacles_and_world(rng: np.random.Generator) -> None:
+    """A box that touches no segment lies wholly inside or wholly outside the obstacle and
+    the world, so its centre decides. A quarter of the poses are drawn near the obstacle, so
+    every case is well represented."""
+    track = big_obstacle_track()
+    world = World(track, 0)
+    segments = track.segments()
+    n = 800
+    low = np.r_[np.full(600, -60.0), np.full(200, 90.0)]
+    high = np.r_[np.full(600, 360.0), np.full(200, 210.0)]
+    poses = np.column_stack(
+        (rng.uniform(low, high), rng.uniform(low, high), rng.uniform(-np.pi, np.pi, n))
+    )
+    touching = np.array(
+        [box_touches_segments(box_corners(*p, 40.0, 20.0), segments).any() for p in poses]
+    )
+    x, y = poses[:, 0], poses[:, 1]
+    in_obstacle = (x > 100) & (x < 200) & (y > 100) & (y < 200)
+    outside = (x < 0) | (x > 300) | (y < 0) | (y > 300)
+    got = np.array([world.touches_wall(*p) for p in poses])
+    assert np.array_equal(got, touching | in_obstacle | outside)
+    for case in (touching, in_obstacle & ~touching, outside & ~touching, ~got):
+        assert case.sum() > 30
+
+
+def test_box_overlaps_rects() -> None:
+    rects = np.array([[100.0, 100.0, 200.0, 200.0]])
+    box = box_corners(150.0, 150.0, 0.3, 40.0, 20.0)
+    assert box_overlaps_rects(box, rects).tolist() == [True]  # inside
+    assert box_overlaps_rects(box_corners(150.0, 150.0, 0.0, 300.0, 300.0), rects)[0]  # holds
+    assert box_overlaps_rects(box_corners(100.0, 150.0, 0.0, 40.0, 20.0), rects)[0]  # crosses
+    assert not box_overlaps_rects(box_corners(80.0, 150.0, 0.0, 40.0, 20.0), rects)[0]  # edge
+    assert not box_overlaps_rects(box_corners(50.0, 150.0, 0.0, 40.0, 20.0), rects)[0]
+    # Diagonal beside a corner: the bounding boxes overlap, a box axis separates them.
+    assert not box_overlaps_rects(box_corners(88.0, 88.0, -math.pi / 4, 60.0, 10.0), rects)[0]
+    assert box_overlaps_rects(box, np.zeros((0, 4))).shape == (0,)
 
 
 @pytest.mark.parametrize("shard_size", [1, 3, None])

@@ -119,6 +119,13 @@ BAD = [
      "(got position [60.0, 68.0], heading 0)"),
     ("start footprint touches an obstacle", edit("{x: 200, y: 60,", "{x: 70, y: 85,"), 4,
      "start: the car's 40x20 px footprint at the start touches a wall or obstacle"),
+    ("start footprint inside an obstacle", edit("{x: 200, y: 60, width: 20, height: 20}",
+                                                "{x: 30, y: 80, width: 70, height: 40}"), 4,
+     "start: the car's 40x20 px footprint at the start touches a wall or obstacle "
+     "(got position [60.0, 100.0], heading 0)"),
+    ("goal inside an obstacle", edit("{x: 200, y: 60,", "{x: 330, y: 90,"), 5,
+     "goal: the goal lies inside an obstacle (got goal at [340.0, 100.0], obstacles[0] at "
+     "x=330, y=90, width=20, height=20)"),
     ("unreachable goal", BASE + "  - {x: 250, y: 60, width: 10, height: 80}\n", 5,
      "goal: the goal cannot be reached from the start by a car 20 px wide "
      "(got goal at [340.0, 100.0])"),
@@ -146,6 +153,32 @@ def test_bad_input(text, line, expected):
     assert error.line == line, str(error)
     assert re.match(r"bad\.yaml:\d+:\d+: ", str(error))
     assert str(error).split(": ", 1)[1].startswith(expected), str(error)
+
+
+INSIDE = """\
+format: 1
+size: [600, 400]
+start: {position: [250, 200], heading: 0}
+goal: {position: [350, 200], radius: 20}
+walls: []
+obstacles:
+  - {x: 200, y: 100, width: 200, height: 200}
+"""
+
+
+def test_start_and_goal_inside_one_obstacle_are_refused():
+    """The reviewer's track: start and goal both inside a 200 x 200 px obstacle."""
+    error = fail(INSIDE)
+    assert (error.line, error.path) == (3, ("start",))
+    assert "touches a wall or obstacle" in str(error)
+    error = fail(INSIDE.replace("position: [250, 200]", "position: [100, 200]"))
+    assert (error.line, error.path) == (4, ("goal",))
+    assert "the goal lies inside an obstacle (got goal at [350.0, 200.0]" in str(error)
+
+
+def test_goal_on_an_obstacle_edge_is_not_inside():
+    track = loads(edit("{x: 200, y: 60,", "{x: 340, y: 90,"))  # goal centre at x = 340
+    assert track.obstacles[0].x == track.goal.position[0]
 
 
 def test_billion_laughs_is_bounded():

@@ -170,6 +170,40 @@ def test_blocked_cells_follow_the_clearance(corridor):
     assert np.array_equal(column, near)
 
 
+def test_blocked_cells_fill_obstacles(box_track):
+    """Cells whose centre lies inside the 40 x 40 px obstacle at (130, 130) are blocked too,
+    not only those within the clearance of its edges."""
+    blocked = blocked_cells(box_track, 5.0, 3.75)
+    centres = (np.arange(60) + 0.5) * 5
+    inside = (centres > 130) & (centres < 170)
+    assert blocked[np.ix_(inside, inside)].all()
+    assert not blocked[30, 10]  # open floor
+
+
+def test_no_path_runs_inside_an_obstacle(box_track):
+    """A goal circle reaching into the obstacle gives its interior no distances."""
+    track = replace(box_track, goal=Goal((180.0, 150.0), 25.0))
+    field = ProgressField.build(track)
+    centres = (np.arange(60) + 0.5) * 5
+    inside = (centres > 130) & (centres < 170)
+    assert np.isinf(field.distance[np.ix_(inside, inside)]).all()
+    assert np.isfinite(field.distance[30, 10])
+
+
+def test_is_reachable_not_inside_an_obstacle():
+    """Start and goal inside one 200 x 200 px obstacle: no legal path joins them."""
+    track = Track(
+        name="inside",
+        size=(600.0, 400.0),
+        start=Start((250.0, 200.0), 0.0),
+        goal=Goal((350.0, 200.0), 20.0),
+        walls=(),
+        obstacles=(Obstacle(200.0, 100.0, 200.0, 200.0),),
+    )
+    assert not is_reachable(track, CarFootprint())
+    assert is_reachable(replace(track, obstacles=()), CarFootprint())
+
+
 @pytest.mark.parametrize(
     ("gap", "reachable"), [(17.0, False), (19.0, False), (26.0, True), (40.0, True)]
 )
