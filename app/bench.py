@@ -90,13 +90,17 @@ def _generation(config_overrides: list[str], track_name: str):
     return trainer.setup, population, seeds
 
 
-def tick_rates(track_name: str, cars: int, repeats: int) -> dict:
+def tick_rates(track_name: str, cars: int, beams: int, repeats: int) -> dict:
     """Car-ticks/s of whole episodes of the seeded initial population, per sensor path."""
     rates = {}
     for backend in ("pymunk", "batched"):
-        setup, population, seeds = _generation(
-            [f"ga.population={cars}", f"sensor.backend={backend}"], track_name
-        )
+        settings = [
+            f"ga.population={cars}",
+            f"ga.tournament_size={min(10, cars)}",
+            f"sensor.beams={beams}",
+            f"sensor.backend={backend}",
+        ]
+        setup, population, seeds = _generation(settings, track_name)
         simulation = Simulation(setup, cars)
         car_ticks = int(simulation.run(population, seeds).ticks.sum())
         rates[backend] = _best_rate(
@@ -135,7 +139,9 @@ def run(args: argparse.Namespace) -> int:
         "beams": args.beams,
     }
     result.update(ray_rates(track, args.cars, args.beams, args.repeats, args.seed))
-    result["car_ticks_per_s"] = tick_rates(args.track, args.cars, max(1, args.repeats // 4))
+    result["car_ticks_per_s"] = tick_rates(
+        args.track, args.cars, args.beams, max(1, args.repeats // 4)
+    )
     result.update(generation_seconds("map6", args.workers or default_workers(), 7, args.backend))
     if args.json:
         print(json.dumps(result))

@@ -9,8 +9,6 @@ from __future__ import annotations
 import json
 import math
 
-import pytest
-
 from app.cli import main
 
 # The keys issue 5 asks for (extra keys are allowed).
@@ -51,16 +49,6 @@ def _check(result: dict, cars: int) -> None:
     assert all(isinstance(r, float) and math.isfinite(r) and r > 0 for r in rates), rates
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bench bug: tick_rates sets ga.population=--cars but keeps the default "
-    "ga.tournament_size 10, so any --cars < 10 exits 2 with "
-    "'ga.tournament_size: must be <= ga.population = 8 (got 10)'",
-)
 def test_bench_json_small_run(capsys, monkeypatch, tmp_path):
+    """Fewer cars than the default tournament size (10) still benchmark."""
     _check(_bench(8, capsys, monkeypatch, tmp_path), 8)
-
-
-def test_bench_json_ten_cars(capsys, monkeypatch, tmp_path):
-    """The same smoke run with the smallest car count the bug above lets through."""
-    _check(_bench(10, capsys, monkeypatch, tmp_path), 10)
