@@ -61,6 +61,7 @@ def test_schema_is_draft_2020_12():
 
 def test_schema_accepts_every_builtin_and_rejects_bad_files():
     import jsonschema  # a test extra: a missing one fails here, it does not skip
+
     schema = _schema()
     jsonschema.Draft202012Validator.check_schema(schema)
     validator = jsonschema.Draft202012Validator(schema)
