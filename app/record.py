@@ -416,21 +416,3 @@ def record_best(
         size=size,
         hold=hold,
     )
-
-
-def record_generations(
-    setup: Setup,
-    items: Sequence[tuple[int, np.ndarray]],
-    out: str | os.PathLike,
-    fps: int = DEFAULT_FPS,
-    size: tuple[int, int] | None = None,
-    *,
-    seed: int = 0,
-    hold: float = DEFAULT_HOLD,
-) -> RecordSummary:
-    """Film the best of several generations, in the order given, into one MP4.
-
-    `items` are (generation, genes) pairs; each episode shows its generation in the HUD
-    and ends with its last frame held for `hold` seconds.
-    """
-    return record_episodes(setup, items, out, fps=fps, size=size, seed=seed, hold=hold)

@@ -294,7 +294,7 @@ class Trainer:
                 self.reporter.line(
                     f"recording {folder / 'progress.mp4'} ({len(items)} episodes) ..."
                 )
-                record.record_generations(self.setup, items, folder / "progress.mp4")
+                record.record_episodes(self.setup, items, folder / "progress.mp4")
             for path in plots.plot_run(folder):
                 self.reporter.line(f"wrote {path}")
         except (SourceError, record.EncoderError, OSError) as exc:

@@ -19,7 +19,7 @@ from app.record import (
     Mp4Writer,
     film_episode,
     record_best,
-    record_generations,
+    record_episodes,
     replay,
 )
 from app.run_folder import ControllerError, load_controller
@@ -118,8 +118,8 @@ def test_generations_go_into_one_video_one_after_another(run_dir, tmp_path):
     controller = load_controller(run_dir)
     genes = controller.genes
     out = tmp_path / "progress.mp4"
-    summary = record_generations(
-        controller.setup, [(1, np.zeros_like(genes)), (2, genes)], out, 10, SMALL, hold=0.3
+    summary = record_episodes(
+        controller.setup, [(1, np.zeros_like(genes)), (2, genes)], out, fps=10, size=SMALL, hold=0.3
     )
     assert [e.generation for e in summary.episodes] == [1, 2]
     assert [e.frames for e in summary.episodes] == [e.ticks + 1 + 3 for e in summary.episodes]
