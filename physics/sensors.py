@@ -15,7 +15,7 @@ import numpy as np
 import pymunk
 from pymunk._chipmunk_cffi import ffi, lib
 
-from physics.world import WALL, WALL_FILTER, WALLS_ONLY, World
+from physics.world import WALLS_ONLY, World, wall_space
 
 if TYPE_CHECKING:
     from physics.raycast import BatchedRaycaster
@@ -126,17 +126,6 @@ def beam_ends(origins: np.ndarray, headings: np.ndarray, spec: SensorSpec) -> np
     return ends
 
 
-def wall_space(segments: np.ndarray) -> pymunk.Space:
-    """A space holding only `segments` (M, 4) [px] as static walls."""
-    space = pymunk.Space()
-    for x0, y0, x1, y1 in np.asarray(segments, dtype=float).tolist():
-        wall = pymunk.Segment(space.static_body, (x0, y0), (x1, y1), 0.0)
-        wall.collision_type = WALL
-        wall.filter = WALL_FILTER
-        space.add(wall)
-    return space
-
-
 def naive_measure(
     space: pymunk.Space, origins: np.ndarray, headings: np.ndarray, spec: SensorSpec
 ) -> np.ndarray:
@@ -170,7 +159,7 @@ class PymunkRangefinder:
 
     def __init__(self, space_or_world: pymunk.Space | World, spec: SensorSpec):
         if isinstance(space_or_world, World):
-            space_or_world = wall_space(space_or_world.segments)
+            space_or_world, _ = wall_space(space_or_world.segments)
         self.space = space_or_world
         self.spec = spec
         self._filter = ffi.new("cpShapeFilter *", WALLS_ONLY)[0]

@@ -68,6 +68,20 @@ class Collision(NamedTuple):
     segment: int
 
 
+def wall_space(segments: np.ndarray) -> tuple[pymunk.Space, list[pymunk.Segment]]:
+    """A space holding `segments` (M, 4) [px] as static walls of radius 0, and those walls in
+    row order."""
+    space = pymunk.Space()
+    walls = []
+    for x0, y0, x1, y1 in np.asarray(segments, dtype=float).tolist():
+        wall = pymunk.Segment(space.static_body, (x0, y0), (x1, y1), 0.0)
+        wall.collision_type = WALL
+        wall.filter = WALL_FILTER
+        walls.append(wall)
+    space.add(*walls)
+    return space, walls
+
+
 class World:
     """The pymunk spaces holding one track and up to `n_cars` cars.
 
@@ -143,15 +157,9 @@ class World:
         self.reset()
 
     def _wall_space(self) -> pymunk.Space:
-        space = pymunk.Space()
-        walls = []
-        for i, (x0, y0, x1, y1) in enumerate(self._segments.tolist()):
-            wall = pymunk.Segment(space.static_body, (x0, y0), (x1, y1), 0.0)
-            wall.collision_type = WALL
-            wall.filter = WALL_FILTER
+        space, walls = wall_space(self._segments)
+        for i, wall in enumerate(walls):
             self._wall_index[wall] = i
-            walls.append(wall)
-        space.add(*walls)
         space.on_collision(CAR, WALL, begin=self._on_begin, separate=self._on_separate)
         return space
 

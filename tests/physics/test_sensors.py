@@ -15,10 +15,9 @@ from physics.sensors import (
     SensorSpec,
     make_rangefinder,
     naive_measure,
-    wall_space,
 )
 from physics.vehicle import VehicleParams, front_centres
-from physics.world import World
+from physics.world import World, wall_space
 from tracks.model import Goal, Obstacle, Start, Track
 
 
@@ -92,7 +91,7 @@ def test_from_model_overrides_and_errors() -> None:
         with pytest.raises(ValueError):
             dataclasses.replace(SensorSpec.from_model("basic", 80.0), **bad)
     with pytest.raises(ValueError, match="backend"):
-        make_rangefinder(wall_space(np.zeros((0, 4))), SensorSpec.from_model("basic", 80), "x")
+        make_rangefinder(wall_space(np.zeros((0, 4)))[0], SensorSpec.from_model("basic", 80), "x")
 
 
 @pytest.mark.parametrize("beams", [1, 2, 5, 7, 10, 15, 20, 25])
