@@ -22,7 +22,6 @@ from app.render import Renderer, Snapshot
 from tracks import io as track_io
 from tracks.atomic_file import write_text_atomic
 from tracks.geometry import box_corners, box_touches_segments, point_segment_distance
-from tracks.located_yaml import parse
 from tracks.model import CarFootprint, Goal, Obstacle, Point, Start, Track
 
 import pygame  # isort: skip  (app.render has silenced pygame's banner)
@@ -73,9 +72,7 @@ def load_for_editing(path: str | os.PathLike) -> tuple[Track, str]:
         return track_io.load(path), f"opened {path}"
     except track_io.TrackFormatError as exc:
         try:  # when only playability failed, open it to be fixed
-            text = path.read_text(encoding="utf-8")
-            doc = parse(text, str(path), error=track_io.TrackFormatError)
-            track = track_io._read(doc, path.stem)
+            track = track_io.loads(path.read_text(encoding="utf-8"), str(path), playable=False)
         except (OSError, UnicodeDecodeError, track_io.TrackFormatError):
             raise exc from None
         return track, f"opened, but not playable yet: {exc}"

@@ -5,8 +5,8 @@
   ("vehicle maneuvering steps");
 - steering.png: the best car's steering angle [deg] against tick.
 
-The best car is best.yaml's chromosome driven again on the run's track (sensor noise from
-`SeedSequence(0)`, as `symnav evaluate` and `symnav record` do). matplotlib is imported
+The best car is best.yaml's chromosome driven again on the run's track, with the sensor
+noise of its training episode (as `symnav evaluate` and `symnav record` do). matplotlib is imported
 inside the functions and only its Agg canvas is used (no pyplot, no window, no global
 figure state), so importing this module stays light and it works headless.
 """

@@ -192,11 +192,19 @@ def check_playable(track: Track, footprint: CarFootprint, doc: LocatedDocument |
                         TrackFormatError)  # fmt: skip
 
 
-def loads(text: str, source: str = "<string>", footprint: CarFootprint | None = None) -> Track:
-    """Parse and validate a track from YAML text."""
+def loads(
+    text: str,
+    source: str = "<string>",
+    footprint: CarFootprint | None = None,
+    *,
+    playable: bool = True,
+) -> Track:
+    """Parse and validate a track from YAML text. `playable=False` skips only the start-pose
+    and reachability checks (the editor opens such a track so that it can be fixed)."""
     doc = parse(text, source, error=TrackFormatError)
     track = _read(doc, Path(source).stem if source != "<string>" else "track")
-    check_playable(track, footprint or CarFootprint(), doc)
+    if playable:
+        check_playable(track, footprint or CarFootprint(), doc)
     return track
 
 

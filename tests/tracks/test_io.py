@@ -230,3 +230,12 @@ def test_not_utf8(tmp_path):
 def test_builtin_found_from_any_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert load("map1").name == "map1"
+
+
+def test_playable_false_skips_only_the_playability_checks():
+    text = dumps(load("map1")).replace("position: [60, 140]", "position: [60, 105]")
+    with pytest.raises(TrackFormatError, match="start: the car's 40x20 px footprint"):
+        loads(text)
+    assert loads(text, playable=False).start.position == (60.0, 105.0)
+    with pytest.raises(TrackFormatError, match="radius: must be positive"):
+        loads(text.replace("radius: 30", "radius: 0"), playable=False)
