@@ -328,6 +328,11 @@ def continue_run(trainer: Trainer) -> int:
         rows = read_history(folder / "history.csv")
     except (OSError, KeyError, ValueError) as exc:
         raise TrainingError(f"{folder}: cannot read its checkpoint or history ({exc})") from exc
+    if checkpoint.seed_entropy != trainer.config.run.seed:
+        raise TrainingError(
+            f"{folder}: its checkpoint was made with seed {checkpoint.seed_entropy}"
+            f", its config.yaml says run.seed {trainer.config.run.seed}"
+        )
     history = [r for r in rows if r.generation <= checkpoint.generation]
     trainer.reporter.line(f"resuming {folder} after generation {checkpoint.generation}")
     return trainer.run(checkpoint, history)
