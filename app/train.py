@@ -300,6 +300,12 @@ class Trainer:
         except (SourceError, record.EncoderError, OSError) as exc:
             print(f"symnav train: the run is complete but recording failed: {exc}", file=sys.stderr)
             return 1
+        except KeyboardInterrupt:
+            self.reporter.line(
+                f"recording interrupted; the run is complete: symnav record "
+                f"{folder} -o {folder / 'best.mp4'} and symnav plot {folder} redo it"
+            )
+            return 130
         return 0
 
 
