@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from app.cli import main
-from app.run_folder import read_checkpoint
+from app.run_folder import read_checkpoint, read_history
 
 COMMON = [
     "--track",
@@ -35,12 +35,13 @@ def test_table_and_reuse(tmp_path, capsys):
         "kind,seed,generations_to_success,generations_run"
     )
     first = read_checkpoint(out / "symmetric-seed0")
+    succeeded = any(r.success for r in read_history(out / "symmetric-seed0" / "history.csv"))
     stamp = (out / "symmetric-seed0" / "checkpoint.npz").stat().st_mtime_ns
     assert main(["compare", *COMMON, "--generations", "2", "--out", str(out)]) == 0
     assert (out / "symmetric-seed0" / "checkpoint.npz").stat().st_mtime_ns == stamp  # reused
     assert main(["compare", *COMMON, "--generations", "3", "--out", str(out)]) == 0
     later = read_checkpoint(out / "symmetric-seed0")
-    assert later.generation in (first.generation, 3)  # succeeded already, or trained on to 3
+    assert later.generation == (first.generation if succeeded else 3)
     assert later.leaders.genes[: first.generation].tolist() == first.leaders.genes.tolist()
 
 
