@@ -284,7 +284,6 @@ class World:
                     fraction[:, None] == 1.0, target, start + fraction[:, None] * delta
                 )
             self._advance()
-        self._poses[cars] = target
         return (self._hit_tick[cars] == self._tick) | (self._touching[cars] > 0)
 
     def deactivate(self, cars: np.ndarray) -> None:
