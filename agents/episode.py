@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.network import NetworkSpec, forward, subset
-from physics.sensors import BeamNoise, SensorSpec, make_rangefinder
-from physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
-from physics.world import World
-from tracks.model import Track
-from tracks.progress import progress_field, straight_progress
+from symnav.agents.network import NetworkSpec, forward, subset
+from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
+from symnav.physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
+from symnav.physics.world import World
+from symnav.tracks.model import Track
+from symnav.tracks.progress import progress_field, straight_progress
 
 
 @dataclass(frozen=True)

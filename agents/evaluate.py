@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.episode import Outcome, Setup, Simulation
+from symnav.agents.episode import Outcome, Setup, Simulation
 
 
 class EvaluationError(RuntimeError):

@@ -18,15 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.episode import Simulation
-from agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
-from agents.seeding import ga_rng, individual_seeds
-from app.config import load_config
-from app.train import Reporter, Trainer, load_track
-from physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
-from physics.vehicle import VehicleParams, front_centres
-from physics.world import World
-from tracks.model import Track
+from symnav.agents.episode import Simulation
+from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
+from symnav.agents.seeding import ga_rng, individual_seeds
+from symnav.app.config import load_config
+from symnav.app.train import Reporter, Trainer, load_track
+from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
+from symnav.physics.vehicle import VehicleParams, front_centres
+from symnav.physics.world import World
+from symnav.tracks.model import Track
 
 
 def legal_poses(track: Track, world: World, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from tracks.located_yaml import SourceError
+from symnav.tracks.located_yaml import SourceError
 
 EXIT_USAGE = 2
 
@@ -54,7 +54,7 @@ _non_negative_int = _int_at_least(0)
 
 
 def cmd_tracks_list(args: argparse.Namespace) -> int:
-    from tracks import builtin
+    from symnav.tracks import builtin
 
     for name in builtin.names():
         print(name)
@@ -62,12 +62,12 @@ def cmd_tracks_list(args: argparse.Namespace) -> int:
 
 
 def cmd_tracks_validate(args: argparse.Namespace) -> int:
-    from tracks import io
+    from symnav.tracks import track_file
 
     status = 0
     for item in args.tracks:
         try:
-            track = io.load(item)
+            track = track_file.load(item)
         except SourceError as exc:
             print(exc, file=sys.stderr)
             status = EXIT_USAGE
@@ -80,7 +80,7 @@ def cmd_tracks_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_tracks_generate(args: argparse.Namespace) -> int:
-    from tracks import generate, io
+    from symnav.tracks import generate, track_file
 
     try:
         track = generate.generate(
@@ -89,20 +89,20 @@ def cmd_tracks_generate(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UserError(f"cannot generate that track: {exc}") from None
     if args.output is None:
-        sys.stdout.write(io.dumps(track))
+        sys.stdout.write(track_file.dumps(track))
     else:
-        io.save(track, args.output)
+        track_file.save(track, args.output)
         print(f"wrote {args.output} ({len(track.segments())} segments)", file=sys.stderr)
     return 0
 
 
 def cmd_tracks_show(args: argparse.Namespace) -> int:
-    from app import display
-    from tracks import io
+    from symnav.app import display
+    from symnav.tracks import track_file
 
-    track = io.load(args.track)
+    track = track_file.load(args.track)
     display.ensure_video_driver()
-    from app import render
+    from symnav.app import render
 
     render.save_track_png(track, args.output, size=args.size)
     print(f"wrote {args.output}", file=sys.stderr)
@@ -113,7 +113,7 @@ def cmd_tracks_show(args: argparse.Namespace) -> int:
 
 
 def cmd_sense(args: argparse.Namespace) -> int:
-    from app import sense
+    from symnav.app import sense
 
     reading = sense.read_pose(
         args.track, args.x, args.y, args.heading, args.sensor, args.beams, args.seed
@@ -134,26 +134,26 @@ def cmd_sense(args: argparse.Namespace) -> int:
 
 
 def cmd_config_show(args: argparse.Namespace) -> int:
-    from app.config import dumps_config, load_config
+    from symnav.app.config import dumps_config, load_config
 
     sys.stdout.write(dumps_config(load_config(args.config, args.set)))
     return 0
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from app import train
+    from symnav.app import train
 
     return train.main(args)
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from app import train
+    from symnav.app import train
 
     return train.evaluate_command(args)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from app import compare
+    from symnav.app import compare
 
     return compare.run(args)
 
@@ -172,7 +172,7 @@ def _seconds(text: str) -> float:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from app import record
+    from symnav.app import record
 
     try:
         summary = record.record_best(
@@ -197,7 +197,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from app import plots
+    from symnav.app import plots
 
     if not args.run_dir.is_dir():
         raise UserError(f"{args.run_dir} is not a run folder")
@@ -207,7 +207,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from app import viewer
+    from symnav.app import viewer
 
     try:
         return viewer.run_viewer(args.best, track=args.track, size=args.size, seed=args.seed)
@@ -216,8 +216,8 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_edit(args: argparse.Namespace) -> int:
-    from app import display
-    from tracks import builtin
+    from symnav.app import display
+    from symnav.tracks import builtin
 
     path: Path = args.file
     if not path.exists():
@@ -232,13 +232,13 @@ def cmd_edit(args: argparse.Namespace) -> int:
             raise UserError(f"folder {path.parent} does not exist")
     if display.ensure_video_driver() == "dummy":
         raise UserError("edit needs a display (no DISPLAY or WAYLAND_DISPLAY set)")
-    from app import editor
+    from symnav.app import editor
 
     return editor.run_editor(path, size=args.size or (1100, 760))
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from app import bench
+    from symnav.app import bench
 
     return bench.run(args)
 
@@ -257,6 +257,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="symnav",
         description="Evolve symmetric neural-network drivers for a 2D car simulator.",
     )
+    from symnav.app import __version__
+
+    parser.add_argument("--version", action="version", version=f"symnav {__version__}")
     commands = parser.add_subparsers(title="commands", dest="command", required=True)
 
     tracks = commands.add_parser("tracks", help="list, validate, generate and draw tracks")

@@ -15,9 +15,9 @@ import statistics
 import sys
 from pathlib import Path
 
-from app.config import Config, load_config
-from app.run_folder import read_history
-from app.train import (
+from symnav.app.config import Config, load_config
+from symnav.app.run_folder import read_history
+from symnav.app.train import (
     Reporter,
     Trainer,
     TrainingError,
@@ -25,7 +25,7 @@ from app.train import (
     start_run,
     with_absolute_track,
 )
-from tracks.atomic_file import write_text_atomic
+from symnav.tracks.atomic_file import write_text_atomic
 
 
 def _seeds(text: str) -> list[int]:

@@ -15,11 +15,11 @@ from typing import Any
 
 import yaml
 
-from agents.ga import SELECTIONS
-from agents.network import KINDS
-from physics.sensors import BACKENDS as SENSOR_BACKENDS
-from physics.sensors import MODELS
-from tracks.located_yaml import LocatedDocument, SourceError, parse
+from symnav.agents.ga import SELECTIONS
+from symnav.agents.network import KINDS
+from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
+from symnav.physics.sensors import MODELS
+from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse
 
 
 class ConfigError(SourceError):

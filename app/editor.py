@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from app import display
-from app.render import Renderer, Snapshot
-from tracks import io as track_io
-from tracks.atomic_file import write_text_atomic
-from tracks.geometry import box_corners, box_touches_segments, point_segment_distance
-from tracks.model import CarFootprint, Goal, Obstacle, Point, Start, Track
+from symnav.app import display
+from symnav.app.render import Renderer, Snapshot
+from symnav.tracks import track_file
+from symnav.tracks.atomic_file import write_text_atomic
+from symnav.tracks.geometry import box_corners, box_touches_segments, point_segment_distance
+from symnav.tracks.model import CarFootprint, Goal, Obstacle, Point, Start, Track
 
 import pygame  # isort: skip  (app.render has silenced pygame's banner)
 
@@ -69,11 +69,11 @@ def load_for_editing(path: str | os.PathLike) -> tuple[Track, str]:
     if not path.exists():
         return new_track(path.stem), f"new track: {path}"
     try:
-        return track_io.load(path), f"opened {path}"
-    except track_io.TrackFormatError as exc:
+        return track_file.load(path), f"opened {path}"
+    except track_file.TrackFormatError as exc:
         try:  # when only playability failed, open it to be fixed
-            track = track_io.loads(path.read_text(encoding="utf-8"), str(path), playable=False)
-        except (OSError, UnicodeDecodeError, track_io.TrackFormatError):
+            track = track_file.loads(path.read_text(encoding="utf-8"), str(path), playable=False)
+        except (OSError, UnicodeDecodeError, track_file.TrackFormatError):
             raise exc from None
         return track, f"opened, but not playable yet: {exc}"
 
@@ -476,10 +476,10 @@ class EditorModel:
         if self.pending:
             self.finish_wall()
         track = dataclasses.replace(self._track, name=self._track.name or Path(path).stem)
-        text = track_io.dumps(track)
+        text = track_file.dumps(track)
         try:
-            track_io.loads(text, str(path), self.footprint)
-        except track_io.TrackFormatError as exc:
+            track_file.loads(text, str(path), self.footprint)
+        except track_file.TrackFormatError as exc:
             self.status = f"not saved: {exc}"
             return False
         try:

@@ -21,12 +21,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from agents.episode import Simulation
-from app.record import Replay, replay, result_label
-from app.run_folder import Controller, ControllerError, HistoryRow, load_controller, read_history
-from tracks.atomic_file import write_bytes_atomic
-from tracks.geometry import box_corners
-from tracks.model import Track
+from symnav.agents.episode import Simulation
+from symnav.app.record import Replay, replay, result_label
+from symnav.app.run_folder import (
+    Controller,
+    ControllerError,
+    HistoryRow,
+    load_controller,
+    read_history,
+)
+from symnav.tracks.atomic_file import write_bytes_atomic
+from symnav.tracks.geometry import box_corners
+from symnav.tracks.model import Track
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

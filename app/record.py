@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.episode import Outcome, Setup, Simulation, Trace
-from app import display
-from app.render import Beams, Renderer, Snapshot
-from app.run_folder import load_controller
-from physics.sensors import beam_angles
-from physics.vehicle import front_centres
+from symnav.agents.episode import Outcome, Setup, Simulation, Trace
+from symnav.app import display
+from symnav.app.render import Beams, Renderer, Snapshot
+from symnav.app.run_folder import load_controller
+from symnav.physics.sensors import beam_angles
+from symnav.physics.vehicle import front_centres
 
 import pygame  # isort: skip  (app.render has silenced pygame's banner)
 

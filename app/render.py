@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.display import quiet_pygame
-from tracks.atomic_file import write_bytes_atomic
-from tracks.geometry import box_corners
-from tracks.model import Track
+from symnav.app.display import quiet_pygame
+from symnav.tracks.atomic_file import write_bytes_atomic
+from symnav.tracks.geometry import box_corners
+from symnav.tracks.model import Track
 
 quiet_pygame()
 import pygame  # noqa: E402  (after quiet_pygame: pygame prints its banner at import)

@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from agents.episode import EpisodeParams, Setup
-from agents.network import NetworkSpec
-from agents.seeding import noise_seed
-from physics.sensors import SensorSpec
-from physics.vehicle import VehicleParams
-from tracks import io as track_io
-from tracks.atomic_file import write_bytes_atomic, write_text_atomic
-from tracks.located_yaml import SourceError
+from symnav.agents.episode import EpisodeParams, Setup
+from symnav.agents.network import NetworkSpec
+from symnav.agents.seeding import noise_seed
+from symnav.physics.sensors import SensorSpec
+from symnav.physics.vehicle import VehicleParams
+from symnav.tracks import track_file
+from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
+from symnav.tracks.located_yaml import SourceError
 
 HISTORY_HEADER = (
     "generation",
@@ -322,6 +322,6 @@ def load_controller(
         raise ControllerError(str(best), f"cannot read: {exc.strerror}") from None
     except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
         raise ControllerError(str(best), f"not a valid best.yaml ({exc})") from None
-    loaded = track_io.load(track or saved.track_reference(), saved.vehicle.footprint)
+    loaded = track_file.load(track or saved.track_reference(), saved.vehicle.footprint)
     setup = Setup(loaded, saved.vehicle, saved.sensor, saved.network, saved.episode)
     return Controller(setup, saved.genes, saved.generation, best, saved.noise_seed(seed))

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 
-from physics.sensors import BeamNoise, SensorSpec, make_rangefinder
-from physics.vehicle import VehicleParams, front_centres
-from physics.world import World
-from tracks import io
-from tracks.located_yaml import SourceError
+from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
+from symnav.physics.vehicle import VehicleParams, front_centres
+from symnav.physics.world import World
+from symnav.tracks import track_file
+from symnav.tracks.located_yaml import SourceError
 
 
 class PoseError(SourceError):
@@ -25,7 +25,7 @@ def read_pose(
     Noisy models draw their noise from `SeedSequence(seed)`.
     """
     vehicle = VehicleParams()
-    track = io.load(track_name, vehicle.footprint)
+    track = track_file.load(track_name, vehicle.footprint)
     source = track.source or track_name
     for name, value in (("x", x), ("y", y), ("heading", heading_deg)):
         if not math.isfinite(value):

@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.episode import EpisodeParams, Outcome, Setup, Simulation, progress_measure
-from agents.evaluate import EvaluationError, make_evaluator
-from agents.ga import GAParams, GAState, GeneticAlgorithm
-from agents.network import NetworkSpec
-from agents.seeding import ga_rng, individual_seeds, noise_seed
-from app.config import Config, dumps_config, load_config
-from app.run_folder import (
+from symnav.agents.episode import EpisodeParams, Outcome, Setup, Simulation, progress_measure
+from symnav.agents.evaluate import EvaluationError, make_evaluator
+from symnav.agents.ga import GAParams, GAState, GeneticAlgorithm
+from symnav.agents.network import NetworkSpec
+from symnav.agents.seeding import ga_rng, individual_seeds, noise_seed
+from symnav.app.config import Config, dumps_config, load_config
+from symnav.app.run_folder import (
     Checkpoint,
     HistoryRow,
     Leaders,
@@ -36,12 +36,12 @@ from app.run_folder import (
     write_checkpoint,
     write_history,
 )
-from physics.sensors import SensorSpec
-from physics.vehicle import VehicleParams
-from tracks import builtin, io
-from tracks.atomic_file import write_bytes_atomic, write_text_atomic
-from tracks.located_yaml import SourceError
-from tracks.model import Track
+from symnav.physics.sensors import SensorSpec
+from symnav.physics.vehicle import VehicleParams
+from symnav.tracks import builtin, track_file
+from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
+from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.model import Track
 
 RESUMABLE = {
     "run.generations",
@@ -57,7 +57,7 @@ class TrainingError(Exception):
 
 
 def load_track(name: str, vehicle: VehicleParams) -> Track:
-    return io.load(name, vehicle.footprint)
+    return track_file.load(name, vehicle.footprint)
 
 
 def build_setup(config: Config, track: Track) -> Setup:
@@ -282,7 +282,7 @@ class Trainer:
 
     def _record(self, leaders: Leaders) -> int:
         """best.mp4, the plots and, with run.record_every, progress.mp4; failures are reported."""
-        from app import plots, record
+        from symnav.app import plots, record
 
         folder, every = self.folder, self.config.run.record_every
         try:

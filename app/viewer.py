@@ -14,11 +14,11 @@ import os
 
 import numpy as np
 
-from agents.episode import Simulation
-from app import display
-from app.record import Framer, replay, result_label
-from app.render import Renderer
-from app.run_folder import Controller, load_controller
+from symnav.agents.episode import Simulation
+from symnav.app import display
+from symnav.app.record import Framer, replay, result_label
+from symnav.app.render import Renderer
+from symnav.app.run_folder import Controller, load_controller
 
 import pygame  # isort: skip  (app.render has silenced pygame's banner)
 

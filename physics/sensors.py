@@ -15,10 +15,10 @@ import numpy as np
 import pymunk
 from pymunk._chipmunk_cffi import ffi, lib
 
-from physics.world import WALLS_ONLY, World, wall_space
+from symnav.physics.world import WALLS_ONLY, World, wall_space
 
 if TYPE_CHECKING:
-    from physics.raycast import BatchedRaycaster
+    from symnav.physics.raycast import BatchedRaycaster
 
 # model: (field of view [deg], max range [lane widths], noise kind, noise std)
 MODELS: dict[str, tuple[float, float, str, float]] = {
@@ -195,7 +195,7 @@ def make_rangefinder(
     if backend == "pymunk":
         return PymunkRangefinder(space_or_world, spec)
     if backend == "batched":
-        from physics.raycast import BatchedRaycaster  # numba: imported only when asked for
+        from symnav.physics.raycast import BatchedRaycaster  # numba: imported only when asked for
 
         if not isinstance(space_or_world, World):
             raise TypeError("the batched backend reads its segments from a World")

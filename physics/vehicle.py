@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracks.model import CarFootprint
+from symnav.tracks.model import CarFootprint
 
 
 @dataclass(frozen=True)

@@ -36,9 +36,9 @@ import pymunk
 import pymunk.batch
 from pymunk._chipmunk_cffi import ffi, lib
 
-from physics.vehicle import VehicleParams
-from tracks.geometry import box_corners, box_leaves_rect, box_overlaps_rects, obstacle_rects
-from tracks.model import Track
+from symnav.physics.vehicle import VehicleParams
+from symnav.tracks.geometry import box_corners, box_leaves_rect, box_overlaps_rects, obstacle_rects
+from symnav.tracks.model import Track
 
 WALL = 1  # collision_type of wall segments
 CAR = 2  # collision_type of car boxes

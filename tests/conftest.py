@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tracks.model import Goal, Obstacle, Start, Track
+from symnav.tracks.model import Goal, Obstacle, Start, Track
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
@@ -44,3 +45,23 @@ def box_track() -> Track:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(12345))
+
+
+def _train_tiny_run(folder: Path, track: str = "map1", generations: int = 2) -> Path:
+    """A two-generation run on a tiny population, serial, without recording at the end."""
+    from symnav.app.cli import main
+
+    status = main(
+        ["train", "--track", track, "--seed", "1", "--out", str(folder), "--workers", "1",
+         "--generations", str(generations), "--keep-going", "--no-record", "-q",
+         "--set", "ga.population=12", "--set", "ga.tournament_size=3",
+         "--set", "sensor.beams=7", "--set", "episode.max_ticks=150"]
+    )  # fmt: skip
+    assert status == 0
+    return folder
+
+
+@pytest.fixture(scope="session")
+def train_tiny_run():
+    """`train_tiny_run(folder, track="map1", generations=2) -> folder`: a tiny finished run."""
+    return _train_tiny_run

@@ -1,8 +1,8 @@
 """Layering: the core packages never pull in the UI stack, and lower layers never import upper ones.
 
-tracks <- physics <- agents <- app. Every module of the packages under test is imported (found
-with pkgutil) in a fresh interpreter, then its sys.modules is inspected: an import that some
-other test already made cannot hide a violation.
+symnav.tracks <- symnav.physics <- symnav.agents <- symnav.app. Every module of the packages
+under test is imported (found with pkgutil) in a fresh interpreter, then its sys.modules is
+inspected: an import that some other test already made cannot hide a violation.
 """
 
 from __future__ import annotations
@@ -31,16 +31,19 @@ _PROBE = textwrap.dedent(
         for info in pkgutil.walk_packages(package.__path__, name + "."):
             importlib.import_module(info.name)
             imported.append(info.name)
-    tops = sorted({m.split(".")[0] for m in sys.modules})
-    print(json.dumps({"imported": imported, "tops": tops}))
+    print(json.dumps({"imported": imported, "loaded": sorted(sys.modules)}))
     """
 )
 
 
-def _import_in_fresh_interpreter(packages: tuple[str, ...]) -> tuple[list[str], set[str]]:
-    """(modules imported, top-level names in sys.modules) after importing every module."""
+def _import_in_fresh_interpreter(layers: tuple[str, ...]) -> tuple[list[str], set[str]]:
+    """(modules imported, names loaded) after importing every module of symnav.<layer>.
+
+    Names loaded are the top-level names of sys.modules, with symnav's own subpackages
+    spelt out (`symnav.app`), so a layer that loaded another shows it.
+    """
     done = subprocess.run(
-        [sys.executable, "-c", _PROBE, ",".join(packages)],
+        [sys.executable, "-c", _PROBE, ",".join(f"symnav.{layer}" for layer in layers)],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -48,27 +51,32 @@ def _import_in_fresh_interpreter(packages: tuple[str, ...]) -> tuple[list[str], 
     )
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout.strip().splitlines()[-1])
-    return result["imported"], set(result["tops"])
+    loaded = set()
+    for module in result["loaded"]:
+        parts = module.split(".")
+        loaded.add(".".join(parts[:2]) if parts[0] == "symnav" else parts[0])
+    return result["imported"], loaded
 
 
 def test_core_packages_never_import_the_ui_stack():
-    imported, tops = _import_in_fresh_interpreter(CORE)
+    imported, loaded = _import_in_fresh_interpreter(CORE)
     for expected in ("tracks.progress", "physics.world", "physics.raycast", "agents.episode"):
-        assert expected in imported  # discovery really walked the packages
-    assert not tops & set(UI), f"importing {CORE} loaded {sorted(tops & set(UI))}"
-    assert "app" not in tops
+        assert f"symnav.{expected}" in imported  # discovery really walked the packages
+    assert not loaded & set(UI), f"importing {CORE} loaded {sorted(loaded & set(UI))}"
+    assert "symnav.app" not in loaded
 
 
 @pytest.mark.parametrize(
-    ("package", "forbidden"),
+    ("layer", "forbidden"),
     [
-        ("tracks", ("pymunk", "physics", "agents", "app", *UI)),
-        ("physics", ("agents", "app", *UI)),
-        ("agents", ("app", *UI)),
+        ("tracks", ("pymunk", "symnav.physics", "symnav.agents", "symnav.app", *UI)),
+        ("physics", ("symnav.agents", "symnav.app", *UI)),
+        ("agents", ("symnav.app", *UI)),
     ],
 )
-def test_lower_layers_never_import_upper_ones(package, forbidden):
-    imported, tops = _import_in_fresh_interpreter((package,))
-    assert len(imported) > 1 and all(m.split(".")[0] == package for m in imported)
-    loaded = sorted(tops & set(forbidden))
-    assert not loaded, f"importing every {package} module loaded {loaded}"
+def test_lower_layers_never_import_upper_ones(layer, forbidden):
+    imported, loaded = _import_in_fresh_interpreter((layer,))
+    assert len(imported) > 1 and all(m.startswith(f"symnav.{layer}") for m in imported)
+    assert "symnav.tracks" in loaded
+    bad = sorted(loaded & set(forbidden))
+    assert not bad, f"importing every symnav.{layer} module loaded {bad}"

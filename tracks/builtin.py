@@ -8,7 +8,7 @@ from pathlib import Path
 
 
 def _folder() -> Path:
-    return Path(str(resources.files("assets.tracks")))
+    return Path(str(resources.files("symnav.assets.tracks")))
 
 
 def names() -> list[str]:

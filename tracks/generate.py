@@ -7,9 +7,9 @@ pass through, so two stretches of the corridor that run side by side are parted 
 Rectangular obstacles stand against a side wall in straight cells and leave a gap of at least the
 car's width plus a margin.
 
-The same seed always gives the same track (the same YAML text from `tracks.io.dumps`), and every
-generated track passes `tracks.io` validation, including the start-footprint and reachability
-checks.
+The same seed always gives the same track (the same YAML text from `track_file.dumps`), and
+every generated track passes `track_file` validation, including the start-footprint and
+reachability checks.
 """
 
 from __future__ import annotations
@@ -20,7 +20,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from tracks.model import DEFAULT_LANE_WIDTH, CarFootprint, Goal, Obstacle, Point, Start, Track
+from symnav.tracks.model import (
+    DEFAULT_LANE_WIDTH,
+    CarFootprint,
+    Goal,
+    Obstacle,
+    Point,
+    Start,
+    Track,
+)
 
 Cell = tuple[int, int]  # (column, row) on the lattice
 

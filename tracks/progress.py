@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracks.model import CarFootprint, Track
+from symnav.tracks.model import CarFootprint, Track
 
 DEFAULT_CELL = 5.0  # [px]
 MIN_CLEARANCE_CELLS = 0.75  # clearance / cell below which a diagonal step could cross a wall

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from agents.episode import (
+from symnav.agents.episode import (
     EpisodeParams,
     Outcome,
     Setup,
@@ -22,11 +22,11 @@ from agents.episode import (
     fitness,
     progress_measure,
 )
-from agents.network import NetworkSpec
-from physics.sensors import SensorSpec
-from physics.vehicle import VehicleParams, bicycle_step
-from tracks.model import Goal, Start, Track
-from tracks.progress import progress_field
+from symnav.agents.network import NetworkSpec
+from symnav.physics.sensors import SensorSpec
+from symnav.physics.vehicle import VehicleParams, bicycle_step
+from symnav.tracks.model import Goal, Start, Track
+from symnav.tracks.progress import progress_field
 
 BEAMS = 5
 SPEED = 4.0  # [px/tick], VehicleParams' default

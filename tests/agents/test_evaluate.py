@@ -8,18 +8,18 @@ import signal
 import numpy as np
 import pytest
 
-from agents.episode import EpisodeParams, Setup, Simulation
-from agents.evaluate import EvaluationError, ProcessEvaluator, SerialEvaluator
-from agents.network import NetworkSpec
-from agents.seeding import individual_seeds
-from physics.sensors import SensorSpec
-from physics.vehicle import VehicleParams
-from tracks import io
+from symnav.agents.episode import EpisodeParams, Setup, Simulation
+from symnav.agents.evaluate import EvaluationError, ProcessEvaluator, SerialEvaluator
+from symnav.agents.network import NetworkSpec
+from symnav.agents.seeding import individual_seeds
+from symnav.physics.sensors import SensorSpec
+from symnav.physics.vehicle import VehicleParams
+from symnav.tracks import track_file
 
 
 @pytest.fixture(scope="module")
 def setup() -> Setup:
-    track = io.load("map6")
+    track = track_file.load("map6")
     return Setup(
         track=track,
         vehicle=VehicleParams(),

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from agents.ga import (
+from symnav.agents.ga import (
     SELECTIONS,
     GAParams,
     GAState,

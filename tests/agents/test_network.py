@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from agents.network import NetworkSpec, Weights, forward, odd_sigmoid, subset
+from symnav.agents.network import NetworkSpec, Weights, forward, odd_sigmoid, subset
 
 DEPTHS = [(25, 2), (25, 8, 2), (24, 7, 6, 2), (5, 3, 2), (1, 1, 2), (15, 8, 2), (20, 3, 2)]
 

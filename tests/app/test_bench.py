@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 
-from app.cli import main
+from symnav.app.cli import main
 
 # The keys issue 5 asks for (extra keys are allowed).
 EXPECTED = {

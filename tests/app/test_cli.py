@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from app.cli import main
-from tracks import io
+from symnav.app.cli import main
+from symnav.tracks import track_file
 
 
 def test_tracks_list(capsys):
@@ -17,7 +17,7 @@ def test_tracks_list(capsys):
 
 def test_validate_ok_and_bad(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
-    bad.write_text(io.dumps(io.load("map1")).replace("radius: 30", "radius: -3"))
+    bad.write_text(track_file.dumps(track_file.load("map1")).replace("radius: 30", "radius: -3"))
     assert main(["tracks", "validate", "map1", "map6"]) == 0
     assert main(["tracks", "validate", "map1", str(bad)]) == 2
     captured = capsys.readouterr()
@@ -38,7 +38,7 @@ def test_generate_is_deterministic_and_valid(tmp_path):
     assert main(["tracks", "generate", "--seed", "11", "-o", str(b)]) == 0
     assert main(["tracks", "generate", "--seed", "12", "-o", str(c)]) == 0
     assert a.read_text() == b.read_text() != c.read_text()
-    io.load(a)
+    track_file.load(a)
 
 
 def test_sense_json(capsys):

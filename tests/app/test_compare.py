@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from app.cli import main
-from app.run_folder import read_checkpoint, read_history
+from symnav.app.cli import main
+from symnav.app.run_folder import read_checkpoint, read_history
 
 COMMON = [
     "--track",

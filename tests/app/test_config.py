@@ -6,9 +6,9 @@ import dataclasses
 
 import pytest
 
-from agents.ga import GAParams
-from app.config import SECTIONS, Config, ConfigError, dumps_config, load_config
-from physics.vehicle import VehicleParams
+from symnav.agents.ga import GAParams
+from symnav.app.config import SECTIONS, Config, ConfigError, dumps_config, load_config
+from symnav.physics.vehicle import VehicleParams
 
 
 def test_defaults_are_the_papers():

@@ -6,9 +6,9 @@ import numpy as np
 import pygame
 import pytest
 
-from app.editor import EditorApp, EditorModel, Pick, Tool, load_for_editing, new_track
-from app.render import PALETTE
-from tracks import io as track_io
+from symnav.app.editor import EditorApp, EditorModel, Pick, Tool, load_for_editing, new_track
+from symnav.app.render import PALETTE
+from symnav.tracks import track_file
 
 
 @pytest.fixture
@@ -67,7 +67,7 @@ def test_draw_wall_obstacle_move_goal_undo_redo_save(app):
     assert app.model.status.startswith("saved"), app.model.status
     assert not app.model.dirty
 
-    saved = track_io.load(app.path)
+    saved = track_file.load(app.path)
     assert saved.walls == (((400.0, 100.0), (400.0, 250.0), (520.0, 250.0)),)
     assert [(o.x, o.y, o.width, o.height) for o in saved.obstacles] == [(200, 400, 60, 70)]
     assert saved.goal.position == (700.0, 500.0) and saved.goal.radius == 20.0
@@ -185,12 +185,12 @@ def test_model_refuses_to_delete_start_and_collapses_short_walls(corridor):
 
 def test_opening_an_unplayable_file_keeps_it_editable(tmp_path, corridor):
     path = tmp_path / "blocked.yaml"
-    blocked = track_io.dumps(corridor).replace("position: [40, 60]", "position: [40, 20]")
+    blocked = track_file.dumps(corridor).replace("position: [40, 60]", "position: [40, 20]")
     path.write_text(blocked, encoding="utf-8")
     track, note = load_for_editing(path)
     assert track.start.position == (40.0, 20.0) and "not playable" in note
     path.write_text("format: 1\nsize: [1, 2, 3]\n", encoding="utf-8")
-    with pytest.raises(track_io.TrackFormatError):
+    with pytest.raises(track_file.TrackFormatError):
         load_for_editing(path)
     track, note = load_for_editing(tmp_path / "fresh.yaml")
     assert track == new_track("fresh") and note.startswith("new track")

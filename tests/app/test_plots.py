@@ -10,16 +10,15 @@ from pathlib import Path
 
 import pytest
 
-from app.cli import main
-from app.plots import fitness_figure, plot_run
-from app.run_folder import ControllerError, HistoryRow, write_history
-from tests.app.test_record import train_tiny_run
+from symnav.app.cli import main
+from symnav.app.plots import fitness_figure, plot_run
+from symnav.app.run_folder import ControllerError, HistoryRow, write_history
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory) -> Path:
+def run_dir(tmp_path_factory, train_tiny_run) -> Path:
     return train_tiny_run(tmp_path_factory.mktemp("run") / "run", track="map6")
 
 

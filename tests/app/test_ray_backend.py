@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv
 
-from app.cli import main
+from symnav.app.cli import main
 
 
 def _rows(folder):

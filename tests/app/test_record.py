@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.episode import Simulation
-from app import record
-from app.cli import main
-from app.record import (
+from symnav.agents.episode import Simulation
+from symnav.app import record
+from symnav.app.cli import main
+from symnav.app.record import (
     Framer,
     Mp4Writer,
     film_episode,
@@ -22,26 +22,14 @@ from app.record import (
     record_episodes,
     replay,
 )
-from app.run_folder import ControllerError, load_controller
-from physics.vehicle import front_centres
+from symnav.app.run_folder import ControllerError, load_controller
+from symnav.physics.vehicle import front_centres
 
 SMALL = (240, 160)  # [px] frame size of most tests: quick to encode and decode
 
 
-def train_tiny_run(folder: Path, track: str = "map1", generations: int = 2) -> Path:
-    """A two-generation run on a tiny population, serial, without recording at the end."""
-    status = main(
-        ["train", "--track", track, "--seed", "1", "--out", str(folder), "--workers", "1",
-         "--generations", str(generations), "--keep-going", "--no-record", "-q",
-         "--set", "ga.population=12", "--set", "ga.tournament_size=3",
-         "--set", "sensor.beams=7", "--set", "episode.max_ticks=150"]
-    )  # fmt: skip
-    assert status == 0
-    return folder
-
-
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory) -> Path:
+def run_dir(tmp_path_factory, train_tiny_run) -> Path:
     return train_tiny_run(tmp_path_factory.mktemp("run") / "run")
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.render import PALETTE, Beams, Renderer, Snapshot, View, render_track, save_png
-from tracks import builtin, io
+from symnav.app.render import PALETTE, Beams, Renderer, Snapshot, View, render_track, save_png
+from symnav.tracks import builtin, track_file
 
 
 def _at(image: np.ndarray, renderer: Renderer, xy: tuple[float, float]) -> tuple[int, ...]:
@@ -46,7 +46,7 @@ def _check_track_parts(track, renderer: Renderer) -> None:
 
 @pytest.mark.parametrize("name", builtin.names())
 def test_builtin_track_parts_are_drawn(name):
-    track = io.load(name)
+    track = track_file.load(name)
     _check_track_parts(track, Renderer(track, size=(640, 480)))
 
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from app.cli import main
-from app.run_folder import HISTORY_HEADER, read_best, read_checkpoint
+from symnav.app.cli import main
+from symnav.app.run_folder import HISTORY_HEADER, read_best, read_checkpoint
 
 TINY = [
     "--set",
@@ -155,11 +155,13 @@ class _FailingEvaluator:
 
 
 def _patch_evaluator(monkeypatch, at, error):
-    import app.train
+    import symnav.app.train
 
-    real = app.train.make_evaluator
+    real = symnav.app.train.make_evaluator
     monkeypatch.setattr(
-        app.train, "make_evaluator", lambda *a, **k: _FailingEvaluator(real(*a, **k), at, error)
+        symnav.app.train,
+        "make_evaluator",
+        lambda *a, **k: _FailingEvaluator(real(*a, **k), at, error),
     )
 
 
@@ -180,7 +182,7 @@ def test_ctrl_c_keeps_the_checkpoint_and_resume_completes(tmp_path, monkeypatch)
 
 
 def test_worker_failure_stops_the_run_with_the_chromosomes(tmp_path, monkeypatch, capsys):
-    from agents.evaluate import EvaluationError
+    from symnav.agents.evaluate import EvaluationError
 
     def failure(genes):
         return EvaluationError(
@@ -218,10 +220,10 @@ def test_batched_sensor_backend_gives_the_same_run(tmp_path):
 
 def test_replays_use_the_trained_file_even_with_a_builtin_name(tmp_path):
     """A track file of one's own named like a built-in is replayed from the file."""
-    from tracks import io
+    from symnav.tracks import track_file
 
     own = tmp_path / "mine.yaml"
-    own.write_text(io.dumps(io.load("map6")).replace("name: map6", "name: map1"))
+    own.write_text(track_file.dumps(track_file.load("map6")).replace("name: map6", "name: map1"))
     out = tmp_path / "run"
     args = ["train", "--track", str(own), "--out", str(out), "--generations", "1", *TINY]
     assert main(args) == 0

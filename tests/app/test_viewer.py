@@ -8,14 +8,13 @@ import numpy as np
 import pygame
 import pytest
 
-from app.cli import main
-from app.run_folder import load_controller
-from app.viewer import SPEEDS, TICKS_PER_SECOND, NoDisplayError, ViewerApp
-from tests.app.test_record import train_tiny_run
+from symnav.app.cli import main
+from symnav.app.run_folder import load_controller
+from symnav.app.viewer import SPEEDS, TICKS_PER_SECOND, NoDisplayError, ViewerApp
 
 
 @pytest.fixture(scope="module")
-def controller(tmp_path_factory):
+def controller(tmp_path_factory, train_tiny_run):
     return load_controller(train_tiny_run(tmp_path_factory.mktemp("run") / "run"))
 
 
@@ -45,7 +44,7 @@ def test_refuses_to_open_without_a_display(controller):
         ViewerApp(controller)
 
 
-def test_cli_view_refuses_headless(tmp_path, capsys):
+def test_cli_view_refuses_headless(tmp_path, capsys, train_tiny_run):
     folder = train_tiny_run(tmp_path / "run", generations=1)
     assert main(["view", str(folder / "best.yaml")]) == 2
     assert "needs a display" in capsys.readouterr().err

@@ -8,8 +8,8 @@ import numpy as np
 import pymunk
 import pytest
 
-from physics.raycast import BatchedRaycaster, rays_per_second, segment_normals
-from tracks import builtin, io
+from symnav.physics.raycast import BatchedRaycaster, rays_per_second, segment_normals
+from symnav.tracks import builtin, track_file
 
 R = 240.0  # [px] max range of most tests
 FAN = np.linspace(-math.pi / 2, math.pi / 2, 25)  # the basic sensor's 25 beams [rad]
@@ -106,7 +106,7 @@ def test_random_tracks_match_pymunk(seed: int) -> None:
 
 @pytest.mark.parametrize("name", builtin.names())
 def test_builtin_tracks_match_pymunk(name: str) -> None:
-    track = io.load(name)
+    track = track_file.load(name)
     rng = np.random.default_rng(builtin.names().index(name))
     w, h = track.size
     segments = track.segments()
@@ -118,7 +118,7 @@ def test_builtin_tracks_match_pymunk(name: str) -> None:
 
 def test_a_track_of_split_walls_matches_pymunk() -> None:
     # every wall cut into short collinear pieces: beams through their shared endpoints abound
-    from tracks.generate import generate
+    from symnav.tracks.generate import generate
 
     track = generate(1, min_segments=500)
     segments = track.segments()
@@ -138,10 +138,10 @@ def test_a_track_of_split_walls_matches_pymunk() -> None:
 
 
 def test_builtin_track_matches_the_project_rangefinder() -> None:
-    from physics.sensors import PymunkRangefinder, SensorSpec
-    from physics.world import World
+    from symnav.physics.sensors import PymunkRangefinder, SensorSpec
+    from symnav.physics.world import World
 
-    track = io.load(builtin.names()[-1])
+    track = track_file.load(builtin.names()[-1])
     world = World(track, 0)
     spec = SensorSpec.from_model("basic", track.lane_width)
     rng = np.random.default_rng(7)

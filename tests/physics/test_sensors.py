@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from physics.sensors import (
+from symnav.physics.sensors import (
     MODELS,
     BeamNoise,
     PymunkRangefinder,
@@ -16,9 +16,9 @@ from physics.sensors import (
     make_rangefinder,
     naive_measure,
 )
-from physics.vehicle import VehicleParams, front_centres
-from physics.world import World, wall_space
-from tracks.model import Goal, Obstacle, Start, Track
+from symnav.physics.vehicle import VehicleParams, front_centres
+from symnav.physics.world import World, wall_space
+from symnav.tracks.model import Goal, Obstacle, Start, Track
 
 
 def obstacle_track() -> Track:

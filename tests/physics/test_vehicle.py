@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from physics.vehicle import (
+from symnav.physics.vehicle import (
     VehicleParams,
     bicycle_step,
     front_centres,
     steering_from_outputs,
 )
-from tracks.model import CarFootprint
+from symnav.tracks.model import CarFootprint
 
 
 def test_defaults_and_derived_values() -> None:

@@ -10,10 +10,10 @@ import pymunk
 import pytest
 from pymunk._chipmunk_cffi import lib
 
-from physics.vehicle import VehicleParams, bicycle_step
-from physics.world import CAR, WALL, Collision, World
-from tracks.geometry import box_corners, box_overlaps_rects, box_touches_segments
-from tracks.model import Goal, Obstacle, Start, Track
+from symnav.physics.vehicle import VehicleParams, bicycle_step
+from symnav.physics.world import CAR, WALL, Collision, World
+from symnav.tracks.geometry import box_corners, box_overlaps_rects, box_touches_segments
+from symnav.tracks.model import Goal, Obstacle, Start, Track
 
 TOP_WALL = 0  # row of the corridor's y = 20 wall in corridor.segments()
 BOTTOM_WALL = 1  # row of the corridor's y = 100 wall in corridor.segments()

@@ -8,16 +8,18 @@ from importlib import resources
 import pytest
 import yaml
 
-from tracks import builtin, io
-from tracks.geometry import box_corners, box_touches_segments
-from tracks.model import CarFootprint
-from tracks.progress import is_reachable
+from symnav.tracks import builtin, track_file
+from symnav.tracks.geometry import box_corners, box_touches_segments
+from symnav.tracks.model import CarFootprint
+from symnav.tracks.progress import is_reachable
 
 NAMES = [f"map{i}" for i in range(1, 11)]
 
 
 def _schema() -> dict:
-    return json.loads(resources.files("assets.schema").joinpath("track.schema.json").read_text())
+    return json.loads(
+        resources.files("symnav.assets.schema").joinpath("track.schema.json").read_text()
+    )
 
 
 def test_names_in_natural_order():
@@ -26,7 +28,7 @@ def test_names_in_natural_order():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_builtin_is_valid(name):
-    track = io.load(name)
+    track = track_file.load(name)
     assert track.name == name
     assert track.description
     assert track.size[0] <= 1200 and track.size[1] <= 800
@@ -41,7 +43,7 @@ def test_builtin_is_valid(name):
 
 
 def test_difficulty_rises():
-    tracks = {name: io.load(name) for name in NAMES}
+    tracks = {name: track_file.load(name) for name in NAMES}
     assert tracks["map1"].obstacles == () and len(tracks["map1"].walls) == 4
     assert all(not tracks[f"map{i}"].obstacles for i in range(1, 6))
     assert len(tracks["map6"].obstacles) >= 4

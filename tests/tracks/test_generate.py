@@ -8,17 +8,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tracks import builtin, io
-from tracks.generate import corridor_track, corridor_walls, generate, split_walls
-from tracks.model import CarFootprint, Obstacle
-from tracks.progress import is_reachable
+from symnav.tracks import builtin, track_file
+from symnav.tracks.generate import corridor_track, corridor_walls, generate, split_walls
+from symnav.tracks.model import CarFootprint, Obstacle
+from symnav.tracks.progress import is_reachable
 
 SEEDS = range(30)
 
 
 @pytest.fixture(scope="module")
 def generated() -> dict[int, str]:
-    return {seed: io.dumps(generate(seed)) for seed in SEEDS}
+    return {seed: track_file.dumps(generate(seed)) for seed in SEEDS}
 
 
 def _turns(track) -> tuple[int, int]:
@@ -41,8 +41,10 @@ def _on_a_wall(ob: Obstacle, segments: np.ndarray) -> bool:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_valid_and_deterministic(seed, generated):
     text = generated[seed]
-    track = io.loads(text, f"random-{seed}.yaml")  # full validation, start footprint, solvable
-    assert io.dumps(generate(seed)) == text
+    track = track_file.loads(
+        text, f"random-{seed}.yaml"
+    )  # full validation, start footprint, solvable
+    assert track_file.dumps(generate(seed)) == text
     assert track == generate(seed)
     left, right = _turns(track)
     assert left >= 1 and right >= 1
@@ -65,18 +67,18 @@ def test_obstacles_stand_on_walls_and_leave_room(seed):
 
 def test_walls_are_axis_aligned(generated):
     for text in generated.values():
-        for (ax, ay), (bx, by) in io.loads(text).walls:
+        for (ax, ay), (bx, by) in track_file.loads(text).walls:
             assert ax == bx or ay == by
 
 
 def test_different_seeds_differ(generated):
     assert len(set(generated.values())) == len(generated)
-    walls = {io.loads(t).walls for t in generated.values()}
+    walls = {track_file.loads(t).walls for t in generated.values()}
     assert len(walls) == len(generated)
 
 
 def test_seed_from_numpy_integer():
-    assert io.dumps(generate(np.int64(5))) == io.dumps(generate(5))
+    assert track_file.dumps(generate(np.int64(5))) == track_file.dumps(generate(5))
 
 
 def test_other_lattices_and_name():
@@ -84,10 +86,10 @@ def test_other_lattices_and_name():
     assert small.name == "small"
     assert small.size == (6 * 80 + 40, 4 * 80 + 40)
     assert "cols=6, rows=4" in small.description
-    io.loads(io.dumps(small))
+    track_file.loads(track_file.dumps(small))
     bare = generate(4, obstacle_rate=0.0)
     assert bare.obstacles == ()
-    io.loads(io.dumps(bare))
+    track_file.loads(track_file.dumps(bare))
 
 
 def test_bad_arguments():
@@ -101,7 +103,7 @@ def test_many_segments_for_benchmarks():
     plain = generate(1)
     track = generate(1, min_segments=501)
     assert len(track.segments()) >= 501 > len(plain.segments())
-    assert io.loads(io.dumps(track)) == track
+    assert track_file.loads(track_file.dumps(track)) == track
     assert "generate(seed=1, min_segments=501)" in track.description
     # The same geometry: each wall keeps its ends and its pieces stay on its line.
     assert [(w[0], w[-1]) for w in track.walls] == [(w[0], w[-1]) for w in plain.walls]
@@ -120,10 +122,10 @@ def test_split_walls_leaves_enough_alone(corridor):
 
 @pytest.mark.parametrize("number", [7, 8, 9])
 def test_maps_7_to_9_are_generator_output(number):
-    track = io.load(f"map{number}")
+    track = track_file.load(f"map{number}")
     seed = int(re.search(r"generate\(seed=(\d+)\)", track.description)[1])
     expected = replace(generate(seed), name=f"map{number}")
-    assert io.dumps(expected) == builtin.resolve(f"map{number}").read_text(encoding="utf-8")
+    assert track_file.dumps(expected) == builtin.resolve(f"map{number}").read_text(encoding="utf-8")
 
 
 def test_corridor_walls_close_the_path():
@@ -151,4 +153,4 @@ def test_corridor_track_pose():
     assert track.start.position == (60.0, 60.0)
     assert track.start.heading_deg == 90.0
     assert track.goal.position == (220.0, 220.0)
-    io.loads(io.dumps(track))
+    track_file.loads(track_file.dumps(track))

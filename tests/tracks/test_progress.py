@@ -8,9 +8,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tracks import builtin, io
-from tracks.model import CarFootprint, Goal, Obstacle, Start, Track
-from tracks.progress import (
+from symnav.tracks import builtin, track_file
+from symnav.tracks.model import CarFootprint, Goal, Obstacle, Start, Track
+from symnav.tracks.progress import (
     ProgressField,
     blocked_cells,
     is_reachable,
@@ -42,7 +42,7 @@ def test_corridor_total_and_ends(corridor):
 
 
 def test_monotone_along_map1():
-    track = io.load("map1")
+    track = track_file.load("map1")
     field = progress_field(track)
     sx, sy = track.start.position
     xs = np.linspace(sx, track.goal.position[0], 400)
@@ -54,7 +54,7 @@ def test_monotone_along_map1():
 
 
 def test_monotone_off_centre_too():
-    track = io.load("map1")
+    track = track_file.load("map1")
     field = progress_field(track)
     xs = np.linspace(80.0, 900.0, 300)
     for y in (track.start.position[1] - 25, track.start.position[1] + 25):
@@ -72,7 +72,7 @@ def test_never_crosses_a_thin_wall(thin_wall):
 
 
 def test_u_turn_of_map5_goes_round():
-    track = io.load("map5")
+    track = track_file.load("map5")
     field = progress_field(track)
     assert math.dist(track.start.position, track.goal.position) < 200
     assert field.total > 1500  # twice the lane's length
@@ -228,7 +228,7 @@ def test_is_reachable_around_a_thin_wall(thin_wall):
 
 @pytest.mark.parametrize("name", builtin.names())
 def test_every_builtin_has_a_field(name):
-    track = io.load(name)
+    track = track_file.load(name)
     field = progress_field(track)
     assert field.progress(*track.start.position) == 0.0
     assert field.progress(*track.goal.position) == field.total
@@ -259,7 +259,7 @@ def _probe_points(track: Track, cell: float, rng: np.random.Generator, n: int):
 
 @pytest.mark.parametrize("name", builtin.names())
 def test_compiled_lookup_is_the_numpy_one_exactly(name):
-    track = io.load(name)
+    track = track_file.load(name)
     field = progress_field(track)
     x, y = _probe_points(track, field.cell, np.random.default_rng(7), 40_000)
     d = field.distance_to_goal(x, y)

@@ -6,8 +6,8 @@ import re
 
 import pytest
 
-from tracks import builtin
-from tracks.io import MAX_SEGMENTS, TrackFormatError, dumps, load, loads, save
+from symnav.tracks import builtin
+from symnav.tracks.track_file import MAX_SEGMENTS, TrackFormatError, dumps, load, loads, save
 
 # Line numbers of the base document, used by the cases below.
 BASE = """\

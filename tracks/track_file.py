@@ -13,17 +13,17 @@ from typing import Any
 import numpy as np
 import yaml
 
-from tracks import builtin
-from tracks.atomic_file import write_text_atomic
-from tracks.geometry import (
+from symnav.tracks import builtin
+from symnav.tracks.atomic_file import write_text_atomic
+from symnav.tracks.geometry import (
     box_corners,
     box_overlaps_rects,
     box_touches_segments,
     obstacle_rects,
     points_in_rects,
 )
-from tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse
-from tracks.model import DEFAULT_LANE_WIDTH, CarFootprint, Goal, Obstacle, Start, Track
+from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse
+from symnav.tracks.model import DEFAULT_LANE_WIDTH, CarFootprint, Goal, Obstacle, Start, Track
 
 FORMAT_VERSION = 1
 MAX_SEGMENTS = 10_000
@@ -166,7 +166,7 @@ def check_playable(track: Track, footprint: CarFootprint, doc: LocatedDocument |
     an obstacle, when the goal's centre lies inside an obstacle, or when the goal is unreachable.
 
     (Start and goal positions outside the world are refused by the reader already.)"""
-    from tracks.progress import is_reachable  # grid search; imported late to keep io light
+    from symnav.tracks.progress import is_reachable  # grid search; imported late to keep io light
 
     source = track.source or "<track>"
     doc = doc or LocatedDocument(source, None, {})
