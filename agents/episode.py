@@ -82,8 +82,67 @@ def progress_measure(track: Track, params: EpisodeParams):
     return (lambda x, y: straight_progress(track, x, y)), total
 
 
+@dataclass
+class Episode:
+    """The running state of one episode of a batch of cars (arrays over the batch's n cars).
+
+    Made by `Simulation.begin`, advanced by `Simulation.tick`; `active` holds the indices of
+    the cars still driving.
+    """
+
+    weights: list[np.ndarray]  # every car's network weights
+    noise: BeamNoise
+    states: np.ndarray  # (n, 4) [x px, y px, heading rad, steer rad]
+    best: np.ndarray  # (n,) [px] best progress so far
+    last_gain: np.ndarray  # (n,) [ticks] tick of the last progress gain
+    ticks: np.ndarray  # (n,) [ticks] survived
+    collided: np.ndarray  # (n,) bool
+    success: np.ndarray  # (n,) bool
+    active: np.ndarray  # indices of the cars still driving
+    live_weights: list[np.ndarray]  # the active cars' weights
+    tick: int = 0  # ticks done
+
+    @property
+    def done(self) -> bool:
+        return self.active.size == 0
+
+    def outcome(self) -> Outcome:
+        return Outcome(
+            fitness=fitness(self.best, self.ticks),
+            progress=self.best.copy(),
+            ticks=self.ticks.copy(),
+            collided=self.collided.copy(),
+            success=self.success.copy(),
+        )
+
+
+@dataclass
+class Tick:
+    """What one tick did to the cars that were active at its start (rows = `cars`)."""
+
+    cars: np.ndarray  # indices of the cars that drove this tick
+    ranges: np.ndarray  # (k, beams) [px] the readings they steered by (before the move)
+    steering: np.ndarray  # (k,) [rad] the steering angle they chose
+    states: np.ndarray  # (k, 4) their new states
+    progress: np.ndarray  # (k,) [px] their progress at the new pose (0 on a colliding tick)
+    collided: np.ndarray  # (k,) bool: touched a wall this tick
+    reached: np.ndarray  # (k,) bool: reached the goal this tick without touching anything
+    stalled: np.ndarray  # (k,) bool: no progress gain for the stall window
+    capped: np.ndarray  # (k,) bool: the tick cap ended their episode
+
+    @property
+    def ended(self) -> np.ndarray:
+        """(k,) bool: the cars whose episode ended this tick."""
+        return self.collided | self.reached | self.stalled | self.capped
+
+
 class Simulation:
-    """A world built once, then any number of episodes for batches of chromosomes."""
+    """A world built once, then any number of episodes for batches of chromosomes.
+
+    The rules of one tick (sense, steer, move, collide, progress, episode end) are
+    `tick`; `run` drives a batch to the end with them, and so can anything else that
+    steps a simulation (a Gymnasium environment, your own optimiser).
+    """
 
     def __init__(self, setup: Setup, capacity: int):
         self.setup = setup
@@ -93,6 +152,90 @@ class Simulation:
         self.progress, self.total = progress_measure(setup.track, setup.episode)
         start = setup.track.start
         self.start_state = np.array([start.position[0], start.position[1], start.heading, 0.0])
+
+    def begin(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Episode:
+        """Place one car per chromosome (row of `genes`) on the start pose; noise from `seeds`."""
+        genes = np.atleast_2d(genes)
+        n = len(genes)
+        if n > self.capacity:
+            raise ValueError(f"batch of {n} cars exceeds the world's capacity {self.capacity}")
+        if len(seeds) != n:
+            raise ValueError(f"{n} chromosomes need {n} noise seeds (got {len(seeds)})")
+        weights = self.setup.network.expand(genes)
+        states = np.tile(self.start_state, (n, 1))
+        self.world.reset(states, n)
+        return Episode(
+            weights=weights,
+            noise=BeamNoise(self.setup.sensor, [np.random.default_rng(s) for s in seeds]),
+            states=states,
+            best=np.zeros(n),
+            last_gain=np.zeros(n, dtype=np.int64),
+            ticks=np.zeros(n, dtype=np.int64),
+            collided=np.zeros(n, dtype=bool),
+            success=np.zeros(n, dtype=bool),
+            active=np.arange(n),
+            live_weights=weights,
+        )
+
+    def sense(self, episode: Episode) -> np.ndarray:
+        """(k, beams) [px] readings of the active cars at their poses, noise drawn."""
+        current = episode.states[episode.active]
+        params = self.setup.vehicle
+        measured = self.rangefinder.measure(front_centres(current, params), current[:, 2])
+        return episode.noise.apply(measured, episode.active)
+
+    def tick(
+        self,
+        episode: Episode,
+        ranges: np.ndarray | None = None,
+        steering: np.ndarray | None = None,
+    ) -> Tick:
+        """Advance every active car one tick under the episode rules.
+
+        `ranges` are the active cars' readings when the caller already took them with
+        `sense` (each call of `sense` draws noise); `steering` [rad] replaces the networks'
+        choice (one angle per active car, clipped to the vehicle's limit).
+        """
+        if episode.done:
+            raise ValueError("the episode has ended: no car is active")
+        setup, params = self.setup, self.setup.vehicle
+        active = episode.active
+        tick = episode.tick + 1
+        if ranges is None:
+            ranges = self.sense(episode)
+        if steering is None:
+            outputs = forward(episode.live_weights, ranges * (1.0 / setup.sensor.max_range))
+            steering = steering_from_outputs(outputs, params.max_steer)
+        else:
+            steering = np.clip(
+                np.asarray(steering, dtype=float), -params.max_steer, params.max_steer
+            )
+        new = bicycle_step(episode.states[active], steering, params)
+        hit = self.world.step(new, active)
+        episode.states[active] = new
+        episode.ticks[active] = tick
+
+        at_goal = setup.track.goal.contains(new[:, 0], new[:, 1]) & ~hit
+        # The pose of a colliding tick is inside a wall: it earns no progress ("distance
+        # before the first collision"), and a thin wall's far side is never counted.
+        now = np.where(at_goal, self.total, self.progress(new[:, 0], new[:, 1]))
+        now[hit] = 0.0
+        gained = now > episode.best[active]
+        episode.best[active] = np.maximum(episode.best[active], now)
+        episode.last_gain[active[gained]] = tick
+        stalled = tick - episode.last_gain[active] >= setup.episode.stall_ticks
+        capped = np.full(len(active), tick >= setup.episode.max_ticks)
+
+        episode.collided[active[hit]] = True
+        episode.success[active[at_goal]] = True
+        result = Tick(active, ranges, steering, new, now, hit, at_goal, stalled, capped)
+        done = result.ended
+        if done.any():
+            self.world.deactivate(active[done])
+            episode.active = active[~done]
+            episode.live_weights = subset(episode.weights, episode.active)
+        episode.tick = tick
+        return result
 
     def run(
         self,
@@ -107,73 +250,21 @@ class Simulation:
         the new states, the ranges the cars steered by (measured before the step) and the
         progress, NaN for cars already done. It must not modify the arrays.
         """
-        n = len(genes)
-        if n > self.capacity:
-            raise ValueError(f"batch of {n} cars exceeds the world's capacity {self.capacity}")
-        setup, params = self.setup, self.setup.vehicle
-        weights = setup.network.expand(np.atleast_2d(genes))
-        noise = BeamNoise(setup.sensor, [np.random.default_rng(s) for s in seeds])
-        goal = setup.track.goal
-        inv_range = 1.0 / setup.sensor.max_range
-
-        states = np.tile(self.start_state, (n, 1))
-        self.world.reset(states, n)
-        best = np.zeros(n)
-        last_gain = np.zeros(n, dtype=np.int64)
-        ticks = np.zeros(n, dtype=np.int64)
-        collided = np.zeros(n, dtype=bool)
-        success = np.zeros(n, dtype=bool)
-        active = np.arange(n)
-        live_weights = weights
-
-        for tick in range(1, setup.episode.max_ticks + 1):
-            if active.size == 0:
-                break
-            current = states[active]
-            ranges = noise.apply(
-                self.rangefinder.measure(front_centres(current, params), current[:, 2]), active
-            )
-            outputs = forward(live_weights, ranges * inv_range)
-            new = bicycle_step(current, steering_from_outputs(outputs, params.max_steer), params)
-            hit = self.world.step(new, active)
-            states[active] = new
-            ticks[active] = tick
-
-            at_goal = goal.contains(new[:, 0], new[:, 1]) & ~hit
-            # The pose of a colliding tick is inside a wall: it earns no progress ("distance
-            # before the first collision"), and a thin wall's far side is never counted.
-            now = np.where(at_goal, self.total, self.progress(new[:, 0], new[:, 1]))
-            now[hit] = 0.0
-            gained = now > best[active]
-            best[active] = np.maximum(best[active], now)
-            last_gain[active[gained]] = tick
-            stalled = tick - last_gain[active] >= setup.episode.stall_ticks
+        episode = self.begin(genes, seeds)
+        n = len(episode.states)
+        while not episode.done:
+            step = self.tick(episode)
             if trace is not None or on_tick is not None:
                 full = np.full((n, 4), np.nan)
-                full[active] = new
-                rng_full = np.full((n, ranges.shape[1]), np.nan)
-                rng_full[active] = ranges
+                full[step.cars] = step.states
+                rng_full = np.full((n, step.ranges.shape[1]), np.nan)
+                rng_full[step.cars] = step.ranges
                 prog_full = np.full(n, np.nan)
-                prog_full[active] = now
+                prog_full[step.cars] = step.progress
                 if trace is not None:
                     trace.states.append(full)
                     trace.ranges.append(rng_full)
                     trace.progress.append(prog_full)
                 if on_tick is not None:
-                    on_tick(tick, full, rng_full, prog_full)
-
-            collided[active[hit]] = True
-            success[active[at_goal]] = True
-            done = hit | at_goal | stalled
-            if done.any():
-                self.world.deactivate(active[done])
-                active = active[~done]
-                live_weights = subset(weights, active)
-
-        return Outcome(
-            fitness=fitness(best, ticks),
-            progress=best,
-            ticks=ticks,
-            collided=collided,
-            success=success,
-        )
+                    on_tick(episode.tick, full, rng_full, prog_full)
+        return episode.outcome()
