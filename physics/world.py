@@ -90,6 +90,8 @@ class World:
     `max_substep` [px] bounds how far any point of a car's box moves between two
     collision checks (default: half the car's smaller dimension; `math.inf` checks end
     poses only). `shard_size` is the number of cars per space (default SHARD_SIZE).
+    `plain_pymunk` moves the cars through pymunk's public API instead of the direct
+    Chipmunk calls of `_advance` (slower; the reference those calls are tested against).
 
     `spaces` holds the shards in order; `space` is the first shard (all walls and cars
     0..shard_size-1, so every car when n_cars <= shard_size). Queries that see walls
@@ -104,6 +106,7 @@ class World:
         *,
         max_substep: float | None = None,
         shard_size: int | None = None,
+        plain_pymunk: bool = False,
     ):
         if n_cars < 0:
             raise ValueError(f"n_cars must be >= 0 (got {n_cars})")
@@ -149,11 +152,12 @@ class World:
         self._records = np.zeros((n_shards * self._block, 3))
         self._row_car = np.full(len(self._records), -1, dtype=np.intp)
         self._batches = [
-            _Batch(space, self._records[j * self._block : (j + 1) * self._block])
+            _Batch(space, self._records[j * self._block : (j + 1) * self._block], j * self._block)
             for j, space in enumerate(self.spaces)
         ]
         self._live: list[_Batch] = []  # the batches of the shards holding an active car
         self._read = pymunk.batch.Buffer()
+        self.plain_pymunk = plain_pymunk
         self.reset()
 
     def _wall_space(self) -> pymunk.Space:
@@ -330,6 +334,7 @@ class World:
             self._row_car[first : first + self._block] = -1
             self._row_car[first : first + len(ids)] = cars
             self._batches[j].live = max(cars, default=-1) >= 0
+            self._batches[j].count = len(ids)
         self._rows = np.flatnonzero(self._row_car >= 0)
         self._row_cars = self._row_car[self._rows]
         self._live = [batch for batch in self._batches if batch.live]
@@ -346,11 +351,25 @@ class World:
         poses = self._poses[self._row_cars]
         self._records[self._rows, 0] = poses[:, 2]
         self._records[self._rows, 1:] = poses[:, :2]
+        if self.plain_pymunk:
+            self._advance_plain()
+            return
         set_bodies, step, dt = lib.cpSpaceEachBody, lib.cpSpaceStep, self.vehicle.dt
         for batch in self._live:
             batch.floats.num = 0
             set_bodies(batch.space, _SET_BODY, batch.data)
             step(batch.space, dt)
+
+    def _advance_plain(self) -> None:
+        """`_advance` through pymunk's public API only: the reference the direct calls are
+        tested against, so a pymunk release that moves its internals fails a test."""
+        buffer = pymunk.batch.Buffer()
+        for batch, space in zip(self._batches, self.spaces):
+            if batch.live:
+                rows = self._records[batch.first : batch.first + batch.count]
+                buffer.set_float_buf(np.ascontiguousarray(rows).tobytes())
+                pymunk.batch.set_space_bodies(space, _POSE_FIELDS, buffer)
+                space.step(self.vehicle.dt)
 
 
 class _Batch:
@@ -358,9 +377,9 @@ class _Batch:
     one shard, made once: its records (a view of World._records), read from the start
     (`num` is the read position, reset before each call as set_space_bodies does)."""
 
-    __slots__ = ("space", "floats", "ints", "data", "live", "_keep")
+    __slots__ = ("space", "floats", "ints", "data", "live", "count", "first", "_keep")
 
-    def __init__(self, space: pymunk.Space, records: np.ndarray):
+    def __init__(self, space: pymunk.Space, records: np.ndarray, first: int):
         self.space = space._space
         self._keep = ffi.from_buffer("cpFloat[]", records.reshape(-1))
         self.floats = ffi.new("pmFloatArray *")
@@ -372,3 +391,5 @@ class _Batch:
         self.data.floatArray = self.floats
         self.data.intArray = self.ints
         self.live = False
+        self.count = 0  # bodies in the space, so records in use
+        self.first = first  # its first row in World._records
