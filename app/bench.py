@@ -10,9 +10,8 @@ The best of several repeats is reported, since other load on the machine only sl
 
 from __future__ import annotations
 
-import argparse
 import json
-import resource
+import sys
 import time
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from symnav.agents.episode import Simulation
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
 from symnav.app.config import load_config
-from symnav.app.train import Reporter, Trainer, load_track
+from symnav.app.train import Reporter, Trainer, load_track, vehicle_params
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World
@@ -83,8 +82,9 @@ def ray_rates(track: Track, cars: int, beams: int, repeats: int, seed: int) -> d
 
 
 def _generation(config_overrides: list[str], track_name: str):
-    config = load_config(None, [f"track.name={track_name}", *config_overrides])
-    trainer = Trainer(config, Path("."), Reporter(quiet=True))
+    config = load_config(None, [f"track.name={json.dumps(track_name)}", *config_overrides])
+    track = load_track(config.track.name, vehicle_params(config))
+    trainer = Trainer(config, track, Path("."), Reporter(quiet=True))
     population = trainer.ga.ask(trainer.ga.initialize(ga_rng(config.run.seed, 0)))
     seeds = individual_seeds(config.run.seed, 1, len(population))
     return trainer.setup, population, seeds
@@ -121,32 +121,52 @@ def generation_seconds(track_name: str, workers: int, repeats: int, backend: str
         many = min(_timed(lambda: pool.evaluate(population, seeds)) for _ in range(repeats))
     finally:
         pool.close()
-    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     return {
         "generation_s": {"one_worker": one, "all_workers": many},
         "workers": workers,
         "pool_start_s": start_up,
-        "worker_peak_rss_mb": peak_kb / 1024.0,
+        "worker_peak_rss_mb": children_peak_rss_mb(),
     }
 
 
-def run(args: argparse.Namespace) -> int:
-    track = load_track(args.track, VehicleParams())
+def children_peak_rss_mb() -> float | None:
+    """Peak resident memory of the largest finished child process [MB]; None where the
+    platform cannot tell (Windows has no `resource` module)."""
+    try:
+        import resource
+    except ImportError:
+        return None
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0  # B or kB
+
+
+def measure(
+    track_name: str = "map6",
+    *,
+    cars: int = 200,
+    beams: int = 25,
+    workers: int = 0,
+    backend: str = "pymunk",
+    repeats: int = 20,
+    seed: int = 0,
+) -> dict:
+    """Every figure of `symnav bench` as one dict (its --json output)."""
+    track = load_track(track_name, VehicleParams())
     result = {
         "track": track.name,
         "segments": int(len(track.segments())),
-        "cars": args.cars,
-        "beams": args.beams,
+        "cars": cars,
+        "beams": beams,
     }
-    result.update(ray_rates(track, args.cars, args.beams, args.repeats, args.seed))
-    result["car_ticks_per_s"] = tick_rates(
-        args.track, args.cars, args.beams, max(1, args.repeats // 4)
-    )
-    result.update(generation_seconds("map6", args.workers or default_workers(), 7, args.backend))
-    if args.json:
-        print(json.dumps(result))
-        return 0
-    r = result
+    result.update(ray_rates(track, cars, beams, repeats, seed))
+    result["car_ticks_per_s"] = tick_rates(track_name, cars, beams, max(1, repeats // 4))
+    result.update(generation_seconds("map6", workers or default_workers(), 7, backend))
+    result["backend"] = backend
+    return result
+
+
+def print_report(r: dict) -> None:
+    """The figures of `measure` for people."""
     print(f"{r['track']}: {r['segments']} segments, {r['cars']} cars x {r['beams']} beams")
     for name, rate in r["rays_per_s"].items():
         diff = r["max_abs_diff_px"].get(name)
@@ -155,9 +175,10 @@ def run(args: argparse.Namespace) -> int:
     for name, rate in r["car_ticks_per_s"].items():
         print(f"  car-ticks/s {name:>8}: {rate / 1e3:8.1f} k")
     g = r["generation_s"]
+    rss = r["worker_peak_rss_mb"]
     print(
-        f"  map6 generation ({args.backend}): {g['one_worker']:.3f} s on 1 worker, "
+        f"  map6 generation ({r['backend']}): {g['one_worker']:.3f} s on 1 worker, "
         f"{g['all_workers']:.3f} s on {r['workers']} ({g['one_worker'] / g['all_workers']:.2f}x); "
-        f"pool start {r['pool_start_s']:.2f} s; worker peak RSS {r['worker_peak_rss_mb']:.0f} MB"
+        f"pool start {r['pool_start_s']:.2f} s; worker peak RSS "
+        + ("unavailable here" if rss is None else f"{rss:.0f} MB")
     )
-    return 0

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from symnav.app.display import DEFAULT_WINDOW
 from symnav.tracks.located_yaml import SourceError
 
 EXIT_USAGE = 2
@@ -140,22 +142,74 @@ def cmd_config_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_train(args: argparse.Namespace) -> int:
-    from symnav.app import train
+def _train_overrides(args: argparse.Namespace) -> list[str]:
+    """`--set` items, then the flags that stand for config keys (later ones win)."""
+    items = list(args.set)
+    for flag_value, key in (
+        (args.track, "track.name"),
+        (args.seed, "run.seed"),
+        (args.generations, "run.generations"),
+        (args.workers, "run.workers"),
+    ):
+        if flag_value is not None:
+            items.append(
+                f"{key}={json.dumps(str(flag_value) if key == 'track.name' else flag_value)}"
+            )
+    if args.keep_going:
+        items.append("run.stop_on_success=false")
+    if args.no_record:
+        items.append("run.record=false")
+    return items
 
-    return train.main(args)
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from symnav.app import api, train
+
+    overrides = _train_overrides(args)
+    reporter = train.Reporter(args.quiet)
+    try:
+        if args.resume is not None:
+            if args.config is not None:
+                raise UserError("--resume takes the run's own config.yaml; drop --config")
+            return train.resume(args.resume, overrides, reporter, args.backend, args.address)
+        config = api.load_config(args.config, overrides)
+        track = train.load_track(config.track.name, train.vehicle_params(config))
+        status, _ = train.train_new(config, track, args.out, reporter, args.backend, args.address)
+        return status
+    except train.TrainingError as exc:
+        raise UserError(f"train: {exc}") from None
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from symnav.app import train
+    from symnav.app import api
 
-    return train.evaluate_command(args)
+    result = api.evaluate(args.best, args.track, seed=args.seed)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key}: {value}")
+    return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from symnav.app import compare
+    from symnav.app import compare, train
 
-    return compare.run(args)
+    kinds = [k.strip() for k in args.kinds.split(",") if k.strip()]
+    try:
+        return compare.compare(
+            kinds,
+            args.seeds,
+            generations=args.generations,
+            config_path=args.config,
+            overrides=args.set,
+            track=args.track,
+            workers=args.workers,
+            out=args.out,
+            quiet=args.quiet,
+        )
+    except train.TrainingError as exc:
+        raise UserError(f"compare: {exc}") from None
 
 
 # ---------------------------------------------------------------- seeing a controller or track
@@ -231,23 +285,62 @@ def cmd_edit(args: argparse.Namespace) -> int:
         if not path.parent.is_dir():
             raise UserError(f"folder {path.parent} does not exist")
     if display.ensure_video_driver() == "dummy":
-        raise UserError("edit needs a display (no DISPLAY or WAYLAND_DISPLAY set)")
+        raise UserError(f"edit needs a display ({display.headless_reason()})")
     from symnav.app import editor
 
-    return editor.run_editor(path, size=args.size or (1100, 760))
+    try:
+        return editor.run_editor(path, size=args.size)
+    except display.NoDisplayError as exc:
+        raise UserError(str(exc)) from None
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from symnav.app import bench
 
-    return bench.run(args)
+    result = bench.measure(
+        args.track,
+        cars=args.cars,
+        beams=args.beams,
+        workers=args.workers,
+        backend=args.backend,
+        repeats=args.repeats,
+        seed=args.seed,
+    )
+    if args.json:
+        print(json.dumps(result))
+    else:
+        bench.print_report(result)
+    return 0
 
 
 # ---------------------------------------------------------------- parser
 
 
+class _HelpFormatter(argparse.HelpFormatter):
+    """Every option's help ends with its default, when it has one worth showing."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        shown = default not in (None, False, [], argparse.SUPPRESS) and "default" not in text
+        if shown and action.option_strings and not isinstance(action, argparse._VersionAction):
+            if isinstance(default, tuple) and len(default) == 2:  # a WxH size
+                default = f"{default[0]}x{default[1]}"
+            text += f" (default: {default})"
+        return text
+
+
+def _seed_list(text: str) -> list[int]:
+    from symnav.app.compare import parse_seeds
+
+    try:
+        return parse_seeds(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _add(sub, name: str, handler: Callable[[argparse.Namespace], int], help_: str):
-    parser = sub.add_parser(name, help=help_, description=help_)
+    parser = sub.add_parser(name, help=help_, description=help_, formatter_class=_HelpFormatter)
     parser.set_defaults(handler=handler)
     return parser
 
@@ -256,19 +349,22 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="symnav",
         description="Evolve symmetric neural-network drivers for a 2D car simulator.",
+        formatter_class=_HelpFormatter,
     )
     from symnav.app import __version__
 
     parser.add_argument("--version", action="version", version=f"symnav {__version__}")
     commands = parser.add_subparsers(title="commands", dest="command", required=True)
 
-    tracks = commands.add_parser("tracks", help="list, validate, generate and draw tracks")
+    tracks = commands.add_parser(
+        "tracks", help="list, validate, generate and draw tracks", formatter_class=_HelpFormatter
+    )
     tsub = tracks.add_subparsers(dest="tracks_command", required=True)
     _add(tsub, "list", cmd_tracks_list, "print the built-in track names, one a line")
     p = _add(tsub, "validate", cmd_tracks_validate, "check track files; exit 2 on any problem")
-    p.add_argument("tracks", nargs="+", metavar="PATH_OR_NAME")
+    p.add_argument("tracks", nargs="+", metavar="PATH_OR_NAME", help="track files or built-ins")
     p = _add(tsub, "generate", cmd_tracks_generate, "write a new random solvable track")
-    p.add_argument("--seed", type=_non_negative_int, required=True)
+    p.add_argument("--seed", type=_non_negative_int, required=True, help="generator seed")
     p.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
     p.add_argument("--cols", type=_positive_int, default=14, help="lattice columns [lanes]")
     p.add_argument("--rows", type=_positive_int, default=9, help="lattice rows [lanes]")
@@ -279,12 +375,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="cut walls into pieces until there are this many segments (benchmarks)",
     )
     p = _add(tsub, "show", cmd_tracks_show, "draw a track to a PNG")
-    p.add_argument("track", metavar="TRACK")
-    p.add_argument("-o", "--output", type=Path, required=True)
+    p.add_argument("track", metavar="TRACK", help="built-in name or track file")
+    p.add_argument("-o", "--output", type=Path, required=True, help="PNG file to write")
     p.add_argument("--size", type=_size, help="image size WxH [px] (default: the world's)")
 
     p = _add(commands, "sense", cmd_sense, "rangefinder readings of a car at one pose")
-    p.add_argument("track", metavar="TRACK")
+    p.add_argument("track", metavar="TRACK", help="built-in name or track file")
     p.add_argument("--x", type=float, required=True, help="car centre x [px]")
     p.add_argument("--y", type=float, required=True, help="car centre y [px]")
     p.add_argument("--heading", type=float, required=True, help="heading [deg], 0 = +x, 90 = +y")
@@ -292,23 +388,37 @@ def build_parser() -> argparse.ArgumentParser:
         "--sensor",
         default="basic",
         choices=("basic", "camera", "lidar", "radar_long", "radar_medium"),
+        help="sensor model",
     )
-    p.add_argument("--beams", type=_positive_int, default=25)
+    p.add_argument("--beams", type=_positive_int, default=25, help="number of beams")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="noise seed (noisy models)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
-    config = commands.add_parser("config", help="show the resolved configuration")
+    config = commands.add_parser(
+        "config", help="show the resolved configuration", formatter_class=_HelpFormatter
+    )
     csub = config.add_subparsers(dest="config_command", required=True)
     p = _add(csub, "show", cmd_config_show, "print the resolved config with units")
-    p.add_argument("--config", type=Path)
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--config", type=Path, help="YAML config file (default: the defaults)")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a value"
+    )
 
     p = _add(commands, "train", cmd_train, "evolve a controller headless")
-    p.add_argument("--config", type=Path, help="YAML config file")
-    p.add_argument("--track", help="built-in name or track file (sets track.name)")
-    p.add_argument("--seed", type=_non_negative_int, help="root seed (sets run.seed)")
-    p.add_argument("--generations", type=_positive_int, help="stop after generation N")
-    p.add_argument("--workers", type=_non_negative_int, help="processes; 0 = all cores")
+    p.add_argument("--config", type=Path, help="YAML config file (default: the built-in defaults)")
+    p.add_argument(
+        "--track",
+        help="built-in name or track file (default: config track.name, see symnav config show)",
+    )
+    p.add_argument("--seed", type=_non_negative_int, help="root seed (default: config run.seed)")
+    p.add_argument(
+        "--generations",
+        type=_positive_int,
+        help="stop after generation N (default: config run.generations)",
+    )
+    p.add_argument(
+        "--workers", type=_non_negative_int, help="processes; 0 = all cores (default: 0)"
+    )
     p.add_argument("--out", type=Path, help="run folder (default: a new folder under runs/)")
     p.add_argument(
         "--set",
@@ -330,20 +440,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
 
     p = _add(commands, "compare", cmd_compare, "generations to success over seeds and kinds")
-    p.add_argument("--config", type=Path, help="YAML config file")
+    p.add_argument("--config", type=Path, help="YAML config file (default: the built-in defaults)")
     p.add_argument("--track", help="built-in name or track file")
-    p.add_argument("--kinds", default="symmetric,unconstrained", help="comma-separated")
-    p.add_argument("--seeds", default="5", help="N (0..N-1), A-B, or a comma list")
-    p.add_argument("--generations", type=_positive_int, default=100)
-    p.add_argument("--workers", type=_non_negative_int)
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument(
+        "--kinds", default="symmetric,unconstrained", help="network kinds, comma-separated"
+    )
+    p.add_argument(
+        "--seeds", type=_seed_list, default="5", help="N (seeds 0..N-1), A-B, or a comma list"
+    )
+    p.add_argument("--generations", type=_positive_int, default=100, help="stop each run after N")
+    p.add_argument(
+        "--workers", type=_non_negative_int, help="processes a run; 0 = all cores (default: 0)"
+    )
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a value"
+    )
     p.add_argument("--out", type=Path, default=Path("runs/compare"), help="folder of the runs")
-    p.add_argument("-q", "--quiet", action="store_true")
+    p.add_argument("-q", "--quiet", action="store_true", help="no line per finished run")
 
     p = _add(commands, "bench", cmd_bench, "measure sensor, tick and generation speed")
     p.add_argument("--track", default="map6", help="track for the ray and tick measurements")
-    p.add_argument("--cars", type=_positive_int, default=200)
-    p.add_argument("--beams", type=_positive_int, default=25)
+    p.add_argument("--cars", type=_positive_int, default=200, help="cars sensing at once")
+    p.add_argument("--beams", type=_positive_int, default=25, help="beams a car")
     p.add_argument("--workers", type=_non_negative_int, default=0, help="0 = all cores")
     p.add_argument(
         "--backend",
@@ -351,26 +469,28 @@ def build_parser() -> argparse.ArgumentParser:
         default="pymunk",
         help="sensor path of the generation timing",
     )
-    p.add_argument("--repeats", type=_positive_int, default=20)
+    p.add_argument(
+        "--repeats", type=_positive_int, default=20, help="timed repeats; the best is reported"
+    )
     p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the random poses")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = _add(commands, "evaluate", cmd_evaluate, "drive one episode with a saved chromosome")
-    p.add_argument("best", type=Path, metavar="BEST_YAML")
+    p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
     p.add_argument(
         "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
     )
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = _add(commands, "record", cmd_record, "film a saved chromosome's episode to an MP4")
     p.epilog = (
         "One frame a tick: an episode of T ticks gives T + 1 frames (the start pose, then each "
         "tick), then round(hold * fps) copies of the last one. H.264, yuv420p, even sides."
     )
-    p.add_argument("source", type=Path, metavar="BEST_YAML_OR_RUN_DIR")
+    p.add_argument("source", type=Path, metavar="BEST_YAML_OR_RUN_DIR", help="what to film")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mp4")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mp4", help="MP4 file")
     p.add_argument("--fps", type=_positive_int, default=30, help="frames [ticks] a second")
     p.add_argument("--size", type=_size, help="frame size WxH [px] (default: the world's)")
     p.add_argument(
@@ -379,15 +499,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hold", type=_seconds, default=1.0, help="show the last frame this long [s]")
 
     p = _add(commands, "plot", cmd_plot, "write fitness, trajectory and steering PNGs of a run")
-    p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder")
     p.add_argument(
         "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
     )
 
     p = _add(commands, "view", cmd_view, "watch a saved chromosome drive, in a window")
-    p.add_argument("best", type=Path, metavar="BEST_YAML")
+    p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
-    p.add_argument("--size", type=_size, default=(1100, 760), help="window size WxH [px]")
+    p.add_argument("--size", type=_size, default=DEFAULT_WINDOW, help="window size WxH [px]")
     p.add_argument(
         "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
     )
@@ -398,8 +518,8 @@ def build_parser() -> argparse.ArgumentParser:
         "name such as map1 is not a file and is refused: copy its file (the error prints the "
         "cp command) and edit the copy."
     )
-    p.add_argument("file", type=Path, metavar="FILE.yaml")
-    p.add_argument("--size", type=_size, help="window size WxH [px] (default: 1100x760)")
+    p.add_argument("file", type=Path, metavar="FILE.yaml", help="track file to edit or create")
+    p.add_argument("--size", type=_size, default=DEFAULT_WINDOW, help="window size WxH [px]")
     return parser
 
 
@@ -411,6 +531,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (SourceError, UserError) as exc:
         print(f"symnav: {exc}" if isinstance(exc, UserError) else str(exc), file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:
+        # The reader left (`symnav tracks list | head`): end quietly, and keep Python's own
+        # flush at exit from failing on the closed pipe.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -7,10 +7,10 @@ first success, or `>N` when a run never succeeded within N generations.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import io
+import json
 import statistics
 import sys
 from pathlib import Path
@@ -22,20 +22,39 @@ from symnav.app.train import (
     Trainer,
     TrainingError,
     continue_run,
+    load_track,
+    run_track,
     start_run,
+    vehicle_params,
     with_absolute_track,
 )
 from symnav.tracks.atomic_file import write_text_atomic
 
+MAX_SEEDS = 10_000
 
-def _seeds(text: str) -> list[int]:
-    """`5` -> 0..4; `3-7` -> 3..7; `1,4,9` -> those."""
-    if "," in text:
-        return [int(t) for t in text.split(",")]
-    if "-" in text:
-        lo, hi = (int(t) for t in text.split("-"))
-        return list(range(lo, hi + 1))
-    return list(range(int(text)))
+
+def parse_seeds(text: str) -> list[int]:
+    """`5` -> 0..4; `3-7` -> 3..7; `1,4,9` -> those. Raises ValueError with the rule broken."""
+    rule = f"expected N (seeds 0..N-1), A-B or a comma list of seeds >= 0 (got {text!r})"
+    try:
+        if "," in text:
+            seeds = [int(t) for t in text.split(",")]
+        elif "-" in text.strip().lstrip("-"):
+            lo, hi = (int(t) for t in text.split("-"))
+            if hi < lo:
+                raise ValueError(rule)
+            seeds = list(range(lo, min(hi, lo + MAX_SEEDS) + 1))
+        else:
+            seeds = list(range(min(int(text), MAX_SEEDS + 1)))
+    except ValueError:
+        raise ValueError(rule) from None
+    if not seeds or min(seeds) < 0:
+        raise ValueError(rule)
+    if len(seeds) > MAX_SEEDS:
+        raise ValueError(f"at most {MAX_SEEDS} seeds (got {text!r})")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"each seed at most once (got {text!r})")
+    return seeds
 
 
 def first_success(folder: Path) -> int | None:
@@ -68,41 +87,52 @@ def _same_experiment(a: Config, b: Config) -> bool:
 def _run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
     """Train in `folder`: from generation 1, or on from its checkpoint when an earlier call
     left the same experiment there; a folder holding another experiment is an error."""
-    trainer = Trainer(config, folder, reporter)
     if not (folder / "config.yaml").is_file():
+        track = load_track(config.track.name, vehicle_params(config))
         folder.mkdir(parents=True, exist_ok=True)
-        return start_run(trainer, folder)
+        return start_run(Trainer(config, track, folder, reporter), folder)
     if not _same_experiment(load_config(folder / "config.yaml"), config):
         raise TrainingError(
             f"{folder} holds a run of another configuration; remove it or choose another --out"
         )
-    return continue_run(trainer)
+    return continue_run(Trainer(config, run_track(config, folder), folder, reporter))
 
 
-def run(args: argparse.Namespace) -> int:
-    kinds = [k.strip() for k in args.kinds.split(",") if k.strip()]
-    seeds = _seeds(args.seeds)
-    quiet = Reporter(quiet=True)
-    say = Reporter(quiet=args.quiet)
+def compare(
+    kinds: list[str],
+    seeds: list[int],
+    *,
+    generations: int = 100,
+    config_path: Path | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+    track: str | None = None,
+    workers: int | None = None,
+    out: Path = Path("runs/compare"),
+    quiet: bool = False,
+) -> int:
+    """Train every (kind, seed) in its folder under `out` (reusing finished runs), write
+    compare.csv and print the table; returns an exit status."""
+    quiet_reporter = Reporter(quiet=True)
+    say = Reporter(quiet=quiet)
     rows: list[tuple[str, int, int | None, int]] = []
-    args.out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     for kind in kinds:
         for seed in seeds:
-            folder = args.out / f"{kind}-seed{seed}"
-            overrides = [
-                *args.set,
+            folder = out / f"{kind}-seed{seed}"
+            items = [
+                *overrides,
                 f"network.kind={kind}",
                 f"run.seed={seed}",
-                f"run.generations={args.generations}",
+                f"run.generations={generations}",
                 "run.record=false",
             ]
-            if args.track:
-                overrides.append(f"track.name={args.track}")
-            if args.workers is not None:
-                overrides.append(f"run.workers={args.workers}")
-            config = with_absolute_track(load_config(args.config, overrides))
+            if track:
+                items.append(f"track.name={json.dumps(track)}")
+            if workers is not None:
+                items.append(f"run.workers={workers}")
+            config = with_absolute_track(load_config(config_path, items))
             try:
-                status = _run_or_continue(config, folder, quiet)
+                status = _run_or_continue(config, folder, quiet_reporter)
             except TrainingError as exc:
                 print(f"symnav compare: {exc}", file=sys.stderr)
                 return 2
@@ -120,12 +150,12 @@ def run(args: argparse.Namespace) -> int:
     writer.writerow(["kind", "seed", "generations_to_success", "generations_run"])
     for kind, seed, found, generations in rows:
         writer.writerow([kind, seed, found if found else "", generations])
-    write_text_atomic(args.out / "compare.csv", table.getvalue())
+    write_text_atomic(out / "compare.csv", table.getvalue())
     print("| kind | seeds | generations to success (each seed) | median |")
     print("|---|---|---|---|")
     for kind in kinds:
         found = [f for k, _, f, _ in rows if k == kind]
-        cells = ", ".join(str(f) if f else f">{args.generations}" for f in found)
+        cells = ", ".join(str(f) if f else f">{generations}" for f in found)
         solved = [f for f in found if f]
         median = statistics.median(solved) if len(solved) == len(found) else "n/a"
         print(f"| {kind} | {len(found)} | {cells} | {median} |")

@@ -1,13 +1,23 @@
-"""SDL set-up for drawing: a headless video driver when there is no display, no audio.
+"""SDL set-up for drawing: the window's default size, the video driver, no audio.
 
-pygame is imported inside the functions here, so importing this module (or a CLI that
-imports it) stays free of pygame.
+SDL's dummy (headless) video driver is chosen only where no display can be opened: on
+Linux and the BSDs without DISPLAY or WAYLAND_DISPLAY. macOS and Windows keep SDL's own
+driver, and an explicit SDL_VIDEODRIVER always wins. pygame is imported inside the
+functions here, so importing this module (or a CLI that imports it) stays free of pygame.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 from typing import Any
+
+DEFAULT_WINDOW = (1100, 760)  # [px] (width, height) of the viewer's and the editor's window
+_OWN_DISPLAY = ("darwin", "win32")  # platforms whose SDL driver needs no DISPLAY variable
+
+
+class NoDisplayError(RuntimeError):
+    """There is no display to open a window on."""
 
 
 def quiet_pygame() -> None:
@@ -16,15 +26,21 @@ def quiet_pygame() -> None:
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 
 
-def ensure_video_driver() -> str | None:
-    """Pick SDL's dummy video driver when there is no display; return the driver chosen.
+def lacks_display() -> bool:
+    """True on Linux/BSD (not macOS or Windows) when neither DISPLAY nor WAYLAND_DISPLAY is set."""
+    if sys.platform in _OWN_DISPLAY:
+        return False
+    return not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
-    An explicit SDL_VIDEODRIVER is left alone; so is a session with DISPLAY or
-    WAYLAND_DISPLAY set. Audio is always the dummy driver unless SDL_AUDIODRIVER is set.
+
+def ensure_video_driver() -> str | None:
+    """Pick SDL's dummy video driver when no display can be opened; return the driver set.
+
+    An explicit SDL_VIDEODRIVER is left alone; None means SDL chooses its own driver.
+    Audio is always the dummy driver unless SDL_AUDIODRIVER is set.
     """
     quiet_pygame()
-    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    if "SDL_VIDEODRIVER" not in os.environ and not has_display and os.name != "nt":
+    if "SDL_VIDEODRIVER" not in os.environ and lacks_display():
         os.environ["SDL_VIDEODRIVER"] = "dummy"
     return os.environ.get("SDL_VIDEODRIVER")
 
@@ -34,18 +50,29 @@ def is_headless() -> bool:
     return os.environ.get("SDL_VIDEODRIVER") == "dummy"
 
 
+def headless_reason() -> str:
+    """Why no window appears, for messages such as "view needs a display (...)"."""
+    if lacks_display():
+        return "no DISPLAY or WAYLAND_DISPLAY set"
+    return f"SDL_VIDEODRIVER={os.environ.get('SDL_VIDEODRIVER', '')} is set"
+
+
 def open_window(size: tuple[int, int], title: str, *, resizable: bool = True) -> Any:
     """Initialise only pygame's display and font modules and open a window of `size` px.
 
     Returns the window surface. Safe headless: the dummy driver gives an off-screen surface.
+    Raises `NoDisplayError` when SDL finds no video device to open the window on.
     """
     ensure_video_driver()
     import pygame
 
-    pygame.display.init()
+    try:
+        pygame.display.init()
+        flags = pygame.RESIZABLE if resizable else 0
+        screen = pygame.display.set_mode((max(1, size[0]), max(1, size[1])), flags)
+    except pygame.error as exc:
+        raise NoDisplayError(f"cannot open a window: {exc}") from None
     pygame.font.init()
-    flags = pygame.RESIZABLE if resizable else 0
-    screen = pygame.display.set_mode((max(1, size[0]), max(1, size[1])), flags)
     pygame.display.set_caption(title)
     pygame.key.set_repeat(300, 40)
     return screen

@@ -22,14 +22,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from symnav.agents.episode import Simulation
-from symnav.app.record import Replay, replay, result_label
-from symnav.app.run_folder import (
+from symnav.app.replay import (
     Controller,
     ControllerError,
-    HistoryRow,
+    Replay,
     load_controller,
-    read_history,
+    replay,
+    result_label,
 )
+from symnav.app.run_folder import HistoryRow, read_history
 from symnav.tracks.atomic_file import write_bytes_atomic
 from symnav.tracks.geometry import box_corners
 from symnav.tracks.model import Track

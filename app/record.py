@@ -10,6 +10,7 @@ beside the output and renamed over it only once complete.
 
 The sensor noise of a replay is, by default, the noise its training episode had (best.yaml's
 `noise_seed`); `seed=N` replays with `SeedSequence(N)` instead, as in `symnav evaluate`.
+Loading the controller and whole-episode replays (no drawing) live in `app.replay`.
 """
 
 from __future__ import annotations
@@ -25,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.episode import Outcome, Setup, Simulation, Trace
+from symnav.agents.episode import Outcome, Setup, Simulation
 from symnav.app import display
 from symnav.app.render import Beams, Renderer, Snapshot
-from symnav.app.run_folder import load_controller
+from symnav.app.replay import load_controller, measure_at, result_label
 from symnav.physics.sensors import beam_angles
 from symnav.physics.vehicle import front_centres
 
@@ -36,15 +37,6 @@ import pygame  # isort: skip  (app.render has silenced pygame's banner)
 
 DEFAULT_FPS = 30  # [frames/s]
 DEFAULT_HOLD = 1.0  # [s] the last frame of each episode stays this long
-
-
-def result_label(outcome: Outcome, max_ticks: int, car: int = 0) -> str:
-    """How car `car`'s episode ended: goal, crashed, tick cap or stalled."""
-    if outcome.success[car]:
-        return "goal"
-    if outcome.collided[car]:
-        return "crashed"
-    return "tick cap" if int(outcome.ticks[car]) >= max_ticks else "stalled"
 
 
 class Framer:
@@ -109,13 +101,6 @@ class Framer:
         )
 
 
-def measure_at(simulation: Simulation, pose: np.ndarray) -> np.ndarray:
-    """Noise-free ranges (beams,) [px] of a car at `pose`, e.g. at the episode's end."""
-    poses = pose[None, :]
-    origins = front_centres(poses, simulation.setup.vehicle)
-    return simulation.rangefinder.measure(origins, poses[:, 2])[0]
-
-
 def film_episode(
     simulation: Simulation,
     genes: np.ndarray,
@@ -152,31 +137,6 @@ def film_episode(
         )
     )
     return outcome
-
-
-@dataclass(frozen=True)
-class Replay:
-    """One car's whole episode as arrays, pose by pose (for the viewer and the plots)."""
-
-    poses: np.ndarray  # (T + 1, 4) x, y [px], θ, δ [rad]: the start, then after each tick
-    ranges: np.ndarray  # (T + 1, beams) [px] measured at each pose (the last noise-free)
-    best: np.ndarray  # (T + 1,) [px] best progress so far
-    outcome: Outcome
-    total: float  # [px] progress at the goal
-
-    @property
-    def ticks(self) -> int:
-        return len(self.poses) - 1
-
-
-def replay(simulation: Simulation, genes: np.ndarray, seed: np.random.SeedSequence) -> Replay:
-    """Drive one episode of `genes` and keep it whole (memory grows with its length)."""
-    trace = Trace()
-    outcome = simulation.run(np.atleast_2d(genes)[:1], [seed], trace=trace)
-    poses = np.vstack([simulation.start_state[None, :], *(s[:1] for s in trace.states)])
-    ranges = np.vstack([*(r[:1] for r in trace.ranges), measure_at(simulation, poses[-1])[None]])
-    progress = np.array([0.0, *(float(p[0]) for p in trace.progress)])
-    return Replay(poses, ranges, np.maximum.accumulate(progress), outcome, simulation.total)
 
 
 # ---------------------------------------------------------------- the encoder

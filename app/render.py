@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from symnav.app.display import quiet_pygame
+from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.atomic_file import write_bytes_atomic
 from symnav.tracks.geometry import box_corners
 from symnav.tracks.model import Track
@@ -24,6 +25,7 @@ quiet_pygame()
 import pygame  # noqa: E402  (after quiet_pygame: pygame prints its banner at import)
 
 Color = tuple[int, int, int]
+_CAR = VehicleParams()  # the default car: its size when a snapshot gives none
 
 
 @dataclass(frozen=True)
@@ -80,7 +82,7 @@ class Snapshot:
 
     track: Track
     cars: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) x, y [px], θ [rad]
-    car_size: tuple[float, float] = (40.0, 20.0)  # (length, width) [px]
+    car_size: tuple[float, float] = (_CAR.length, _CAR.width)  # (length, width) [px]
     beams: Beams | None = None
     trail: np.ndarray | None = None  # (K, 2) path of the first car [px]
     hud: tuple[tuple[str, str], ...] = ()  # (label, value) lines, top-left

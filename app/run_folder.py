@@ -9,7 +9,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,9 +20,7 @@ from symnav.agents.network import NetworkSpec
 from symnav.agents.seeding import noise_seed
 from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import VehicleParams
-from symnav.tracks import track_file
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
-from symnav.tracks.located_yaml import SourceError
 
 HISTORY_HEADER = (
     "generation",
@@ -132,6 +129,8 @@ class SavedController:
     generation: int | None = None  # the generation it came from, when saved
     noise_entropy: int | None = None  # the training episode's noise SeedSequence, when saved
     noise_spawn_key: tuple[int, ...] = ()
+    fitness: float = float("nan")  # [px^2/tick] its training episode's fitness, when saved
+    provenance: dict | None = None  # what made it (app/provenance.py), when saved
 
     def noise_seed(self, override: int | None = None) -> np.random.SeedSequence:
         """`SeedSequence(override)`, or by default the one its training episode used."""
@@ -172,6 +171,8 @@ def read_best(path: Path) -> SavedController:
         generation=doc["generation"] if isinstance(doc.get("generation"), int) else None,
         noise_entropy=int(noise["entropy"]) if noise else None,
         noise_spawn_key=tuple(int(k) for k in noise["spawn_key"]) if noise else (),
+        fitness=float(doc["fitness"]) if "fitness" in doc else float("nan"),
+        provenance=doc["provenance"] if isinstance(doc.get("provenance"), dict) else None,
     )
 
 
@@ -228,8 +229,9 @@ class Checkpoint:
     seed_entropy: int
 
 
-def write_checkpoint(folder: Path, cp: Checkpoint) -> None:
-    """checkpoint.npz holds everything (one atomic write); checkpoint.yaml mirrors it for people."""
+def write_checkpoint(folder: Path, cp: Checkpoint, provenance: dict | None = None) -> None:
+    """checkpoint.npz holds everything (one atomic write); checkpoint.yaml mirrors it for
+    people, with the run's `provenance` when given."""
     buffer = io.BytesIO()
     np.savez(
         buffer,
@@ -255,6 +257,8 @@ def write_checkpoint(folder: Path, cp: Checkpoint) -> None:
         "arrays": "checkpoint.npz: generation, population, fitness, leader_genes, "
         "leader_fitness, leader_individual, seed_entropy",
     }
+    if provenance is not None:
+        meta["provenance"] = provenance
     write_text_atomic(folder / "checkpoint.yaml", yaml.safe_dump(meta, sort_keys=False))
 
 
@@ -272,56 +276,3 @@ def read_checkpoint(folder: Path) -> Checkpoint:
     if len(cp.population) != len(cp.fitness) or len(cp.leaders.fitness) != cp.generation:
         raise ValueError(f"{folder}: checkpoint arrays disagree in length")
     return cp
-
-
-# ---------------------------------------------------------------- replays
-
-
-class ControllerError(SourceError):
-    """A best.yaml or run folder that cannot be read: `PATH: what is wrong`."""
-
-    def __init__(self, source: str, message: str):
-        super().__init__(source, 0, 0, (), message)
-        self.args = (f"{source}: {message}",)
-
-
-@dataclass(frozen=True)
-class Controller:
-    """A saved chromosome ready to drive: its simulation set-up and its generation."""
-
-    setup: Setup
-    genes: np.ndarray
-    generation: int | None  # the generation it came from, when best.yaml says
-    path: Path  # the best.yaml it was read from
-    noise: np.random.SeedSequence  # sensor noise of the replay
-
-
-def best_yaml_path(path: str | os.PathLike) -> Path:
-    """`path` itself, or the best.yaml inside it when it is a run folder."""
-    path = Path(path)
-    if path.is_dir():
-        best = path / "best.yaml"
-        if not best.is_file():
-            raise ControllerError(str(path), "no best.yaml in this run folder")
-        return best
-    return path
-
-
-def load_controller(
-    path: str | os.PathLike, track: str | os.PathLike | None = None, seed: int | None = None
-) -> Controller:
-    """Read best.yaml (or a run folder's) and load its track, or `track` instead.
-
-    Raises `ControllerError` for a missing or malformed best.yaml and `TrackFormatError`
-    for a bad track (both `SourceError`s).
-    """
-    best = best_yaml_path(path)
-    try:
-        saved = read_best(best)
-    except OSError as exc:
-        raise ControllerError(str(best), f"cannot read: {exc.strerror}") from None
-    except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
-        raise ControllerError(str(best), f"not a valid best.yaml ({exc})") from None
-    loaded = track_file.load(track or saved.track_reference(), saved.vehicle.footprint)
-    setup = Setup(loaded, saved.vehicle, saved.sensor, saved.network, saved.episode)
-    return Controller(setup, saved.genes, saved.generation, best, saved.noise_seed(seed))

@@ -1,4 +1,4 @@
-"""`symnav train` and `symnav evaluate`: the generation loop and its run folder.
+"""Training: the generation loop and its run folder (behind `symnav train` and `api.train`).
 
 Randomness: one root `SeedSequence(run.seed)`, its streams named in agents/seeding.py. A
 generation's result depends only on the seed, the config and the population, never on the
@@ -7,10 +7,8 @@ worker count, and a resumed run continues exactly where it stopped.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import io as io_bytes
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -19,17 +17,17 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.episode import EpisodeParams, Outcome, Setup, Simulation, progress_measure
+from symnav.agents.episode import EpisodeParams, Outcome, Setup, progress_measure
 from symnav.agents.evaluate import EvaluationError, make_evaluator
 from symnav.agents.ga import GAParams, GAState, GeneticAlgorithm
 from symnav.agents.network import NetworkSpec
 from symnav.agents.seeding import ga_rng, individual_seeds, noise_seed
 from symnav.app.config import Config, dumps_config, load_config
+from symnav.app.provenance import TRACK_COPY, provenance, track_sha256, track_text
 from symnav.app.run_folder import (
     Checkpoint,
     HistoryRow,
     Leaders,
-    load_controller,
     read_checkpoint,
     read_history,
     write_best,
@@ -56,13 +54,37 @@ class TrainingError(Exception):
     """A run cannot start or continue; printed without a traceback."""
 
 
+def vehicle_params(config: Config) -> VehicleParams:
+    return VehicleParams(**dataclasses.asdict(config.vehicle))
+
+
 def load_track(name: str, vehicle: VehicleParams) -> Track:
     return track_file.load(name, vehicle.footprint)
 
 
+def run_track(config: Config, folder: Path, say=None) -> Track:
+    """The track a run folder trained on: its copy `track.yaml` (`say(note)` is told when the
+    track its config names has changed since), or, in a folder older than copies, the one
+    its config names."""
+    vehicle = vehicle_params(config)
+    copy = folder / TRACK_COPY
+    if not copy.is_file():
+        return load_track(config.track.name, vehicle)
+    track = track_file.load(copy, vehicle.footprint)
+    if say is not None:
+        try:
+            named = load_track(config.track.name, vehicle)
+        except SourceError:
+            named = None
+        if named is None or track_sha256(named) != track_sha256(track):
+            what = "cannot be read" if named is None else "has changed since the run began"
+            say(f"{config.track.name} {what}; using the run's own copy {copy}")
+    return track
+
+
 def build_setup(config: Config, track: Track) -> Setup:
     """The simulation pieces a config describes, for one track."""
-    vehicle = VehicleParams(**dataclasses.asdict(config.vehicle))
+    vehicle = vehicle_params(config)
     s = config.sensor
     sensor = SensorSpec.from_model(
         s.model,
@@ -123,26 +145,7 @@ class Reporter:
         )
 
 
-def _overrides(args: argparse.Namespace) -> list[str]:
-    items = list(args.set)
-    for flag_value, key in (
-        (args.track, "track.name"),
-        (args.seed, "run.seed"),
-        (args.generations, "run.generations"),
-        (args.workers, "run.workers"),
-    ):
-        if flag_value is not None:
-            items.append(
-                f"{key}={json.dumps(str(flag_value) if key == 'track.name' else flag_value)}"
-            )
-    if args.keep_going:
-        items.append("run.stop_on_success=false")
-    if args.no_record:
-        items.append("run.record=false")
-    return items
-
-
-def _new_folder(out: Path | None) -> Path:
+def new_folder(out: Path | None) -> Path:
     if out is not None:
         if out.exists() and any(out.iterdir()):
             raise TrainingError(f"{out} exists and is not empty; use --resume {out} to continue it")
@@ -174,17 +177,16 @@ class Trainer:
     def __init__(
         self,
         config: Config,
+        track: Track,
         folder: Path,
         reporter: Reporter,
         backend: str = "local",
         address: str | None = None,
     ):
-        self.config, self.folder, self.reporter = config, folder, reporter
+        self.config, self.track, self.folder, self.reporter = config, track, folder, reporter
         self.backend, self.address = backend, address
-        self.track = load_track(
-            config.track.name, VehicleParams(**dataclasses.asdict(config.vehicle))
-        )
-        self.setup = build_setup(config, self.track)
+        self.setup = build_setup(config, track)
+        self.provenance = provenance(track)
         self.ga = GeneticAlgorithm(ga_params(config), self.setup.network.n_genes)
         self.total = progress_measure(self.setup.track, self.setup.episode)[1]
 
@@ -228,7 +230,9 @@ class Trainer:
                     self._write_best(g, i, population[i], outcome)
                 write_history(self.folder / "history.csv", history)
                 write_checkpoint(
-                    self.folder, Checkpoint(g, population, outcome.fitness, leaders, cfg.seed)
+                    self.folder,
+                    Checkpoint(g, population, outcome.fitness, leaders, cfg.seed),
+                    self.provenance,
                 )
                 written = g
                 self.reporter.generation(row, cfg.generations)
@@ -277,6 +281,7 @@ class Trainer:
                 "entropy": self.config.run.seed,
                 "spawn_key": list(noise_seed(self.config.run.seed, g, i).spawn_key),
             },
+            "provenance": self.provenance,
         }
         write_best(self.folder / "best.yaml", self.setup, genes, facts)
 
@@ -310,9 +315,11 @@ class Trainer:
 
 
 def start_run(trainer: Trainer, folder: Path) -> int:
-    """Write the resolved config into a new run folder and train from generation 1."""
+    """Write the resolved config and the track's copy into a new run folder and train from
+    generation 1."""
     trainer.folder = folder
     config = trainer.config
+    write_text_atomic(folder / TRACK_COPY, track_text(trainer.track))
     write_text_atomic(folder / "config.yaml", dumps_config(config))
     trainer.reporter.line(
         f"training {config.network.kind} network {list(trainer.setup.network.layers)} "
@@ -344,49 +351,39 @@ def continue_run(trainer: Trainer) -> int:
     return trainer.run(checkpoint, history)
 
 
-def main(args: argparse.Namespace) -> int:
-    overrides = _overrides(args)
-    reporter = Reporter(args.quiet)
-    try:
-        if args.resume is not None:
-            folder = args.resume
-            if not (folder / "config.yaml").is_file():
-                raise TrainingError(f"{folder} holds no run to resume (no config.yaml)")
-            if args.config is not None:
-                raise TrainingError("--resume takes the run's own config.yaml; drop --config")
-            for item in overrides:
-                key = item.partition("=")[0].strip()
-                if key not in RESUMABLE:
-                    raise TrainingError(
-                        f"{key} cannot change on --resume (only {', '.join(sorted(RESUMABLE))})"
-                    )
-            config = load_config(folder / "config.yaml", overrides)
-            return continue_run(Trainer(config, folder, reporter, args.backend, args.address))
-        config = with_absolute_track(load_config(args.config, overrides))
-        # Building the trainer validates the track before a folder is made.
-        trainer = Trainer(config, Path("."), reporter, args.backend, args.address)
-        return start_run(trainer, _new_folder(args.out))
-    except TrainingError as exc:
-        print(f"symnav train: {exc}", file=sys.stderr)
-        return 2
+def train_new(
+    config: Config,
+    track: Track,
+    out: Path | None,
+    reporter: Reporter,
+    backend: str = "local",
+    address: str | None = None,
+) -> tuple[int, Path]:
+    """Train `config` on `track` in a new run folder (`out`, or a fresh one under runs/);
+    returns (exit status, folder): 0 done, 130 interrupted, 1 recording failed."""
+    config = with_absolute_track(config)
+    # Building the trainer validates the set-up before a folder is made.
+    trainer = Trainer(config, track, Path("."), reporter, backend, address)
+    folder = new_folder(out)
+    return start_run(trainer, folder), folder
 
 
-def evaluate_command(args: argparse.Namespace) -> int:
-    """Drive one episode with a saved chromosome and print its outcome."""
-    controller = load_controller(args.best, args.track, args.seed)
-    simulation = Simulation(controller.setup, 1)
-    outcome = simulation.run(controller.genes[None, :], [controller.noise])
-    result = {
-        "success": bool(outcome.success[0]),
-        "collided": bool(outcome.collided[0]),
-        "ticks": int(outcome.ticks[0]),
-        "progress": float(outcome.progress[0]),
-        "progress_fraction": float(outcome.progress[0] / simulation.total),
-        "fitness": float(outcome.fitness[0]),
-    }
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for key, value in result.items():
-            print(f"{key}: {value}")
-    return 0
+def resume(
+    folder: Path,
+    overrides: list[str] | tuple[str, ...],
+    reporter: Reporter,
+    backend: str = "local",
+    address: str | None = None,
+) -> int:
+    """Continue the run in `folder`; `overrides` may change only the RESUMABLE keys."""
+    if not (folder / "config.yaml").is_file():
+        raise TrainingError(f"{folder} holds no run to resume (no config.yaml)")
+    for item in overrides:
+        key = item.partition("=")[0].strip()
+        if key not in RESUMABLE:
+            raise TrainingError(
+                f"{key} cannot change on --resume (only {', '.join(sorted(RESUMABLE))})"
+            )
+    config = load_config(folder / "config.yaml", overrides)
+    track = run_track(config, folder, reporter.line)
+    return continue_run(Trainer(config, track, folder, reporter, backend, address))

@@ -15,10 +15,11 @@ import os
 import numpy as np
 
 from symnav.agents.episode import Simulation
-from symnav.app import display
-from symnav.app.record import Framer, replay, result_label
+from symnav.app import display, window_loop
+from symnav.app.display import DEFAULT_WINDOW, NoDisplayError
+from symnav.app.record import Framer
 from symnav.app.render import Renderer
-from symnav.app.run_folder import Controller, load_controller
+from symnav.app.replay import Controller, load_controller, replay, result_label
 
 import pygame  # isort: skip  (app.render has silenced pygame's banner)
 
@@ -29,10 +30,6 @@ _FASTER = {pygame.K_PLUS, pygame.K_EQUALS, pygame.K_KP_PLUS}
 _SLOWER = {pygame.K_MINUS, pygame.K_KP_MINUS, pygame.K_UNDERSCORE}
 
 
-class NoDisplayError(RuntimeError):
-    """There is no display to open the viewer window on."""
-
-
 class ViewerApp:
     """The viewer window: pygame events → playback state, frames drawn by `Renderer`."""
 
@@ -40,14 +37,14 @@ class ViewerApp:
         self,
         controller: Controller,
         *,
-        size: tuple[int, int] = (1100, 760),
+        size: tuple[int, int] = DEFAULT_WINDOW,
         seed: int | None = None,
         fps: int = 60,
         headless: bool = False,
     ):
         if display.ensure_video_driver() == "dummy" and not headless:
             raise NoDisplayError(
-                "view needs a display (no DISPLAY or WAYLAND_DISPLAY set); "
+                f"view needs a display ({display.headless_reason()}); "
                 "use symnav record to film the episode instead"
             )
         self.controller = controller
@@ -99,6 +96,10 @@ class ViewerApp:
         if not self.paused and not self.finished:
             self._position += self.speed * TICKS_PER_SECOND / self.fps
 
+    def update(self) -> None:
+        """The window loop's per-frame step: advance playback."""
+        self.advance()
+
     # -- events -----------------------------------------------------------------------------
 
     def handle(self, event: pygame.event.Event) -> None:
@@ -134,8 +135,8 @@ class ViewerApp:
         noise = "training episode's" if self.seed is None else self.seed
         return f"{state}  |  speed {self.speed:g}x  |  noise seed {noise}"
 
-    def frame(self) -> pygame.Surface:
-        """Draw the current tick to the window and return the window surface."""
+    def draw(self) -> pygame.Surface:
+        """The picture of the current tick, with the playback lines (off-screen)."""
         run, k = self.episode, self.tick
         done = k >= run.ticks
         snapshot = self.framer.snapshot(
@@ -152,22 +153,15 @@ class ViewerApp:
         surf = self.renderer.draw(snapshot)
         where = (6, self.renderer.size[1] - 6)
         self.renderer.text_panel([self.status(), KEYS], where, anchor="bottomleft")
-        screen = pygame.display.get_surface() or self.screen
-        screen.blit(surf, (0, 0))
-        pygame.display.flip()
-        return screen
+        return surf
+
+    def frame(self) -> pygame.Surface:
+        """Draw the current tick to the window and return the window surface."""
+        return window_loop.show(self.draw())
 
     def run(self, *, max_frames: int | None = None) -> None:
         """Handle events, draw and advance until the user quits (or after `max_frames`)."""
-        clock = pygame.time.Clock()
-        frames = 0
-        while self.running and (max_frames is None or frames < max_frames):
-            for event in pygame.event.get():
-                self.handle(event)
-            self.frame()
-            self.advance()
-            frames += 1
-            clock.tick(self.fps)
+        window_loop.run(self, self.fps, max_frames=max_frames)
 
     def close(self) -> None:
         """Close the window."""
@@ -178,7 +172,7 @@ def run_viewer(
     best_yaml: str | os.PathLike,
     *,
     track: str | os.PathLike | None = None,
-    size: tuple[int, int] = (1100, 760),
+    size: tuple[int, int] = DEFAULT_WINDOW,
     seed: int | None = None,
 ) -> int:
     """`symnav view`: open the viewer on best.yaml (or a run folder); returns an exit code.

@@ -1,18 +1,17 @@
-"""symnav plot: the three PNGs of a tiny run, and the module stays light to import."""
+"""symnav plot: the three PNGs of a tiny run (test_light_imports: importing it stays light)."""
 
 from __future__ import annotations
 
 import shutil
 import struct
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from symnav.app.cli import main
 from symnav.app.plots import fitness_figure, plot_run
-from symnav.app.run_folder import ControllerError, HistoryRow, write_history
+from symnav.app.replay import ControllerError
+from symnav.app.run_folder import HistoryRow, write_history
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -72,12 +71,3 @@ def test_cli_plot(run_dir, tmp_path, capsys):
     assert main(["plot", str(tmp_path / "missing")]) == 2
     assert main(["plot", str(tmp_path)]) == 2
     assert "no history.csv" in capsys.readouterr().err
-
-
-def test_importing_the_cli_and_plots_loads_no_heavy_modules():
-    code = (
-        "import sys, app.cli; light = [m for m in ('pygame', 'matplotlib', 'av') "
-        "if m in sys.modules]; import app.plots; print(light, 'matplotlib' in sys.modules)"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["[]", "False"]

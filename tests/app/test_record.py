@@ -14,15 +14,8 @@ import yaml
 from symnav.agents.episode import Simulation
 from symnav.app import record
 from symnav.app.cli import main
-from symnav.app.record import (
-    Framer,
-    Mp4Writer,
-    film_episode,
-    record_best,
-    record_episodes,
-    replay,
-)
-from symnav.app.run_folder import ControllerError, load_controller
+from symnav.app.record import Framer, Mp4Writer, film_episode, record_best, record_episodes
+from symnav.app.replay import load_controller, replay
 from symnav.physics.vehicle import front_centres
 
 SMALL = (240, 160)  # [px] frame size of most tests: quick to encode and decode
@@ -178,10 +171,3 @@ def test_cli_record_and_its_errors(run_dir, tmp_path, capsys):
     assert "not a symnav best.yaml" in capsys.readouterr().err
     assert main(["record", str(run_dir), "--track", "nope", "-o", str(tmp_path / "n.mp4")]) == 2
     assert not (tmp_path / "n.mp4").exists()
-
-
-def test_load_controller_errors(tmp_path):
-    with pytest.raises(ControllerError, match="no best.yaml"):
-        load_controller(tmp_path)
-    with pytest.raises(ControllerError, match="cannot read"):
-        load_controller(tmp_path / "missing.yaml")

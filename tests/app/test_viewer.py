@@ -9,7 +9,7 @@ import pygame
 import pytest
 
 from symnav.app.cli import main
-from symnav.app.run_folder import load_controller
+from symnav.app.replay import load_controller
 from symnav.app.viewer import SPEEDS, TICKS_PER_SECOND, NoDisplayError, ViewerApp
 
 
@@ -41,6 +41,25 @@ def _pixels(app: ViewerApp) -> np.ndarray:
 
 def test_refuses_to_open_without_a_display(controller):
     with pytest.raises(NoDisplayError, match="needs a display"):
+        ViewerApp(controller)
+
+
+@pytest.mark.parametrize(
+    ("platform", "display", "reason"),
+    [
+        ("linux", None, "no DISPLAY or WAYLAND_DISPLAY set"),
+        ("linux", ":0", "SDL_VIDEODRIVER=dummy is set"),
+        ("darwin", None, "SDL_VIDEODRIVER=dummy is set"),
+    ],
+)
+def test_the_refusal_says_why(controller, monkeypatch, platform, display, reason):
+    monkeypatch.setattr("sys.platform", platform)
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setenv("DISPLAY", display or "")
+    if display is None:
+        monkeypatch.delenv("DISPLAY")
+    with pytest.raises(NoDisplayError, match=rf"^view needs a display \({reason}\); use symnav"):
         ViewerApp(controller)
 
 

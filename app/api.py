@@ -1,0 +1,204 @@
+"""symnav from Python: load a config and tracks, train, evaluate, build a simulation.
+
+The command line is a thin layer over these functions. A minimal session::
+
+    from symnav.app import api
+
+    config = api.load_config(overrides=["ga.population=50"])
+    run = api.train(config, api.load_track("map1"), seed=0, generations=10)
+    print(run.first_success, run.best_fitness, api.evaluate(run, api.load_track("map2")))
+
+Errors are exceptions: `SourceError` (a bad config, track or best.yaml; its text names the
+file, line and field), `TrainingError` (a run that cannot start or continue).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from symnav.agents.episode import Simulation
+from symnav.app import config as config_module
+from symnav.app.config import Config, ConfigError
+from symnav.app.replay import Controller, best_yaml_path, load_controller
+from symnav.app.run_folder import HistoryRow, read_best, read_history
+from symnav.app.train import (
+    Reporter,
+    TrainingError,
+    build_setup,
+    train_new,
+)
+from symnav.app.train import load_track as _load_track
+from symnav.physics.vehicle import VehicleParams
+from symnav.tracks import builtin
+from symnav.tracks.model import Track
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "Run",
+    "TrainingError",
+    "evaluate",
+    "load_config",
+    "load_run",
+    "load_track",
+    "simulation",
+    "train",
+]
+
+EVALUATE_KEYS = ("success", "collided", "ticks", "progress", "progress_fraction", "fitness")
+"""The keys of `evaluate`'s result, and of `symnav evaluate --json`."""
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """A run folder as read back: its history, first success and best chromosome."""
+
+    folder: Path
+    history: tuple[HistoryRow, ...]  # the rows of history.csv, generation 1 first
+    first_success: int | None  # the first generation whose best car reached the goal
+    best_genes: np.ndarray  # the best chromosome of the run (best.yaml's genes)
+    best_fitness: float  # [px^2/tick] its fitness
+
+
+def load_config(
+    path: str | os.PathLike | None = None, overrides: list[str] | tuple[str, ...] = ()
+) -> Config:
+    """The defaults, then the YAML file at `path`, then `section.key=value` overrides."""
+    return config_module.load_config(path, tuple(overrides))
+
+
+def load_track(name_or_path: str | os.PathLike, vehicle: VehicleParams | None = None) -> Track:
+    """A built-in track (`map1` … `map10`) or a track file, checked for a car of `vehicle`
+    (default: the default car)."""
+    return _load_track(str(name_or_path), vehicle or VehicleParams())
+
+
+def load_run(folder: str | os.PathLike) -> Run:
+    """Read a run folder (its history.csv and best.yaml)."""
+    folder = Path(folder)
+    best = read_best(best_yaml_path(folder))
+    history = tuple(read_history(folder / "history.csv"))
+    found = next((row.generation for row in history if row.success), None)
+    return Run(folder, history, found, best.genes, best.fitness)
+
+
+def train(
+    config: Config,
+    track: Track,
+    *,
+    seed: int = 0,
+    generations: int = 100,
+    workers: int | None = None,
+    out: str | os.PathLike | None = None,
+    keep_going: bool = False,
+    quiet: bool = True,
+    record: bool = False,
+    backend: str = "local",
+    address: str | None = None,
+) -> Run:
+    """Evolve `config`'s network on `track` and return the finished run.
+
+    The keywords win over `config.run`: the root `seed`; stop after `generations`, or at the
+    first success unless `keep_going`; `workers` processes (None: `config.run.workers`; 0: all
+    cores); `record` films best.mp4 and draws the plots at the end. The run folder is `out`
+    (new or empty) or a fresh folder under runs/. Ctrl-C raises KeyboardInterrupt after the
+    last finished generation's checkpoint is written (resume it with `symnav train --resume`).
+    """
+    changes = {
+        "run.seed": seed,
+        "run.generations": generations,
+        "run.stop_on_success": not keep_going,
+        "run.record": record,
+        "track.name": _track_name(track),
+    }
+    if workers is not None:
+        changes["run.workers"] = workers
+    config = _changed(config, changes)
+    status, folder = train_new(
+        config, track, None if out is None else Path(out), Reporter(quiet), backend, address
+    )
+    if status == 130:
+        raise KeyboardInterrupt(f"training interrupted; the run so far is in {folder}")
+    if status != 0:
+        raise TrainingError(f"the run in {folder} is complete but recording its video failed")
+    return load_run(folder)
+
+
+def _track_name(track: Track) -> str:
+    """What config.track.name records for `track`: a built-in's name, a file's path, or (a
+    track made in memory) its name; the run folder's track.yaml is the copy it trained on."""
+    if builtin.is_builtin(track.name) and track.source is not None:
+        if Path(track.source).resolve() == builtin.resolve(track.name).resolve():
+            return track.name
+    return track.source or track.name
+
+
+def _changed(config: Config, changes: dict[str, object]) -> Config:
+    """`config` with `section.key` values changed, every value validated as config's are."""
+    items = []
+    for section in dataclasses.fields(config):
+        values = dataclasses.asdict(getattr(config, section.name))
+        for key, value in values.items():
+            value = changes.get(f"{section.name}.{key}", value)
+            items.append(f"{section.name}.{key}={json.dumps(_plain(value))}")
+    return config_module.load_config(None, items)
+
+
+def _plain(value: object) -> object:
+    return list(value) if isinstance(value, tuple) else value
+
+
+def evaluate(
+    best: str | os.PathLike | Run,
+    track: Track | str | os.PathLike | None = None,
+    *,
+    seed: int | None = None,
+) -> dict:
+    """Drive one episode with a saved chromosome: a best.yaml, a run folder or a `Run`.
+
+    `track` defaults to the one it trained on; `seed` is the sensor-noise seed (default: the
+    training episode's). Returns {success, collided, ticks, progress [px], progress_fraction,
+    fitness [px^2/tick]}.
+    """
+    controller = _controller(best, track, seed)
+    simulation = Simulation(controller.setup, 1)
+    outcome = simulation.run(controller.genes[None, :], [controller.noise])
+    result = {
+        "success": bool(outcome.success[0]),
+        "collided": bool(outcome.collided[0]),
+        "ticks": int(outcome.ticks[0]),
+        "progress": float(outcome.progress[0]),
+        "progress_fraction": float(outcome.progress[0] / simulation.total),
+        "fitness": float(outcome.fitness[0]),
+    }
+    assert tuple(result) == EVALUATE_KEYS
+    return result
+
+
+def _controller(
+    best: str | os.PathLike | Run, track: Track | str | os.PathLike | None, seed: int | None
+) -> Controller:
+    source = best.folder if isinstance(best, Run) else best
+    if isinstance(track, Track):
+        controller = load_controller(source, None, seed)
+        setup = dataclasses.replace(controller.setup, track=track)
+        return dataclasses.replace(controller, setup=setup)
+    return load_controller(source, None if track is None else str(track), seed)
+
+
+def simulation(config: Config, track: Track, capacity: int) -> Simulation:
+    """The world and the rules of `config` on `track`, for up to `capacity` cars at once.
+
+    Bring your own optimiser: `sim.run(genes, seeds)` drives a batch of chromosomes (rows of
+    `genes`, `sim.setup.network.n_genes` long) to the end of their episodes and returns their
+    fitness; `sim.begin`, `sim.sense` and `sim.tick` step one tick at a time.
+    """
+    if capacity < 1:
+        raise ValueError(f"capacity must be >= 1 car (got {capacity})")
+    return Simulation(build_setup(config, track), capacity)

@@ -1,0 +1,147 @@
+"""Saved controllers and whole-episode replays, without pygame or av.
+
+`load_controller` reads best.yaml (or a run folder's) into a `Controller` ready to drive;
+`replay` drives it for one episode and keeps every pose. `symnav plot`, `symnav view`,
+`symnav record` and `symnav evaluate` all start here.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from symnav.agents.episode import Outcome, Setup, Simulation, Trace
+from symnav.app.provenance import TRACK_COPY, track_sha256
+from symnav.app.run_folder import SavedController, read_best
+from symnav.physics.vehicle import front_centres
+from symnav.tracks import track_file
+from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.model import Track
+
+# ---------------------------------------------------------------- saved controllers
+
+
+class ControllerError(SourceError):
+    """A best.yaml or run folder that cannot be read: `PATH: what is wrong`."""
+
+    def __init__(self, source: str, message: str):
+        super().__init__(source, 0, 0, (), message)
+        self.args = (f"{source}: {message}",)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A saved chromosome ready to drive: its simulation set-up and its generation."""
+
+    setup: Setup
+    genes: np.ndarray
+    generation: int | None  # the generation it came from, when best.yaml says
+    path: Path  # the best.yaml it was read from
+    noise: np.random.SeedSequence  # sensor noise of the replay
+
+
+def best_yaml_path(path: str | os.PathLike) -> Path:
+    """`path` itself, or the best.yaml inside it when it is a run folder."""
+    path = Path(path)
+    if path.is_dir():
+        best = path / "best.yaml"
+        if not best.is_file():
+            raise ControllerError(str(path), "no best.yaml in this run folder")
+        return best
+    return path
+
+
+def load_controller(
+    path: str | os.PathLike, track: str | os.PathLike | None = None, seed: int | None = None
+) -> Controller:
+    """Read best.yaml (or a run folder's) and load its track, or `track` instead.
+
+    Raises `ControllerError` for a missing or malformed best.yaml and `TrackFormatError`
+    for a bad track (both `SourceError`s).
+    """
+    best = best_yaml_path(path)
+    try:
+        saved = read_best(best)
+    except OSError as exc:
+        raise ControllerError(str(best), f"cannot read: {exc.strerror}") from None
+    except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
+        raise ControllerError(str(best), f"not a valid best.yaml ({exc})") from None
+    if track is not None:
+        loaded = track_file.load(track, saved.vehicle.footprint)
+    else:
+        loaded = _trained_track(best, saved)
+    setup = Setup(loaded, saved.vehicle, saved.sensor, saved.network, saved.episode)
+    return Controller(setup, saved.genes, saved.generation, best, saved.noise_seed(seed))
+
+
+def _trained_track(best: Path, saved: SavedController) -> Track:
+    """The track `saved` trained on: the one best.yaml names, unless it has changed since
+    (its sha256 differs from the provenance's) or is gone, and the run folder keeps its copy;
+    then the copy, with a note on stderr."""
+    reference = saved.track_reference()
+    footprint = saved.vehicle.footprint
+    copy = best.parent / TRACK_COPY
+    expected = (saved.provenance or {}).get("track_sha256")
+    try:
+        named = track_file.load(reference, footprint)
+    except SourceError:
+        if not copy.is_file():
+            raise
+        print(f"symnav: {reference} cannot be read; using the run's copy {copy}", file=sys.stderr)
+        return track_file.load(copy, footprint)
+    if copy.is_file() and expected is not None and track_sha256(named) != expected:
+        print(
+            f"symnav: {reference} has changed since training; using the run's copy {copy}",
+            file=sys.stderr,
+        )
+        return track_file.load(copy, footprint)
+    return named
+
+
+# ---------------------------------------------------------------- replays
+
+
+def result_label(outcome: Outcome, max_ticks: int, car: int = 0) -> str:
+    """How car `car`'s episode ended: goal, crashed, tick cap or stalled."""
+    if outcome.success[car]:
+        return "goal"
+    if outcome.collided[car]:
+        return "crashed"
+    return "tick cap" if int(outcome.ticks[car]) >= max_ticks else "stalled"
+
+
+def measure_at(simulation: Simulation, pose: np.ndarray) -> np.ndarray:
+    """Noise-free ranges (beams,) [px] of a car at `pose`, e.g. at the episode's end."""
+    poses = pose[None, :]
+    origins = front_centres(poses, simulation.setup.vehicle)
+    return simulation.rangefinder.measure(origins, poses[:, 2])[0]
+
+
+@dataclass(frozen=True)
+class Replay:
+    """One car's whole episode as arrays, pose by pose (for the viewer and the plots)."""
+
+    poses: np.ndarray  # (T + 1, 4) x, y [px], θ, δ [rad]: the start, then after each tick
+    ranges: np.ndarray  # (T + 1, beams) [px] measured at each pose (the last noise-free)
+    best: np.ndarray  # (T + 1,) [px] best progress so far
+    outcome: Outcome
+    total: float  # [px] progress at the goal
+
+    @property
+    def ticks(self) -> int:
+        return len(self.poses) - 1
+
+
+def replay(simulation: Simulation, genes: np.ndarray, seed: np.random.SeedSequence) -> Replay:
+    """Drive one episode of `genes` and keep it whole (memory grows with its length)."""
+    trace = Trace()
+    outcome = simulation.run(np.atleast_2d(genes)[:1], [seed], trace=trace)
+    poses = np.vstack([simulation.start_state[None, :], *(s[:1] for s in trace.states)])
+    ranges = np.vstack([*(r[:1] for r in trace.ranges), measure_at(simulation, poses[-1])[None]])
+    progress = np.array([0.0, *(float(p[0]) for p in trace.progress)])
+    return Replay(poses, ranges, np.maximum.accumulate(progress), outcome, simulation.total)

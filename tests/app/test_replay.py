@@ -1,0 +1,59 @@
+"""Saved controllers and whole-episode replays (app.replay), with no window or encoder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from symnav.agents.episode import Simulation
+from symnav.app.replay import (
+    ControllerError,
+    best_yaml_path,
+    load_controller,
+    measure_at,
+    replay,
+    result_label,
+)
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory, train_tiny_run) -> Path:
+    return train_tiny_run(tmp_path_factory.mktemp("run") / "run")
+
+
+def test_a_run_folder_or_its_best_yaml_load_the_same_controller(run_dir):
+    assert best_yaml_path(run_dir) == run_dir / "best.yaml"
+    assert best_yaml_path(run_dir / "best.yaml") == run_dir / "best.yaml"
+    a, b = load_controller(run_dir), load_controller(run_dir / "best.yaml")
+    assert a.path == b.path == run_dir / "best.yaml"
+    np.testing.assert_array_equal(a.genes, b.genes)
+    assert a.setup.track.name == "map1" and a.generation == b.generation
+    assert load_controller(run_dir, seed=3).noise.entropy == 3
+
+
+def test_load_controller_errors(tmp_path):
+    with pytest.raises(ControllerError, match="no best.yaml"):
+        load_controller(tmp_path)
+    with pytest.raises(ControllerError, match="cannot read"):
+        load_controller(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("format: 1\n", encoding="utf-8")
+    with pytest.raises(ControllerError, match="not a valid best.yaml"):
+        load_controller(bad)
+
+
+def test_a_replay_keeps_every_pose_of_the_episode(run_dir):
+    controller = load_controller(run_dir)
+    simulation = Simulation(controller.setup, 1)
+    run = replay(simulation, controller.genes, controller.noise)
+    ticks = int(run.outcome.ticks[0])
+    assert run.ticks == ticks > 1
+    assert run.poses.shape == (ticks + 1, 4) and run.best.shape == (ticks + 1,)
+    assert run.ranges.shape == (ticks + 1, controller.setup.sensor.beams)
+    np.testing.assert_array_equal(run.poses[0], simulation.start_state)
+    assert run.best[0] == 0.0 and (np.diff(run.best) >= 0).all()
+    np.testing.assert_allclose(run.ranges[-1], measure_at(simulation, run.poses[-1]))
+    label = result_label(run.outcome, controller.setup.episode.max_ticks)
+    assert label in ("goal", "crashed", "tick cap", "stalled")
