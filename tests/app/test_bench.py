@@ -1,4 +1,4 @@
-"""`symnav bench --json`: a small smoke run prints the object issue 5 asks for.
+"""`symnav bench --json`: a small smoke run prints every figure of the benchmark.
 
 No timing assertions: rates only have to be positive and the readings of the pymunk path and
 the batched kernel must agree with the naive loop.
@@ -11,7 +11,7 @@ import math
 
 from symnav.app.cli import main
 
-# The keys issue 5 asks for (extra keys are allowed).
+# The keys of the benchmark's JSON (extra keys are allowed).
 EXPECTED = {
     "rays_per_s": {"naive", "pymunk", "batched"},
     "max_abs_diff_px": {"pymunk", "batched"},
@@ -52,3 +52,13 @@ def _check(result: dict, cars: int) -> None:
 def test_bench_json_small_run(capsys, monkeypatch, tmp_path):
     """Fewer cars than the default tournament size (10) still benchmark."""
     _check(_bench(8, capsys, monkeypatch, tmp_path), 8)
+
+
+def test_peak_memory_is_unavailable_without_the_resource_module(monkeypatch):
+    import sys
+
+    from symnav.app import bench
+
+    assert bench.children_peak_rss_mb() >= 0.0
+    monkeypatch.setitem(sys.modules, "resource", None)  # as on Windows: import fails
+    assert bench.children_peak_rss_mb() is None
