@@ -17,8 +17,11 @@ from symnav.agents.network import NetworkSpec, forward, subset
 from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
 from symnav.physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
 from symnav.physics.world import World
-from symnav.tracks.model import Track
-from symnav.tracks.progress import progress_field, straight_progress
+from symnav.tracks.model import ParamError, Track
+from symnav.tracks.progress import DEFAULT_CELL, progress_field, straight_progress
+
+PROGRESS_KINDS = ("geodesic", "straight")
+"""How an episode's distance is measured: around walls and obstacles, or from the start."""
 
 
 @dataclass(frozen=True)
@@ -27,8 +30,18 @@ class EpisodeParams:
 
     max_ticks: int = 3000  # [ticks] tick cap
     stall_ticks: int = 150  # [ticks] end when best progress has not grown for this long
-    progress: str = "geodesic"  # 'geodesic' (around walls) or 'straight' (from the start)
-    progress_cell: float = 5.0  # [px] grid cell of the geodesic field
+    progress: str = "geodesic"  # one of PROGRESS_KINDS
+    progress_cell: float = DEFAULT_CELL  # [px] grid cell of the geodesic field
+
+    def __post_init__(self) -> None:
+        for name in ("max_ticks", "stall_ticks"):
+            if getattr(self, name) < 1:
+                raise ParamError(name, f"must be >= 1 (got {getattr(self, name)!r})")
+        if self.progress not in PROGRESS_KINDS:
+            kinds = ", ".join(PROGRESS_KINDS)
+            raise ParamError("progress", f"must be one of {kinds} (got {self.progress!r})")
+        if not self.progress_cell > 0:
+            raise ParamError("progress_cell", f"must be > 0 (got {self.progress_cell!r})")
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,8 @@
 fitness (either sign) counts as the worst possible and never becomes the best; ties are broken
 by population index, lowest first.
 
-Operators are pure functions of an explicit ``np.random.Generator`` and arrays (METHOD.md):
-uniform initialisation, single-point crossover with the cut at ``round(L * N(0.95, 0.05))``,
+Operators are pure functions of an explicit ``np.random.Generator`` and arrays (docs/method.md):
+uniform initialisation, single-point crossover with the cut at ``round(L * N(mean, std))``,
 per-gene replacement mutation, and four selection schemes that each build the next population
 (paper section 6.5):
 
@@ -30,6 +30,8 @@ from typing import Literal
 
 import numpy as np
 
+from symnav.tracks.model import ParamError
+
 Selection = Literal["tournament", "top_random", "elitism", "roulette"]
 SELECTIONS: tuple[str, ...] = ("tournament", "top_random", "elitism", "roulette")
 
@@ -44,7 +46,11 @@ def _is_real(value: object) -> bool:
 
 @dataclass(frozen=True)
 class GAParams:
-    """Hyperparameters, defaults from the paper (section 5) and its predecessor's code."""
+    """Hyperparameters, defaults from the paper (section 5) and its predecessor's code.
+
+    The one home of these defaults and rules (app.config reads both from here); an invalid
+    value raises ParamError (a ValueError) naming the field.
+    """
 
     population: int = 200  # chromosomes
     crossover_probability: float = 1.0  # probability a pair is crossed
@@ -58,33 +64,42 @@ class GAParams:
     gene_high: float = 1.0
 
     def __post_init__(self) -> None:
-        def fail(name: str, rule: str) -> ValueError:
-            return ValueError(f"{name}: must be {rule} (got {getattr(self, name)!r})")
+        """Raise ParamError (a ValueError) naming the first field that breaks its rule."""
 
-        if not _is_int(self.population) or self.population < 2:
-            raise fail("population", "an integer >= 2")
+        def fail(name: str, rule: str, related: tuple[str, ...] = ()) -> ParamError:
+            return ParamError(name, f"must be {rule} (got {getattr(self, name)!r})", related)
+
+        if not _is_int(self.population):
+            raise fail("population", "an integer")
+        if self.population < 2:
+            raise fail("population", ">= 2")
+        reals = ("crossover_probability", "mutation_probability", "crossover_cut_mean",
+                 "crossover_cut_std", "gene_low", "gene_high")  # fmt: skip
+        for name in reals:
+            if not _is_real(getattr(self, name)):
+                raise fail(name, "a finite number")
         for name in ("crossover_probability", "mutation_probability", "crossover_cut_mean"):
-            value = getattr(self, name)
-            if not _is_real(value) or not 0.0 <= value <= 1.0:
-                raise fail(name, "a number in [0, 1]")
-        if not _is_real(self.crossover_cut_std) or self.crossover_cut_std < 0.0:
-            raise fail("crossover_cut_std", "a finite number >= 0")
+            if getattr(self, name) < 0.0:
+                raise fail(name, ">= 0")
+            if getattr(self, name) > 1.0:
+                raise fail(name, "<= 1")
+        if self.crossover_cut_std < 0.0:
+            raise fail("crossover_cut_std", ">= 0")
         if self.selection not in SELECTIONS:
             raise fail("selection", f"one of {', '.join(SELECTIONS)}")
         for name in ("tournament_size", "elite_count"):
-            if not _is_int(getattr(self, name)) or getattr(self, name) < 1:
-                raise fail(name, "an integer >= 1")
-        # Only the size the chosen scheme uses must fit the population (as app.config checks).
+            if not _is_int(getattr(self, name)):
+                raise fail(name, "an integer")
+            if getattr(self, name) < 1:
+                raise fail(name, ">= 1")
+        # Only the size the chosen scheme uses must fit the population.
         used = {"tournament": "tournament_size", "roulette": None}.get(
             self.selection, "elite_count"
         )
         if used is not None and getattr(self, used) > self.population:
-            raise fail(used, f"<= population = {self.population}")
-        for name in ("gene_low", "gene_high"):
-            if not _is_real(getattr(self, name)):
-                raise fail(name, "a finite number")
+            raise fail(used, f"<= population = {self.population}", ("population", "selection"))
         if self.gene_low >= self.gene_high:
-            raise fail("gene_high", f"> gene_low = {self.gene_low!r}")
+            raise fail("gene_high", f"> gene_low = {self.gene_low!r}", ("gene_low",))
 
 
 # --- fitness -------------------------------------------------------------------------------------
@@ -102,22 +117,37 @@ def rank_order(fitness: np.ndarray) -> np.ndarray:
 
 
 def best_index(fitness: np.ndarray) -> int:
-    """Index of the best individual (index 0 if no fitness is finite)."""
-    return int(rank_order(fitness)[0])
+    """Index of the best of a 1-D `fitness`: NaN and +-inf count as -inf (never better than a
+    finite value), ties go to the lowest index, so 0 when nothing is finite.
+
+    Raises ValueError when `fitness` is empty or not 1-D.
+    """
+    f = sanitize_fitness(fitness)
+    if f.ndim != 1 or f.size == 0:
+        raise ValueError(f"fitness must be a non-empty 1-D array (got shape {f.shape})")
+    return int(np.argmax(f))
 
 
 # --- operators -----------------------------------------------------------------------------------
 
 
 def random_chromosomes(
-    rng: np.random.Generator, n: int, n_genes: int, low: float = -1.0, high: float = 1.0
+    rng: np.random.Generator,
+    n: int,
+    n_genes: int,
+    low: float = GAParams.gene_low,
+    high: float = GAParams.gene_high,
 ) -> np.ndarray:
     """``n`` chromosomes ``(n, n_genes)`` with genes drawn from U(low, high)."""
     return rng.uniform(low, high, (n, n_genes))
 
 
 def crossover_cuts(
-    rng: np.random.Generator, n: int, length: int, mean: float = 0.95, std: float = 0.05
+    rng: np.random.Generator,
+    n: int,
+    length: int,
+    mean: float = GAParams.crossover_cut_mean,
+    std: float = GAParams.crossover_cut_std,
 ) -> np.ndarray:
     """``n`` cut points ``rint(length * N(mean, std))`` clipped to [1, length - 1]."""
     raw = np.rint(length * rng.normal(mean, std, n))
@@ -151,8 +181,8 @@ def mutate(
     rng: np.random.Generator,
     genes: np.ndarray,
     probability: float,
-    low: float = -1.0,
-    high: float = 1.0,
+    low: float = GAParams.gene_low,
+    high: float = GAParams.gene_high,
 ) -> np.ndarray:
     """A copy of ``genes`` where each gene, with ``probability``, is a fresh U(low, high) value."""
     genes = np.asarray(genes, dtype=np.float64)

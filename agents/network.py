@@ -9,7 +9,7 @@ one interface:
   (``x[:, ::-1]``) then negates every output, exactly (see :func:`forward`).
 * ``unconstrained``: every weight free, biases optional.
 
-Chromosome layout (a flat float vector, METHOD.md): layer by layer; within a layer neuron by
+Chromosome layout (a flat float vector, docs/method.md): layer by layer; within a layer neuron by
 neuron, all weights going into one neuron consecutive, in input order.
 
 * symmetric: each neuron with ``k`` inputs stores only its free half, ``h = k // 2`` genes
@@ -32,8 +32,11 @@ from typing import Literal
 
 import numpy as np
 
+from symnav.tracks.model import ParamError
+
 Kind = Literal["symmetric", "unconstrained"]
 KINDS: tuple[str, ...] = ("symmetric", "unconstrained")
+DEFAULT_HIDDEN: tuple[int, ...] = (8,)  # hidden layer sizes of the paper's network
 
 
 def odd_sigmoid(x: np.ndarray | float) -> np.ndarray:
@@ -85,7 +88,10 @@ class Weights:
 
 @dataclass(frozen=True)
 class NetworkSpec:
-    """The structure of a network: layer sizes, kind and whether it has biases."""
+    """The structure of a network: layer sizes, kind and whether it has biases.
+
+    Invalid values raise ParamError (a ValueError) naming the field.
+    """
 
     layers: tuple[int, ...]
     kind: Kind = "symmetric"
@@ -95,15 +101,22 @@ class NetworkSpec:
         try:
             layers = tuple(index(n) for n in self.layers)
         except TypeError:
-            raise ValueError(f"layers must be integers, got {self.layers!r}") from None
-        if len(layers) < 2 or any(n < 1 for n in layers):
-            raise ValueError(f"layers must be >= 2 sizes, each >= 1, got {layers!r}")
+            raise ParamError("layers", f"must be integers (got {self.layers!r})") from None
+        if len(layers) < 2:
+            raise ParamError("layers", f"must be >= 2 sizes, inputs to outputs (got {layers!r})")
+        if any(n < 1 for n in layers):
+            raise ParamError("layers", f"every layer size must be >= 1 (got layers {layers!r})")
         if self.kind not in KINDS:
-            raise ValueError(f"kind must be one of {KINDS}, got {self.kind!r}")
+            raise ParamError("kind", f"must be one of {', '.join(KINDS)} (got {self.kind!r})")
         if not isinstance(self.bias, (bool, np.bool_)):
-            raise ValueError(f"bias must be a boolean, got {self.bias!r}")
+            raise ParamError("bias", f"must be true or false (got {self.bias!r})")
         if self.kind == "symmetric" and self.bias:
-            raise ValueError("bias: a symmetric network has no biases (a bias breaks oddness)")
+            raise ParamError(
+                "bias",
+                "a symmetric network has no biases (a bias breaks oddness); use kind "
+                "unconstrained (got true)",
+                related=("kind",),
+            )
         object.__setattr__(self, "layers", layers)
         object.__setattr__(self, "bias", bool(self.bias))
 

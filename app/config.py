@@ -1,25 +1,36 @@
 """The run configuration: typed, frozen, validated once, with units beside every number.
 
-Sources, later ones win: the defaults below (the paper's, see ../shared/METHOD.md), a YAML
-file (`--config`), then `--set section.key=value` overrides. Every error names the file,
-line, column and field: `FILE:LINE:COLUMN: ga.population: must be >= 2 (got 1)`.
+Sources, later ones win: the defaults, a YAML file (`--config`), then `--set
+section.key=value` overrides. Every error names the file, line, column and field:
+`FILE:LINE:COLUMN: ga.population: must be >= 2 (got 1)`.
+
+Defaults and rules have one home, the domain objects (VehicleParams, physics.sensors,
+agents.network, GAParams, EpisodeParams): the sections read their defaults, and this module
+parses each value into its kind (number, whole number, boolean, choice, list), then builds
+the domain objects (the builders below, which app/train.py uses too) and locates their
+ParamError. Only fields no domain object checks carry bounds here (track, episode, run), and
+vehicle.speed, which a run needs > 0 where VehicleParams allows a parked car.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from symnav.agents.ga import SELECTIONS
-from symnav.agents.network import KINDS
+from symnav.agents.episode import PROGRESS_KINDS, EpisodeParams
+from symnav.agents.ga import SELECTIONS, GAParams
+from symnav.agents.network import DEFAULT_HIDDEN, KINDS, NetworkSpec
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
-from symnav.physics.sensors import MODELS
+from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, MODELS, SensorSpec
+from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse
+from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
 
 
 class ConfigError(SourceError):
@@ -62,72 +73,79 @@ SENSOR_MODELS = tuple(MODELS)
 @dataclass(frozen=True)
 class TrackSection:
     name: str = text("map6", "built-in track name or path to a track YAML file")
-    progress_cell: float = num(5.0, "px", "grid cell of the geodesic progress field", above=0)
+    progress_cell: float = num(
+        EpisodeParams.progress_cell, "px", "grid cell of the geodesic progress field"
+    )
 
 
 @dataclass(frozen=True)
 class VehicleSection:
-    length: float = num(40.0, "px", "car body length", above=0)
-    width: float = num(20.0, "px", "car body width", above=0)
-    lf: float = num(14.0, "px", "centre of gravity to front axle", above=0)
-    lr: float = num(14.0, "px", "centre of gravity to rear axle", above=0)
-    speed: float = num(4.0, "px/tick", "constant forward speed", above=0)
-    dt: float = num(1.0, "tick", "integration step", above=0)
-    max_steer_deg: float = num(40.0, "deg", "steering angle limit", above=0, max=89)
+    length: float = num(VehicleParams.length, "px", "car body length")
+    width: float = num(VehicleParams.width, "px", "car body width")
+    lf: float = num(VehicleParams.lf, "px", "centre of gravity to front axle")
+    lr: float = num(VehicleParams.lr, "px", "centre of gravity to rear axle")
+    # Stricter than VehicleParams (which allows a parked car): a run needs a moving one.
+    speed: float = num(VehicleParams.speed, "px/tick", "constant forward speed", above=0)
+    dt: float = num(VehicleParams.dt, "tick", "integration step")
+    max_steer_deg: float = num(VehicleParams.max_steer_deg, "deg", "steering angle limit")
 
 
 @dataclass(frozen=True)
 class SensorSection:
-    model: str = choice("basic", SENSOR_MODELS, "rangefinder model (METHOD.md table)")
-    beams: int = integer(25, "beams", "number of beams over the field of view", min=1, max=1000)
-    fov_deg: float | None = num(
-        None, "deg", "field of view; null = the model's", above=0, max=360, optional=True
-    )
+    model: str = choice(DEFAULT_MODEL, SENSOR_MODELS, "rangefinder model (docs/method.md, Sensors)")
+    beams: int = integer(DEFAULT_BEAMS, "beams", "number of beams over the field of view")
+    fov_deg: float | None = num(None, "deg", "field of view; null = the model's", optional=True)
     max_range: float | None = num(
-        None,
-        "px",
-        "beam length; null = the model's multiple of the lane width",
-        above=0,
-        optional=True,
+        None, "px", "beam length; null = the model's multiple of the lane width", optional=True
     )
     noise_std: float | None = num(
-        None, "1", "noise standard deviation; null = the model's", min=0, optional=True
+        None, "1", "noise standard deviation; null = the model's", optional=True
     )
     backend: str = choice("pymunk", SENSOR_BACKENDS, "ray casting implementation")
 
 
 @dataclass(frozen=True)
 class NetworkSection:
-    kind: str = choice("symmetric", KINDS, "weight constraint")
+    kind: str = choice(NetworkSpec.kind, KINDS, "weight constraint")
     hidden: tuple[int, ...] = int_list(
-        (8,), "neurons", "hidden layer sizes, input to output", min=1
+        DEFAULT_HIDDEN, "neurons", "hidden layer sizes, input to output"
     )
-    bias: bool = flag(False, "neuron biases (unconstrained only: a bias breaks oddness)")
+    bias: bool = flag(NetworkSpec.bias, "neuron biases (unconstrained only: a bias breaks oddness)")
 
 
 @dataclass(frozen=True)
 class GASection:
-    population: int = integer(200, "chromosomes", "population size", min=2)
-    crossover_probability: float = num(1.0, "1", "probability a pair is crossed", min=0, max=1)
-    mutation_probability: float = num(0.1, "1", "per-gene replacement probability", min=0, max=1)
-    selection: str = choice("tournament", SELECTIONS, "selection scheme (paper section 6.5)")
-    tournament_size: int = integer(10, "chromosomes", "candidates per tournament", min=1)
+    population: int = integer(GAParams.population, "chromosomes", "population size")
+    crossover_probability: float = num(
+        GAParams.crossover_probability, "1", "probability a pair is crossed"
+    )
+    mutation_probability: float = num(
+        GAParams.mutation_probability, "1", "per-gene replacement probability"
+    )
+    selection: str = choice(GAParams.selection, SELECTIONS, "selection scheme (paper §5.5)")
+    tournament_size: int = integer(
+        GAParams.tournament_size, "chromosomes", "candidates per tournament"
+    )
     elite_count: int = integer(
-        10, "chromosomes", "fittest kept or bred by top_random and elitism", min=1
+        GAParams.elite_count, "chromosomes", "fittest kept or bred by top_random and elitism"
     )
     crossover_cut_mean: float = num(
-        0.95, "1", "mean cut position, fraction of the chromosome", min=0, max=1
+        GAParams.crossover_cut_mean, "1", "mean cut position, fraction of the chromosome"
     )
-    crossover_cut_std: float = num(0.05, "1", "cut position standard deviation", min=0)
-    gene_low: float = num(-1.0, "1", "lower bound of initial and mutated genes")
-    gene_high: float = num(1.0, "1", "upper bound of initial and mutated genes")
+    crossover_cut_std: float = num(
+        GAParams.crossover_cut_std, "1", "cut position standard deviation"
+    )
+    gene_low: float = num(GAParams.gene_low, "1", "lower bound of initial and mutated genes")
+    gene_high: float = num(GAParams.gene_high, "1", "upper bound of initial and mutated genes")
 
 
 @dataclass(frozen=True)
 class EpisodeSection:
-    max_ticks: int = integer(3000, "ticks", "tick cap of one episode", min=1)
-    stall_ticks: int = integer(150, "ticks", "end when progress has not grown for this long", min=1)
-    progress: str = choice("geodesic", ("geodesic", "straight"), "distance term of the fitness")
+    max_ticks: int = integer(EpisodeParams.max_ticks, "ticks", "tick cap of one episode")
+    stall_ticks: int = integer(
+        EpisodeParams.stall_ticks, "ticks", "end when progress has not grown for this long"
+    )
+    progress: str = choice(EpisodeParams.progress, PROGRESS_KINDS, "distance term of the fitness")
 
 
 @dataclass(frozen=True)
@@ -249,41 +267,65 @@ def parse_override(text_: str) -> tuple[str, str, Any]:
     return section, key, value
 
 
-def _cross_checks(config: Config, locate) -> None:
-    """Rules that tie fields together. `locate(fields, message)` names the first field and
+def vehicle_params(config: Config) -> VehicleParams:
+    """The car a config describes."""
+    return VehicleParams(**dataclasses.asdict(config.vehicle))
+
+
+def sensor_spec(config: Config, lane_width: float) -> SensorSpec:
+    """The rangefinder a config describes, on a track of `lane_width` [px]."""
+    s = config.sensor
+    return SensorSpec.from_model(
+        s.model,
+        lane_width,
+        beams=s.beams,
+        fov_deg=s.fov_deg,
+        max_range=s.max_range,
+        noise_std=s.noise_std,
+    )
+
+
+def network_spec(config: Config) -> NetworkSpec:
+    """The network a config describes: one input a beam, two steering outputs."""
+    net = config.network
+    return NetworkSpec((config.sensor.beams, *net.hidden, 2), net.kind, net.bias)
+
+
+def ga_params(config: Config) -> GAParams:
+    """The GA hyperparameters a config describes."""
+    return GAParams(**dataclasses.asdict(config.ga))
+
+
+def episode_params(config: Config) -> EpisodeParams:
+    """When an episode of a config ends (track.progress_cell included)."""
+    e = config.episode
+    return EpisodeParams(e.max_ticks, e.stall_ticks, e.progress, config.track.progress_cell)
+
+
+Locate = Callable[[tuple[tuple[str, str], ...], str], ConfigError]
+
+# The domain objects a config describes, built in this order to validate it: (section, builder,
+# where a domain field lives when not in that section under its own name).
+_DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]], ...] = (
+    ("vehicle", vehicle_params, {}),
+    # The track's lane width is not known yet; no rule depends on it.
+    ("sensor", lambda c: sensor_spec(c, DEFAULT_LANE_WIDTH), {}),
+    ("network", network_spec, {"layers": ("network", "hidden")}),
+    ("ga", ga_params, {}),
+    ("episode", episode_params, {"progress_cell": ("track", "progress_cell")}),
+)
+
+
+def _domain_checks(config: Config, locate: Locate) -> None:
+    """Build every domain object once, so that its rules judge the values; a ParamError
+    becomes a ConfigError through `locate(fields, message)`, which names the first field and
     points at whichever of them the user wrote."""
-    ga, net, sensor, vehicle = config.ga, config.network, config.sensor, config.vehicle
-    if ga.gene_low >= ga.gene_high:
-        raise locate(
-            (("ga", "gene_high"), ("ga", "gene_low")),
-            f"must be > ga.gene_low = {ga.gene_low!r} (got {ga.gene_high!r})",
-        )
-    used = {"tournament": ("tournament_size",), "roulette": ()}.get(ga.selection, ("elite_count",))
-    for key in used:
-        if getattr(ga, key) > ga.population:
-            raise locate(
-                (("ga", key), ("ga", "population"), ("ga", "selection")),
-                f"must be <= ga.population = {ga.population} (got {getattr(ga, key)})",
-            )
-    if net.kind == "symmetric" and net.bias:
-        raise locate(
-            (("network", "bias"), ("network", "kind")),
-            "a symmetric network has no biases (a bias breaks oddness); use "
-            "network.kind=unconstrained (got true)",
-        )
-    if sensor.noise_std is not None and MODELS[sensor.model][2] == "none":
-        raise locate(
-            (("sensor", "noise_std"), ("sensor", "model")),
-            f"the {sensor.model} sensor is noise-free; noisy models: "
-            f"{', '.join(m for m, row in MODELS.items() if row[2] != 'none')} "
-            f"(got {sensor.noise_std!r})",
-        )
-    if vehicle.lf + vehicle.lr > vehicle.length:
-        raise locate(
-            (("vehicle", "lf"), ("vehicle", "lr"), ("vehicle", "length")),
-            f"lf + lr must not exceed the car length {vehicle.length!r} "
-            f"(got {vehicle.lf + vehicle.lr!r})",
-        )
+    for section, build, homes in _DOMAIN:
+        try:
+            build(config)
+        except ParamError as exc:
+            fields = tuple(homes.get(n, (section, n)) for n in (exc.name, *exc.related))
+            raise locate(fields, exc.message) from None
 
 
 def load_config(
@@ -310,7 +352,7 @@ def load_config(
         origin[(section, key)] = item
     config = Config(**{name: SECTIONS[name](**values.get(name, {})) for name in SECTIONS})
 
-    def locate(fields: tuple[tuple, ...], message: str) -> ConfigError:
+    def locate(fields: tuple[tuple[str, str], ...], message: str) -> ConfigError:
         named = fields[0]
         for field_path in fields:
             if field_path in origin:
@@ -320,7 +362,7 @@ def load_config(
                 return ConfigError(doc.source, line, column, named, message)
         return ConfigError(str(path) if path else "<defaults>", 0, 0, named, message)
 
-    _cross_checks(config, locate)
+    _domain_checks(config, locate)
     return config
 
 

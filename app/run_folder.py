@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from symnav.agents.episode import EpisodeParams, Setup
+from symnav.agents.ga import best_index
 from symnav.agents.network import NetworkSpec
 from symnav.agents.seeding import noise_seed
 from symnav.physics.sensors import SensorSpec
@@ -189,8 +190,7 @@ class Leaders:
 
     @property
     def best_generation(self) -> int:
-        finite = np.where(np.isfinite(self.fitness), self.fitness, -np.inf)
-        return int(np.argmax(finite)) + 1 if len(finite) else 0
+        return best_index(self.fitness) + 1 if len(self.fitness) else 0
 
     @property
     def best_fitness(self) -> float:

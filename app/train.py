@@ -17,12 +17,20 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.episode import EpisodeParams, Outcome, Setup, progress_measure
+from symnav.agents.episode import Outcome, Setup, progress_measure
 from symnav.agents.evaluate import EvaluationError, make_evaluator
-from symnav.agents.ga import GAParams, GAState, GeneticAlgorithm
-from symnav.agents.network import NetworkSpec
+from symnav.agents.ga import GAState, GeneticAlgorithm, best_index, sanitize_fitness
 from symnav.agents.seeding import ga_rng, individual_seeds, noise_seed
-from symnav.app.config import Config, dumps_config, load_config
+from symnav.app.config import (
+    Config,
+    dumps_config,
+    episode_params,
+    ga_params,
+    load_config,
+    network_spec,
+    sensor_spec,
+    vehicle_params,
+)
 from symnav.app.provenance import TRACK_COPY, provenance, track_sha256, track_text
 from symnav.app.run_folder import (
     Checkpoint,
@@ -34,7 +42,6 @@ from symnav.app.run_folder import (
     write_checkpoint,
     write_history,
 )
-from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin, track_file
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
@@ -52,10 +59,6 @@ RESUMABLE = {
 
 class TrainingError(Exception):
     """A run cannot start or continue; printed without a traceback."""
-
-
-def vehicle_params(config: Config) -> VehicleParams:
-    return VehicleParams(**dataclasses.asdict(config.vehicle))
 
 
 def load_track(name: str, vehicle: VehicleParams) -> Track:
@@ -84,34 +87,21 @@ def run_track(config: Config, folder: Path, say=None) -> Track:
 
 def build_setup(config: Config, track: Track) -> Setup:
     """The simulation pieces a config describes, for one track."""
-    vehicle = vehicle_params(config)
-    s = config.sensor
-    sensor = SensorSpec.from_model(
-        s.model,
-        track.lane_width,
-        beams=s.beams,
-        fov_deg=s.fov_deg,
-        max_range=s.max_range,
-        noise_std=s.noise_std,
+    return Setup(
+        track,
+        vehicle_params(config),
+        sensor_spec(config, track.lane_width),
+        network_spec(config),
+        episode_params(config),
+        backend=config.sensor.backend,
     )
-    network = NetworkSpec(
-        (s.beams, *config.network.hidden, 2), config.network.kind, config.network.bias
-    )
-    e = config.episode
-    episode = EpisodeParams(e.max_ticks, e.stall_ticks, e.progress, config.track.progress_cell)
-    return Setup(track, vehicle, sensor, network, episode, backend=s.backend)
-
-
-def ga_params(config: Config) -> GAParams:
-    return GAParams(**dataclasses.asdict(config.ga))
 
 
 def summarise(generation: int, outcome: Outcome, total: float, seconds: float) -> HistoryRow:
-    f = np.where(np.isfinite(outcome.fitness), outcome.fitness, -np.inf)
-    best = int(np.argmax(f))
+    best = best_index(outcome.fitness)
     return HistoryRow(
         generation=generation,
-        best_fitness=float(f[best]),
+        best_fitness=float(sanitize_fitness(outcome.fitness)[best]),
         mean_fitness=float(np.mean(outcome.fitness)),
         median_fitness=float(np.median(outcome.fitness)),
         best_progress=float(outcome.progress[best] / total) if total > 0 else 1.0,

@@ -1,4 +1,4 @@
-"""Front rangefinders: the five sensor models of METHOD.md, pymunk segment queries, noise.
+"""Front rangefinders: the five sensor models of docs/method.md, pymunk segment queries, noise.
 
 Beams start at the car's front centre, spread evenly over the field of view centred on
 the heading (both edges included), and read the distance [px] to the first wall along
@@ -16,6 +16,7 @@ import pymunk
 from pymunk._chipmunk_cffi import ffi, lib
 
 from symnav.physics.world import WALLS_ONLY, World, wall_space
+from symnav.tracks.model import ParamError
 
 if TYPE_CHECKING:
     from symnav.physics.raycast import BatchedRaycaster
@@ -30,6 +31,9 @@ MODELS: dict[str, tuple[float, float, str, float]] = {
 }
 NOISE_KINDS = ("none", "multiplicative", "additive")
 BACKENDS = ("pymunk", "batched")
+DEFAULT_MODEL = "basic"  # the paper's sensor
+DEFAULT_BEAMS = 25
+MAX_BEAMS = 1000  # a sanity bound: beams cost memory and time per car and tick
 
 
 @dataclass(frozen=True)
@@ -38,13 +42,15 @@ class SensorSpec:
 
     Attributes:
         model: one of MODELS.
-        beams: number of beams.
+        beams: number of beams, 1 to MAX_BEAMS.
         fov_deg: field of view [deg], centred on the heading.
         max_range: maximum range [px]; readings lie in [0, max_range].
         noise: 'none'; 'multiplicative', r * N(1, noise_std); or 'additive',
             r + N(0, noise_std) * max_range.
         noise_std: standard deviation of the noise: relative to the reading when
             multiplicative, in units of max_range when additive.
+
+    Invalid values raise ParamError (a ValueError) naming the field.
     """
 
     model: str
@@ -55,37 +61,48 @@ class SensorSpec:
     noise_std: float
 
     def __post_init__(self) -> None:
-        if self.model not in MODELS:
-            raise ValueError(unknown_model(self.model))
-        if (
-            isinstance(self.beams, bool)
-            or not isinstance(self.beams, (int, np.integer))
-            or self.beams < 1
-        ):
-            raise ValueError(f"beams must be an integer >= 1 (got {self.beams!r})")
-        if not (math.isfinite(self.fov_deg) and 0 < self.fov_deg <= 360):
-            raise ValueError(f"fov_deg must be in (0, 360] (got {self.fov_deg})")
-        if not (math.isfinite(self.max_range) and self.max_range > 0):
-            raise ValueError(f"max_range must be a positive number of px (got {self.max_range})")
-        if self.noise not in NOISE_KINDS:
-            raise ValueError(f"noise must be one of {', '.join(NOISE_KINDS)} (got {self.noise!r})")
-        if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
-            raise ValueError(f"noise_std must be >= 0 (got {self.noise_std})")
+        _one_of("model", self.model, tuple(MODELS))
+        beams = self.beams
+        if isinstance(beams, bool) or not isinstance(beams, (int, np.integer)):
+            raise ParamError("beams", f"must be an integer (got {beams!r})")
+        if beams < 1:
+            raise ParamError("beams", f"must be >= 1 (got {beams!r})")
+        if beams > MAX_BEAMS:
+            raise ParamError("beams", f"must be <= {MAX_BEAMS} (got {beams!r})")
+        for name in ("fov_deg", "max_range", "noise_std"):
+            if not math.isfinite(getattr(self, name)):
+                raise ParamError(name, f"must be a finite number (got {getattr(self, name)!r})")
+        if not 0 < self.fov_deg <= 360:
+            raise ParamError("fov_deg", f"must be in (0, 360] (got {self.fov_deg!r})")
+        if not self.max_range > 0:
+            raise ParamError("max_range", f"must be > 0 [px] (got {self.max_range!r})")
+        _one_of("noise", self.noise, NOISE_KINDS)
+        if self.noise_std < 0:
+            raise ParamError("noise_std", f"must be >= 0 (got {self.noise_std!r})")
 
     @classmethod
     def from_model(
         cls,
         model: str,
         lane_width: float,
-        beams: int = 25,
+        beams: int = DEFAULT_BEAMS,
         fov_deg: float | None = None,
         max_range: float | None = None,
         noise_std: float | None = None,
     ) -> SensorSpec:
-        """The METHOD.md defaults of `model` on a track of `lane_width` [px], with overrides."""
-        if model not in MODELS:
-            raise ValueError(unknown_model(model))
+        """The docs/method.md defaults of `model` on a track of `lane_width` [px], with overrides.
+
+        A noise-free model takes no `noise_std` override (ParamError naming noise_std).
+        """
+        _one_of("model", model, tuple(MODELS))
         fov, lanes, noise, std = MODELS[model]
+        if noise_std is not None and noise == "none":
+            noisy = ", ".join(m for m, row in MODELS.items() if row[2] != "none")
+            raise ParamError(
+                "noise_std",
+                f"the {model} sensor is noise-free; noisy models: {noisy} (got {noise_std!r})",
+                related=("model",),
+            )
         return cls(
             model=model,
             beams=beams,
@@ -107,8 +124,9 @@ class SensorSpec:
         return half * ((2.0 * k - (self.beams - 1)) / (self.beams - 1))
 
 
-def unknown_model(model: object) -> str:
-    return f"unknown sensor model {model!r}; valid models: {', '.join(MODELS)}"
+def _one_of(name: str, value: object, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ParamError(name, f"must be one of {', '.join(choices)} (got {value!r})")
 
 
 def beam_angles(headings: np.ndarray, spec: SensorSpec) -> np.ndarray:

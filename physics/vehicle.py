@@ -13,25 +13,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symnav.tracks.model import CarFootprint
+from symnav.tracks.model import CarFootprint, ParamError
 
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """The car's size, geometry and motion; defaults from METHOD.md.
+    """The car's size, geometry and motion; defaults from docs/method.md, the one place they live
+    (the box's size is the track model's CarFootprint default: tracks cannot import physics).
 
     Attributes:
         length: box length along the heading [px].
         width: box width across the heading [px].
         lf: distance from the centre of gravity to the front axle [px].
-        lr: distance from the centre of gravity to the rear axle [px].
-        speed: constant forward speed [px/tick].
+        lr: distance from the centre of gravity to the rear axle [px]; lf + lr <= length.
+        speed: constant forward speed [px/tick], >= 0 (0: a parked car).
         dt: time step [tick].
-        max_steer_deg: steering limit, either way [deg].
+        max_steer_deg: steering limit, either way [deg], in (0, 90).
+
+    Invalid values raise ParamError (a ValueError) naming the field.
     """
 
-    length: float = 40.0
-    width: float = 20.0
+    length: float = CarFootprint.length
+    width: float = CarFootprint.width
     lf: float = 14.0
     lr: float = 14.0
     speed: float = 4.0
@@ -39,16 +42,22 @@ class VehicleParams:
     max_steer_deg: float = 40.0
 
     def __post_init__(self) -> None:
-        positive = ("length", "width", "lf", "lr", "dt")
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"VehicleParams.{name} must be a positive number (got {value})")
-        if not (math.isfinite(self.speed) and self.speed >= 0):
-            raise ValueError(f"VehicleParams.speed must be >= 0 (got {self.speed})")
-        if not 0 < self.max_steer_deg < 90:
-            raise ValueError(
-                f"VehicleParams.max_steer_deg must be in (0, 90) (got {self.max_steer_deg})"
+        for name in ("length", "width", "lf", "lr", "dt", "speed", "max_steer_deg"):
+            if not math.isfinite(getattr(self, name)):
+                raise ParamError(name, f"must be a finite number (got {getattr(self, name)!r})")
+        for name in ("length", "width", "lf", "lr", "dt", "max_steer_deg"):
+            if not getattr(self, name) > 0:
+                raise ParamError(name, f"must be > 0 (got {getattr(self, name)!r})")
+        if self.speed < 0:
+            raise ParamError("speed", f"must be >= 0 (got {self.speed!r})")
+        if self.max_steer_deg >= 90:
+            raise ParamError("max_steer_deg", f"must be < 90 (got {self.max_steer_deg!r})")
+        if self.lf + self.lr > self.length:
+            raise ParamError(
+                "lf",
+                f"lf + lr must not exceed the car length {self.length!r} "
+                f"(got {self.lf + self.lr!r})",
+                related=("lr", "length"),
             )
 
     @property

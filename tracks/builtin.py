@@ -19,21 +19,25 @@ def names() -> list[str]:
     )
 
 
+def looks_like_path(name_or_path: str | os.PathLike) -> bool:
+    """True when `name_or_path` can only be a file: it has a folder part or a .yaml suffix."""
+    text = str(name_or_path)
+    return "/" in text or os.sep in text or text.lower().endswith((".yaml", ".yml"))
+
+
 def is_builtin(name: str | os.PathLike) -> bool:
     """True when `name` names a shipped track (not a path)."""
-    text = str(name)
-    return "/" not in text and os.sep not in text and (_folder() / f"{text}.yaml").is_file()
+    return not looks_like_path(name) and (_folder() / f"{name}.yaml").is_file()
 
 
 def resolve(name_or_path: str | os.PathLike) -> Path:
     """A built-in name becomes its file; anything else is taken as a path."""
-    text = str(name_or_path)
-    candidate = _folder() / f"{text}.yaml"
-    if (
-        os.sep not in text
-        and "/" not in text
-        and not text.endswith((".yaml", ".yml"))
-        and candidate.exists()
-    ):
-        return candidate
-    return Path(name_or_path)
+    return _folder() / f"{name_or_path}.yaml" if is_builtin(name_or_path) else Path(name_or_path)
+
+
+def missing(name_or_path: str | os.PathLike) -> str:
+    """What to say when `name_or_path` names neither a built-in track nor an existing file."""
+    if looks_like_path(name_or_path):
+        return "cannot read: the file does not exist"
+    listed = ", ".join(names())
+    return f"no built-in track or file named {str(name_or_path)!r} (built-ins: {listed})"

@@ -16,6 +16,21 @@ Point = tuple[float, float]
 DEFAULT_LANE_WIDTH = 80.0  # [px]
 
 
+class ParamError(ValueError):
+    """A parameter that breaks its rule, read `name: message`; every layer's parameter
+    dataclasses raise it (tracks is the lowest layer), so a config can point at the field.
+
+    `related` names the other fields of a cross-field rule, for the same purpose.
+    """
+
+    def __init__(self, name: str, message: str, related: tuple[str, ...] = ()):
+        self.name, self.message, self.related = name, message, tuple(related)
+        super().__init__(f"{name}: {message}")
+
+    def __reduce__(self) -> tuple[type[ParamError], tuple[str, str, tuple[str, ...]]]:
+        return type(self), (self.name, self.message, self.related)
+
+
 @dataclass(frozen=True)
 class Start:
     """The car's initial pose: centre position [px] and heading [deg]."""
@@ -61,7 +76,10 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class CarFootprint:
-    """The car's box [px]; the track checks its start pose and solvability with it."""
+    """The car's box [px]; the track checks its start pose and solvability with it.
+
+    The defaults are the car's (physics' VehicleParams reads them from here).
+    """
 
     length: float = 40.0
     width: float = 20.0

@@ -38,6 +38,13 @@ class TrackFormatError(SourceError):
     """A track file is invalid; the message reads `FILE:LINE:COLUMN: field: what is wrong`."""
 
 
+class TrackNotFoundError(TrackFormatError):
+    """A name that is no built-in track and no file: the message alone, nothing to locate."""
+
+    def __str__(self) -> str:
+        return self.message
+
+
 class _Reader:
     """Typed, located access to the parsed document."""
 
@@ -209,12 +216,20 @@ def loads(
 
 
 def load(name_or_path: str | os.PathLike, footprint: CarFootprint | None = None) -> Track:
-    """Load a built-in track by name (`map6`) or a track file by path."""
+    """Load a built-in track by name (`map6`) or a track file by path.
+
+    A bare name that is neither raises TrackNotFoundError listing the built-ins; a missing
+    file (a name with a folder or a .yaml suffix) a located TrackFormatError.
+    """
     path = builtin.resolve(name_or_path)
     try:
         if path.stat().st_size > MAX_FILE_BYTES:
             raise TrackFormatError(str(path), 1, 1, (), f"file larger than {MAX_FILE_BYTES} bytes")
         text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        if builtin.looks_like_path(name_or_path):
+            raise TrackFormatError(str(path), 1, 1, (), builtin.missing(name_or_path)) from None
+        raise TrackNotFoundError(str(path), 0, 0, (), builtin.missing(name_or_path)) from None
     except OSError as exc:
         raise TrackFormatError(str(path), 1, 1, (), f"cannot read: {exc.strerror}") from None
     except UnicodeDecodeError as exc:

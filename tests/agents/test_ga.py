@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from symnav.agents.ga import (
     top_random,
     tournament,
 )
+from symnav.tracks.model import ParamError
 
 
 def _rng(seed: int = 0) -> np.random.Generator:
@@ -107,6 +109,19 @@ def test_nan_and_inf_are_never_best() -> None:
     assert GeneticAlgorithm.best_index(f) == 4
     assert list(rank_order(f)[:2]) == [4, 3]
     assert best_index(np.array([np.nan, np.nan])) == 0
+
+
+def test_best_index_is_the_one_rule() -> None:
+    """NaN and +-inf count as -inf, ties go to the lowest index, nothing is no answer."""
+    assert best_index([-np.inf, np.nan, -5.0]) == 2
+    assert best_index(np.array([np.inf, np.nan, -np.inf])) == 0
+    assert best_index([0.0, -0.0, 0.0]) == 0
+    assert best_index(np.array([3], dtype=np.int64)) == 0
+    for bad in (np.array([]), [], np.zeros((2, 2))):
+        with pytest.raises(ValueError, match="non-empty 1-D"):
+            best_index(bad)
+    with pytest.raises(ValueError):
+        GeneticAlgorithm.best_index(np.array([]))
 
 
 def test_ties_are_broken_by_index() -> None:
@@ -306,6 +321,38 @@ def test_defaults_are_the_papers() -> None:
 def test_params_validation_names_the_field(changes: dict, field: str) -> None:
     with pytest.raises(ValueError, match=rf"^{field}: must be"):
         GAParams(**changes)
+
+
+def test_params_errors_say_what_the_rule_is() -> None:
+    cases = [
+        ({"population": 1}, "population: must be >= 2 (got 1)"),
+        ({"population": 2.0}, "population: must be an integer (got 2.0)"),
+        ({"mutation_probability": 1.5}, "mutation_probability: must be <= 1 (got 1.5)"),
+        ({"crossover_probability": -0.1}, "crossover_probability: must be >= 0 (got -0.1)"),
+        (
+            {"population": 8, "tournament_size": 9},
+            "tournament_size: must be <= population = 8 (got 9)",
+        ),
+        ({"gene_high": -2.0}, "gene_high: must be > gene_low = -1.0 (got -2.0)"),
+    ]
+    for changes, message in cases:
+        with pytest.raises(ParamError) as error:
+            GAParams(**changes)
+        assert str(error.value) == message
+    with pytest.raises(ParamError) as error:
+        GAParams(population=8, selection="elitism", elite_count=9)
+    assert (error.value.name, error.value.related) == ("elite_count", ("population", "selection"))
+
+
+def test_operator_defaults_are_the_params_defaults() -> None:
+    p = GAParams()
+    for fn, names in (
+        (random_chromosomes, {"low": p.gene_low, "high": p.gene_high}),
+        (mutate, {"low": p.gene_low, "high": p.gene_high}),
+        (crossover_cuts, {"mean": p.crossover_cut_mean, "std": p.crossover_cut_std}),
+    ):
+        parameters = inspect.signature(fn).parameters
+        assert {k: parameters[k].default for k in names} == names
 
 
 def test_sizes_only_bind_the_scheme_that_uses_them() -> None:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from symnav.agents.network import NetworkSpec, Weights, forward, odd_sigmoid, subset
+from symnav.tracks.model import ParamError
 
 DEPTHS = [(25, 2), (25, 8, 2), (24, 7, 6, 2), (5, 3, 2), (1, 1, 2), (15, 8, 2), (20, 3, 2)]
 
@@ -341,3 +342,15 @@ def test_forward_accepts_non_contiguous_and_integer_inputs() -> None:
     assert np.array_equal(forward(weights, x), forward(weights, np.ascontiguousarray(x)))
     ints = np.arange(30).reshape(5, 6) % 3
     assert np.array_equal(forward(weights, ints), forward(weights, ints.astype(float)))
+
+
+def test_spec_errors_are_param_errors_naming_the_field() -> None:
+    with pytest.raises(ParamError) as error:
+        NetworkSpec((25, 2), "symmetric", bias=True)
+    assert (error.value.name, error.value.related) == ("bias", ("kind",))
+    assert "use kind unconstrained" in error.value.message
+    with pytest.raises(ParamError) as error:
+        NetworkSpec((25, 8, 0, 2))
+    assert str(error.value) == "layers: every layer size must be >= 1 (got layers (25, 8, 0, 2))"
+    with pytest.raises(ParamError, match=r"^kind: must be one of symmetric, unconstrained"):
+        NetworkSpec((25, 2), "mirrored")  # type: ignore[arg-type]

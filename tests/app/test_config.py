@@ -6,8 +6,22 @@ import dataclasses
 
 import pytest
 
+from symnav.agents.episode import EpisodeParams
 from symnav.agents.ga import GAParams
-from symnav.app.config import SECTIONS, Config, ConfigError, dumps_config, load_config
+from symnav.agents.network import DEFAULT_HIDDEN, NetworkSpec
+from symnav.app.config import (
+    SECTIONS,
+    Config,
+    ConfigError,
+    dumps_config,
+    episode_params,
+    ga_params,
+    load_config,
+    network_spec,
+    sensor_spec,
+    vehicle_params,
+)
+from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, SensorSpec
 from symnav.physics.vehicle import VehicleParams
 
 
@@ -30,6 +44,87 @@ def test_sections_mirror_the_domain_parameters():
     c = Config()
     assert dataclasses.asdict(c.ga) == dataclasses.asdict(GAParams())
     assert dataclasses.asdict(c.vehicle) == dataclasses.asdict(VehicleParams())
+    episode = EpisodeParams()
+    assert (c.episode.max_ticks, c.episode.stall_ticks, c.episode.progress) == (
+        episode.max_ticks,
+        episode.stall_ticks,
+        episode.progress,
+    )
+    assert c.track.progress_cell == episode.progress_cell
+    assert (c.sensor.model, c.sensor.beams) == (DEFAULT_MODEL, DEFAULT_BEAMS)
+    assert (c.network.kind, c.network.bias) == (NetworkSpec.kind, NetworkSpec.bias)
+    assert c.network.hidden == DEFAULT_HIDDEN
+
+
+# Config keeps bounds only where no domain object has a rule for the field (or a stricter one).
+OWN_BOUNDS = {"vehicle.speed", "run.seed", "run.generations", "run.workers", "run.record_every"}
+
+
+def test_rules_are_not_repeated_in_the_config():
+    bounded = {
+        f"{name}.{f.name}"
+        for name in SECTIONS
+        for f in dataclasses.fields(SECTIONS[name])
+        if {"min", "max", "above"} & set(f.metadata)
+    }
+    assert bounded == OWN_BOUNDS
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("vehicle.lf=30", "vehicle.lf: lf + lr must not exceed the car length 40.0 (got 44.0)"),
+        ("vehicle.max_steer_deg=90", "vehicle.max_steer_deg: must be < 90 (got 90.0)"),
+        ("vehicle.width=0", "vehicle.width: must be > 0 (got 0.0)"),
+        ("sensor.beams=1001", "sensor.beams: must be <= 1000 (got 1001)"),
+        ("sensor.fov_deg=400", "sensor.fov_deg: must be in (0, 360] (got 400.0)"),
+        ("sensor.max_range=0", "sensor.max_range: must be > 0 [px] (got 0.0)"),
+        ("ga.crossover_cut_std=-1", "ga.crossover_cut_std: must be >= 0 (got -1.0)"),
+        ("ga.tournament_size=0", "ga.tournament_size: must be >= 1 (got 0)"),
+        ("episode.max_ticks=0", "episode.max_ticks: must be >= 1 (got 0)"),
+        ("track.progress_cell=0", "track.progress_cell: must be > 0 (got 0.0)"),
+    ],
+)
+def test_domain_rules_reach_the_config_with_the_field(override, message):
+    with pytest.raises(ConfigError) as err:
+        load_config(None, [override])
+    assert str(err.value) == f"--set {override}: {message}"
+
+
+def test_a_later_override_may_repair_an_earlier_one():
+    assert load_config(None, ["ga.population=1", "ga.population=3", "ga.tournament_size=3"])
+
+
+def test_noisy_models_take_noise_std():
+    c = load_config(None, ["sensor.model=lidar", "sensor.noise_std=0.2"])
+    assert c.sensor.noise_std == 0.2
+
+
+def test_cross_field_rule_points_at_the_field_the_user_wrote(tmp_path):
+    """vehicle.lf is named; lr, which the file holds, is where it points."""
+    path = tmp_path / "c.yaml"
+    path.write_text("vehicle:\n  lr: 30\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert str(err.value) == (
+        f"{path}:2:7: vehicle.lf: lf + lr must not exceed the car length 40.0 (got 44.0)"
+    )
+
+
+def test_network_layer_rule_points_at_hidden(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("network:\n  kind: unconstrained\n  hidden: [4, 0]\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert str(err.value).startswith(f"{path}:3:11: network.hidden: every layer size must be")
+
+
+def test_bias_rule_points_at_the_override_that_set_it(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("network:\n  kind: symmetric\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path, ["network.bias=true"])
+    assert str(err.value).startswith("--set network.bias=true: network.bias: a symmetric network")
 
 
 def test_overrides_apply_in_order():
@@ -84,11 +179,14 @@ def test_every_number_has_a_unit_in_the_dump():
         ("gaa.population=1", "gaa: unknown section (allowed: track, vehicle"),
         ("vehicle.speed=.nan", "vehicle.speed: expected a finite number (got nan)"),
         ("vehicle.speed=0", "vehicle.speed: must be > 0 (got 0.0)"),
-        ("network.hidden=[8, 0]", "network.hidden: every entry must be >= 1"),
+        (
+            "network.hidden=[8, 0]",
+            "network.hidden: every layer size must be >= 1 (got layers (25, 8, 0, 2))",
+        ),
         ("network.bias=true", "network.bias: a symmetric network has no biases"),
         ("run.stop_on_success=maybe", "run.stop_on_success: expected true or false"),
         ("population=3", "--set population=3: <document>: expected SECTION.KEY=VALUE"),
-        ("ga.gene_high=-2", "ga.gene_high: must be > ga.gene_low = -1.0 (got -2.0)"),
+        ("ga.gene_high=-2", "ga.gene_high: must be > gene_low = -1.0 (got -2.0)"),
         ("sensor.noise_std=0.1", "sensor.noise_std: the basic sensor is noise-free"),
     ],
 )
@@ -127,7 +225,9 @@ def test_file_syntax_error_is_located(tmp_path):
 def test_cross_check_located_in_file(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text("ga:\n  population: 5\n  selection: elitism\n  elite_count: 6\n")
-    with pytest.raises(ConfigError, match=r"c.yaml:4:16: ga.elite_count: must be <= ga.population"):
+    with pytest.raises(
+        ConfigError, match=r"c.yaml:4:16: ga.elite_count: must be <= population = 5 \(got 6\)"
+    ):
         load_config(path)
 
 
@@ -142,4 +242,13 @@ def test_cross_check_points_at_the_field_the_file_holds(tmp_path):
     path.write_text("# small run\nga:\n  population: 5\n")
     with pytest.raises(ConfigError) as err:
         load_config(path)
-    assert str(err.value).startswith(f"{path}:3:15: ga.tournament_size: must be <= ga.population")
+    assert str(err.value).startswith(f"{path}:3:15: ga.tournament_size: must be <= population = 5")
+
+
+def test_builders_give_the_domain_objects():
+    c = load_config(None, ["sensor.model=lidar", "network.hidden=[6, 4]", "track.progress_cell=4"])
+    assert vehicle_params(c) == VehicleParams()
+    assert ga_params(c) == GAParams()
+    assert episode_params(c) == EpisodeParams(progress_cell=4.0)
+    assert network_spec(c) == NetworkSpec((25, 6, 4, 2))
+    assert sensor_spec(c, 60.0) == SensorSpec.from_model("lidar", 60.0)

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from symnav.physics.sensors import (
+    DEFAULT_BEAMS,
+    MAX_BEAMS,
     MODELS,
     BeamNoise,
     PymunkRangefinder,
@@ -18,7 +20,7 @@ from symnav.physics.sensors import (
 )
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World, wall_space
-from symnav.tracks.model import Goal, Obstacle, Start, Track
+from symnav.tracks.model import Goal, Obstacle, ParamError, Start, Track
 
 
 def obstacle_track() -> Track:
@@ -292,3 +294,38 @@ def test_noise_never_touches_global_random_state() -> None:
     spec = SensorSpec.from_model("radar_long", 80.0)
     BeamNoise(spec, [np.random.default_rng(1)]).apply(np.full((1, 25), 100.0), [0])
     np.testing.assert_array_equal(np.random.get_state()[1], before)
+
+
+def test_noise_std_of_a_noise_free_model_is_refused() -> None:
+    with pytest.raises(ParamError) as error:
+        SensorSpec.from_model("camera", 80.0, noise_std=0.1)
+    assert error.value.name == "noise_std" and error.value.related == ("model",)
+    assert error.value.message == (
+        "the camera sensor is noise-free; noisy models: lidar, radar_long, radar_medium (got 0.1)"
+    )
+    assert SensorSpec.from_model("lidar", 80.0, noise_std=0.0).noise_std == 0.0
+
+
+@pytest.mark.parametrize(
+    ("changes", "name", "message"),
+    [
+        ({"model": "sonar"}, "model", "must be one of basic, camera, lidar, radar_long"),
+        ({"beams": 2.0}, "beams", "must be an integer (got 2.0)"),
+        ({"beams": 0}, "beams", "must be >= 1 (got 0)"),
+        ({"beams": MAX_BEAMS + 1}, "beams", f"must be <= {MAX_BEAMS} (got {MAX_BEAMS + 1})"),
+        ({"fov_deg": 361.0}, "fov_deg", "must be in (0, 360] (got 361.0)"),
+        ({"max_range": 0.0}, "max_range", "must be > 0 [px] (got 0.0)"),
+        ({"max_range": math.inf}, "max_range", "must be a finite number (got inf)"),
+        ({"noise": "pink"}, "noise", "must be one of none, multiplicative, additive"),
+        ({"noise_std": -0.5}, "noise_std", "must be >= 0 (got -0.5)"),
+    ],
+)
+def test_spec_rules_name_the_field(changes: dict, name: str, message: str) -> None:
+    spec = SensorSpec.from_model("lidar", 80.0)
+    with pytest.raises(ParamError) as error:
+        dataclasses.replace(spec, **changes)
+    assert error.value.name == name and error.value.message.startswith(message)
+
+
+def test_default_beams() -> None:
+    assert SensorSpec.from_model("basic", 80.0).beams == DEFAULT_BEAMS == 25

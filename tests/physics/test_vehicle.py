@@ -13,7 +13,7 @@ from symnav.physics.vehicle import (
     front_centres,
     steering_from_outputs,
 )
-from symnav.tracks.model import CarFootprint
+from symnav.tracks.model import CarFootprint, ParamError
 
 
 def test_defaults_and_derived_values() -> None:
@@ -117,3 +117,33 @@ def test_front_centres() -> None:
     np.testing.assert_allclose(
         front_centres(state, VehicleParams()), [[20, 0], [10, 30]], atol=1e-12
     )
+
+
+def test_box_defaults_are_the_track_footprints() -> None:
+    """One home for the box size: tracks' CarFootprint (tracks cannot import physics)."""
+    assert VehicleParams().footprint == CarFootprint()
+
+
+@pytest.mark.parametrize(
+    ("changes", "name", "message"),
+    [
+        ({"width": math.nan}, "width", "must be a finite number (got nan)"),
+        ({"dt": 0.0}, "dt", "must be > 0 (got 0.0)"),
+        ({"speed": -1.0}, "speed", "must be >= 0 (got -1.0)"),
+        ({"max_steer_deg": 95.0}, "max_steer_deg", "must be < 90 (got 95.0)"),
+        ({"lf": 30.0}, "lf", "lf + lr must not exceed the car length 40.0 (got 44.0)"),
+    ],
+)
+def test_rules_raise_param_errors_naming_the_field(changes: dict, name: str, message: str) -> None:
+    with pytest.raises(ParamError) as error:
+        VehicleParams(**changes)
+    assert (error.value.name, error.value.message) == (name, message)
+    assert str(error.value) == f"{name}: {message}"
+
+
+def test_axles_within_the_box_is_a_rule_of_three_fields() -> None:
+    VehicleParams(lf=20.0, lr=20.0)  # exactly the length: allowed
+    VehicleParams(speed=0.0)  # a parked car is a valid car
+    with pytest.raises(ParamError) as error:
+        VehicleParams(length=20.0, width=10.0)
+    assert error.value.related == ("lr", "length")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from importlib import resources
+from pathlib import Path
 
 import pytest
 import yaml
@@ -75,3 +76,25 @@ def test_schema_accepts_every_builtin_and_rejects_bad_files():
                 {**data, "goal": {"position": [1, 2], "radius": 0}},
                 {**data, "walls": [[[20, 110]]]}):  # fmt: skip
         assert list(validator.iter_errors(bad)), bad
+
+
+@pytest.mark.parametrize(
+    ("text", "path_like"),
+    [("map1", False), ("nope", False), ("map1.yaml", True), ("a/map1", True), ("x.YML", True)],
+)
+def test_looks_like_path(text, path_like):
+    assert builtin.looks_like_path(text) is path_like
+
+
+def test_resolve_and_is_builtin_agree():
+    assert builtin.is_builtin("map6") and builtin.resolve("map6").is_file()
+    for text in ("nope", "map6.yaml", "./map6"):
+        assert not builtin.is_builtin(text)
+        assert builtin.resolve(text) == Path(text)
+
+
+def test_missing_names_every_builtin():
+    message = builtin.missing("nope")
+    assert message.startswith("no built-in track or file named 'nope' (built-ins: map1, map2")
+    assert message.endswith("map10)")
+    assert builtin.missing("nope.yaml") == "cannot read: the file does not exist"

@@ -7,7 +7,15 @@ import re
 import pytest
 
 from symnav.tracks import builtin
-from symnav.tracks.track_file import MAX_SEGMENTS, TrackFormatError, dumps, load, loads, save
+from symnav.tracks.track_file import (
+    MAX_SEGMENTS,
+    TrackFormatError,
+    TrackNotFoundError,
+    dumps,
+    load,
+    loads,
+    save,
+)
 
 # Line numbers of the base document, used by the cases below.
 BASE = """\
@@ -239,3 +247,32 @@ def test_playable_false_skips_only_the_playability_checks():
     assert loads(text, playable=False).start.position == (60.0, 105.0)
     with pytest.raises(TrackFormatError, match="radius: must be positive"):
         loads(text.replace("radius: 30", "radius: 0"), playable=False)
+
+
+def test_misspelt_name_lists_the_builtins(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no file called 'nope' here
+    with pytest.raises(TrackNotFoundError) as info:
+        load("nope")
+    listed = ", ".join(f"map{i}" for i in range(1, 11))
+    assert str(info.value) == f"no built-in track or file named 'nope' (built-ins: {listed})"
+    assert isinstance(info.value, TrackFormatError)
+
+
+@pytest.mark.parametrize("name", ["nope.yaml", "tracks/nope", "nope.YML"])
+def test_missing_path_says_the_file_does_not_exist(tmp_path, monkeypatch, name):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(TrackFormatError) as info:
+        load(name)
+    assert not isinstance(info.value, TrackNotFoundError)
+    assert str(info.value) == f"{name}:1:1: <document>: cannot read: the file does not exist"
+
+
+def test_a_file_without_suffix_is_still_read(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mine").write_text(BASE, encoding="utf-8")
+    assert load("mine").name == "t"
+
+
+def test_other_read_errors_keep_their_reason(tmp_path):
+    with pytest.raises(TrackFormatError, match=r":1:1: <document>: cannot read: Is a directory"):
+        load(tmp_path)
