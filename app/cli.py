@@ -228,6 +228,8 @@ def _seconds(text: str) -> float:
 def cmd_record(args: argparse.Namespace) -> int:
     from symnav.app import record
 
+    if args.output.is_dir():
+        raise UserError(f"record: {args.output} is a folder; give a file name such as out.mp4")
     try:
         summary = record.record_best(
             args.source,

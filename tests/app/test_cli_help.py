@@ -64,3 +64,8 @@ def test_version(capsys):
         main(["--version"])
     assert stop.value.code == 0
     assert capsys.readouterr().out.startswith("symnav ")
+
+
+def test_record_into_a_folder_is_refused(tmp_path, capsys):
+    assert main(["record", str(tmp_path), "-o", str(tmp_path)]) == 2
+    assert "is a folder" in capsys.readouterr().err
