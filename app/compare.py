@@ -1,6 +1,6 @@
 """`symnav compare`: generations to success over seeds, for several network kinds.
 
-The paper's y-axis ("generations to success", figures 8, 9, 14, 25-27): each (kind, seed)
+The paper's y-axis ("generations to success", Figs. 7, 8, 18-20 and 25): each (kind, seed)
 is one full training run in its own folder under OUT; the table lists the generation of the
 first success, or `>N` when a run never succeeded within N generations.
 """
@@ -138,18 +138,18 @@ def compare(
                 return 2
             if status != 0:
                 return status
-            generations = len(read_history(folder / "history.csv"))
+            ran = len(read_history(folder / "history.csv"))
             found = first_success(folder)
-            rows.append((kind, seed, found, generations))
+            rows.append((kind, seed, found, ran))
             say.line(
                 f"{kind:>13} seed {seed:>3}: "
-                + (f"success at generation {found}" if found else f"no success in {generations}")
+                + (f"success at generation {found}" if found else f"no success in {ran}")
             )
     table = io.StringIO()
     writer = csv.writer(table, lineterminator="\n")
     writer.writerow(["kind", "seed", "generations_to_success", "generations_run"])
-    for kind, seed, found, generations in rows:
-        writer.writerow([kind, seed, found if found else "", generations])
+    for kind, seed, found, ran in rows:
+        writer.writerow([kind, seed, found if found else "", ran])
     write_text_atomic(out / "compare.csv", table.getvalue())
     print("| kind | seeds | generations to success (each seed) | median |")
     print("|---|---|---|---|")

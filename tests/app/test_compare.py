@@ -51,3 +51,23 @@ def test_another_configuration_in_the_folder_is_refused(tmp_path, capsys):
     changed = [*COMMON, "--set", "ga.mutation_probability=0.2"]
     assert main(["compare", *changed, "--generations", "1", "--out", str(out)]) == 2
     assert "holds a run of another configuration" in capsys.readouterr().err
+
+
+def test_every_seed_gets_the_generations_asked_for(tmp_path, capsys):
+    """A finished seed's length never becomes the next seed's budget."""
+    from symnav.app.config import load_config
+
+    out = tmp_path / "cmp"
+    # map1 with no tick cap: seed 0 succeeds at once, before the generations run out
+    seeds = ["--seeds", "3", "--track", "map1", "--set", "episode.max_ticks=3000"]
+    assert main(["compare", *COMMON, *seeds, "--generations", "5", "--out", str(out)]) == 0
+    for seed in range(3):
+        config = load_config(out / f"symmetric-seed{seed}" / "config.yaml")
+        assert config.run.generations == 5 and config.run.seed == seed
+    rows = (out / "compare.csv").read_text().splitlines()[1:]
+    table = capsys.readouterr().out
+    for row in rows:
+        kind, seed, found, ran = row.split(",")
+        assert int(ran) == (int(found) if found else 5)
+        if not found:
+            assert ">5" in table
