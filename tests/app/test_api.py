@@ -108,7 +108,7 @@ def test_the_readme_example_runs(tmp_path, monkeypatch, capsys):
     section = readme.split("## Python API", 1)[1]
     (block,) = _python_blocks(section)[:1]
     monkeypatch.chdir(tmp_path)
-    exec(compile(block, "README.md", "exec"), {})
+    exec(compile(block, "README.md", "exec"), {"__name__": "__main__"})
     printed = capsys.readouterr().out.splitlines()
     assert (tmp_path / "runs" / "api-demo" / "best.yaml").is_file()
     first, fitness = printed[0].split()
