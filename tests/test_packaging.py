@@ -31,8 +31,9 @@ def test_the_tests_import_the_installed_package():
     where = Path(symnav.app.__file__).resolve()
     if _editable():
         assert where == ROOT / "app" / "__init__.py"
-    else:
-        assert ROOT not in where.parents
+    else:  # the copy pip made (the venv may sit inside the checkout, as in CI)
+        assert where != ROOT / "app" / "__init__.py"
+        assert where.parent.parent.name == "symnav" and "site-packages" in where.parts
 
 
 def test_symnav_is_a_namespace_of_the_five_subpackages():
