@@ -15,17 +15,17 @@ file, line and field), `TrainingError` (a run that cannot start or continue).
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from symnav.agents.episode import Simulation
 from symnav.app import config as config_module
 from symnav.app.config import Config, ConfigError
-from symnav.app.replay import Controller, best_yaml_path, load_controller
+from symnav.app.replay import Controller, ControllerError, best_yaml_path, load_controller
 from symnav.app.run_folder import HistoryRow, read_best, read_history
 from symnav.app.train import (
     Reporter,
@@ -82,8 +82,14 @@ def load_track(name_or_path: str | os.PathLike, vehicle: VehicleParams | None = 
 def load_run(folder: str | os.PathLike) -> Run:
     """Read a run folder (its history.csv and best.yaml)."""
     folder = Path(folder)
-    best = read_best(best_yaml_path(folder))
-    history = tuple(read_history(folder / "history.csv"))
+    path = best_yaml_path(folder)
+    try:
+        best = read_best(path)
+        history = tuple(read_history(folder / "history.csv"))
+    except OSError as exc:
+        raise ControllerError(str(exc.filename or path), f"cannot read: {exc.strerror}") from None
+    except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
+        raise ControllerError(str(folder), f"not a complete run folder ({exc})") from None
     found = next((row.generation for row in history if row.success), None)
     return Run(folder, history, found, best.genes, best.fitness)
 
@@ -146,12 +152,8 @@ def _changed(config: Config, changes: dict[str, object]) -> Config:
         values = dataclasses.asdict(getattr(config, section.name))
         for key, value in values.items():
             value = changes.get(f"{section.name}.{key}", value)
-            items.append(f"{section.name}.{key}={json.dumps(_plain(value))}")
+            items.append(f"{section.name}.{key}={config_module.yaml_scalar(value)}")
     return config_module.load_config(None, items)
-
-
-def _plain(value: object) -> object:
-    return list(value) if isinstance(value, tuple) else value
 
 
 def evaluate(

@@ -172,7 +172,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             if args.config is not None:
                 raise UserError("--resume takes the run's own config.yaml; drop --config")
             return train.resume(args.resume, overrides, reporter, args.backend, args.address)
-        config = api.load_config(args.config, overrides)
+        config = train.with_absolute_track(api.load_config(args.config, overrides))
         track = train.load_track(config.track.name, train.vehicle_params(config))
         status, _ = train.train_new(config, track, args.out, reporter, args.backend, args.address)
         return status
@@ -419,7 +419,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="stop after generation N (default: config run.generations)",
     )
     p.add_argument(
-        "--workers", type=_non_negative_int, help="processes; 0 = all cores (default: 0)"
+        "--workers",
+        type=_non_negative_int,
+        help="processes; 0 = all cores (default: config run.workers)",
     )
     p.add_argument("--out", type=Path, help="run folder (default: a new folder under runs/)")
     p.add_argument(
@@ -452,7 +454,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--generations", type=_positive_int, default=100, help="stop each run after N")
     p.add_argument(
-        "--workers", type=_non_negative_int, help="processes a run; 0 = all cores (default: 0)"
+        "--workers",
+        type=_non_negative_int,
+        help="processes a run; 0 = all (default: config run.workers)",
     )
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a value"

@@ -373,7 +373,7 @@ def replace(config: Config, section: str, **changes: Any) -> Config:
     )
 
 
-def _yaml_scalar(value: Any) -> str:
+def yaml_scalar(value: Any) -> str:
     if isinstance(value, tuple):
         value = list(value)
     return (
@@ -395,6 +395,6 @@ def dumps_config(config: Config) -> str:
             meta = f.metadata
             unit = f"[{meta['unit']}] " if meta.get("unit") else ""
             choices = f" ({' | '.join(meta['choices'])})" if "choices" in meta else ""
-            value = _yaml_scalar(getattr(section, f.name))
+            value = yaml_scalar(getattr(section, f.name))
             lines.append(f"  {f.name}: {value}  # {unit}{meta['doc']}{choices}")
     return "\n".join(lines) + "\n"

@@ -57,6 +57,10 @@ RESUMABLE = {
 }
 
 
+BACKENDS = ("local", "ray")
+"""Where generations are evaluated: worker processes here, or Ray tasks."""
+
+
 class TrainingError(Exception):
     """A run cannot start or continue; printed without a traceback."""
 
@@ -70,7 +74,7 @@ def run_track(config: Config, folder: Path, say=None) -> Track:
     track its config names has changed since), or, in a folder older than copies, the one
     its config names."""
     vehicle = vehicle_params(config)
-    copy = folder / TRACK_COPY
+    copy = (folder / TRACK_COPY).resolve()
     if not copy.is_file():
         return load_track(config.track.name, vehicle)
     track = track_file.load(copy, vehicle.footprint)
@@ -352,6 +356,8 @@ def train_new(
     """Train `config` on `track` in a new run folder (`out`, or a fresh one under runs/);
     returns (exit status, folder): 0 done, 130 interrupted, 1 recording failed."""
     config = with_absolute_track(config)
+    if backend not in BACKENDS:
+        raise TrainingError(f"backend must be one of {', '.join(BACKENDS)} (got {backend!r})")
     # Building the trainer validates the set-up before a folder is made.
     trainer = Trainer(config, track, Path("."), reporter, backend, address)
     folder = new_folder(out)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import platform
-import shutil
 from importlib import metadata
 from pathlib import Path
 
@@ -54,8 +54,10 @@ def test_the_run_keeps_the_track_it_trained_on(run_dir):
 
 
 def _edited_copy_of(name: str, tmp_path: Path) -> Path:
-    path = tmp_path / f"{name}.yaml"
-    shutil.copy(builtin.resolve(name), path)
+    """A copy of a built-in under a name of its own (so no built-in can stand in for it)."""
+    path = tmp_path / f"my-{name}.yaml"
+    track = track_file.load(builtin.resolve(name))
+    track_file.save(dataclasses.replace(track, name=f"my-{name}"), path)
     return path
 
 
@@ -71,7 +73,18 @@ def test_replays_of_a_changed_track_file_say_so_and_use_the_runs_copy(tmp_path, 
     assert "has changed since training" in captured.err and "track.yaml" in captured.err
     assert api.evaluate(folder) == before
     track.unlink()  # gone altogether: the copy still drives
+    capsys.readouterr()
     assert api.evaluate(folder) == before
+    assert "cannot be read" in capsys.readouterr().err
+
+
+def test_a_relative_track_path_is_recorded_absolute(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    mine = track_file.load(builtin.resolve("map1"))
+    track_file.save(dataclasses.replace(mine, name="mine"), tmp_path / "mine.yaml")
+    assert _train(tmp_path / "run", "mine.yaml", generations=1) == 0
+    best = yaml.safe_load((tmp_path / "run" / "best.yaml").read_text())
+    assert best["track"]["source"] == str(tmp_path / "mine.yaml")
 
 
 def test_resume_trains_on_the_runs_copy_when_the_source_changed(tmp_path, capsys):
