@@ -18,10 +18,20 @@ from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
 from symnav.physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
 from symnav.physics.world import World
 from symnav.tracks.model import ParamError, Track
-from symnav.tracks.progress import DEFAULT_CELL, progress_field, straight_progress
+from symnav.tracks.progress import (
+    DEFAULT_CELL,
+    MAX_CELL,
+    MIN_CELL,
+    progress_field,
+    straight_progress,
+)
 
 PROGRESS_KINDS = ("geodesic", "straight")
 """How an episode's distance is measured: around walls and obstacles, or from the start."""
+
+
+MAX_TICKS = 1_000_000
+"""Bound of max_ticks and stall_ticks: a replay keeps every tick (~250 MB for 25 beams)."""
 
 
 @dataclass(frozen=True)
@@ -35,13 +45,21 @@ class EpisodeParams:
 
     def __post_init__(self) -> None:
         for name in ("max_ticks", "stall_ticks"):
-            if getattr(self, name) < 1:
-                raise ParamError(name, f"must be >= 1 (got {getattr(self, name)!r})")
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ParamError(name, f"must be a whole number (got {value!r})")
+            if not 1 <= value <= MAX_TICKS:
+                raise ParamError(name, f"must be between 1 and {MAX_TICKS} (got {value!r})")
         if self.progress not in PROGRESS_KINDS:
             kinds = ", ".join(PROGRESS_KINDS)
             raise ParamError("progress", f"must be one of {kinds} (got {self.progress!r})")
-        if not self.progress_cell > 0:
-            raise ParamError("progress_cell", f"must be > 0 (got {self.progress_cell!r})")
+        cell = self.progress_cell
+        if isinstance(cell, bool) or not isinstance(cell, (int, float, np.number)):
+            raise ParamError("progress_cell", f"must be a number (got {cell!r})")
+        if not MIN_CELL <= cell <= MAX_CELL:
+            raise ParamError(
+                "progress_cell", f"must be between {MIN_CELL:g} and {MAX_CELL:g} px (got {cell!r})"
+            )
 
 
 @dataclass(frozen=True)

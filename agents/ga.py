@@ -32,6 +32,12 @@ import numpy as np
 
 from symnav.tracks.model import ParamError
 
+MAX_POPULATION = 100_000  # [chromosomes]
+MAX_GENE_BOUND = 1e6  # bound of |gene_low| and |gene_high|
+MAX_POPULATION_GENES = 50_000_000
+"""Bound of population x chromosome length: a population of float64 genes then holds at most
+400 MB, and a generation keeps a few such arrays."""
+
 Selection = Literal["tournament", "top_random", "elitism", "roulette"]
 SELECTIONS: tuple[str, ...] = ("tournament", "top_random", "elitism", "roulette")
 
@@ -73,6 +79,8 @@ class GAParams:
             raise fail("population", "an integer")
         if self.population < 2:
             raise fail("population", ">= 2")
+        if self.population > MAX_POPULATION:
+            raise fail("population", f"<= {MAX_POPULATION}")
         reals = ("crossover_probability", "mutation_probability", "crossover_cut_mean",
                  "crossover_cut_std", "gene_low", "gene_high")  # fmt: skip
         for name in reals:
@@ -98,6 +106,9 @@ class GAParams:
         )
         if used is not None and getattr(self, used) > self.population:
             raise fail(used, f"<= population = {self.population}", ("population", "selection"))
+        for name in ("gene_low", "gene_high"):
+            if abs(getattr(self, name)) > MAX_GENE_BOUND:
+                raise fail(name, f"between {-MAX_GENE_BOUND:g} and {MAX_GENE_BOUND:g}")
         if self.gene_low >= self.gene_high:
             raise fail("gene_high", f"> gene_low = {self.gene_low!r}", ("gene_low",))
 
@@ -330,6 +341,13 @@ class GeneticAlgorithm:
     def __post_init__(self) -> None:
         if not _is_int(self.n_genes) or self.n_genes < 0:
             raise ValueError(f"n_genes: must be an integer >= 0 (got {self.n_genes!r})")
+        values = self.params.population * self.n_genes
+        if values > MAX_POPULATION_GENES:
+            raise ParamError(
+                "population",
+                f"population x genes = {self.params.population} x {self.n_genes} = {values} "
+                f"genes (~{values * 8 / 2**30:.1f} GiB a copy), more than {MAX_POPULATION_GENES}",
+            )
 
     def initialize(self, rng: np.random.Generator) -> GAState:
         """Generation 1: ``population`` chromosomes from U(gene_low, gene_high)."""

@@ -34,6 +34,10 @@ import numpy as np
 
 from symnav.tracks.model import ParamError
 
+MAX_LAYER = 1024  # [neurons] bound of one layer's size
+MAX_LAYERS = 10  # bound of the number of layers, inputs and outputs included
+MAX_GENES = 1_000_000  # bound of the chromosome length
+
 Kind = Literal["symmetric", "unconstrained"]
 KINDS: tuple[str, ...] = ("symmetric", "unconstrained")
 DEFAULT_HIDDEN: tuple[int, ...] = (8,)  # hidden layer sizes of the paper's network
@@ -106,6 +110,12 @@ class NetworkSpec:
             raise ParamError("layers", f"must be >= 2 sizes, inputs to outputs (got {layers!r})")
         if any(n < 1 for n in layers):
             raise ParamError("layers", f"every layer size must be >= 1 (got layers {layers!r})")
+        if len(layers) > MAX_LAYERS:
+            raise ParamError("layers", f"must be <= {MAX_LAYERS} sizes (got {len(layers)})")
+        if any(n > MAX_LAYER for n in layers):
+            raise ParamError(
+                "layers", f"every layer size must be <= {MAX_LAYER} (got layers {layers!r})"
+            )
         if self.kind not in KINDS:
             raise ParamError("kind", f"must be one of {', '.join(KINDS)} (got {self.kind!r})")
         if not isinstance(self.bias, (bool, np.bool_)):
@@ -119,6 +129,10 @@ class NetworkSpec:
             )
         object.__setattr__(self, "layers", layers)
         object.__setattr__(self, "bias", bool(self.bias))
+        if self.n_genes > MAX_GENES:
+            raise ParamError(
+                "layers", f"needs {self.n_genes} genes, more than {MAX_GENES} (got {layers!r})"
+            )
 
     @property
     def shapes(self) -> tuple[tuple[int, int], ...]:

@@ -34,6 +34,8 @@ BACKENDS = ("pymunk", "batched")
 DEFAULT_MODEL = "basic"  # the paper's sensor
 DEFAULT_BEAMS = 25
 MAX_BEAMS = 1000  # a sanity bound: beams cost memory and time per car and tick
+MIN_RANGE, MAX_RANGE = 1.0, 1e6  # [px] bounds of max_range: a beam of a pixel to a big world
+MAX_NOISE_STD = 10.0  # [1] bound of noise_std (already 10x a reading's own size)
 
 
 @dataclass(frozen=True)
@@ -74,11 +76,16 @@ class SensorSpec:
                 raise ParamError(name, f"must be a finite number (got {getattr(self, name)!r})")
         if not 0 < self.fov_deg <= 360:
             raise ParamError("fov_deg", f"must be in (0, 360] (got {self.fov_deg!r})")
-        if not self.max_range > 0:
-            raise ParamError("max_range", f"must be > 0 [px] (got {self.max_range!r})")
+        if not MIN_RANGE <= self.max_range <= MAX_RANGE:
+            raise ParamError(
+                "max_range",
+                f"must be between {MIN_RANGE:g} and {MAX_RANGE:g} px (got {self.max_range!r})",
+            )
         _one_of("noise", self.noise, NOISE_KINDS)
-        if self.noise_std < 0:
-            raise ParamError("noise_std", f"must be >= 0 (got {self.noise_std!r})")
+        if not 0 <= self.noise_std <= MAX_NOISE_STD:
+            raise ParamError(
+                "noise_std", f"must be between 0 and {MAX_NOISE_STD:g} (got {self.noise_std!r})"
+            )
 
     @classmethod
     def from_model(

@@ -15,6 +15,12 @@ import numpy as np
 
 from symnav.tracks.model import CarFootprint, ParamError
 
+MAX_SIZE = 10_000.0  # [px] bound of length, width, lf and lr
+MAX_DT = 100.0  # [tick] bound of the time step
+MAX_SUBSTEPS = 100
+"""Collision sub-steps a tick may need: World checks the car every half of its smaller side,
+so a tick's travel speed * dt may be at most MAX_SUBSTEPS * min(length, width) / 2 [px]."""
+
 
 @dataclass(frozen=True)
 class VehicleParams:
@@ -26,8 +32,9 @@ class VehicleParams:
         width: box width across the heading [px].
         lf: distance from the centre of gravity to the front axle [px].
         lr: distance from the centre of gravity to the rear axle [px]; lf + lr <= length.
-        speed: constant forward speed [px/tick], >= 0 (0: a parked car).
-        dt: time step [tick].
+        speed: constant forward speed [px/tick], >= 0 (0: a parked car); speed * dt at most
+            MAX_SUBSTEPS * min(length, width) / 2 (the world checks collisions that often).
+        dt: time step [tick], at most MAX_DT.
         max_steer_deg: steering limit, either way [deg], in (0, 90).
 
     Invalid values raise ParamError (a ValueError) naming the field.
@@ -48,10 +55,23 @@ class VehicleParams:
         for name in ("length", "width", "lf", "lr", "dt", "max_steer_deg"):
             if not getattr(self, name) > 0:
                 raise ParamError(name, f"must be > 0 (got {getattr(self, name)!r})")
+        for name in ("length", "width", "lf", "lr"):
+            if getattr(self, name) > MAX_SIZE:
+                raise ParamError(name, f"must be <= {MAX_SIZE:g} px (got {getattr(self, name)!r})")
+        if self.dt > MAX_DT:
+            raise ParamError("dt", f"must be <= {MAX_DT:g} (got {self.dt!r})")
         if self.speed < 0:
             raise ParamError("speed", f"must be >= 0 (got {self.speed!r})")
         if self.max_steer_deg >= 90:
             raise ParamError("max_steer_deg", f"must be < 90 (got {self.max_steer_deg!r})")
+        most = MAX_SUBSTEPS * min(self.length, self.width) / 2.0
+        if self.speed * self.dt > most:
+            raise ParamError(
+                "speed",
+                f"speed * dt must be <= {most:g} px a tick ({MAX_SUBSTEPS} collision checks "
+                f"of half the car's smaller side; got {self.speed * self.dt!r})",
+                related=("dt",),
+            )
         if self.lf + self.lr > self.length:
             raise ParamError(
                 "lf",

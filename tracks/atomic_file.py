@@ -1,10 +1,40 @@
-"""Atomic file writes: a reader sees the old content or the whole new one, never half."""
+"""Safe, atomic file writes: a reader sees the old content or the whole new one, never half,
+and nothing a user had is replaced by mistake.
+
+Before writing, the target is checked (`check_target`): a folder, a device, a FIFO or a
+socket is refused, so is a dangling symbolic link, a file with other hard links, and a
+missing parent folder. The new content goes to a temporary file beside the target, is
+fsynced and renamed over it; an existing file keeps its permissions and a symbolic link
+keeps pointing where it did (the file it points to is replaced). Temporary files being
+written are remembered, so that a hard stop (`remove_pending`) can delete them, and a run
+folder's leftovers from a killed process are found by `leftover_temporaries`.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import stat
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
+
+from symnav.tracks.source_file import file_kind
+
+TEMPORARY_SUFFIXES = (".tmp", ".partial")
+"""How this project's temporary files end: `.NAME.RANDOM.tmp` or `.NAME.RANDOM.partial`."""
+
+
+class OutputPathError(ValueError):
+    """A target path that must not be written (a device, a folder, ...): a user error."""
+
+
+class WriteError(OSError):
+    """Writing failed for a reason of the machine (disk full, permission): `cannot write
+    PATH: reason`."""
+
+    def __str__(self) -> str:
+        return f"cannot write {self.filename}: {self.strerror}"
 
 
 def _read_umask() -> int:
@@ -14,34 +44,146 @@ def _read_umask() -> int:
 
 
 _UMASK = _read_umask()
+_pending: set[str] = set()
 
 
-def _give_default_mode(fd: int, path: str) -> None:
-    """Give the file what open() would (mkstemp makes it 0600): by descriptor where the OS
-    has fchmod (POSIX), else by name (Windows, where only the read-only bit exists)."""
-    mode = 0o666 & ~_UMASK
-    if hasattr(os, "fchmod"):
-        os.fchmod(fd, mode)
-    else:
-        os.chmod(path, mode)
+def check_target(path: str | os.PathLike) -> Path:
+    """The file to write for `path` (the file a symbolic link points to), or OutputPathError
+    saying why `path` must not be written."""
+    path = Path(path)
+    target = path
+    if path.is_symlink():
+        target = path.resolve()
+        if not target.exists():
+            raise OutputPathError(f"{path} is a symbolic link to {target}, which does not exist")
+    try:
+        info = target.stat()
+    except FileNotFoundError:
+        info = None
+    except OSError as exc:
+        raise WriteError(exc.errno, exc.strerror, str(path)) from None
+    if info is not None:
+        if stat.S_ISDIR(info.st_mode):
+            raise OutputPathError(f"{path} is a folder; give a file name")
+        if not stat.S_ISREG(info.st_mode):
+            raise OutputPathError(
+                f"{path} is {file_kind(info.st_mode)}; refusing to replace it with a file"
+            )
+        if info.st_nlink > 1:
+            raise OutputPathError(
+                f"{path} has {info.st_nlink} hard links; replacing it would break them "
+                "(remove it first, or write elsewhere)"
+            )
+    parent = target.parent
+    if not parent.exists():
+        raise OutputPathError(f"folder {parent} does not exist")
+    if not parent.is_dir():
+        raise OutputPathError(f"{parent} is not a folder")
+    return target
+
+
+def _mode_for(target: Path) -> int:
+    """The existing file's permissions, or what open() would give a new one."""
+    try:
+        return stat.S_IMODE(target.stat().st_mode)
+    except FileNotFoundError:
+        return 0o666 & ~_UMASK
+
+
+@contextlib.contextmanager
+def temporary_beside(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[tuple[int, Path]]:
+    """(descriptor, name) of a new temporary file beside the checked target of `path`, with
+    the permissions the target will have; deleted on any error (or a signal) in the block.
+    The block renames it over the target with `commit`."""
+    target = check_target(path)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=suffix)
+    except OSError as exc:
+        raise WriteError(exc.errno, exc.strerror, str(path)) from None
+    _pending.add(tmp)
+    try:
+        if hasattr(os, "fchmod"):
+            os.fchmod(fd, _mode_for(target))
+        yield fd, Path(tmp)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    finally:
+        _pending.discard(tmp)
+
+
+def commit(tmp: Path, path: str | os.PathLike) -> None:
+    """Rename the finished temporary file `tmp` over the target of `path`, durably."""
+    target = check_target(path)  # again: it may have changed while the content was made
+    if not hasattr(os, "fchmod"):  # Windows: only the read-only bit exists
+        os.chmod(tmp, _mode_for(target))
+    try:
+        os.replace(tmp, target)
+        _fsync_folder(target.parent)
+    except OSError as exc:
+        raise WriteError(exc.errno, exc.strerror, str(path)) from None
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make the rename itself durable (POSIX; a no-op where folders cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems do not sync folders; the rename has still happened
+    finally:
+        os.close(fd)
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
     """Write `data` to a temporary file beside `path`, fsync it, then rename it over `path`."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:  # closed on any error, before the unlink below
-            _give_default_mode(fh.fileno(), tmp)
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with temporary_beside(path) as (fd, tmp):
+        try:
+            with os.fdopen(fd, "wb", closefd=True) as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            raise WriteError(exc.errno, exc.strerror, str(path)) from None
+        commit(tmp, path)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     """Atomic UTF-8 text write."""
     write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def track_pending(path: str | os.PathLike) -> None:
+    """Remember a temporary file another writer (the MP4 encoder) is filling."""
+    _pending.add(str(path))
+
+
+def untrack_pending(path: str | os.PathLike) -> None:
+    _pending.discard(str(path))
+
+
+def remove_pending() -> list[str]:
+    """Delete every temporary file this process is writing (for a hard stop); their names."""
+    removed = []
+    for name in list(_pending):
+        with contextlib.suppress(OSError):
+            os.unlink(name)
+            removed.append(name)
+        _pending.discard(name)
+    return removed
+
+
+def leftover_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """This project's temporary files in `folder` (`.NAME.RANDOM.tmp|.partial`): left by a
+    process that was killed while writing; safe to delete when nothing writes there now."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    return sorted(
+        p
+        for p in folder.iterdir()
+        if p.name.startswith(".") and p.name.endswith(TEMPORARY_SUFFIXES) and p.is_file()
+    )

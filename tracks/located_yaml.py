@@ -6,6 +6,7 @@ the number of nodes visited, so that a small file full of aliases cannot expand 
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -13,6 +14,7 @@ import yaml
 
 FieldPath = tuple[str | int, ...]
 MAX_NODES = 200_000
+MAX_DEPTH = 64  # nested lists and mappings; a track is 4 deep, a config 2
 
 _SCALAR_TAGS = {
     "tag:yaml.org,2002:str",
@@ -22,6 +24,30 @@ _SCALAR_TAGS = {
     "tag:yaml.org,2002:null",
 }
 _TIMESTAMP = "tag:yaml.org,2002:timestamp"
+_STR = "tag:yaml.org,2002:str"
+# YAML 1.1 (PyYAML) reads `1e3` and `1e300` as strings; YAML 1.2 and every user read numbers.
+_FLOAT_12 = re.compile(r"[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$")
+_TAG_NAMES = {"int": "a whole number", "float": "a number", "bool": "true or false",
+              "null": "null"}  # fmt: skip
+
+
+class _DepthLimitedLoader(yaml.SafeLoader):
+    """A SafeLoader that refuses nesting deeper than MAX_DEPTH before Python's recursion
+    limit is reached (PyYAML composes nodes recursively)."""
+
+    depth = 0
+
+    def compose_node(self, parent, index):
+        self.depth += 1
+        try:
+            if self.depth > MAX_DEPTH:
+                event = self.peek_event()
+                raise yaml.composer.ComposerError(
+                    None, None, f"nested more than {MAX_DEPTH} levels deep", event.start_mark
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
 
 
 def format_path(path: FieldPath) -> str:
@@ -42,7 +68,10 @@ class SourceError(ValueError):
         self.source, self.line, self.column = source, line, column
         self.path, self.message = path, message
         where = f"{source}:{line}:{column}" if line > 0 else source
-        super().__init__(f"{where}: {format_path(path)}: {message}")
+        if path or line > 0:
+            super().__init__(f"{where}: {format_path(path)}: {message}")
+        else:  # about the whole file or value, with no place in it: `SOURCE: message`
+            super().__init__(f"{where}: {message}")
 
 
 @dataclass(frozen=True)
@@ -87,13 +116,21 @@ class _Builder:
         self.visited += 1
         if self.visited > self.max_nodes:
             raise self.fail(node, path, f"document too large (more than {self.max_nodes} values)")
+        if len(path) > MAX_DEPTH:  # aliases nest a value inside itself or others
+            raise self.fail(node, path[:3], f"nested more than {MAX_DEPTH} levels deep")
         self.locations[path] = (node.start_mark.line + 1, node.start_mark.column + 1)
         if isinstance(node, yaml.ScalarNode):
             if node.tag == _TIMESTAMP:  # a date-like plain scalar: keep its text, not a date
                 return str(node.value)
             if node.tag not in _SCALAR_TAGS:
                 raise self.fail(node, path, f"unsupported YAML tag (got {node.tag})")
-            return self.loader.construct_object(node)
+            if node.tag == _STR and node.style is None and _FLOAT_12.match(node.value):
+                return float(node.value.replace("_", ""))  # 1e3: a number, as in YAML 1.2
+            try:
+                return self.loader.construct_object(node)
+            except (ValueError, KeyError, TypeError, yaml.YAMLError):  # `!!int abc`, ...
+                expected = _TAG_NAMES.get(node.tag.rpartition(":")[2], node.tag)
+                raise self.fail(node, path, f"expected {expected} (got {node.value!r})") from None
         if isinstance(node, yaml.SequenceNode):
             if node.tag != "tag:yaml.org,2002:seq":
                 raise self.fail(node, path, f"unsupported YAML tag (got {node.tag})")
@@ -117,11 +154,26 @@ class _Builder:
         raise self.fail(node, path, f"unsupported YAML node (got {node.tag})")
 
 
+def _line_column(text: str, offset: int) -> tuple[int, int]:
+    line = text.count("\n", 0, offset) + 1
+    return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
+
+
 def parse(
     text: str, source: str, *, max_nodes: int = MAX_NODES, error: type[SourceError] = SourceError
 ) -> LocatedDocument:
     """Parse one YAML document; syntax errors and unsafe tags raise `error` with a location."""
-    loader = yaml.SafeLoader(text)
+    try:
+        loader = _DepthLimitedLoader(text)  # checks every character first
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow
+        line, column = _line_column(text, exc.position)
+        raise error(
+            source,
+            line,
+            column,
+            (),
+            f"YAML syntax error: character U+{exc.character:04X} is not allowed in YAML",
+        ) from None
     try:
         try:
             node = loader.get_single_node()

@@ -33,9 +33,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symnav.tracks.model import CarFootprint, Track
+from symnav.tracks.model import CarFootprint, ParamError, Track
 
 DEFAULT_CELL = 5.0  # [px]
+MIN_CELL, MAX_CELL = 0.5, 100.0  # [px] bounds of a cell
+MAX_GRID_CELLS = 4_000_000
+"""Bound of a field's cells: a field holds ~60 bytes a cell while it is built (~240 MB)."""
 MIN_CLEARANCE_CELLS = 0.75  # clearance / cell below which a diagonal step could cross a wall
 
 
@@ -186,17 +189,28 @@ class ProgressField:
     ) -> ProgressField:
         """Compute the field. `clearance` [px] defaults to 0.75 cell; it may not be smaller.
 
-        Raises ValueError when no free cell joins the start to the goal.
+        Raises ParamError naming progress_cell when the grid is too large or no free cell
+        joins the start to the goal.
         """
         clearance = MIN_CLEARANCE_CELLS * cell if clearance is None else float(clearance)
         _check_clearance(cell, clearance)
         grid = _Grid.over(track, cell)
+        if grid.rows * grid.cols > MAX_GRID_CELLS:
+            smallest = math.sqrt(track.size[0] * track.size[1] / MAX_GRID_CELLS)
+            cells = grid.rows * grid.cols
+            raise ParamError(
+                "progress_cell",
+                f"a {cell:g} px grid over the {track.size[0]:g} x {track.size[1]:g} px world of "
+                f"{track.name!r} has {cells} cells (~{cells * 60 / 2**20:.0f} MB), "
+                f"more than {MAX_GRID_CELLS}; use a cell of at least {smallest:.2f} px",
+            )
         free = ~blocked_cells(track, cell, clearance)
         goal = _goal_cells(track, grid) & free
         if not goal.any():
-            raise ValueError(
+            raise ParamError(
+                "progress_cell",
                 f"track {track.name!r}: the goal circle holds no free grid cell "
-                f"(cell {cell:g} px, clearance {clearance:g} px)"
+                f"(cell {cell:g} px, clearance {clearance:g} px)",
             )
         distance = _dijkstra(free, goal, cell)
         filled = _fill_from_neighbours(distance, rings=math.ceil(clearance / cell) + 2)
@@ -204,9 +218,10 @@ class ProgressField:
         sx, sy = track.start.position
         total = float(field._interpolate(np.array([sx]), np.array([sy]), strict=True)[0])
         if not math.isfinite(total):
-            raise ValueError(
+            raise ParamError(
+                "progress_cell",
                 f"track {track.name!r}: the goal cannot be reached from the start "
-                f"on a {cell:g} px grid with {clearance:g} px clearance"
+                f"on a {cell:g} px grid with {clearance:g} px clearance",
             )
         object.__setattr__(field, "total", total)
         return field

@@ -24,10 +24,13 @@ from symnav.tracks.geometry import (
 )
 from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, CarFootprint, Goal, Obstacle, Start, Track
+from symnav.tracks.source_file import read_text
 
 FORMAT_VERSION = 1
 MAX_SEGMENTS = 10_000
 MAX_FILE_BYTES = 5_000_000
+MAX_SIDE = 50_000.0  # [px] bound of the world's width and height
+MAX_AREA = 25e6  # [px^2] bound of width x height: its 5 px reachability grid has 1 M cells
 
 _TOP_KEYS = {"format", "name", "description", "size", "lane_width", "start", "goal", "walls",
              "obstacles"}  # fmt: skip
@@ -120,8 +123,17 @@ def _read(doc: LocatedDocument, default_name: str) -> Track:
     if len(size_items) != 2:
         raise r.fail(("size",), f"expected [width, height] (got {_show(top['size'])})")
     size = tuple(r.number(v, ("size", i), positive=True) for i, v in enumerate(size_items))
+    for i, side in enumerate(size):
+        if side > MAX_SIDE:
+            raise r.fail(("size", i), f"must be <= {MAX_SIDE:g} px (got {side:g})")
+    if size[0] * size[1] > MAX_AREA:
+        raise r.fail(("size",), f"the world may cover at most {MAX_AREA:g} px^2, e.g. 5000 x "
+                                f"5000 (got {size[0]:g} x {size[1]:g})")  # fmt: skip
     lane_width = r.number(top.get("lane_width", DEFAULT_LANE_WIDTH), ("lane_width",),
                           positive=True)  # fmt: skip
+    if lane_width > max(size):
+        raise r.fail(("lane_width",), f"must be <= the world's larger side {max(size):g} px "
+                                      f"(got {lane_width:g})")  # fmt: skip
 
     start_map = r.mapping(top["start"], ("start",), ("position", "heading"))
     start = Start(r.point(start_map["position"], ("start", "position"), size),
@@ -186,6 +198,11 @@ def check_playable(track: Track, footprint: CarFootprint, doc: LocatedDocument |
                         "footprint at the start touches a wall or obstacle "
                         f"(got position {list(track.start.position)}, "
                         f"heading {track.start.heading_deg:g})", TrackFormatError)  # fmt: skip
+    if track.goal.contains(*track.start.position):
+        raise doc.error(("goal",), "the start lies inside the goal circle, so every episode "
+                        f"would end before it began (got start at {list(track.start.position)}, "
+                        f"goal at {list(track.goal.position)} radius {track.goal.radius:g})",
+                        TrackFormatError)  # fmt: skip
     inside = np.flatnonzero(points_in_rects(np.array([track.goal.position]), rects)[0])
     if inside.size:
         ob = track.obstacles[inside[0]]
@@ -222,18 +239,11 @@ def load(name_or_path: str | os.PathLike, footprint: CarFootprint | None = None)
     file (a name with a folder or a .yaml suffix) a located TrackFormatError.
     """
     path = builtin.resolve(name_or_path)
-    try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise TrackFormatError(str(path), 1, 1, (), f"file larger than {MAX_FILE_BYTES} bytes")
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         if builtin.looks_like_path(name_or_path):
-            raise TrackFormatError(str(path), 1, 1, (), builtin.missing(name_or_path)) from None
-        raise TrackNotFoundError(str(path), 0, 0, (), builtin.missing(name_or_path)) from None
-    except OSError as exc:
-        raise TrackFormatError(str(path), 1, 1, (), f"cannot read: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise TrackFormatError(str(path), 1, 1, (), f"not UTF-8 text ({exc.reason})") from None
+            raise TrackFormatError(str(path), 0, 0, (), builtin.missing(name_or_path))
+        raise TrackNotFoundError(str(path), 0, 0, (), builtin.missing(name_or_path))
+    text = read_text(path, MAX_FILE_BYTES, TrackFormatError)
     return loads(text, str(path), footprint)
 
 

@@ -22,7 +22,7 @@ def test_validate_misspelt_name(capsys):
 def test_validate_missing_file(capsys):
     assert main(["tracks", "validate", "nope.yaml"]) == 2
     assert capsys.readouterr().err.strip() == (
-        "nope.yaml:1:1: <document>: cannot read: the file does not exist"
+        "nope.yaml: cannot read: the file does not exist"
     )
 
 

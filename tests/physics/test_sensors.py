@@ -314,10 +314,10 @@ def test_noise_std_of_a_noise_free_model_is_refused() -> None:
         ({"beams": 0}, "beams", "must be >= 1 (got 0)"),
         ({"beams": MAX_BEAMS + 1}, "beams", f"must be <= {MAX_BEAMS} (got {MAX_BEAMS + 1})"),
         ({"fov_deg": 361.0}, "fov_deg", "must be in (0, 360] (got 361.0)"),
-        ({"max_range": 0.0}, "max_range", "must be > 0 [px] (got 0.0)"),
+        ({"max_range": 0.0}, "max_range", "must be between 1 and 1e+06 px (got 0.0)"),
         ({"max_range": math.inf}, "max_range", "must be a finite number (got inf)"),
         ({"noise": "pink"}, "noise", "must be one of none, multiplicative, additive"),
-        ({"noise_std": -0.5}, "noise_std", "must be >= 0 (got -0.5)"),
+        ({"noise_std": -0.5}, "noise_std", "must be between 0 and 10 (got -0.5)"),
     ],
 )
 def test_spec_rules_name_the_field(changes: dict, name: str, message: str) -> None:

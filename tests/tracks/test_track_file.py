@@ -225,13 +225,17 @@ def test_date_like_name_is_text():
 def test_missing_file_is_a_located_error(tmp_path):
     with pytest.raises(TrackFormatError) as info:
         load(tmp_path / "nope.yaml")
-    assert str(info.value).startswith(f"{tmp_path / 'nope.yaml'}:1:1: <document>: cannot read")
+    assert str(info.value).startswith(
+        f"{tmp_path / 'nope.yaml'}: cannot read: the file does not exist"
+    )
 
 
 def test_not_utf8(tmp_path):
     path = tmp_path / "latin1.yaml"
     path.write_bytes(BASE.replace("name: t", "name: caf\xe9").encode("latin-1"))
-    with pytest.raises(TrackFormatError, match=r":1:1: <document>: not UTF-8 text"):
+    with pytest.raises(
+        TrackFormatError, match=r"latin1.yaml:2:10: <document>: not UTF-8 text \(byte 0xe9\)$"
+    ):
         load(path)
 
 
@@ -264,7 +268,7 @@ def test_missing_path_says_the_file_does_not_exist(tmp_path, monkeypatch, name):
     with pytest.raises(TrackFormatError) as info:
         load(name)
     assert not isinstance(info.value, TrackNotFoundError)
-    assert str(info.value) == f"{name}:1:1: <document>: cannot read: the file does not exist"
+    assert str(info.value) == f"{name}: cannot read: the file does not exist"
 
 
 def test_a_file_without_suffix_is_still_read(tmp_path, monkeypatch):
@@ -274,5 +278,5 @@ def test_a_file_without_suffix_is_still_read(tmp_path, monkeypatch):
 
 
 def test_other_read_errors_keep_their_reason(tmp_path):
-    with pytest.raises(TrackFormatError, match=r":1:1: <document>: cannot read: Is a directory"):
+    with pytest.raises(TrackFormatError, match=r": is a folder, not a file$"):
         load(tmp_path)
