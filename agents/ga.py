@@ -341,7 +341,7 @@ class GeneticAlgorithm:
     def __post_init__(self) -> None:
         if not _is_int(self.n_genes) or self.n_genes < 0:
             raise ValueError(f"n_genes: must be an integer >= 0 (got {self.n_genes!r})")
-        values = self.params.population * self.n_genes
+        values = int(self.params.population) * int(self.n_genes)  # no int64 wrap-around
         if values > MAX_POPULATION_GENES:
             raise ParamError(
                 "population",

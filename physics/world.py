@@ -82,6 +82,10 @@ def wall_space(segments: np.ndarray) -> tuple[pymunk.Space, list[pymunk.Segment]
     return space, walls
 
 
+MAX_TRAVEL_SUBSTEPS = 1000
+"""Collision checks one move may take; a longer move is refused, never skipped (tunnelling)."""
+
+
 class World:
     """The pymunk spaces holding one track and up to `n_cars` cars.
 
@@ -277,6 +281,11 @@ class World:
         delta = target - start
         delta[:, 2] = (delta[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
         travel = np.hypot(delta[:, 0], delta[:, 1]) + self._corner_radius * np.abs(delta[:, 2])
+        if travel.size and not travel.max() <= MAX_TRAVEL_SUBSTEPS * self.max_substep:
+            raise ValueError(  # VehicleParams bounds speed * dt well below this: a caller's bug
+                f"a car would move {travel.max():g} px in one tick, more than "
+                f"{MAX_TRAVEL_SUBSTEPS} collision checks of {self.max_substep:g} px"
+            )
         substeps = np.maximum(1, np.ceil(travel / self.max_substep)).astype(np.int64)
         most = int(substeps.max(initial=1))
         for s in range(1, most + 1):

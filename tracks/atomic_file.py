@@ -18,6 +18,7 @@ import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 from symnav.tracks.source_file import file_kind
 
@@ -53,13 +54,20 @@ def check_target(path: str | os.PathLike) -> Path:
     path = Path(path)
     target = path
     if path.is_symlink():
-        target = path.resolve()
-        if not target.exists():
-            raise OutputPathError(f"{path} is a symbolic link to {target}, which does not exist")
+        try:
+            target = path.resolve(strict=True)
+        except FileNotFoundError:
+            raise OutputPathError(
+                f"{path} is a symbolic link to {path.resolve()}, which does not exist"
+            ) from None
+        except (RuntimeError, OSError):  # a loop: RuntimeError before Python 3.13, then OSError
+            raise OutputPathError(f"{path} is a loop of symbolic links") from None
     try:
         info = target.stat()
     except FileNotFoundError:
         info = None
+    except NotADirectoryError:
+        info = None  # a parent is not a folder: said below
     except OSError as exc:
         raise WriteError(exc.errno, exc.strerror, str(path)) from None
     if info is not None:
@@ -75,10 +83,11 @@ def check_target(path: str | os.PathLike) -> Path:
                 "(remove it first, or write elsewhere)"
             )
     parent = target.parent
+    for folder in (*reversed(parent.parents), parent):  # the outermost first
+        if folder.exists() and not folder.is_dir():
+            raise OutputPathError(f"{folder} is not a folder")
     if not parent.exists():
         raise OutputPathError(f"folder {parent} does not exist")
-    if not parent.is_dir():
-        raise OutputPathError(f"{parent} is not a folder")
     return target
 
 
@@ -90,26 +99,42 @@ def _mode_for(target: Path) -> int:
         return 0o666 & ~_UMASK
 
 
-@contextlib.contextmanager
-def temporary_beside(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[tuple[int, Path]]:
+def open_temporary(path: str | os.PathLike, suffix: str = ".tmp") -> tuple[int, Path]:
     """(descriptor, name) of a new temporary file beside the checked target of `path`, with
-    the permissions the target will have; deleted on any error (or a signal) in the block.
-    The block renames it over the target with `commit`."""
+    the permissions the target will have, remembered as pending until `commit` or `discard`."""
     target = check_target(path)
     try:
         fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=suffix)
     except OSError as exc:
         raise WriteError(exc.errno, exc.strerror, str(path)) from None
     _pending.add(tmp)
+    if hasattr(os, "fchmod"):
+        os.fchmod(fd, _mode_for(target))
+    return fd, Path(tmp)
+
+
+def discard(tmp: Path) -> None:
+    """Delete an unfinished temporary file."""
+    Path(tmp).unlink(missing_ok=True)
+    _pending.discard(str(tmp))
+
+
+@contextlib.contextmanager
+def temporary_beside(
+    path: str | os.PathLike, suffix: str = ".tmp"
+) -> Iterator[tuple[BinaryIO, Path]]:
+    """(open binary file, name) of an `open_temporary` for a block, which ends by renaming it
+    over the target with `commit`; the file is closed at the end, and deleted on any error
+    (or a signal) in the block."""
+    fd, tmp = open_temporary(path, suffix)
     try:
-        if hasattr(os, "fchmod"):
-            os.fchmod(fd, _mode_for(target))
-        yield fd, Path(tmp)
+        with os.fdopen(fd, "wb") as fh:
+            yield fh, tmp
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        discard(tmp)
         raise
     finally:
-        _pending.discard(tmp)
+        _pending.discard(str(tmp))
 
 
 def commit(tmp: Path, path: str | os.PathLike) -> None:
@@ -119,9 +144,10 @@ def commit(tmp: Path, path: str | os.PathLike) -> None:
         os.chmod(tmp, _mode_for(target))
     try:
         os.replace(tmp, target)
-        _fsync_folder(target.parent)
     except OSError as exc:
         raise WriteError(exc.errno, exc.strerror, str(path)) from None
+    _pending.discard(str(tmp))
+    _fsync_folder(target.parent)
 
 
 def _fsync_folder(folder: Path) -> None:
@@ -140,14 +166,14 @@ def _fsync_folder(folder: Path) -> None:
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
     """Write `data` to a temporary file beside `path`, fsync it, then rename it over `path`."""
-    with temporary_beside(path) as (fd, tmp):
+    with temporary_beside(path) as (fh, tmp):
         try:
-            with os.fdopen(fd, "wb", closefd=True) as fh:
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
         except OSError as exc:
             raise WriteError(exc.errno, exc.strerror, str(path)) from None
+        fh.close()
         commit(tmp, path)
 
 
@@ -185,5 +211,8 @@ def leftover_temporaries(folder: str | os.PathLike) -> list[Path]:
     return sorted(
         p
         for p in folder.iterdir()
-        if p.name.startswith(".") and p.name.endswith(TEMPORARY_SUFFIXES) and p.is_file()
+        if p.name.startswith(".")
+        and p.name.endswith(TEMPORARY_SUFFIXES)
+        and p.name.count(".") >= 3  # .NAME.RANDOM.tmp
+        and p.is_file()
     )

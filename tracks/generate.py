@@ -22,6 +22,8 @@ import numpy as np
 
 from symnav.tracks.model import (
     DEFAULT_LANE_WIDTH,
+    MAX_AREA,
+    MAX_SEGMENTS,
     CarFootprint,
     Goal,
     Obstacle,
@@ -40,6 +42,7 @@ DEFAULT_MARGIN = 20.0  # [px] between the lattice and the world border
 GOAL_RADIUS = 30.0  # [px]
 DEFAULT_OBSTACLE_RATE = 0.6  # share of the cells that may hold an obstacle and get one
 DEFAULT_GAP_MARGIN = 35.0  # [px] beyond the car's width left free beside an obstacle
+MAX_LATTICE = 60  # bound of cols and rows: 60 x 60 lanes of 80 px fill the largest world
 MIN_DEPTH_SHARE = 0.2  # the shallowest obstacle, as a share of the lane width
 _CAR = CarFootprint()
 
@@ -271,6 +274,18 @@ def generate(
     """
     if cols < 4 or rows < 4:
         raise ValueError(f"the lattice needs at least 4 x 4 cells (got {cols} x {rows})")
+    if cols > MAX_LATTICE or rows > MAX_LATTICE:
+        raise ValueError(
+            f"the lattice has at most {MAX_LATTICE} cells a side (got {cols} x {rows})"
+        )
+    side = DEFAULT_MARGIN * 2
+    if (cols * lane_width + side) * (rows * lane_width + side) > MAX_AREA:
+        raise ValueError(
+            f"a {cols} x {rows} lattice of {lane_width:g} px lanes is larger than the largest "
+            f"world ({MAX_AREA:g} px^2)"
+        )
+    if not 0 <= min_segments <= MAX_SEGMENTS:
+        raise ValueError(f"min_segments must be between 0 and {MAX_SEGMENTS} (got {min_segments})")
     if lane_width - footprint.width - gap_margin < MIN_DEPTH_SHARE * lane_width:
         raise ValueError(f"lane_width {lane_width:g} px leaves no room for obstacles")
     track = _generate(seed, cols, rows, lane_width, obstacle_rate, footprint, gap_margin)

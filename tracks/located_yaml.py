@@ -24,30 +24,43 @@ _SCALAR_TAGS = {
     "tag:yaml.org,2002:null",
 }
 _TIMESTAMP = "tag:yaml.org,2002:timestamp"
-_STR = "tag:yaml.org,2002:str"
-# YAML 1.1 (PyYAML) reads `1e3` and `1e300` as strings; YAML 1.2 and every user read numbers.
-_FLOAT_12 = re.compile(r"[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$")
+_NULL = "tag:yaml.org,2002:null"
+_NULL_TEXTS = ("", "~", "null", "Null", "NULL")
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")  # a file name holding one would break the line
 _TAG_NAMES = {"int": "a whole number", "float": "a number", "bool": "true or false",
               "null": "null"}  # fmt: skip
 
 
+class _TooDeep(yaml.YAMLError):
+    def __init__(self, mark: yaml.Mark):
+        self.mark = mark
+
+
 class _DepthLimitedLoader(yaml.SafeLoader):
     """A SafeLoader that refuses nesting deeper than MAX_DEPTH before Python's recursion
-    limit is reached (PyYAML composes nodes recursively)."""
+    limit is reached (PyYAML composes nodes recursively), and that reads `1e3` and `1e300`
+    as numbers, as YAML 1.2 and every user does (YAML 1.1 wants a dot and a signed exponent)."""
 
-    depth = 0
+    depth = 0  # collections open around the node being composed
 
     def compose_node(self, parent, index):
+        event = self.peek_event()
+        if not isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            return super().compose_node(parent, index)
         self.depth += 1
         try:
             if self.depth > MAX_DEPTH:
-                event = self.peek_event()
-                raise yaml.composer.ComposerError(
-                    None, None, f"nested more than {MAX_DEPTH} levels deep", event.start_mark
-                )
+                raise _TooDeep(event.start_mark)
             return super().compose_node(parent, index)
         finally:
             self.depth -= 1
+
+
+_DepthLimitedLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
 
 
 def format_path(path: FieldPath) -> str:
@@ -67,7 +80,10 @@ class SourceError(ValueError):
     def __init__(self, source: str, line: int, column: int, path: FieldPath, message: str):
         self.source, self.line, self.column = source, line, column
         self.path, self.message = path, message
-        where = f"{source}:{line}:{column}" if line > 0 else source
+        shown = (
+            source.encode("unicode_escape").decode("ascii") if _CONTROL.search(source) else source
+        )
+        where = f"{shown}:{line}:{column}" if line > 0 else shown
         if path or line > 0:
             super().__init__(f"{where}: {format_path(path)}: {message}")
         else:  # about the whole file or value, with no place in it: `SOURCE: message`
@@ -116,7 +132,8 @@ class _Builder:
         self.visited += 1
         if self.visited > self.max_nodes:
             raise self.fail(node, path, f"document too large (more than {self.max_nodes} values)")
-        if len(path) > MAX_DEPTH:  # aliases nest a value inside itself or others
+        collection = isinstance(node, (yaml.SequenceNode, yaml.MappingNode))
+        if collection and len(path) >= MAX_DEPTH:  # aliases nest a value in itself or others
             raise self.fail(node, path[:3], f"nested more than {MAX_DEPTH} levels deep")
         self.locations[path] = (node.start_mark.line + 1, node.start_mark.column + 1)
         if isinstance(node, yaml.ScalarNode):
@@ -124,8 +141,8 @@ class _Builder:
                 return str(node.value)
             if node.tag not in _SCALAR_TAGS:
                 raise self.fail(node, path, f"unsupported YAML tag (got {node.tag})")
-            if node.tag == _STR and node.style is None and _FLOAT_12.match(node.value):
-                return float(node.value.replace("_", ""))  # 1e3: a number, as in YAML 1.2
+            if node.tag == _NULL and node.value not in _NULL_TEXTS:  # `!!null abc`
+                raise self.fail(node, path, f"expected null (got {node.value!r})")
             try:
                 return self.loader.construct_object(node)
             except (ValueError, KeyError, TypeError, yaml.YAMLError):  # `!!int abc`, ...
@@ -182,6 +199,10 @@ def parse(
             line, column = (mark.line + 1, mark.column + 1) if mark else (1, 1)
             problem = exc.problem or exc.context or "invalid YAML"
             raise error(source, line, column, (), f"YAML syntax error: {problem}") from None
+        except _TooDeep as exc:
+            line, column = exc.mark.line + 1, exc.mark.column + 1
+            message = f"nested more than {MAX_DEPTH} levels deep"
+            raise error(source, line, column, (), message) from None
         if node is None:
             return LocatedDocument(source, None, {(): (1, 1)})
         builder = _Builder(source, loader, max_nodes, error)

@@ -11,24 +11,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from symnav.tracks.param_error import ParamError  # noqa: F401  (its home for the layers above)
+
 Point = tuple[float, float]
 
 DEFAULT_LANE_WIDTH = 80.0  # [px]
-
-
-class ParamError(ValueError):
-    """A parameter that breaks its rule, read `name: message`; every layer's parameter
-    dataclasses raise it (tracks is the lowest layer), so a config can point at the field.
-
-    `related` names the other fields of a cross-field rule, for the same purpose.
-    """
-
-    def __init__(self, name: str, message: str, related: tuple[str, ...] = ()):
-        self.name, self.message, self.related = name, message, tuple(related)
-        super().__init__(f"{name}: {message}")
-
-    def __reduce__(self) -> tuple[type[ParamError], tuple[str, str, tuple[str, ...]]]:
-        return type(self), (self.name, self.message, self.related)
+MAX_SIDE = 50_000.0  # [px] bound of the world's width and height
+MAX_AREA = 25e6  # [px^2] bound of width x height: its 5 px reachability grid has 1 M cells
+MAX_SEGMENTS = 10_000  # bound of a track's wall and obstacle segments
 
 
 @dataclass(frozen=True)

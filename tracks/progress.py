@@ -99,6 +99,15 @@ def _goal_cells(track: Track, grid: _Grid) -> np.ndarray:
     return inside
 
 
+def _smallest_cell(track: Track, cell: float) -> float:
+    """The smallest cell, to 0.01 px, whose grid over `track` has at most MAX_GRID_CELLS."""
+    smallest = max(cell, math.sqrt(track.size[0] * track.size[1] / MAX_GRID_CELLS))
+    smallest = math.ceil(smallest * 100) / 100
+    while _Grid.over(track, smallest).rows * _Grid.over(track, smallest).cols > MAX_GRID_CELLS:
+        smallest = round(smallest + 0.01, 2)
+    return smallest
+
+
 def _check_clearance(cell: float, clearance: float) -> None:
     if not (cell > 0 and math.isfinite(cell)):
         raise ValueError(f"cell must be a positive number of px (got {cell})")
@@ -196,7 +205,7 @@ class ProgressField:
         _check_clearance(cell, clearance)
         grid = _Grid.over(track, cell)
         if grid.rows * grid.cols > MAX_GRID_CELLS:
-            smallest = math.sqrt(track.size[0] * track.size[1] / MAX_GRID_CELLS)
+            smallest = _smallest_cell(track, cell)
             cells = grid.rows * grid.cols
             raise ParamError(
                 "progress_cell",

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import stat
-from pathlib import Path
 
 from symnav.tracks.located_yaml import SourceError
 
@@ -39,8 +38,17 @@ def read_bytes(
     def fail(message: str) -> SourceError:
         return error(source, 0, 0, (), message)
 
+    try:  # name what is not a file before opening it (a socket cannot even be opened)
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise fail("cannot read: the file does not exist") from None
+    except OSError as exc:
+        raise fail(f"cannot read: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise fail(f"is {file_kind(info.st_mode)}, not a file")
     try:
-        # O_NONBLOCK: opening a FIFO with no writer returns at once instead of waiting.
+        # O_NONBLOCK: opening a FIFO with no writer returns at once instead of waiting (the
+        # path may have been swapped for one since the stat above; fstat checks again).
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise fail("cannot read: the file does not exist") from None
@@ -72,30 +80,30 @@ def read_bytes(
 
 def decode_text(data: bytes, source: str, error: type[SourceError] = SourceError) -> str:
     """`data` as UTF-8 text (a leading byte-order mark dropped); a byte that is not UTF-8, or
-    a NUL, raises `error` located at its line and column."""
+    a NUL, raises `error` located at its line and column (columns count characters)."""
+    data = data.removeprefix(b"\xef\xbb\xbf")
     try:
-        text = data.decode("utf-8-sig")
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        line, column = _line_column(data, exc.start)
+        line, column = _line_column(data[: exc.start].decode("utf-8"), exc.start)
         raise error(
             source, line, column, (), f"not UTF-8 text (byte 0x{data[exc.start]:02x})"
         ) from None
     nul = text.find("\0")
     if nul >= 0:
-        line = text.count("\n", 0, nul) + 1
-        column = nul - (text.rfind("\n", 0, nul) + 1) + 1
+        line, column = _line_column(text, nul)
         raise error(source, line, column, (), "contains a NUL byte; a text file has none")
     return text
 
 
-def _line_column(data: bytes, offset: int) -> tuple[int, int]:
-    line = data.count(b"\n", 0, offset) + 1
-    start = data.rfind(b"\n", 0, offset) + 1
-    return line, offset - start + 1
+def _line_column(text: str, offset: int) -> tuple[int, int]:
+    """1-based line and column of character `offset` of `text` (or of its end)."""
+    offset = min(offset, len(text))
+    return text.count("\n", 0, offset) + 1, offset - (text.rfind("\n", 0, offset) + 1) + 1
 
 
 def read_text(
     path: str | os.PathLike, max_bytes: int, error: type[SourceError] = SourceError
 ) -> str:
     """The UTF-8 text of the regular file `path` (see `read_bytes` and `decode_text`)."""
-    return decode_text(read_bytes(path, max_bytes, error), str(Path(path)), error)
+    return decode_text(read_bytes(path, max_bytes, error), str(path), error)

@@ -23,14 +23,21 @@ from symnav.tracks.geometry import (
     points_in_rects,
 )
 from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse
-from symnav.tracks.model import DEFAULT_LANE_WIDTH, CarFootprint, Goal, Obstacle, Start, Track
+from symnav.tracks.model import (
+    DEFAULT_LANE_WIDTH,
+    MAX_AREA,
+    MAX_SEGMENTS,
+    MAX_SIDE,
+    CarFootprint,
+    Goal,
+    Obstacle,
+    Start,
+    Track,
+)
 from symnav.tracks.source_file import read_text
 
 FORMAT_VERSION = 1
-MAX_SEGMENTS = 10_000
 MAX_FILE_BYTES = 5_000_000
-MAX_SIDE = 50_000.0  # [px] bound of the world's width and height
-MAX_AREA = 25e6  # [px^2] bound of width x height: its 5 px reachability grid has 1 M cells
 
 _TOP_KEYS = {"format", "name", "description", "size", "lane_width", "start", "goal", "walls",
              "obstacles"}  # fmt: skip
