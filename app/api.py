@@ -20,12 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from symnav.agents.episode import Simulation
 from symnav.app import config as config_module
 from symnav.app.config import Config, ConfigError
-from symnav.app.replay import Controller, ControllerError, best_yaml_path, load_controller
+from symnav.app.replay import Controller, best_yaml_path, load_controller
 from symnav.app.run_folder import HistoryRow, read_best, read_history
 from symnav.app.train import (
     Reporter,
@@ -80,16 +79,11 @@ def load_track(name_or_path: str | os.PathLike, vehicle: VehicleParams | None = 
 
 
 def load_run(folder: str | os.PathLike) -> Run:
-    """Read a run folder (its history.csv and best.yaml)."""
+    """Read a run folder (its history.csv and best.yaml); a missing or damaged file raises
+    its `SourceError` (RunFileError, ControllerError), naming the file."""
     folder = Path(folder)
-    path = best_yaml_path(folder)
-    try:
-        best = read_best(path)
-        history = tuple(read_history(folder / "history.csv"))
-    except OSError as exc:
-        raise ControllerError(str(exc.filename or path), f"cannot read: {exc.strerror}") from None
-    except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
-        raise ControllerError(str(folder), f"not a complete run folder ({exc})") from None
+    best = read_best(best_yaml_path(folder))
+    history = tuple(read_history(folder / "history.csv"))
     found = next((row.generation for row in history if row.success), None)
     return Run(folder, history, found, best.genes, best.fitness)
 

@@ -20,12 +20,12 @@ import numpy as np
 from symnav.agents.episode import Simulation
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
-from symnav.app.config import load_config
+from symnav.app.config import MAX_WORKERS, load_config
 from symnav.app.train import Reporter, Trainer, load_track, vehicle_params
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World
-from symnav.tracks.model import Track
+from symnav.tracks.model import ParamError, Track
 
 
 def legal_poses(track: Track, world: World, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -140,6 +140,10 @@ def children_peak_rss_mb() -> float | None:
     return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0  # B or kB
 
 
+MAX_CARS = 10_000  # the ray arrays of 10 k cars x 1000 beams hold ~80 MB each
+MAX_REPEATS = 1000
+
+
 def measure(
     track_name: str = "map6",
     *,
@@ -150,7 +154,17 @@ def measure(
     repeats: int = 20,
     seed: int = 0,
 ) -> dict:
-    """Every figure of `symnav bench` as one dict (its --json output)."""
+    """Every figure of `symnav bench` as one dict (its --json output); ParamError names an
+    argument out of its bounds (the sensor's own bound the beams)."""
+    for name, value, most in (
+        ("cars", cars, MAX_CARS),
+        ("repeats", repeats, MAX_REPEATS),
+        ("workers", workers, MAX_WORKERS),
+    ):
+        if not 0 <= value <= most or (name != "workers" and value < 1):
+            least = 0 if name == "workers" else 1
+            raise ParamError(name, f"must be between {least} and {most} (got {value})")
+    SensorSpec.from_model("basic", 80.0, beams=beams)  # the sensor's rules judge the beams
     track = load_track(track_name, VehicleParams())
     result = {
         "track": track.name,

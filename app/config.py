@@ -24,13 +24,14 @@ from typing import Any
 import yaml
 
 from symnav.agents.episode import PROGRESS_KINDS, EpisodeParams
-from symnav.agents.ga import SELECTIONS, GAParams
+from symnav.agents.ga import SELECTIONS, GAParams, GeneticAlgorithm
 from symnav.agents.network import DEFAULT_HIDDEN, KINDS, NetworkSpec
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
 from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, MODELS, SensorSpec
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
+from symnav.tracks.source_file import read_text
 
 
 class ConfigError(SourceError):
@@ -68,6 +69,11 @@ def int_list(default: tuple[int, ...], unit: str, doc: str, **rules: Any):
 
 
 SENSOR_MODELS = tuple(MODELS)
+MAX_TEXT = 4096  # [characters] bound of a string value (a track path)
+MAX_CONFIG_BYTES = 1_000_000  # bound of a config file
+MAX_SEED = 2**64 - 1  # a SeedSequence's entropy: 64 bits are plenty
+MAX_GENERATIONS = 1_000_000
+MAX_WORKERS = 1024  # [processes]
 
 
 @dataclass(frozen=True)
@@ -150,16 +156,21 @@ class EpisodeSection:
 
 @dataclass(frozen=True)
 class RunSection:
-    seed: int = integer(0, "", "root seed of the run's SeedSequence", min=0)
-    generations: int = integer(100, "generations", "stop after this many generations", min=1)
+    seed: int = integer(0, "", "root seed of the run's SeedSequence", min=0, max=MAX_SEED)
+    generations: int = integer(
+        100, "generations", "stop after this many generations", min=1, max=MAX_GENERATIONS
+    )
     stop_on_success: bool = flag(True, "stop at the first generation whose best reaches the goal")
-    workers: int = integer(0, "processes", "evaluation processes; 0 = all cores", min=0)
+    workers: int = integer(
+        0, "processes", "evaluation processes; 0 = all cores", min=0, max=MAX_WORKERS
+    )
     record: bool = flag(True, "record best.mp4 and plots when the run ends")
     record_every: int = integer(
         0,
         "generations",
         "also film the best of every K generations into progress.mp4; 0 = off",
         min=0,
+        max=MAX_GENERATIONS,
     )
 
 
@@ -184,39 +195,49 @@ def _check(value: Any, meta: dict, fail) -> Any:
         return None
     if kind in ("float", "int"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise fail(f"expected a number (got {value!r})")
-        if kind == "int" and not (isinstance(value, int) or float(value).is_integer()):
-            raise fail(f"expected a whole number (got {value!r})")
-        if not math.isfinite(value):
+            raise fail(f"expected a number (got {_show(value)})")
+        if isinstance(value, float) and not math.isfinite(value):
             raise fail(f"expected a finite number (got {value!r})")
+        if kind == "int" and not (isinstance(value, int) or value.is_integer()):
+            raise fail(f"expected a whole number (got {value!r})")
+        if kind == "float" and isinstance(value, int) and abs(value) > 1e300:
+            raise fail(f"expected a finite number (got {_show(value)})")
         value = int(value) if kind == "int" else float(value)
         if "min" in meta and value < meta["min"]:
-            raise fail(f"must be >= {meta['min']} (got {value!r})")
+            raise fail(f"must be >= {meta['min']} (got {_show(value)})")
         if "above" in meta and value <= meta["above"]:
-            raise fail(f"must be > {meta['above']} (got {value!r})")
+            raise fail(f"must be > {meta['above']} (got {_show(value)})")
         if "max" in meta and value > meta["max"]:
-            raise fail(f"must be <= {meta['max']} (got {value!r})")
+            raise fail(f"must be <= {meta['max']} (got {_show(value)})")
         return value
     if kind == "bool":
         if not isinstance(value, bool):
-            raise fail(f"expected true or false (got {value!r})")
+            raise fail(f"expected true or false (got {_show(value)})")
         return value
     if kind == "str":
         if not isinstance(value, str) or not value:
-            raise fail(f"expected a non-empty string (got {value!r})")
+            raise fail(f"expected a non-empty string (got {_show(value)})")
+        if len(value) > MAX_TEXT:
+            raise fail(f"must be at most {MAX_TEXT} characters (got {len(value)})")
         return value
     if kind == "choice":
-        if value not in meta["choices"]:
-            raise fail(f"must be one of {', '.join(meta['choices'])} (got {value!r})")
+        if not isinstance(value, str) or value not in meta["choices"]:
+            raise fail(f"must be one of {', '.join(meta['choices'])} (got {_show(value)})")
         return value
     if kind == "int_list":
         items = value if isinstance(value, list | tuple) else None
         if items is None or any(isinstance(v, bool) or not isinstance(v, int) for v in items):
-            raise fail(f"expected a list of whole numbers (got {value!r})")
+            raise fail(f"expected a list of whole numbers (got {_show(value)})")
         if any(v < meta.get("min", -math.inf) for v in items):
-            raise fail(f"every entry must be >= {meta['min']} (got {value!r})")
+            raise fail(f"every entry must be >= {meta['min']} (got {_show(value)})")
         return tuple(items)
     raise AssertionError(f"unknown field kind {kind}")
+
+
+def _show(value: Any) -> str:
+    """repr(value), cut to 60 characters (a value may be a huge list or number)."""
+    text = repr(value) if not isinstance(value, int) or abs(value) < 10**40 else f"{value:.3e}"
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _field_meta(section: str, key: str) -> dict | None:
@@ -253,17 +274,26 @@ def _apply_document(values: dict, doc: LocatedDocument) -> None:
             _apply(values, section, key, value, fail)
 
 
+def set_source(item: str) -> str:
+    """`--set ITEM` as an error names it, cut to 80 characters."""
+    text_ = f"--set {item}"
+    return text_ if len(text_) <= 80 else text_[:77] + "..."
+
+
 def parse_override(text_: str) -> tuple[str, str, Any]:
     """`ga.population=50` -> ('ga', 'population', 50); the value is read as YAML."""
-    source = f"--set {text_}"
+    source = set_source(text_)
     name, sep, raw = text_.partition("=")
     section, dot, key = name.strip().partition(".")
     if not sep or not dot or not section or not key:
         raise ConfigError(source, 0, 0, (), "expected SECTION.KEY=VALUE")
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError(source, 0, 0, (section, key), f"longer than {MAX_CONFIG_BYTES} bytes")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
-    except yaml.YAMLError as exc:
-        raise ConfigError(source, 0, 0, (section, key), f"cannot read the value ({exc})") from None
+        value = parse(raw, source, error=ConfigError).value if raw.strip() else None
+    except ConfigError as exc:
+        message = f"cannot read the value: {exc.message}"
+        raise ConfigError(source, 0, 0, (section, key), message) from None
     return section, key, value
 
 
@@ -312,6 +342,8 @@ _DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]
     ("sensor", lambda c: sensor_spec(c, DEFAULT_LANE_WIDTH), {}),
     ("network", network_spec, {"layers": ("network", "hidden")}),
     ("ga", ga_params, {}),
+    # population x chromosome length, bounded (agents/ga.py MAX_POPULATION_GENES)
+    ("ga", lambda c: GeneticAlgorithm(ga_params(c), network_spec(c).n_genes), {}),
     ("episode", episode_params, {"progress_cell": ("track", "progress_cell")}),
 )
 
@@ -332,21 +364,26 @@ def load_config(
     path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()
 ) -> Config:
     """Defaults, then the YAML file at `path`, then `--set` overrides; validated once."""
+    text_ = None if path is None else read_text(path, MAX_CONFIG_BYTES, ConfigError)
+    return config_from_text(text_, str(path) if path is not None else None, overrides)
+
+
+def config_from_text(
+    text_: str | None, source: str | None, overrides: list[str] | tuple[str, ...] = ()
+) -> Config:
+    """`load_config` of YAML text read from `source` (None: the defaults alone)."""
+    path = source
     values: dict[str, dict[str, Any]] = {}
     doc: LocatedDocument | None = None
     origin: dict[tuple, str] = {}
-    if path is not None:
-        try:
-            content = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(str(path), 1, 1, (), f"cannot read: {exc.strerror}") from None
-        doc = parse(content, str(path), error=ConfigError)
+    if text_ is not None:
+        doc = parse(text_, str(source), error=ConfigError)
         _apply_document(values, doc)
     for item in overrides:
         section, key, value = parse_override(item)
 
         def fail(message: str, field_path: tuple, at_key: bool = False, item=item) -> ConfigError:
-            return ConfigError(f"--set {item}", 0, 0, field_path, message)
+            return ConfigError(set_source(item), 0, 0, field_path, message)
 
         _apply(values, section, key, value, fail)
         origin[(section, key)] = item
@@ -356,7 +393,7 @@ def load_config(
         named = fields[0]
         for field_path in fields:
             if field_path in origin:
-                return ConfigError(f"--set {origin[field_path]}", 0, 0, named, message)
+                return ConfigError(set_source(origin[field_path]), 0, 0, named, message)
             if doc is not None and field_path in doc.locations:
                 line, column = doc.locations[field_path]
                 return ConfigError(doc.source, line, column, named, message)

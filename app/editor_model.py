@@ -20,6 +20,7 @@ from symnav.tracks import track_file
 from symnav.tracks.atomic_file import write_text_atomic
 from symnav.tracks.geometry import box_corners, box_touches_segments, point_segment_distance
 from symnav.tracks.model import CarFootprint, Goal, Obstacle, Point, Start, Track
+from symnav.tracks.source_file import read_text
 
 HEADING_STEP = 15.0  # [deg] heading snap and [ ] rotation step
 MIN_GRID, MAX_GRID = 1.0, 200.0  # [px]
@@ -64,8 +65,9 @@ def load_for_editing(path: str | os.PathLike) -> tuple[Track, str]:
         return track_file.load(path), f"opened {path}"
     except track_file.TrackFormatError as exc:
         try:  # when only playability failed, open it to be fixed
-            track = track_file.loads(path.read_text(encoding="utf-8"), str(path), playable=False)
-        except (OSError, UnicodeDecodeError, track_file.TrackFormatError):
+            text = read_text(path, track_file.MAX_FILE_BYTES, track_file.TrackFormatError)
+            track = track_file.loads(text, str(path), playable=False)
+        except track_file.TrackFormatError:
             raise exc from None
         return track, f"opened, but not playable yet: {exc}"
 

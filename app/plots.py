@@ -174,17 +174,15 @@ def steering_figure(controller: Controller, run: Replay) -> Figure:
 def plot_run(run_dir: str | os.PathLike, *, seed: int | None = None) -> list[Path]:
     """Write fitness.png, and with a best.yaml trajectory.png and steering.png, into `run_dir`.
 
-    Returns the paths written. Raises `ControllerError` when the folder has no history.csv
-    or an unreadable best.yaml, and `TrackFormatError` when the run's track cannot be loaded.
+    Returns the paths written. Raises `ControllerError` when the folder has no history.csv,
+    `RunFileError` for a damaged history.csv or best.yaml, and `TrackFormatError` when the
+    run's track cannot be loaded.
     """
     folder = Path(run_dir)
     history_path = folder / "history.csv"
     if not history_path.is_file():
         raise ControllerError(str(folder), "not a run folder (no history.csv)")
-    try:
-        history = read_history(history_path)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ControllerError(str(history_path), f"not a valid history ({exc})") from None
+    history = read_history(history_path)  # RunFileError names the file, line and field
     written = [_save(fitness_figure(history), folder / "fitness.png")]
     if not (folder / "best.yaml").is_file():
         return written

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -32,6 +31,7 @@ from symnav.app.render import Beams, Renderer, Snapshot
 from symnav.app.replay import load_controller, measure_at, result_label
 from symnav.physics.sensors import beam_angles
 from symnav.physics.vehicle import front_centres
+from symnav.tracks import atomic_file
 
 import pygame  # isort: skip  (app.render has silenced pygame's banner)
 
@@ -182,15 +182,10 @@ class Mp4Writer:
         self.size = (width, height)
         self.fps = fps
         self.frames = 0
-        self.out.parent.mkdir(parents=True, exist_ok=True)
-        fd, partial = tempfile.mkstemp(
-            dir=self.out.parent, prefix=f".{self.out.name}.", suffix=".partial"
-        )
+        # Checked like every output (atomic_file.check_target); its mode is the old file's
+        # or a new file's, not mkstemp's 0600: a video is for sharing.
+        fd, self.partial = atomic_file.open_temporary(self.out, ".partial")
         os.close(fd)
-        self.partial = Path(partial)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(self.partial, 0o666 & ~umask)  # mkstemp makes 0600; a video is for sharing
         self._av = av
         self._container = av.open(
             str(self.partial), mode="w", format="mp4", options={"movflags": "+faststart"}
@@ -233,7 +228,7 @@ class Mp4Writer:
         self._container.close()
         with open(self.partial, "rb+") as fh:
             os.fsync(fh.fileno())
-        os.replace(self.partial, self.out)
+        atomic_file.commit(self.partial, self.out)
         return self.out
 
     def abort(self) -> None:
@@ -242,16 +237,20 @@ class Mp4Writer:
             self._container.close()
         except Exception:  # noqa: BLE001  (already failing; the file is discarded anyway)
             pass
-        self.partial.unlink(missing_ok=True)
+        atomic_file.discard(self.partial)
 
     def __enter__(self) -> Mp4Writer:
         return self
 
     def __exit__(self, kind, value, traceback) -> None:
-        if kind is None:
-            self.close()
-        else:
+        if kind is not None:
             self.abort()
+            return
+        try:
+            self.close()
+        except BaseException:
+            self.abort()
+            raise
 
 
 # ---------------------------------------------------------------- public

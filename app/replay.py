@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from symnav.agents.episode import Outcome, Setup, Simulation, Trace
 from symnav.app.provenance import TRACK_COPY, track_sha256
@@ -61,16 +60,12 @@ def load_controller(
 ) -> Controller:
     """Read best.yaml (or a run folder's) and load its track, or `track` instead.
 
-    Raises `ControllerError` for a missing or malformed best.yaml and `TrackFormatError`
-    for a bad track (both `SourceError`s).
+    Raises `ControllerError` for a run folder without best.yaml, `RunFileError` for a
+    best.yaml that cannot be read or used and `TrackFormatError` for a bad track (all
+    `SourceError`s).
     """
     best = best_yaml_path(path)
-    try:
-        saved = read_best(best)
-    except OSError as exc:
-        raise ControllerError(str(best), f"cannot read: {exc.strerror}") from None
-    except (KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
-        raise ControllerError(str(best), f"not a valid best.yaml ({exc})") from None
+    saved = read_best(best)  # RunFileError for anything wrong in it
     if track is not None:
         loaded = track_file.load(track, saved.vehicle.footprint)
     else:

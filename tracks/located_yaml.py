@@ -74,7 +74,8 @@ def format_path(path: FieldPath) -> str:
 class SourceError(ValueError):
     """A problem in a file, located: `FILE:LINE:COLUMN: field.path: what is wrong`.
 
-    A line of 0 means the problem has no line (a command-line value): `SOURCE: field: ...`.
+    A line of 0 means the problem has no line (a command-line value): `SOURCE: field: ...`;
+    a problem of no field (a syntax error, an unreadable file) leaves the field out.
     """
 
     def __init__(self, source: str, line: int, column: int, path: FieldPath, message: str):
@@ -84,9 +85,9 @@ class SourceError(ValueError):
             source.encode("unicode_escape").decode("ascii") if _CONTROL.search(source) else source
         )
         where = f"{shown}:{line}:{column}" if line > 0 else shown
-        if path or line > 0:
+        if path:
             super().__init__(f"{where}: {format_path(path)}: {message}")
-        else:  # about the whole file or value, with no place in it: `SOURCE: message`
+        else:  # about the whole file or value: `FILE:LINE:COLUMN: message`, `SOURCE: message`
             super().__init__(f"{where}: {message}")
 
 

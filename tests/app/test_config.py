@@ -78,11 +78,11 @@ def test_rules_are_not_repeated_in_the_config():
         ("vehicle.width=0", "vehicle.width: must be > 0 (got 0.0)"),
         ("sensor.beams=1001", "sensor.beams: must be <= 1000 (got 1001)"),
         ("sensor.fov_deg=400", "sensor.fov_deg: must be in (0, 360] (got 400.0)"),
-        ("sensor.max_range=0", "sensor.max_range: must be > 0 [px] (got 0.0)"),
+        ("sensor.max_range=0", "sensor.max_range: must be between 1 and 1e+06 px (got 0.0)"),
         ("ga.crossover_cut_std=-1", "ga.crossover_cut_std: must be >= 0 (got -1.0)"),
         ("ga.tournament_size=0", "ga.tournament_size: must be >= 1 (got 0)"),
-        ("episode.max_ticks=0", "episode.max_ticks: must be >= 1 (got 0)"),
-        ("track.progress_cell=0", "track.progress_cell: must be > 0 (got 0.0)"),
+        ("episode.max_ticks=0", "episode.max_ticks: must be between 1 and 1000000 (got 0)"),
+        ("track.progress_cell=0", "track.progress_cell: must be between 0.5 and 100 px (got 0.0)"),
     ],
 )
 def test_domain_rules_reach_the_config_with_the_field(override, message):
@@ -185,7 +185,7 @@ def test_every_number_has_a_unit_in_the_dump():
         ),
         ("network.bias=true", "network.bias: a symmetric network has no biases"),
         ("run.stop_on_success=maybe", "run.stop_on_success: expected true or false"),
-        ("population=3", "--set population=3: <document>: expected SECTION.KEY=VALUE"),
+        ("population=3", "--set population=3: expected SECTION.KEY=VALUE"),
         ("ga.gene_high=-2", "ga.gene_high: must be > gene_low = -1.0 (got -2.0)"),
         ("sensor.noise_std=0.1", "sensor.noise_std: the basic sensor is noise-free"),
     ],
@@ -218,7 +218,7 @@ def test_file_unknown_key_and_section(tmp_path):
 def test_file_syntax_error_is_located(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text("ga:\n  population: [1, 2\n")
-    with pytest.raises(ConfigError, match=r"bad.yaml:\d+:\d+: <document>: YAML syntax error"):
+    with pytest.raises(ConfigError, match=r"bad.yaml:\d+:\d+: YAML syntax error"):
         load_config(path)
 
 

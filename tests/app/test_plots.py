@@ -11,7 +11,7 @@ import pytest
 from symnav.app.cli import main
 from symnav.app.plots import fitness_figure, plot_run
 from symnav.app.replay import ControllerError
-from symnav.app.run_folder import HistoryRow, write_history
+from symnav.app.run_folder import HistoryRow, RunFileError, write_history
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -61,7 +61,7 @@ def test_errors_for_folders_that_are_not_runs(tmp_path):
         plot_run(tmp_path)
     write_history(tmp_path / "history.csv", [])
     (tmp_path / "best.yaml").write_text("genes: [1]\n", encoding="utf-8")
-    with pytest.raises(ControllerError, match="not a valid best.yaml"):
+    with pytest.raises(RunFileError, match=r"best.yaml:1:1: format: missing \(required: "):
         plot_run(tmp_path)
 
 

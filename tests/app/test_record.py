@@ -159,15 +159,20 @@ def test_writer_refuses_odd_sizes_and_wrong_frames(tmp_path):
 
 
 def test_cli_record_and_its_errors(run_dir, tmp_path, capsys):
-    out = tmp_path / "sub" / "cli.mp4"
+    out = tmp_path / "cli.mp4"
     args = ["record", str(run_dir), "-o", str(out), "--fps", "5", "--size", "160x120"]
     assert main([*args, "--hold", "0"]) == 0
     assert "frames" in capsys.readouterr().err and out.is_file()
+    assert main(["record", str(run_dir), "-o", str(tmp_path / "sub" / "x.mp4")]) == 2
+    assert capsys.readouterr().err == f"symnav: folder {tmp_path / 'sub'} does not exist\n"
+    best = run_dir / "best.yaml"
+    assert main(["record", str(run_dir), "-o", str(best)]) == 2  # never over its own input
+    assert capsys.readouterr().err.startswith(f"symnav: {best} is the input {best}")
     assert main(["record", str(tmp_path), "-o", str(tmp_path / "n.mp4")]) == 2
     assert "no best.yaml" in capsys.readouterr().err
     bad = tmp_path / "bad.yaml"
     bad.write_text("format: 1\n", encoding="utf-8")
     assert main(["record", str(bad), "-o", str(tmp_path / "n.mp4")]) == 2
-    assert "not a symnav best.yaml" in capsys.readouterr().err
+    assert "bad.yaml:1:1: network: missing (required: " in capsys.readouterr().err
     assert main(["record", str(run_dir), "--track", "nope", "-o", str(tmp_path / "n.mp4")]) == 2
     assert not (tmp_path / "n.mp4").exists()

@@ -16,6 +16,7 @@ from symnav.app.replay import (
     replay,
     result_label,
 )
+from symnav.app.run_folder import RunFileError
 
 
 @pytest.fixture(scope="module")
@@ -36,11 +37,12 @@ def test_a_run_folder_or_its_best_yaml_load_the_same_controller(run_dir):
 def test_load_controller_errors(tmp_path):
     with pytest.raises(ControllerError, match="no best.yaml"):
         load_controller(tmp_path)
-    with pytest.raises(ControllerError, match="cannot read"):
+    with pytest.raises(RunFileError) as info:
         load_controller(tmp_path / "missing.yaml")
+    assert str(info.value) == f"{tmp_path / 'missing.yaml'}: cannot read: the file does not exist"
     bad = tmp_path / "bad.yaml"
     bad.write_text("format: 1\n", encoding="utf-8")
-    with pytest.raises(ControllerError, match="not a valid best.yaml"):
+    with pytest.raises(RunFileError, match=r"bad.yaml:1:1: network: missing \(required: "):
         load_controller(bad)
 
 

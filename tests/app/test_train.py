@@ -274,7 +274,7 @@ def test_evaluate_refuses_a_malformed_best_yaml(tmp_path, capsys):
     bad.write_text("network: [unclosed\n")
     assert main(["evaluate", str(bad), "--json"]) == 2
     err = capsys.readouterr().err
-    assert f"{bad}: not a valid best.yaml" in err and "Traceback" not in err
+    assert err == f"{bad}:2:1: YAML syntax error: expected ',' or ']', but got '<stream end>'\n"
 
 
 def test_resume_of_a_run_stopped_before_its_first_checkpoint(tmp_path, monkeypatch):

@@ -78,9 +78,7 @@ def test_64_levels_are_accepted():
 
 def test_65_levels_are_refused():
     error = fail(flow_lists(MAX_DEPTH + 1))
-    assert str(error) == (
-        f"s.yaml:1:{MAX_DEPTH + 1}: <document>: nested more than {MAX_DEPTH} levels deep"
-    )
+    assert str(error) == (f"s.yaml:1:{MAX_DEPTH + 1}: nested more than {MAX_DEPTH} levels deep")
 
 
 @pytest.mark.parametrize(
@@ -253,8 +251,7 @@ def test_text_that_is_not_a_number_stays_text(text):
 def test_a_character_yaml_does_not_allow_is_located(text, line, column, code):
     error = fail(text)
     assert str(error) == (
-        f"s.yaml:{line}:{column}: <document>: YAML syntax error: "
-        f"character U+{code} is not allowed in YAML"
+        f"s.yaml:{line}:{column}: YAML syntax error: character U+{code} is not allowed in YAML"
     )
     assert (error.line, error.column) == (line, column)
 

@@ -222,7 +222,7 @@ def test_latin1_bytes_are_located(tmp_path):
     path = tmp_path / "latin1.yaml"
     path.write_bytes("format: 1\nname: caf\u00e9\n".encode("latin-1"))
     error = raised(read_text, path, 100)
-    assert str(error) == f"{path}:2:10: <document>: not UTF-8 text (byte 0xe9)"
+    assert str(error) == f"{path}:2:10: not UTF-8 text (byte 0xe9)"
     assert (error.line, error.column, error.message) == (2, 10, "not UTF-8 text (byte 0xe9)")
 
 
@@ -239,13 +239,13 @@ def test_latin1_bytes_are_located(tmp_path):
 )
 def test_decode_text_locates_the_bad_byte(data, line, column, byte):
     error = raised(decode_text, data, "s.yaml")
-    assert str(error) == f"s.yaml:{line}:{column}: <document>: not UTF-8 text (byte 0x{byte:02x})"
+    assert str(error) == f"s.yaml:{line}:{column}: not UTF-8 text (byte 0x{byte:02x})"
     assert one_line(error)
 
 
 def test_a_bad_byte_after_a_byte_order_mark():
     error = raised(decode_text, b"\xef\xbb\xbfab\ncd\xe9", "s.yaml")
-    assert str(error) == "s.yaml:2:3: <document>: not UTF-8 text (byte 0xe9)"
+    assert str(error) == "s.yaml:2:3: not UTF-8 text (byte 0xe9)"
 
 
 def test_the_column_of_a_bad_byte_counts_characters():
@@ -267,16 +267,14 @@ def test_the_column_of_a_bad_byte_counts_characters():
 )
 def test_a_nul_byte_is_located(data, line, column):
     error = raised(decode_text, data, "s.yaml")
-    assert str(error) == (
-        f"s.yaml:{line}:{column}: <document>: contains a NUL byte; a text file has none"
-    )
+    assert str(error) == (f"s.yaml:{line}:{column}: contains a NUL byte; a text file has none")
 
 
 def test_a_nul_byte_in_a_file(tmp_path):
     path = tmp_path / "nul.yaml"
     path.write_bytes(b"name: a\0b\n")
     error = raised(read_text, path, 100)
-    assert str(error) == f"{path}:1:8: <document>: contains a NUL byte; a text file has none"
+    assert str(error) == f"{path}:1:8: contains a NUL byte; a text file has none"
 
 
 def test_a_byte_order_mark_is_dropped(tmp_path):

@@ -85,7 +85,7 @@ BAD = [
     ("unknown nested key", edit("radius: 30}", "radius: 30, r: 1}"), 5,
      "goal.r: unknown key (allowed: position, radius)"),
     ("missing key", edit("goal: {position: [340, 100], radius: 30}\n", ""), 1,
-     "<document>: missing required key 'goal'"),
+     "missing required key 'goal'"),
     ("missing nested key", edit("{x: 200, y: 60, width: 20, height: 20}",
                                 "{x: 200, y: 60, width: 20}"), 10,
      "obstacles[0]: missing required key 'height'"),
@@ -140,17 +140,17 @@ BAD = [
     ("gap narrower than the car", BASE + "  - {x: 250, y: 60, width: 10, height: 62}\n", 5,
      "goal: the goal cannot be reached from the start by a car 20 px wide"),
     ("YAML syntax error", edit("name: t", "name: t: u"), 2,
-     "<document>: YAML syntax error: mapping values are not allowed here"),
+     "YAML syntax error: mapping values are not allowed here"),
     ("YAML syntax error, unclosed list", edit("size: [400, 200]", "size: [400, 200"), 4,
-     "<document>: YAML syntax error: expected ',' or ']'"),
+     "YAML syntax error: expected ',' or ']'"),
     ("python tag", edit("name: t", "name: !!python/object/apply:os.system ['echo hi']"), 2,
      "name: unsupported YAML tag (got tag:yaml.org,2002:python/object/apply:os.system)"),
     ("python object", edit("  - {x: 200", "  - !!python/object:tracks.model.Obstacle {x: 200"),
      10, "obstacles[0]: unsupported YAML tag (got tag:yaml.org,2002:python/object:"),
     ("merge key", edit("goal: {", "goal: {<<: {radius: 3}, "), 5,
      "goal: merge keys (<<) are not supported"),
-    ("empty document", "", 1, "<document>: expected a mapping (got None)"),
-    ("list document", "- 1\n- 2\n", 1, "<document>: expected a mapping (got [1, 2])"),
+    ("empty document", "", 1, "expected a mapping (got None)"),
+    ("list document", "- 1\n- 2\n", 1, "expected a mapping (got [1, 2])"),
 ]  # fmt: skip
 
 
@@ -233,9 +233,7 @@ def test_missing_file_is_a_located_error(tmp_path):
 def test_not_utf8(tmp_path):
     path = tmp_path / "latin1.yaml"
     path.write_bytes(BASE.replace("name: t", "name: caf\xe9").encode("latin-1"))
-    with pytest.raises(
-        TrackFormatError, match=r"latin1.yaml:2:10: <document>: not UTF-8 text \(byte 0xe9\)$"
-    ):
+    with pytest.raises(TrackFormatError, match=r"latin1.yaml:2:10: not UTF-8 text \(byte 0xe9\)$"):
         load(path)
 
 
