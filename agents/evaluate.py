@@ -4,16 +4,28 @@ Each worker builds its Simulation once (in the pool initializer) and then receiv
 chromosomes and seeds. A generation is cut into contiguous chunks, one a worker; because
 every car's episode depends only on its own chromosome and its own seed, the result is the
 same whatever the number of workers or the order of the cars.
+
+Worker processes never act on the terminal's signals (Ctrl-C, SIGTERM, SIGHUP reach the whole
+process group): the parent decides when to stop and shuts the pool down. They are spawned
+with those signals blocked, so one that arrives while a worker is still importing is dropped
+instead of printing a traceback, and they die with their parent, even a SIGKILLed one.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import multiprocessing
 import os
 import signal
-from concurrent.futures import ProcessPoolExecutor
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from types import FrameType
 
 import numpy as np
 
@@ -80,14 +92,113 @@ class SerialEvaluator:
         pass
 
 
+_STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+"""The signals a terminal or a supervisor sends to stop: the parent's business, not a worker's."""
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+@dataclass
+class _Parent:
+    """What a worker knows of its parent: its pid, and whether the thread that spawns it is
+    the main thread (see `ProcessEvaluator._submit`)."""
+
+    pid: int
+    spawned_by_main_thread: bool = True
+
+
+@contextlib.contextmanager
+def _stop_signals_held() -> Iterator[list[int]]:
+    """Spawn worker processes in this block: they start with the stop signals blocked. The
+    block sees the list of signals deferred so far.
+
+    The signal mask is per thread and a child inherits its spawning thread's mask across fork
+    and exec, so the calling thread blocks them (where pthread_sigmask exists). In the main
+    thread, the Python handlers of those signals are deferred as well: the kernel hands a
+    signal to any thread that does not block it (numpy's BLAS threads), and a
+    KeyboardInterrupt raised half-way through a spawn would leave a child reading a truncated
+    pickle. Deferred signals reach the real handlers, in order, when the block ends; a second
+    one during the block is delivered at once (for symnav.app.signals: a hard stop).
+    """
+    deferred: list[int] = []
+    saved: dict[int, object] = {}
+    held = True
+
+    def deliver() -> None:
+        first: KeyboardInterrupt | None = None
+        while deferred:
+            signum = deferred.pop(0)
+            try:
+                saved[signum](signum, None)
+            except KeyboardInterrupt as exc:  # the first one is raised after the others ran
+                first = first or exc
+        if first is not None:
+            raise first
+
+    def defer(signum: int, frame: FrameType | None) -> None:
+        deferred.append(signum)
+        if not held or len(deferred) > 1:
+            deliver()
+
+    if threading.current_thread() is threading.main_thread():
+        for signum in _STOP_SIGNALS:
+            handler = signal.getsignal(signum)
+            if callable(handler):  # SIG_DFL, SIG_IGN and C-level handlers are left alone
+                saved[signum] = handler
+                signal.signal(signum, defer)
+    mask = None
+    if hasattr(signal, "pthread_sigmask"):
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield deferred
+    finally:
+        try:
+            if mask is not None:
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # pending ones: deferred
+        finally:
+            held = False  # from here on `defer` passes every signal straight on
+            for signum, handler in saved.items():
+                signal.signal(signum, handler)
+            deliver()
+
+
+def _die_with_parent(parent: _Parent) -> None:
+    """End this worker as soon as its parent process is gone, even SIGKILLed."""
+    if sys.platform.startswith("linux") and parent.spawned_by_main_thread:
+        # The kernel kills us when the thread that spawned us ends; that is the parent's
+        # long-lived main thread (see ProcessEvaluator._submit), so: when the parent ends.
+        libc = ctypes.CDLL(None, use_errno=True)  # the C library the interpreter links
+        if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+            if os.getppid() != parent.pid:  # it died before prctl took effect
+                os._exit(1)
+            return
+    threading.Thread(target=_watch_parent, args=(parent.pid,), daemon=True).start()
+
+
+def _watch_parent(pid: int) -> None:
+    """Poll, once a second, whether the parent still lives; exit at once when it does not."""
+    mp_parent = multiprocessing.parent_process()  # its sentinel also works on Windows
+    while os.getppid() == pid and (mp_parent is None or mp_parent.is_alive()):
+        time.sleep(1.0)
+    os._exit(1)
+
+
 _worker_simulation: Simulation | None = None
 
 
-def _worker_init(setup: Setup, capacity: int) -> None:
+def _worker_init(setup: Setup, capacity: int, parent: _Parent) -> None:
     global _worker_simulation
-    # Ctrl-C reaches the whole process group: only the parent handles it (it keeps the last
-    # checkpoint and shuts the pool down), so a worker never dies half-way through a chunk.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Ctrl-C, SIGTERM and SIGHUP reach the whole process group: only the parent handles them
+    # (it keeps the last checkpoint and shuts the pool down), so a worker never dies half-way
+    # through a chunk. They were blocked since the spawn: ignoring them first drops any that
+    # arrived while this process was starting.
+    for signum in _STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+    _die_with_parent(parent)
     _worker_simulation = Simulation(setup, capacity)
 
 
@@ -102,16 +213,41 @@ class ProcessEvaluator:
     def __init__(self, setup: Setup, population: int, workers: int):
         self.workers = workers
         self.chunk = -(-population // workers)
-        self.pool = ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_worker_init,
-            initargs=(setup, self.chunk),
-        )
+        self._parent = _Parent(os.getpid())
+        self._futures: list[Future] = []
+        with _stop_signals_held():  # multiprocessing's resource tracker may start here
+            self.pool = ProcessPoolExecutor(
+                max_workers=workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_worker_init,
+                initargs=(setup, self.chunk, self._parent),
+            )
+
+    def _submit(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> list[Future]:
+        """One future a chunk; the workers are spawned here, by the calling thread.
+
+        With the spawn context and no max_tasks_per_child, CPython's ProcessPoolExecutor
+        (read in 3.11's concurrent/futures/process.py) starts a worker only inside `submit`,
+        in the caller's thread (`_adjust_process_count`); its manager thread starts one only
+        to replace a worker that exited after max_tasks_per_child tasks, and if it ever did,
+        that thread ends only once the pool is shut down. A worker's PR_SET_PDEATHSIG fires
+        when the thread that spawned it ends, so it is used only for workers spawned by the
+        main thread, which lives as long as the process; the others poll their parent's pid.
+        """
+        self._parent.spawned_by_main_thread = threading.current_thread() is threading.main_thread()
+        bounds = _chunks(len(genes), self.chunk)
+        with _stop_signals_held():
+            return [self.pool.submit(_worker_run, genes[lo:hi], seeds[lo:hi]) for lo, hi in bounds]
 
     def evaluate(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
         bounds = _chunks(len(genes), self.chunk)
-        futures = [self.pool.submit(_worker_run, genes[lo:hi], seeds[lo:hi]) for lo, hi in bounds]
+        try:
+            self._futures = futures = self._submit(genes, seeds)
+        except BrokenProcessPool as exc:  # a worker died since the last generation
+            self.close()
+            raise _failure(
+                "a worker process died before evaluating", 0, len(genes), genes, exc
+            ) from exc
         parts = []
         for (lo, hi), future in zip(bounds, futures):
             try:
@@ -127,7 +263,28 @@ class ProcessEvaluator:
         return _concat(parts)
 
     def close(self) -> None:
-        self.pool.shutdown(wait=True, cancel_futures=True)
+        """Shut the pool down without ever waiting on a worker that will not end.
+
+        Idle workers end when told to. Busy ones (the caller was interrupted during a
+        generation nobody will read) are killed instead: they write nothing, so nothing is
+        lost. So are the survivors of a broken pool (a worker died): the executor stops them
+        with SIGTERM, which workers ignore, and would wait for them for ever.
+        """
+        pool = self.pool
+        manager = pool._executor_manager_thread  # None: no worker was ever started
+        processes = list((pool._processes or {}).values())
+        busy = bool(pool._pending_work_items) or any(not f.done() for f in self._futures)
+        self._futures = []  # (the pool's own list also holds work whose future was lost)
+        pool.shutdown(wait=False, cancel_futures=True)
+        killed = False
+        while manager is not None and manager.is_alive():
+            if not killed and (busy or pool._broken):
+                for process in processes:
+                    with contextlib.suppress(OSError):
+                        process.kill()  # SIGKILL
+                killed = True
+            manager.join(timeout=0.1)  # returns as soon as the pool is down
+        pool.shutdown(wait=True)  # the rest of its clean-up; nothing is left to wait for
 
 
 class RayEvaluator:
@@ -146,7 +303,14 @@ class RayEvaluator:
         self._started_here = not ray.is_initialized()
         if self._started_here:
             options = {"num_cpus": workers} if address is None else {"address": address}
-            ray.init(include_dashboard=False, log_to_driver=False, **options)
+            try:
+                ray.init(include_dashboard=False, log_to_driver=False, **options)
+            except (ray.exceptions.RayError, OSError, RuntimeError, ValueError) as exc:
+                # OSError covers ConnectionError (no cluster at `address`) and TimeoutError
+                if ray.is_initialized():
+                    ray.shutdown()
+                cause = _first_line(exc)
+                raise RuntimeError(f"the ray backend could not start Ray: {cause}") from exc
         self.chunk = -(-population // workers)
         actor = ray.remote(num_cpus=1)(_SimulationActor)
         self.actors = [actor.remote(setup, self.chunk) for _ in range(workers)]
@@ -170,6 +334,12 @@ class RayEvaluator:
             self.ray.kill(actor)
         if self._started_here:
             self.ray.shutdown()
+
+
+def _first_line(exc: BaseException) -> str:
+    """The first non-blank line of `exc`'s message, or its type's name."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    return lines[0] if lines else type(exc).__name__
 
 
 class _SimulationActor:

@@ -123,7 +123,7 @@ def train(
     status, folder = train_new(
         config, track, None if out is None else Path(out), Reporter(quiet), backend, address
     )
-    if status == 130:
+    if status > 128:  # stopped by a signal: 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP
         raise KeyboardInterrupt(f"training interrupted; the run so far is in {folder}")
     if status != 0:
         raise TrainingError(f"the run in {folder} is complete but recording its video failed")

@@ -9,47 +9,85 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from symnav.app.display import DEFAULT_WINDOW
+from symnav.tracks.atomic_file import OutputPathError, WriteError
 from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.param_error import ParamError
 
-EXIT_USAGE = 2
+EXIT_USAGE = 2  # bad input
+EXIT_FAILURE = 1  # the machine failed
+EXIT_BUG = 70  # EX_SOFTWARE: an internal error
 
 
 class UserError(Exception):
     """A problem the user can fix (missing file, bad argument); printed without a traceback."""
 
 
+MAX_SIDE_PX = 8192  # [px] bound of an image, video or window side
+MAX_PIXELS = 7680 * 4320  # [px] bound of its area (8K UHD): one RGB frame is then ~100 MB
+MAX_FPS = 240  # [frames/s]
+MAX_SEED = 2**64 - 1  # a SeedSequence's entropy
+MAX_COUNT = 1_000_000  # bound of cars, repeats and the like that have no bound of their own
+
+
+def _show(text: str) -> str:
+    return repr(text) if len(text) <= 40 else repr(text[:37] + "...")
+
+
 def _size(text: str) -> tuple[int, int]:
     width, sep, height = text.lower().partition("x")
     if not sep or not width.isdigit() or not height.isdigit() or int(width) < 2 or int(height) < 2:
         raise argparse.ArgumentTypeError(
-            f"expected WIDTHxHEIGHT in pixels, e.g. 800x600 (got {text!r})"
+            f"expected WIDTHxHEIGHT in pixels, e.g. 800x600 (got {_show(text)})"
         )
-    return int(width), int(height)
+    w, h = int(width), int(height)
+    if w > MAX_SIDE_PX or h > MAX_SIDE_PX or w * h > MAX_PIXELS:
+        raise argparse.ArgumentTypeError(
+            f"at most {MAX_SIDE_PX} px a side and {MAX_PIXELS} pixels, e.g. 7680x4320 "
+            f"(got {_show(text)})"
+        )
+    return w, h
 
 
-def _int_at_least(minimum: int) -> Callable[[str], int]:
-    """An argparse type: a whole number >= `minimum`."""
+def _int_between(minimum: int, maximum: int) -> Callable[[str], int]:
+    """An argparse type: a whole number in [minimum, maximum]."""
 
     def parse(text: str) -> int:
         try:
-            value = int(text)
+            value = int(text) if len(text) <= 40 else None
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number (got {text!r})") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {value})")
+            value = None
+        if value is None:
+            raise argparse.ArgumentTypeError(f"expected a whole number (got {_show(text)})")
+        if not minimum <= value <= maximum:
+            raise argparse.ArgumentTypeError(
+                f"must be between {minimum} and {maximum} (got {value})"
+            )
         return value
 
     return parse
 
 
-_positive_int = _int_at_least(1)
-_non_negative_int = _int_at_least(0)
+def _finite(text: str) -> float:
+    """An argparse type: a finite real number."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number (got {_show(text)})")
+    return value
+
+
+_positive_int = _int_between(1, MAX_COUNT)
+_non_negative_int = _int_between(0, MAX_COUNT)
+_seed = _int_between(0, MAX_SEED)
 
 
 # ---------------------------------------------------------------- tracks
@@ -93,16 +131,27 @@ def cmd_tracks_generate(args: argparse.Namespace) -> int:
     if args.output is None:
         sys.stdout.write(track_file.dumps(track))
     else:
-        track_file.save(track, args.output)
+        track_file.save(track, args.output)  # checked as every output is (atomic_file)
         print(f"wrote {args.output} ({len(track.segments())} segments)", file=sys.stderr)
     return 0
 
 
+def _not_an_input(output: Path, *inputs: object) -> None:
+    """Refuse an output that is one of the command's own input files."""
+    for item in inputs:
+        if item is None or not output.exists() or not Path(str(item)).is_file():
+            continue
+        if os.path.samefile(output, str(item)):
+            raise UserError(f"{output} is the input {item}; write the output elsewhere")
+
+
 def cmd_tracks_show(args: argparse.Namespace) -> int:
     from symnav.app import display
-    from symnav.tracks import track_file
+    from symnav.tracks import atomic_file, builtin, track_file
 
     track = track_file.load(args.track)
+    _not_an_input(args.output, builtin.resolve(args.track))
+    atomic_file.check_target(args.output)  # before drawing: refused at once
     display.ensure_video_driver()
     from symnav.app import render
 
@@ -193,9 +242,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    from symnav.agents.network import KINDS
     from symnav.app import compare, train
 
-    kinds = [k.strip() for k in args.kinds.split(",") if k.strip()]
+    kinds = [k.strip() for k in args.kinds.split(",")]
+    unknown = [k for k in kinds if k not in KINDS]
+    if unknown or len(set(kinds)) != len(kinds):
+        raise UserError(
+            f"compare: --kinds takes a comma list of distinct network kinds from "
+            f"{', '.join(KINDS)} (got {_show(args.kinds)})"
+        )
     try:
         return compare.compare(
             kinds,
@@ -226,10 +282,13 @@ def _seconds(text: str) -> float:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from symnav.app import record
+    from symnav.app import record, replay
+    from symnav.tracks import atomic_file
 
     if args.output.is_dir():
         raise UserError(f"record: {args.output} is a folder; give a file name such as out.mp4")
+    _not_an_input(args.output, replay.best_yaml_path(args.source), args.track)
+    atomic_file.check_target(args.output)  # before replaying: refused at once
     try:
         summary = record.record_best(
             args.source,
@@ -366,7 +425,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _add(tsub, "validate", cmd_tracks_validate, "check track files; exit 2 on any problem")
     p.add_argument("tracks", nargs="+", metavar="PATH_OR_NAME", help="track files or built-ins")
     p = _add(tsub, "generate", cmd_tracks_generate, "write a new random solvable track")
-    p.add_argument("--seed", type=_non_negative_int, required=True, help="generator seed")
+    p.add_argument("--seed", type=_seed, required=True, help="generator seed")
     p.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
     p.add_argument("--cols", type=_positive_int, default=14, help="lattice columns [lanes]")
     p.add_argument("--rows", type=_positive_int, default=9, help="lattice rows [lanes]")
@@ -383,9 +442,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _add(commands, "sense", cmd_sense, "rangefinder readings of a car at one pose")
     p.add_argument("track", metavar="TRACK", help="built-in name or track file")
-    p.add_argument("--x", type=float, required=True, help="car centre x [px]")
-    p.add_argument("--y", type=float, required=True, help="car centre y [px]")
-    p.add_argument("--heading", type=float, required=True, help="heading [deg], 0 = +x, 90 = +y")
+    p.add_argument("--x", type=_finite, required=True, help="car centre x [px]")
+    p.add_argument("--y", type=_finite, required=True, help="car centre y [px]")
+    p.add_argument("--heading", type=_finite, required=True, help="heading [deg], 0 = +x, 90 = +y")
     p.add_argument(
         "--sensor",
         default="basic",
@@ -393,7 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="sensor model",
     )
     p.add_argument("--beams", type=_positive_int, default=25, help="number of beams")
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="noise seed (noisy models)")
+    p.add_argument("--seed", type=_seed, default=0, help="noise seed (noisy models)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     config = commands.add_parser(
@@ -412,7 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--track",
         help="built-in name or track file (default: config track.name, see symnav config show)",
     )
-    p.add_argument("--seed", type=_non_negative_int, help="root seed (default: config run.seed)")
+    p.add_argument("--seed", type=_seed, help="root seed (default: config run.seed)")
     p.add_argument(
         "--generations",
         type=_positive_int,
@@ -478,15 +537,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--repeats", type=_positive_int, default=20, help="timed repeats; the best is reported"
     )
-    p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the random poses")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the random poses")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = _add(commands, "evaluate", cmd_evaluate, "drive one episode with a saved chromosome")
     p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
-    p.add_argument(
-        "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
-    )
+    p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = _add(commands, "record", cmd_record, "film a saved chromosome's episode to an MP4")
@@ -497,26 +554,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("source", type=Path, metavar="BEST_YAML_OR_RUN_DIR", help="what to film")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mp4", help="MP4 file")
-    p.add_argument("--fps", type=_positive_int, default=30, help="frames [ticks] a second")
-    p.add_argument("--size", type=_size, help="frame size WxH [px] (default: the world's)")
     p.add_argument(
-        "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
+        "--fps", type=_int_between(1, MAX_FPS), default=30, help="frames [ticks] a second"
     )
+    p.add_argument("--size", type=_size, help="frame size WxH [px] (default: the world's)")
+    p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     p.add_argument("--hold", type=_seconds, default=1.0, help="show the last frame this long [s]")
 
     p = _add(commands, "plot", cmd_plot, "write fitness, trajectory and steering PNGs of a run")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder")
-    p.add_argument(
-        "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
-    )
+    p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
 
     p = _add(commands, "view", cmd_view, "watch a saved chromosome drive, in a window")
     p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
     p.add_argument("--size", type=_size, default=DEFAULT_WINDOW, help="window size WxH [px]")
-    p.add_argument(
-        "--seed", type=_non_negative_int, help="sensor noise seed (default: the training episode's)"
-    )
+    p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
 
     p = _add(commands, "edit", cmd_edit, "edit a track file in a window (a new one if missing)")
     p.epilog = (
@@ -529,20 +582,62 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _say(line: str) -> None:
+    """One line on stderr, even when stderr has gone away."""
     try:
+        print(line, file=sys.stderr)
+    except (OSError, ValueError):
+        pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; every error becomes one line on stderr and an exit status.
+
+    2: bad input (a file, an option, a value; the line names it); 1: the machine failed (a
+    full disk, a permission); 128 + N: stopped by signal N (Ctrl-C 130, SIGTERM 143, SIGHUP
+    129); 70: a bug in symnav, whose traceback goes to a log file, not the screen.
+    """
+    from symnav.app import signals
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    signals.install()
+    try:
+        args = build_parser().parse_args(argv)
         return args.handler(args)
-    except (SourceError, UserError) as exc:
-        print(f"symnav: {exc}" if isinstance(exc, UserError) else str(exc), file=sys.stderr)
+    except (SourceError, UserError, ParamError, OutputPathError) as exc:
+        shown = str(exc) if isinstance(exc, SourceError) else f"symnav: {exc}"
+        _say(shown)
         return EXIT_USAGE
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP outside a command's own care
+        _say(f"symnav: stopped by {getattr(exc, 'name', 'Ctrl-C')}")
+        return signals.exit_status(exc)
     except BrokenPipeError:
         # The reader left (`symnav tracks list | head`): end quietly, and keep Python's own
         # flush at exit from failing on the closed pipe.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
+    except MemoryError:
+        _say("symnav: out of memory; see docs/limits.md for what each setting costs")
+        return EXIT_FAILURE
+    except OSError as exc:  # the machine: a full disk, a permission, a vanished folder
+        where = f"{exc.filename}: " if exc.filename and str(exc.filename) not in str(exc) else ""
+        _say(
+            f"symnav: {where}{exc.strerror or exc}"
+            if not isinstance(exc, WriteError)
+            else f"symnav: {exc}"
+        )
+        return EXIT_FAILURE
+    except Exception as exc:  # noqa: BLE001  the one place a bug becomes a report, not a traceback
+        from symnav.app import crash_report
+
+        _say(crash_report.report(exc, argv))
+        return EXIT_BUG
+    finally:
+        if signals.stopping() is None:
+            signals.reset()
+        else:  # the run is kept and the process ends: Python's finalisation would restore the
+            signals.ignore()  # default handlers, and a further signal would kill it mid-exit
 
 
 if __name__ == "__main__":

@@ -21,8 +21,12 @@ from symnav.agents.episode import Outcome, Setup, progress_measure
 from symnav.agents.evaluate import EvaluationError, make_evaluator
 from symnav.agents.ga import GAState, GeneticAlgorithm, best_index, sanitize_fitness
 from symnav.agents.seeding import ga_rng, individual_seeds, noise_seed
+from symnav.app import crash_report, signals
 from symnav.app.config import (
+    SECTIONS,
     Config,
+    ConfigError,
+    config_from_text,
     dumps_config,
     episode_params,
     ga_params,
@@ -36,17 +40,20 @@ from symnav.app.run_folder import (
     Checkpoint,
     HistoryRow,
     Leaders,
+    RunFileError,
+    check_checkpoint,
     read_checkpoint,
     read_history,
     write_best,
     write_checkpoint,
     write_history,
 )
+from symnav.app.run_lock import LOCK_NAME, RunLock, RunLockError
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin, track_file
-from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
+from symnav.tracks.atomic_file import leftover_temporaries, write_bytes_atomic, write_text_atomic
 from symnav.tracks.located_yaml import SourceError
-from symnav.tracks.model import Track
+from symnav.tracks.model import ParamError, Track
 
 RESUMABLE = {
     "run.generations",
@@ -63,6 +70,11 @@ BACKENDS = ("local", "ray")
 
 class TrainingError(Exception):
     """A run cannot start or continue; printed without a traceback."""
+
+
+RUN_CONFIG_HEADER = "# the resolved config of this run folder, written by symnav train\n"
+"""The first line of a run's config.yaml: what tells a run folder from a folder that merely
+holds a config.yaml (which --resume must never overwrite)."""
 
 
 def load_track(name: str, vehicle: VehicleParams) -> Track:
@@ -139,20 +151,47 @@ class Reporter:
         )
 
 
-def new_folder(out: Path | None) -> Path:
+def _say_always(reporter: Reporter, text: str) -> None:
+    """A line even a quiet run prints (on stderr): how a stopped run is kept."""
+    if not reporter.quiet:
+        reporter.line(text)
+        return
+    try:
+        print(text, file=sys.stderr)
+    except (OSError, ValueError):  # stderr gone (a closed terminal): nothing to tell
+        pass
+
+
+def _lock(folder: Path) -> RunLock:
+    try:
+        return RunLock(folder).acquire()
+    except RunLockError as exc:
+        raise TrainingError(str(exc)) from None
+
+
+def new_folder(out: Path | None) -> tuple[Path, RunLock]:
+    """A new, empty run folder, locked for this process: `out`, or a fresh one under runs/.
+    The lock is taken before anything is written, so two runs never share a folder."""
     if out is not None:
-        if out.exists() and any(out.iterdir()):
+        if out.exists() and not out.is_dir():
+            raise TrainingError(f"{out} is a file, not a folder; give a new folder's name")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:  # a parent is a file
+            raise TrainingError(f"cannot make {out}: a parent is not a folder") from None
+        lock = _lock(out)
+        if any(p.name != LOCK_NAME for p in out.iterdir()):
+            lock.release()
             raise TrainingError(f"{out} exists and is not empty; use --resume {out} to continue it")
-        out.mkdir(parents=True, exist_ok=True)
-        return out
+        return out, lock
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     for n in range(1000):
         folder = Path("runs") / (stamp if n == 0 else f"{stamp}-{n}")
         try:
             folder.mkdir(parents=True)
-            return folder
         except FileExistsError:
             continue
+        return folder, _lock(folder)
     raise TrainingError("cannot create a new folder under runs/")
 
 
@@ -163,6 +202,10 @@ def with_absolute_track(config: Config) -> Config:
         return config
     absolute = str(Path(name).resolve())
     return dataclasses.replace(config, track=dataclasses.replace(config.track, name=absolute))
+
+
+# Where a domain rule that depends on the track lives in the config.
+_CONFIG_FIELD = {"progress_cell": "track.progress_cell", "max_range": "sensor.max_range"}
 
 
 class Trainer:
@@ -179,10 +222,14 @@ class Trainer:
     ):
         self.config, self.track, self.folder, self.reporter = config, track, folder, reporter
         self.backend, self.address = backend, address
-        self.setup = build_setup(config, track)
+        try:
+            self.setup = build_setup(config, track)
+            self.ga = GeneticAlgorithm(ga_params(config), self.setup.network.n_genes)
+            self.total = progress_measure(self.setup.track, self.setup.episode)[1]
+        except ParamError as exc:  # a rule that needs the track: the progress grid, the range
+            field_ = _CONFIG_FIELD.get(exc.name, exc.name)
+            raise TrainingError(f"{field_}: {exc.message} (on track {track.name})") from None
         self.provenance = provenance(track)
-        self.ga = GeneticAlgorithm(ga_params(config), self.setup.network.n_genes)
-        self.total = progress_measure(self.setup.track, self.setup.episode)[1]
 
     def run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
         """Train from generation 1 (`resume` None) or after a checkpoint; returns an exit code."""
@@ -197,6 +244,8 @@ class Trainer:
                 cfg.stop_on_success and history and history[-1].success
             ):
                 self.reporter.line(f"run already finished at generation {resume.generation}")
+                if self.recording_missing():  # a signal cut the recording short
+                    return self._record(leaders)
                 return 0
             previous = GAState(resume.generation, resume.population)
             state = self.ga.tell(previous, resume.fitness, ga_rng(cfg.seed, resume.generation))
@@ -225,7 +274,15 @@ class Trainer:
                 write_history(self.folder / "history.csv", history)
                 write_checkpoint(
                     self.folder,
-                    Checkpoint(g, population, outcome.fitness, leaders, cfg.seed),
+                    Checkpoint(
+                        g,
+                        population,
+                        outcome.fitness,
+                        leaders,
+                        cfg.seed,
+                        config_text=dumps_config(self.config),
+                        track_sha256=self.provenance["track_sha256"],
+                    ),
                     self.provenance,
                 )
                 written = g
@@ -233,12 +290,15 @@ class Trainer:
                 if g >= cfg.generations or (cfg.stop_on_success and row.success):
                     break
                 state = self.ga.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP (app/signals.py)
+            written = self._kept_generation(written)
             kept = f"checkpoint of generation {written} kept" if written else "no generation done"
-            self.reporter.line(
-                f"interrupted: {kept}; continue with symnav train --resume {self.folder}"
+            _say_always(
+                self.reporter,
+                f"stopped by {getattr(exc, 'name', 'Ctrl-C')}: {kept}; continue with "
+                f"symnav train --resume {self.folder}",
             )
-            return 130
+            return signals.exit_status(exc)
         except EvaluationError as exc:
             dump = self.folder / "failed_chromosomes.npz"
             buffer = io_bytes.BytesIO()
@@ -299,13 +359,29 @@ class Trainer:
         except (SourceError, record.EncoderError, OSError) as exc:
             print(f"symnav train: the run is complete but recording failed: {exc}", file=sys.stderr)
             return 1
-        except KeyboardInterrupt:
-            self.reporter.line(
-                f"recording interrupted; the run is complete: symnav record "
-                f"{folder} -o {folder / 'best.mp4'} and symnav plot {folder} redo it"
+        except KeyboardInterrupt as exc:
+            _say_always(
+                self.reporter,
+                f"recording stopped by {getattr(exc, 'name', 'Ctrl-C')}; the run is complete: "
+                f"symnav train --resume {folder} records it",
             )
-            return 130
+            return signals.exit_status(exc)
         return 0
+
+    def _kept_generation(self, known: int) -> int:
+        """The generation of the checkpoint on disk: `known`, or one later when a signal
+        came between writing it and counting it."""
+        try:
+            return max(known, read_checkpoint(self.folder).generation)
+        except RunFileError:
+            return known
+
+    def recording_missing(self) -> bool:
+        """True when run.record is on and best.mp4 or a plot of a finished run is missing."""
+        names = ("best.mp4", "fitness.png") + (
+            ("progress.mp4",) if self.config.run.record_every else ()
+        )
+        return self.config.run.record and not all((self.folder / n).is_file() for n in names)
 
 
 def start_run(trainer: Trainer, folder: Path) -> int:
@@ -313,8 +389,9 @@ def start_run(trainer: Trainer, folder: Path) -> int:
     generation 1."""
     trainer.folder = folder
     config = trainer.config
+    crash_report.set_run_folder(folder)
     write_text_atomic(folder / TRACK_COPY, track_text(trainer.track))
-    write_text_atomic(folder / "config.yaml", dumps_config(config))
+    write_text_atomic(folder / "config.yaml", RUN_CONFIG_HEADER + dumps_config(config))
     trainer.reporter.line(
         f"training {config.network.kind} network {list(trainer.setup.network.layers)} "
         f"({trainer.setup.network.n_genes} genes) on {trainer.track.name}, population "
@@ -325,24 +402,69 @@ def start_run(trainer: Trainer, folder: Path) -> int:
 
 def continue_run(trainer: Trainer) -> int:
     """Resume the run in `trainer.folder` after its checkpoint; with none yet (stopped during
-    generation 1), start it again from generation 1."""
+    generation 1), start it again from generation 1. Every file is checked against the
+    config before anything is written; a mismatch is a TrainingError and changes nothing."""
     folder = trainer.folder
+    crash_report.set_run_folder(folder)
     if not (folder / "checkpoint.npz").is_file():
         trainer.reporter.line(f"{folder} has no checkpoint yet: starting from generation 1")
         return start_run(trainer, folder)
-    try:
-        checkpoint = read_checkpoint(folder)
-        rows = read_history(folder / "history.csv")
-    except (OSError, KeyError, ValueError) as exc:
-        raise TrainingError(f"{folder}: cannot read its checkpoint or history ({exc})") from exc
+    checkpoint = read_checkpoint(folder)
+    check_checkpoint(
+        checkpoint,
+        trainer.config.ga.population,
+        trainer.setup.network.n_genes,
+        folder / "checkpoint.npz",
+    )
     if checkpoint.seed_entropy != trainer.config.run.seed:
         raise TrainingError(
             f"{folder}: its checkpoint was made with seed {checkpoint.seed_entropy}"
             f", its config.yaml says run.seed {trainer.config.run.seed}"
         )
+    if checkpoint.config_text is not None:
+        _check_unchanged(folder, checkpoint.config_text, trainer.config)
+    sha = trainer.provenance["track_sha256"]
+    if checkpoint.track_sha256 is not None and checkpoint.track_sha256 != sha:
+        raise TrainingError(
+            f"{folder}: the track has changed since the checkpoint (its sha256 was "
+            f"{checkpoint.track_sha256[:12]}..., {trainer.track.name} is now {sha[:12]}...)"
+        )
+    rows = read_history(folder / "history.csv")
+    # history.csv is written just before the checkpoint: it may hold one generation more.
     history = [r for r in rows if r.generation <= checkpoint.generation]
+    if len(history) != checkpoint.generation:
+        held = f"generations 1..{len(history)}" if history else "no generation"
+        raise TrainingError(
+            f"{folder / 'history.csv'}: holds {held}, the checkpoint is at generation "
+            f"{checkpoint.generation}; the history cannot be continued"
+        )
     trainer.reporter.line(f"resuming {folder} after generation {checkpoint.generation}")
     return trainer.run(checkpoint, history)
+
+
+def _check_unchanged(folder: Path, saved_text: str, config: Config) -> None:
+    """Refuse a config.yaml whose non-resumable values differ from the checkpoint's."""
+    try:
+        saved = config_from_text(saved_text, f"{folder / 'checkpoint.npz'} (its config)")
+    except ConfigError as exc:  # an older symnav's config, no longer valid: nothing to compare
+        raise TrainingError(
+            f"{folder}: the checkpoint's own config cannot be read ({exc})"
+        ) from None
+    changed = []
+    for section in SECTIONS:
+        for f in dataclasses.fields(getattr(config, section)):
+            key = f"{section}.{f.name}"
+            old, new = (
+                getattr(getattr(saved, section), f.name),
+                getattr(getattr(config, section), f.name),
+            )
+            if key not in RESUMABLE and old != new:
+                changed.append(f"{key} was {old!r}, is now {new!r}")
+    if changed:
+        raise TrainingError(
+            f"{folder / 'config.yaml'} has changed since the checkpoint: {'; '.join(changed)} "
+            f"(only {', '.join(sorted(RESUMABLE))} may change on --resume)"
+        )
 
 
 def train_new(
@@ -360,8 +482,12 @@ def train_new(
         raise TrainingError(f"backend must be one of {', '.join(BACKENDS)} (got {backend!r})")
     # Building the trainer validates the set-up before a folder is made.
     trainer = Trainer(config, track, Path("."), reporter, backend, address)
-    folder = new_folder(out)
-    return start_run(trainer, folder), folder
+    folder, lock = new_folder(out)
+    try:
+        return start_run(trainer, folder), folder
+    finally:
+        lock.release()
+        crash_report.set_run_folder(None)
 
 
 def resume(
@@ -371,15 +497,41 @@ def resume(
     backend: str = "local",
     address: str | None = None,
 ) -> int:
-    """Continue the run in `folder`; `overrides` may change only the RESUMABLE keys."""
-    if not (folder / "config.yaml").is_file():
-        raise TrainingError(f"{folder} holds no run to resume (no config.yaml)")
+    """Continue the run in `folder`; `overrides` may change only the RESUMABLE keys.
+
+    The folder is locked first; temporary files a killed process left are removed; a folder
+    that is not a run (no checkpoint and a config.yaml symnav train did not write) is refused
+    and left as it was."""
     for item in overrides:
         key = item.partition("=")[0].strip()
         if key not in RESUMABLE:
             raise TrainingError(
                 f"{key} cannot change on --resume (only {', '.join(sorted(RESUMABLE))})"
             )
-    config = load_config(folder / "config.yaml", overrides)
-    track = run_track(config, folder, reporter.line)
-    return continue_run(Trainer(config, track, folder, reporter, backend, address))
+    if not folder.is_dir():
+        raise TrainingError(f"{folder} is not a folder, so it holds no run to resume")
+    config_path = folder / "config.yaml"
+    if not config_path.is_file():
+        raise TrainingError(f"{folder} holds no run to resume (no config.yaml)")
+    lock = _lock(folder)
+    try:
+        if not (folder / "checkpoint.npz").is_file() and not _written_by_train(config_path):
+            raise TrainingError(
+                f"{folder} holds no symnav run to resume: no checkpoint.npz, and its "
+                "config.yaml was not written by symnav train (start a run with --config "
+                f"{config_path} --out NEW_FOLDER)"
+            )
+        for leftover in leftover_temporaries(folder):
+            leftover.unlink(missing_ok=True)
+            reporter.line(f"removed {leftover.name}, left by a process that was stopped")
+        config = load_config(config_path, overrides)
+        track = run_track(config, folder, reporter.line)
+        return continue_run(Trainer(config, track, folder, reporter, backend, address))
+    finally:
+        lock.release()
+        crash_report.set_run_folder(None)
+
+
+def _written_by_train(config_path: Path) -> bool:
+    with open(config_path, encoding="utf-8", errors="replace") as fh:
+        return fh.readline() == RUN_CONFIG_HEADER

@@ -21,9 +21,7 @@ def test_validate_misspelt_name(capsys):
 
 def test_validate_missing_file(capsys):
     assert main(["tracks", "validate", "nope.yaml"]) == 2
-    assert capsys.readouterr().err.strip() == (
-        "nope.yaml: cannot read: the file does not exist"
-    )
+    assert capsys.readouterr().err.strip() == ("nope.yaml: cannot read: the file does not exist")
 
 
 def test_show_misspelt_name(tmp_path, capsys):

@@ -18,6 +18,7 @@ import yaml
 
 from symnav.agents.episode import EpisodeParams
 from symnav.agents.network import NetworkSpec
+from symnav.app.provenance import track_sha256
 from symnav.app.replay import ControllerError, load_controller
 from symnav.app.run_folder import (
     HISTORY_HEADER,
@@ -32,6 +33,7 @@ from symnav.app.run_folder import (
     write_checkpoint,
     write_history,
 )
+from symnav.app.train import load_track
 from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.located_yaml import SourceError
@@ -514,7 +516,9 @@ def test_a_real_checkpoint_reads(run_dir):
     cp = read_checkpoint(run_dir)
     assert cp.generation == 2 and cp.population.shape == (12, 32)
     assert cp.leaders.genes.shape == (2, 32) and cp.seed_entropy == 1
-    assert cp.config_text is None and cp.track_sha256 is None  # not written by train.py yet
+    config = (run_dir / "config.yaml").read_text(encoding="utf-8")
+    assert cp.config_text is not None and config.endswith(cp.config_text)  # below its header
+    assert cp.track_sha256 == track_sha256(load_track("map1", VehicleParams()))
 
 
 def test_checkpoint_round_trip_with_config_and_track_hash(tmp_path, run_dir):
@@ -544,7 +548,9 @@ def test_an_empty_checkpoint(tmp_path):
 
 def test_a_bit_flipped_checkpoint(tmp_path, run_dir):
     raw = bytearray((run_dir / "checkpoint.npz").read_bytes())
-    raw[len(raw) // 2] ^= 0x10
+    with zipfile.ZipFile(run_dir / "checkpoint.npz") as archive:  # a byte of the population
+        member = archive.getinfo("population.npy")
+    raw[member.header_offset + 30 + len(member.filename) + member.file_size // 2] ^= 0x10
     folder, path = _damaged(tmp_path, bytes(raw))
     assert _raises(read_checkpoint, folder) == (
         f"{path}: damaged (BadZipFile: Bad CRC-32 for file 'population.npy')"

@@ -1,0 +1,166 @@
+"""Graceful, then hard stop of the whole command line on Ctrl-C, SIGTERM and SIGHUP.
+
+After `install()`, the first of those signals raises `Stopped` (a KeyboardInterrupt) in the
+main thread, so every `except KeyboardInterrupt` path (keep the last checkpoint, print how to
+resume) serves a `kill` or a closed terminal as it serves Ctrl-C. Any further one is a hard
+stop: every live child process is killed, the temporary files this process is writing are
+deleted, one line goes to stderr and the process ends at once with 128 + the signal number.
+
+The hard stop runs at the main thread's next Python instruction: at once while it waits (a
+sleep, a lock, a future's result), after the current step of a long C call otherwise. The API
+never installs handlers in a user's process; the command line installs them and `reset()`
+puts the previous ones back.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sys
+from collections.abc import Iterable
+from types import FrameType
+
+from symnav.tracks import atomic_file
+
+SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM) + (
+    (signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()
+)
+"""The signals `install()` handles: the first stops gracefully, a further one at once."""
+
+_KILL = getattr(signal, "SIGKILL", signal.SIGTERM)  # Windows: os.kill terminates anyway
+
+_stopping: int | None = None  # the signal that started the graceful stop
+_previous: dict[int, object] = {}  # the handlers install() replaced
+_children: set[int] = set()  # pids to kill on a hard stop besides multiprocessing's children
+
+
+class Stopped(KeyboardInterrupt):
+    """The first Ctrl-C, SIGTERM or SIGHUP after `install()`: stop gracefully."""
+
+    def __init__(self, signum: int):
+        super().__init__(int(signum))
+        self.signum = int(signum)
+
+    @property
+    def exit_status(self) -> int:
+        """128 + the signal number, as a shell reports a process a signal ended."""
+        return 128 + self.signum
+
+    @property
+    def name(self) -> str:
+        """How a user sees the signal: "Ctrl-C", "SIGTERM", "SIGHUP"."""
+        return signal_name(self.signum)
+
+    def __str__(self) -> str:
+        return f"stopped by {self.name}"
+
+
+def signal_name(signum: int) -> str:
+    """A signal as a user knows it: Ctrl-C for SIGINT, its own name (SIGTERM) otherwise."""
+    if signum == signal.SIGINT:
+        return "Ctrl-C"
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
+def exit_status(exc: BaseException) -> int:
+    """The status to exit with after `exc`: its own for Stopped, 130 for a KeyboardInterrupt
+    (Ctrl-C without `install()`), 1 for anything else."""
+    if isinstance(exc, Stopped):
+        return exc.exit_status
+    if isinstance(exc, KeyboardInterrupt):
+        return 128 + signal.SIGINT
+    return 1
+
+
+def register_children(pids: Iterable[int]) -> None:
+    """Kill these processes too on a hard stop (a pool whose processes are not
+    multiprocessing children of this process)."""
+    _children.update(int(pid) for pid in pids)
+
+
+def forget_children(pids: Iterable[int]) -> None:
+    """Stop tracking these processes (they have exited or were shut down)."""
+    _children.difference_update(int(pid) for pid in pids)
+
+
+def install() -> None:
+    """Handle SIGINT, SIGTERM and SIGHUP as described above; from the main thread only (the
+    rule of `signal.signal`). A signal ignored on entry stays ignored (`nohup` ignores
+    SIGHUP, a shell's background job SIGINT). Installing twice keeps the first saved
+    handlers."""
+    global _stopping
+    _stopping = None
+    for signum in SIGNALS:
+        previous = signal.getsignal(signum)
+        if previous is signal.SIG_IGN or previous is _handle:
+            continue
+        _previous[signum] = previous
+        signal.signal(signum, _handle)
+
+
+def reset() -> None:
+    """Put back the handlers `install()` replaced (Python's defaults where they were not set
+    from Python) and forget a graceful stop in progress; handlers not ours are left alone."""
+    global _stopping
+    _stopping = None
+    for signum in SIGNALS:
+        previous = _previous.pop(signum, None)
+        if signal.getsignal(signum) is not _handle:
+            continue
+        if previous is None:
+            previous = signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL
+        signal.signal(signum, previous)
+
+
+def ignore() -> None:
+    """Ignore SIGINT, SIGTERM and SIGHUP from now on (a stopped process on its way out)."""
+    for signum in SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+
+
+def stopping() -> int | None:
+    """The signal that started a graceful stop since `install()`, or None."""
+    return _stopping
+
+
+def _handle(signum: int, frame: FrameType | None) -> None:
+    global _stopping
+    if _stopping is None:
+        _stopping = signum
+        raise Stopped(signum)
+    _hard_stop(signum)
+
+
+def _hard_stop(signum: int) -> None:
+    """Kill the children, delete the pending temporary files, say so in one line, exit."""
+    for child in multiprocessing.active_children():
+        _kill(child.pid)
+    for pid in list(_children):
+        _kill(pid)
+    atomic_file.remove_pending()  # after the children: none of them is still writing
+    for stream in (sys.stdout, sys.stderr):
+        try:  # what was printed before (the graceful path's lines) is kept; a stream that
+            # blocks (a full pipe) is left by a third signal: its flush is then reentrant
+            stream.flush()
+        except (AttributeError, OSError, ValueError, RuntimeError):
+            pass  # no stream, a closed one, or one interrupted in the middle of a write
+    name = signal_name(signum)
+    line = f"symnav: stopped at once by a second {name}; the last checkpoint is kept\n"
+    try:
+        os.write(2, line.encode("utf-8", "replace"))  # no buffered stream: safe in a handler
+    except OSError:
+        pass  # stderr is closed: exit all the same
+    os._exit(128 + signum)
+
+
+def _kill(pid: int | None) -> None:
+    if pid is None or pid == os.getpid():
+        return
+    try:
+        os.kill(pid, _KILL)
+    except OSError:
+        pass  # already gone (ProcessLookupError) or not ours any more (PermissionError)

@@ -1,0 +1,233 @@
+"""Stop signals: the first Ctrl-C, SIGTERM or SIGHUP takes the graceful KeyboardInterrupt path
+with 128 + the signal's number; a second one during it ends the process at once, kills its
+children, deletes its pending temporary files and prints one line, never a traceback."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from symnav.app import signals
+
+posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
+
+_SCRIPT = textwrap.dedent(
+    """
+    import multiprocessing, subprocess, sys, time
+
+    from symnav.app import signals
+    from symnav.tracks import atomic_file
+
+    if __name__ == "__main__":
+        pending, mode = sys.argv[1], sys.argv[2]
+        signals.install()
+        with open(pending, "w") as fh:
+            fh.write("half a checkpoint")
+        atomic_file.track_pending(pending)
+        child = multiprocessing.get_context("spawn").Process(target=time.sleep, args=(600,))
+        child.start()
+        other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+        signals.register_children([other.pid])
+        print("children", child.pid, other.pid, flush=True)
+        try:
+            print("ready", flush=True)
+            while True:
+                time.sleep(0.05)
+        except KeyboardInterrupt as exc:
+            print("graceful", type(exc).__name__, exc.name, signals.exit_status(exc), flush=True)
+            if mode == "linger":  # a long graceful path: the second signal ends it
+                print("lingering", flush=True)
+                while True:
+                    time.sleep(0.05)
+            child.kill()
+            other.kill()
+            sys.exit(signals.exit_status(exc))
+    """
+)
+
+
+def _start(tmp_path: Path, mode: str) -> tuple[subprocess.Popen, Path, list[int]]:
+    script = tmp_path / "stop.py"
+    script.write_text(_SCRIPT)
+    pending = tmp_path / ".checkpoint.npz.abc.tmp"
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(pending), mode],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    children = proc.stdout.readline().split()
+    assert children[0] == "children", proc.communicate(timeout=60)
+    assert proc.stdout.readline() == "ready\n"
+    return proc, pending, [int(pid) for pid in children[1:]]
+
+
+def _start_time(pid: int) -> str | None:
+    """The process's start time (None once it is gone or a zombie): a pid's identity."""
+    if not Path("/proc/self/stat").exists():  # no procfs: whether the pid exists at all
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return None
+        return "running"
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return None
+    fields = stat.rsplit(")", 1)[1].split()
+    return None if fields[0] in "ZX" else fields[19]
+
+
+def _wait_gone(pids: list[int], started: dict[int, str | None]) -> list[int]:
+    """Poll (up to 20 s) until none of `pids` runs; the ones still running."""
+    deadline = time.monotonic() + 20
+    while True:
+        alive = [pid for pid in pids if started[pid] and _start_time(pid) == started[pid]]
+        if not alive or time.monotonic() > deadline:
+            return alive
+        time.sleep(0.1)
+
+
+@posix_only
+@pytest.mark.parametrize(
+    ("signame", "name", "status"),
+    [("SIGTERM", "SIGTERM", 143), ("SIGINT", "Ctrl-C", 130), ("SIGHUP", "SIGHUP", 129)],
+)
+def test_first_signal_takes_the_graceful_path(tmp_path, signame, name, status):
+    proc, pending, _ = _start(tmp_path, "exit")
+    proc.send_signal(getattr(signal, signame))
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == status
+    assert out == f"graceful Stopped {name} {status}\n"
+    assert err == ""
+    assert pending.exists()  # the graceful path decides what to keep
+
+
+@posix_only
+@pytest.mark.parametrize(
+    ("second", "name", "status"), [("SIGTERM", "SIGTERM", 143), ("SIGINT", "Ctrl-C", 130)]
+)
+def test_second_signal_is_a_hard_stop(tmp_path, second, name, status):
+    proc, pending, children = _start(tmp_path, "linger")
+    started = {pid: _start_time(pid) for pid in children}
+    assert all(started.values())
+    proc.send_signal(signal.SIGTERM)
+    assert proc.stdout.readline() == "graceful Stopped SIGTERM 143\n"
+    assert proc.stdout.readline() == "lingering\n"
+    proc.send_signal(getattr(signal, second))
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == status
+    assert out == ""
+    assert err == f"symnav: stopped at once by a second {name}; the last checkpoint is kept\n"
+    assert not pending.exists()
+    assert _wait_gone(children, started) == []  # the spawned and the registered child
+
+
+@posix_only
+def test_hard_stop_with_stderr_closed_still_exits(tmp_path):
+    script = tmp_path / "closed.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import os, sys, time
+            from symnav.app import signals
+            signals.install()
+            try:
+                print("ready", flush=True)
+                while True:
+                    time.sleep(0.05)
+            except KeyboardInterrupt:
+                os.close(2)
+                print("lingering", flush=True)
+                while True:
+                    time.sleep(0.05)
+            """
+        )
+    )
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline() == "ready\n"
+    proc.send_signal(signal.SIGTERM)
+    assert proc.stdout.readline() == "lingering\n"
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 143
+
+
+def test_stopped_carries_the_signal():
+    stop = signals.Stopped(signal.SIGTERM)
+    assert isinstance(stop, KeyboardInterrupt)
+    assert (stop.signum, stop.exit_status, stop.name, str(stop)) == (
+        15,
+        143,
+        "SIGTERM",
+        "stopped by SIGTERM",
+    )
+    assert signals.Stopped(signal.SIGINT).name == "Ctrl-C"
+    assert signals.exit_status(signals.Stopped(signal.SIGINT)) == 130
+    assert signals.exit_status(KeyboardInterrupt()) == 130
+    assert signals.exit_status(ValueError()) == 1
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGHUP"), reason="no SIGHUP")
+def test_stopped_for_sighup_and_pickling():
+    import pickle
+
+    stop = pickle.loads(pickle.dumps(signals.Stopped(signal.SIGHUP)))
+    assert (stop.signum, stop.exit_status, stop.name) == (1, 129, "SIGHUP")
+
+
+def test_install_then_reset_restores_the_handlers():
+    def mine(signum, frame):
+        pass
+
+    before = {signum: signal.getsignal(signum) for signum in signals.SIGNALS}
+    signal.signal(signal.SIGTERM, mine)
+    try:
+        signals.install()
+        signals.install()  # twice: the saved handlers are still the first ones
+        assert all(signal.getsignal(s) is signals._handle for s in signals.SIGNALS)
+        with pytest.raises(signals.Stopped) as stop:
+            signal.raise_signal(signal.SIGTERM)
+        assert stop.value.exit_status == 143 and signals.stopping() == signal.SIGTERM
+        signals.reset()
+        assert signals.stopping() is None
+        assert signal.getsignal(signal.SIGTERM) is mine
+        assert signal.getsignal(signal.SIGINT) is before[signal.SIGINT]
+    finally:
+        signals.reset()
+        for signum, handler in before.items():
+            signal.signal(signum, handler)
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGHUP"), reason="no SIGHUP")
+def test_an_ignored_signal_stays_ignored():
+    """`nohup` ignores SIGHUP: install() leaves it so, and reset() too."""
+    term = signal.getsignal(signal.SIGTERM)
+    before = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        signals.install()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is signals._handle
+        signals.reset()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is term
+    finally:
+        signals.reset()
+        signal.signal(signal.SIGHUP, before)
+
+
+def test_register_and_forget_children():
+    signals.register_children([111111, 222222])
+    signals.forget_children([111111])
+    try:
+        assert 222222 in signals._children and 111111 not in signals._children
+    finally:
+        signals.forget_children([222222])
+    assert not signals._children & {111111, 222222}
