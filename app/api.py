@@ -170,7 +170,9 @@ def evaluate(
         "collided": bool(outcome.collided[0]),
         "ticks": int(outcome.ticks[0]),
         "progress": float(outcome.progress[0]),
-        "progress_fraction": float(outcome.progress[0] / simulation.total),
+        "progress_fraction": (
+            float(outcome.progress[0] / simulation.total) if simulation.total > 0 else 1.0
+        ),
         "fitness": float(outcome.fitness[0]),
     }
     assert tuple(result) == EVALUATE_KEYS

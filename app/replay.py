@@ -20,7 +20,7 @@ from symnav.app.run_folder import SavedController, read_best
 from symnav.physics.vehicle import front_centres
 from symnav.tracks import track_file
 from symnav.tracks.located_yaml import SourceError
-from symnav.tracks.model import Track
+from symnav.tracks.model import ParamError, Track
 
 # ---------------------------------------------------------------- saved controllers
 
@@ -64,6 +64,10 @@ def load_controller(
     best.yaml that cannot be read or used and `TrackFormatError` for a bad track (all
     `SourceError`s).
     """
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64
+    ):
+        raise ParamError("seed", f"must be a whole number from 0 to 2**64 - 1 (got {seed!r})")
     best = best_yaml_path(path)
     saved = read_best(best)  # RunFileError for anything wrong in it
     if track is not None:

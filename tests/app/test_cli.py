@@ -104,3 +104,36 @@ def test_config_show_prints_units(capsys):
 def test_bad_set_exits_2(capsys):
     assert main(["config", "show", "--set", "sensor.beams=0"]) == 2
     assert "--set sensor.beams=0: sensor.beams: must be >= 1 (got 0)" in capsys.readouterr().err
+
+
+def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, capsys):
+    """A bug in symnav prints one line naming a log that holds the traceback; exit 70."""
+    from symnav.app import cli
+
+    def broken(args):
+        raise ZeroDivisionError("division by zero\nsecond line")
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(cli, "cmd_tracks_list", broken)
+    assert cli.main(["tracks", "list"]) == 70
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith(
+        "symnav: internal error (ZeroDivisionError: division by zero); this is a bug in symnav"
+    )
+    (log,) = (tmp_path / "cache" / "symnav").glob("symnav-crash-*.log")
+    assert f"the traceback is in {log}" in err
+    text = log.read_text(encoding="utf-8")
+    assert "command: symnav tracks list" in text and "Traceback" in text
+    assert "ZeroDivisionError: division by zero" in text
+
+
+def test_api_seed_is_checked(train_tiny_run, tmp_path):
+    from symnav.app import api
+    from symnav.tracks.model import ParamError
+
+    folder = train_tiny_run(tmp_path / "run")
+    for seed in (-1, 1.5, True, 2**64):
+        with pytest.raises(ParamError, match=r"^seed: must be a whole number from 0 to 2\*\*64"):
+            api.evaluate(folder, seed=seed)
+    assert api.evaluate(folder, seed=2**64 - 1)["ticks"] >= 1

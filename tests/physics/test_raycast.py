@@ -373,3 +373,19 @@ def test_rays_per_second_counts_rays() -> None:
     rng = np.random.default_rng(0)
     rate = rays_per_second(rc, rng.uniform(0, 300, (10, 2)), rng.uniform(-4, 4, 10), repeats=2)
     assert rate > 0.0 and math.isfinite(rate)
+
+
+def test_without_a_writable_cache_folder_numba_compiles_without_its_cache():
+    """A read-only install and no writable home: numba finds no cache locator; the kernels
+    still compile (uncached) and measure the same ranges."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numba.core.caching as c; c.CacheImpl._locator_classes = []; "
+        "import numpy as np; from symnav.physics import raycast; "
+        "print(raycast._cp_min(3.0, 2.0), type(raycast._cp_min._cache).__name__)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["2.0", "NullCache"]
