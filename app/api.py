@@ -155,14 +155,16 @@ def evaluate(
     track: Track | str | os.PathLike | None = None,
     *,
     seed: int | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
 ) -> dict:
     """Drive one episode with a saved chromosome: a best.yaml, a run folder or a `Run`.
 
     `track` defaults to the one it trained on; `seed` is the sensor-noise seed (default: the
-    training episode's). Returns {success, collided, ticks, progress [px], progress_fraction,
-    fitness [px^2/tick]}.
+    training episode's); `overrides` are `section.key=value` items of the sensor and episode
+    settings (config.REPLAY_KEYS), as `symnav evaluate --set`. Returns {success, collided,
+    ticks, progress [px], progress_fraction, fitness [px^2/tick]}.
     """
-    controller = _controller(best, track, seed)
+    controller = _controller(best, track, seed, tuple(overrides))
     simulation = Simulation(controller.setup, 1)
     outcome = simulation.run(controller.genes[None, :], [controller.noise])
     result = {
@@ -180,14 +182,17 @@ def evaluate(
 
 
 def _controller(
-    best: str | os.PathLike | Run, track: Track | str | os.PathLike | None, seed: int | None
+    best: str | os.PathLike | Run,
+    track: Track | str | os.PathLike | None,
+    seed: int | None,
+    overrides: tuple[str, ...] = (),
 ) -> Controller:
     source = best.folder if isinstance(best, Run) else best
     if isinstance(track, Track):
-        controller = load_controller(source, None, seed)
+        controller = load_controller(source, None, seed, overrides)
         setup = dataclasses.replace(controller.setup, track=track)
         return dataclasses.replace(controller, setup=setup)
-    return load_controller(source, None if track is None else str(track), seed)
+    return load_controller(source, None if track is None else str(track), seed, overrides)
 
 
 def simulation(config: Config, track: Track, capacity: int) -> Simulation:

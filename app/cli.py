@@ -232,7 +232,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from symnav.app import api
 
-    result = api.evaluate(args.best, args.track, seed=args.seed)
+    result = api.evaluate(args.best, args.track, seed=args.seed, overrides=args.set)
     if args.json:
         print(json.dumps(result))
     else:
@@ -298,6 +298,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             size=args.size,
             seed=args.seed,
             hold=args.hold,
+            overrides=args.set,
         )
     except record.EncoderError as exc:
         raise UserError(str(exc)) from None
@@ -316,7 +317,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     if not args.run_dir.is_dir():
         raise UserError(f"{args.run_dir} is not a run folder")
-    for path in plots.plot_run(args.run_dir, seed=args.seed):
+    for path in plots.plot_run(args.run_dir, seed=args.seed, overrides=args.set):
         print(f"wrote {path}", file=sys.stderr)
     return 0
 
@@ -325,7 +326,9 @@ def cmd_view(args: argparse.Namespace) -> int:
     from symnav.app import viewer
 
     try:
-        return viewer.run_viewer(args.best, track=args.track, size=args.size, seed=args.seed)
+        return viewer.run_viewer(
+            args.best, track=args.track, size=args.size, seed=args.seed, overrides=args.set
+        )
     except viewer.NoDisplayError as exc:
         raise UserError(str(exc)) from None
 
@@ -404,6 +407,18 @@ def _add(sub, name: str, handler: Callable[[argparse.Namespace], int], help_: st
     parser = sub.add_parser(name, help=help_, description=help_, formatter_class=_HelpFormatter)
     parser.set_defaults(handler=handler)
     return parser
+
+
+def _add_replay_set(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a sensor or episode setting of the replay, e.g. episode.max_ticks=6000 "
+        "or sensor.model=lidar (sensor.model, fov_deg, max_range, noise_std, backend; "
+        "episode.max_ticks, stall_ticks, progress; track.progress_cell)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -545,6 +560,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_replay_set(p)
 
     p = _add(commands, "record", cmd_record, "film a saved chromosome's episode to an MP4")
     p.epilog = (
@@ -560,16 +576,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, help="frame size WxH [px] (default: the world's)")
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     p.add_argument("--hold", type=_seconds, default=1.0, help="show the last frame this long [s]")
+    _add_replay_set(p)
 
     p = _add(commands, "plot", cmd_plot, "write fitness, trajectory and steering PNGs of a run")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder")
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
+    _add_replay_set(p)
 
     p = _add(commands, "view", cmd_view, "watch a saved chromosome drive, in a window")
     p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
     p.add_argument("--size", type=_size, default=DEFAULT_WINDOW, help="window size WxH [px]")
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
+    _add_replay_set(p)
 
     p = _add(commands, "edit", cmd_edit, "edit a track file in a window (a new one if missing)")
     p.epilog = (

@@ -297,6 +297,42 @@ def parse_override(text_: str) -> tuple[str, str, Any]:
     return section, key, value
 
 
+REPLAY_KEYS = (
+    "sensor.model",
+    "sensor.fov_deg",
+    "sensor.max_range",
+    "sensor.noise_std",
+    "sensor.backend",
+    "episode.max_ticks",
+    "episode.stall_ticks",
+    "episode.progress",
+    "track.progress_cell",
+)
+"""What `--set` may change when a saved controller is replayed (evaluate, record, plot, view):
+the sensor and the episode's rules, not what the chromosome's layout depends on."""
+
+
+def parse_replay_overrides(overrides: list[str] | tuple[str, ...]) -> dict[str, Any]:
+    """`--set` items of REPLAY_KEYS, each read and checked as in a config: {"section.key":
+    value}; a later item wins. ConfigError for any other key or a bad value."""
+    values: dict[str, dict[str, Any]] = {}
+    result: dict[str, Any] = {}
+    for item in overrides:
+        section, key, value = parse_override(item)
+
+        def fail(message: str, field_path: tuple, at_key: bool = False, item=item) -> ConfigError:
+            return ConfigError(set_source(item), 0, 0, field_path, message)
+
+        if f"{section}.{key}" not in REPLAY_KEYS:
+            raise fail(
+                f"cannot change when replaying a saved controller (only {', '.join(REPLAY_KEYS)})",
+                (section, key),
+            )
+        _apply(values, section, key, value, fail)
+        result[f"{section}.{key}"] = values[section][key]
+    return result
+
+
 def vehicle_params(config: Config) -> VehicleParams:
     """The car a config describes."""
     return VehicleParams(**dataclasses.asdict(config.vehicle))

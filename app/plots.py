@@ -171,7 +171,12 @@ def steering_figure(controller: Controller, run: Replay) -> Figure:
     return figure
 
 
-def plot_run(run_dir: str | os.PathLike, *, seed: int | None = None) -> list[Path]:
+def plot_run(
+    run_dir: str | os.PathLike,
+    *,
+    seed: int | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+) -> list[Path]:
     """Write fitness.png, and with a best.yaml trajectory.png and steering.png, into `run_dir`.
 
     Returns the paths written. Raises `ControllerError` when the folder has no history.csv,
@@ -186,7 +191,7 @@ def plot_run(run_dir: str | os.PathLike, *, seed: int | None = None) -> list[Pat
     written = [_save(fitness_figure(history), folder / "fitness.png")]
     if not (folder / "best.yaml").is_file():
         return written
-    controller = load_controller(folder, seed=seed)
+    controller = load_controller(folder, seed=seed, overrides=overrides)
     run = replay(Simulation(controller.setup, 1), controller.genes, controller.noise)
     written.append(_save(trajectory_figure(controller, run), folder / "trajectory.png"))
     written.append(_save(steering_figure(controller, run), folder / "steering.png"))

@@ -359,6 +359,7 @@ def record_best(
     size: tuple[int, int] | None = None,
     seed: int | None = None,
     hold: float = DEFAULT_HOLD,
+    overrides: list[str] | tuple[str, ...] = (),
 ) -> RecordSummary:
     """Film the chromosome of best.yaml (or of a run folder) for one episode into `out`.
 
@@ -366,7 +367,7 @@ def record_best(
     (default: the world at one pixel per px), rounded up to even sides; `seed` None replays
     the training episode's own sensor noise.
     """
-    controller = load_controller(best_yaml, track, seed)
+    controller = load_controller(best_yaml, track, seed, overrides)
     return record_episodes(
         controller.setup,
         [(controller.generation, controller.genes, controller.noise)],

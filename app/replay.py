@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from dataclasses import dataclass
@@ -15,8 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Outcome, Setup, Simulation, Trace
+from symnav.app.config import ConfigError, parse_replay_overrides, set_source
 from symnav.app.provenance import TRACK_COPY, track_sha256
 from symnav.app.run_folder import SavedController, read_best
+from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import front_centres
 from symnav.tracks import track_file
 from symnav.tracks.located_yaml import SourceError
@@ -56,9 +59,13 @@ def best_yaml_path(path: str | os.PathLike) -> Path:
 
 
 def load_controller(
-    path: str | os.PathLike, track: str | os.PathLike | None = None, seed: int | None = None
+    path: str | os.PathLike,
+    track: str | os.PathLike | None = None,
+    seed: int | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
 ) -> Controller:
-    """Read best.yaml (or a run folder's) and load its track, or `track` instead.
+    """Read best.yaml (or a run folder's) and load its track, or `track` instead; `overrides`
+    are `--set` items of config.REPLAY_KEYS (the sensor and the episode's rules).
 
     Raises `ControllerError` for a run folder without best.yaml, `RunFileError` for a
     best.yaml that cannot be read or used and `TrackFormatError` for a bad track (all
@@ -68,6 +75,7 @@ def load_controller(
         isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64
     ):
         raise ParamError("seed", f"must be a whole number from 0 to 2**64 - 1 (got {seed!r})")
+    changes = parse_replay_overrides(overrides)  # before any file is read: refused at once
     best = best_yaml_path(path)
     saved = read_best(best)  # RunFileError for anything wrong in it
     if track is not None:
@@ -75,7 +83,43 @@ def load_controller(
     else:
         loaded = _trained_track(best, saved)
     setup = Setup(loaded, saved.vehicle, saved.sensor, saved.network, saved.episode)
+    if changes:
+        setup = _changed(setup, changes, overrides)
     return Controller(setup, saved.genes, saved.generation, best, saved.noise_seed(seed))
+
+
+def _changed(setup: Setup, changes: dict[str, object], overrides: tuple | list) -> Setup:
+    """`setup` with the checked `--set` changes; a rule they break is a ConfigError naming
+    the last item that set one of its fields."""
+    sensor = {k.partition(".")[2]: v for k, v in changes.items() if k.startswith("sensor.")}
+    backend = sensor.pop("backend", setup.backend)
+    episode = {k.partition(".")[2]: v for k, v in changes.items() if k.startswith("episode.")}
+    if "track.progress_cell" in changes:
+        episode["progress_cell"] = changes["track.progress_cell"]
+
+    def fail(exc: ParamError, section: str) -> ConfigError:
+        key = "track.progress_cell" if exc.name == "progress_cell" else f"{section}.{exc.name}"
+        named = [o for o in overrides if o.partition("=")[0].strip() == key]
+        source = set_source(named[-1] if named else overrides[-1])
+        return ConfigError(source, 0, 0, tuple(key.split(".")), exc.message)
+
+    spec = setup.sensor
+    try:
+        if "model" in sensor:  # another model: its own defaults, but the network's beams
+            spec = SensorSpec.from_model(
+                sensor.pop("model"), setup.track.lane_width, beams=spec.beams, **sensor
+            )
+        elif sensor:
+            if "noise_std" in sensor and spec.noise == "none":
+                raise ParamError("noise_std", f"the {spec.model} sensor is noise-free")
+            spec = dataclasses.replace(spec, **sensor)
+    except ParamError as exc:
+        raise fail(exc, "sensor") from None
+    try:
+        params = dataclasses.replace(setup.episode, **episode)
+    except ParamError as exc:
+        raise fail(exc, "episode") from None
+    return dataclasses.replace(setup, sensor=spec, episode=params, backend=backend)
 
 
 def _trained_track(best: Path, saved: SavedController) -> Track:

@@ -174,13 +174,14 @@ def run_viewer(
     track: str | os.PathLike | None = None,
     size: tuple[int, int] = DEFAULT_WINDOW,
     seed: int | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
 ) -> int:
     """`symnav view`: open the viewer on best.yaml (or a run folder); returns an exit code.
 
     Raises `ControllerError`/`TrackFormatError` for bad files and `NoDisplayError` when
     there is no display.
     """
-    controller = load_controller(best_yaml, track, seed)
+    controller = load_controller(best_yaml, track, seed, overrides)
     app = ViewerApp(controller, size=size)
     try:
         app.run()

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from symnav.agents.episode import Simulation
+from symnav.app.cli import main
+from symnav.app.config import ConfigError
 from symnav.app.replay import (
     ControllerError,
     best_yaml_path,
@@ -59,3 +62,44 @@ def test_a_replay_keeps_every_pose_of_the_episode(run_dir):
     np.testing.assert_allclose(run.ranges[-1], measure_at(simulation, run.poses[-1]))
     label = result_label(run.outcome, controller.setup.episode.max_ticks)
     assert label in ("goal", "crashed", "tick cap", "stalled")
+
+
+def test_replay_overrides_change_the_sensor_and_episode(run_dir):
+    base = load_controller(run_dir)
+    changed = load_controller(
+        run_dir,
+        overrides=[
+            "episode.max_ticks=50",
+            "sensor.model=lidar",
+            "sensor.noise_std=0",
+            "track.progress_cell=4",
+            "sensor.backend=batched",
+        ],
+    )
+    assert changed.setup.episode.max_ticks == 50 and changed.setup.episode.progress_cell == 4.0
+    assert changed.setup.sensor.model == "lidar" and changed.setup.sensor.noise_std == 0.0
+    assert changed.setup.sensor.beams == base.setup.sensor.beams  # the network's input stays
+    assert changed.setup.backend == "batched"
+    np.testing.assert_array_equal(changed.genes, base.genes)
+
+
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ("sensor.beams=9", "--set sensor.beams=9: sensor.beams: cannot change when replaying"),
+        ("vehicle.speed=2", "--set vehicle.speed=2: vehicle.speed: cannot change when replaying"),
+        ("sensor.noise_std=0.1", "sensor.noise_std: the basic sensor is noise-free"),
+        ("sensor.max_range=0.1", "sensor.max_range: must be between 1 and 1e+06 px (got 0.1)"),
+        ("episode.max_ticks=0", "episode.max_ticks: must be between 1 and 1000000 (got 0)"),
+        ("episode.max_ticks=abc", "episode.max_ticks: expected a number (got 'abc')"),
+    ],
+)
+def test_replay_overrides_are_checked(run_dir, item, message):
+    with pytest.raises(ConfigError) as info:
+        load_controller(run_dir, overrides=[item])
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_evaluate_takes_set(run_dir, capsys):
+    assert main(["evaluate", str(run_dir), "--json", "--set", "episode.max_ticks=5"]) == 0
+    assert json.loads(capsys.readouterr().out)["ticks"] == 5
