@@ -232,12 +232,42 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from symnav.app import api
 
+    if args.tracks is not None:
+        return _evaluate_set(args)
     result = api.evaluate(args.best, args.track, seed=args.seed, overrides=args.set)
     if args.json:
         print(json.dumps(result))
     else:
         for key, value in result.items():
             print(f"{key}: {value}")
+    return 0
+
+
+def _evaluate_set(args: argparse.Namespace) -> int:
+    from symnav.app import track_sets
+
+    if args.track is not None:
+        raise UserError("evaluate: give --track or --tracks, not both")
+    result = track_sets.evaluate_on(
+        args.best,
+        args.tracks,
+        noise_seeds=args.noise_seeds,
+        seed=args.seed,
+        overrides=args.set,
+        progress=None if args.json else track_sets.say_progress,
+    )
+    if args.json:
+        print(json.dumps(result, allow_nan=False))
+        return 0
+    for row in result["per_track"]:
+        draw = "" if row["noise_seed"] is None else f" noise {row['noise_seed']}"
+        ok = "goal" if row["success"] else "    "
+        print(f"{row['track']}{draw}: {ok} {100 * row['progress_fraction']:5.1f} % in "
+              f"{row['ticks']} ticks")  # fmt: skip
+    print(
+        f"{result['tracks']} tracks: success rate {100 * result['success_rate']:.1f} %, mean "
+        f"progress {100 * result['mean_progress_fraction']:.1f} %"
+    )
     return 0
 
 
@@ -556,8 +586,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = _add(commands, "evaluate", cmd_evaluate, "drive one episode with a saved chromosome")
+    p.epilog = (
+        "--tracks takes generated:N[:SEED] (N generated tracks, generator seeds SEED.. or, "
+        "without SEED, from 2**32: never a seed a training run draws), a folder of track "
+        "files, or a file listing one track a line."
+    )
     p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")
     p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
+    p.add_argument("--tracks", metavar="SET", help="drive on every track of a set (see below)")
+    p.add_argument(
+        "--noise-seeds",
+        type=_int_between(1, 1000),
+        default=1,
+        metavar="K",
+        help="with --tracks: K sensor-noise draws a track",
+    )
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _add_replay_set(p)
