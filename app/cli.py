@@ -588,7 +588,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _add(commands, "evaluate", cmd_evaluate, "drive one episode with a saved chromosome")
     p.epilog = (
         "--tracks takes generated:N[:SEED] (N generated tracks, generator seeds SEED.. or, "
-        "without SEED, from 2**32: never a seed a training run draws), a folder of track "
+        "without SEED, from 2**32, above the 32-bit seeds training sets draw), a folder of track "
         "files, or a file listing one track a line."
     )
     p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")

@@ -3,9 +3,10 @@
 A set is `generated:N[:SEED]` (N tracks from the generator), a folder of track files, a
 file listing one track (built-in name or path) a line, or a single track. Seeds of the
 generator: a set `generated:N:SEED` draws generator seeds SEED, SEED + 1, ..., SEED + N - 1;
-`generated:N` without SEED starts at HELD_OUT_SEED = 2**32, above every seed a training run
-draws (training draws 32-bit seeds, below 2**32), so a default held-out set never holds a
-track a run was trained on.
+`generated:N` without SEED starts at HELD_OUT_SEED = 2**32. The rule that keeps held-out sets
+apart from training sets: generated training sets draw 32-bit seeds (below 2**32; training on
+generated sets is not built yet, and must keep to this), so a default held-out set never holds
+a track a run was trained on. The built-ins map7-map9 are generator seeds 7-9.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from symnav.tracks.model import CarFootprint, ParamError, Track
 from symnav.tracks.source_file import read_text
 
 HELD_OUT_SEED = 2**32
-"""First generator seed of `generated:N`: above every seed a training run draws."""
+"""First generator seed of `generated:N`: above the 32-bit seeds training sets draw."""
 MAX_TRACKS = 10_000  # tracks in one set
 MAX_NOISE_SEEDS = 1000  # noise draws a track
 MAX_LIST_BYTES = 1_000_000  # a list file
