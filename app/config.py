@@ -236,7 +236,9 @@ def _check(value: Any, meta: dict, fail) -> Any:
 
 def _show(value: Any) -> str:
     """repr(value), cut to 60 characters (a value may be a huge list or number)."""
-    text = repr(value) if not isinstance(value, int) or abs(value) < 10**40 else f"{value:.3e}"
+    if isinstance(value, int) and abs(value) >= 10**40:  # (str() refuses 4300+ digits)
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
 

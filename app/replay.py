@@ -33,7 +33,6 @@ class ControllerError(SourceError):
 
     def __init__(self, source: str, message: str):
         super().__init__(source, 0, 0, (), message)
-        self.args = (f"{source}: {message}",)
 
 
 @dataclass(frozen=True)
@@ -50,7 +49,11 @@ class Controller:
 def best_yaml_path(path: str | os.PathLike) -> Path:
     """`path` itself, or the best.yaml inside it when it is a run folder."""
     path = Path(path)
-    if path.is_dir():
+    try:
+        folder = path.is_dir()
+    except (OSError, ValueError):  # a name too long, or holding NUL: read_best says so
+        folder = False
+    if folder:
         best = path / "best.yaml"
         if not best.is_file():
             raise ControllerError(str(path), "no best.yaml in this run folder")

@@ -237,7 +237,10 @@ class SavedController:
         """The file it was trained on while that exists, else its name (a built-in's).
 
         The file comes first: a track of one's own may carry a built-in's name."""
-        if self.track_source and Path(self.track_source).is_file():
+        try:
+            if self.track_source and Path(self.track_source).is_file():
+                return self.track_source
+        except (OSError, ValueError):  # a name no file can have: the track loader says so
             return self.track_source
         return self.track_name
 
@@ -599,6 +602,8 @@ _DAMAGED = (
     NotImplementedError,
     RuntimeError,
     tokenize.TokenError,
+    IndexError,  # a header whose descr is an empty tuple
+    OverflowError,  # a shape whose element count overflows (2**64 x 0)
 )
 
 
@@ -730,8 +735,17 @@ def _first_bad(values: np.ndarray) -> str:
     return f"{float(values[index])!r} at [{', '.join(str(int(i)) for i in index)}]"
 
 
+def _text_of(value: np.ndarray, name: str, fail) -> str:
+    """The string in a 0-d text array; numpy raises SystemError for a code point above
+    U+10FFFF, which only a damaged file holds."""
+    try:
+        return str(value.item())
+    except (SystemError, ValueError, UnicodeError):
+        raise fail(name, "damaged: not a valid string") from None
+
+
 def _seed_entropy(value: np.ndarray, fail) -> int:
-    text = str(value.item())
+    text = _text_of(value, "seed_entropy", fail)
     if not re.fullmatch(r"[0-9]{1,4000}", text):
         raise fail("seed_entropy", f"expected a whole number >= 0 (got {_shown(text)})")
     return int(text)
@@ -743,7 +757,7 @@ def _optional_text(arrays: dict[str, np.ndarray], name: str, fail) -> str | None
         return None
     if value.dtype.kind != "U" or value.ndim != 0:
         raise fail(name, f"expected a string (got shape {value.shape} of {value.dtype})")
-    return str(value.item())
+    return _text_of(value, name, fail)
 
 
 def _track_sha256(arrays: dict[str, np.ndarray], fail) -> str | None:

@@ -27,7 +27,12 @@ def looks_like_path(name_or_path: str | os.PathLike) -> bool:
 
 def is_builtin(name: str | os.PathLike) -> bool:
     """True when `name` names a shipped track (not a path)."""
-    return not looks_like_path(name) and (_folder() / f"{name}.yaml").is_file()
+    if looks_like_path(name):
+        return False
+    try:
+        return (_folder() / f"{name}.yaml").is_file()
+    except (OSError, ValueError):  # a name too long for a file, or holding NUL
+        return False
 
 
 def resolve(name_or_path: str | os.PathLike) -> Path:

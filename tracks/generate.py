@@ -7,16 +7,21 @@ pass through, so two stretches of the corridor that run side by side are parted 
 Rectangular obstacles stand against a side wall in straight cells and leave a gap of at least the
 car's width plus a margin.
 
-The same seed always gives the same track (the same YAML text from `track_file.dumps`), and
-every generated track passes `track_file` validation, including the start-footprint and
-reachability checks.
+Options of `generate`, all off by default (and then its output is exactly that of earlier
+versions), draw the lane width per track, add dead-end branches at T junctions, insert staircases
+of one-cell steps, and stand some obstacles in pairs against both walls of one cell.
+
+The same seed and options always give the same track (the same YAML text from
+`track_file.dumps`), and every generated track passes `track_file` validation, including the
+start-footprint and reachability checks: `generate` runs each one through
+`track_file.loads(track_file.dumps(track))` and draws again when it fails.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -44,6 +49,13 @@ DEFAULT_OBSTACLE_RATE = 0.6  # share of the cells that may hold an obstacle and 
 DEFAULT_GAP_MARGIN = 35.0  # [px] beyond the car's width left free beside an obstacle
 MAX_LATTICE = 60  # bound of cols and rows: 60 x 60 lanes of 80 px fill the largest world
 MIN_DEPTH_SHARE = 0.2  # the shallowest obstacle, as a share of the lane width
+PAIR_SHARE = 0.5  # with obstacles_both_sides: share of the obstacle cells that get a pair
+STAIR_CHANCE = 0.35  # with steps: chance that the walk tries a staircase before a run
+STAIR_STEPS = (2, 3)  # steps in one staircase (fewer when fewer are left to place)
+BRANCH_CELLS = (2, 4)  # cells in a dead-end branch (fewer only where no junction has room)
+MAX_FEATURES = 50  # bound of `branches` and `steps`
+MAX_LAYOUTS = 1000  # layouts drawn for one track before giving up
+MAX_REJECTED = 20  # drawn layouts that may fail validation before giving up
 _CAR = CarFootprint()
 
 
@@ -57,15 +69,21 @@ def corridor_walls(
     rooms: Iterable[Iterable[Cell]] = (),
     size: float = DEFAULT_LANE_WIDTH,
     margin: float = DEFAULT_MARGIN,
+    *,
+    branches: Iterable[Sequence[Cell]] = (),
 ) -> tuple[tuple[Point, Point], ...]:
     """Walls [px] around a corridor that passes through `path` cell by cell.
 
-    Consecutive path cells are open to each other; so are adjacent cells of one room (a set of
-    cells, for wider areas). Every other edge of a used cell is a wall. Collinear edges are merged,
-    so each returned wall is one straight two-point polyline, in a fixed order.
+    Consecutive path cells are open to each other; so are consecutive cells of each branch (a
+    side corridor, from its junction cell on `path` to its dead end) and adjacent cells of one
+    room (a set of cells, for wider areas). Every other edge of a used cell is a wall. Collinear
+    edges are merged, so each returned wall is one straight two-point polyline, in a fixed order.
     """
     open_pairs = {frozenset(pair) for pair in zip(path[:-1], path[1:])}
     used = set(path)
+    for branch in branches:
+        open_pairs.update(frozenset(pair) for pair in zip(branch[:-1], branch[1:]))
+        used.update(branch)
     for room in rooms:
         room = set(room)
         used |= room
@@ -117,9 +135,20 @@ def _heading_deg(a: Cell, b: Cell) -> float:
 
 
 def _walk(
-    rng: np.random.Generator, cols: int, rows: int, length: int, min_run: int, max_run: int
+    rng: np.random.Generator,
+    cols: int,
+    rows: int,
+    length: int,
+    min_run: int,
+    max_run: int,
+    steps: int = 0,
 ) -> list[Cell] | None:
-    """A self-avoiding walk of straight runs, at least `length` cells, or None when stuck."""
+    """A self-avoiding walk of straight runs, at least `length` cells, or None when stuck.
+
+    With `steps`, exactly that many one-cell steps (a one-cell leg to the side, then a one-cell
+    leg on in the old heading) are inserted, in staircases of STAIR_STEPS steps that each follow
+    a straight run and are followed by one; they count towards `length`, and past it every run
+    is tried as a staircase first. Without, no random number is drawn for them."""
     edge = int(rng.integers(4))  # which side of the lattice the start lies on
     if edge in (0, 2):
         start = (0 if edge == 0 else cols - 1, int(rng.integers(rows)))
@@ -130,12 +159,29 @@ def _walk(
     path = [start]
     visited = {start}
     runs: list[tuple[int, int]] = []  # (heading, cells added) so a run can be undone
+    stairs: list[bool] = []  # whether each run is a staircase
+    placed_steps = 0
     turns = [0, 0]  # left, right
     budget = 50 * length
-    while len(path) < length:
+    while len(path) < length or placed_steps < steps or (stairs and stairs[-1]):
         budget -= 1
         if budget < 0:
             return None
+        if (
+            runs
+            and placed_steps < steps
+            and not stairs[-1]
+            and (len(path) >= length or rng.random() < STAIR_CHANCE)
+        ):
+            n = min(steps - placed_steps, int(rng.integers(STAIR_STEPS[0], STAIR_STEPS[1] + 1)))
+            cells = _staircase(path[-1], heading, 1 if rng.random() < 0.5 else -1, n)
+            if all(0 <= x < cols and 0 <= y < rows and (x, y) not in visited for x, y in cells):
+                path.extend(cells)
+                visited.update(cells)
+                runs.append((heading, len(cells)))
+                stairs.append(True)
+                placed_steps += n
+                continue
         if runs:
             # Prefer the way we have turned less, so turns go both ways.
             right_first = rng.random() < (turns[0] + 1) / (turns[0] + turns[1] + 2)
@@ -155,6 +201,7 @@ def _walk(
                 path.extend(cells)
                 visited.update(cells)
                 runs.append((heading, run))
+                stairs.append(False)
                 heading = h
                 placed = True
                 break
@@ -165,10 +212,26 @@ def _walk(
             for cell in path[-run:]:
                 visited.discard(cell)
             del path[-run:]
-            if runs:
+            if stairs.pop():
+                placed_steps -= run // 2
+            elif runs:
                 turns[0 if (heading - previous) % 4 == 3 else 1] -= 1
             heading = previous
     return path
+
+
+def _staircase(cell: Cell, heading: int, way: int, n: int) -> list[Cell]:
+    """The 2 n cells of n steps from `cell`: one cell to the side `way` (+1 right, -1 left of
+    `heading`), one cell on along `heading`, and so on; the walk leaves it with its heading."""
+    (fc, fr), (sc, sr) = _DIRECTIONS[heading], _DIRECTIONS[(heading + way) % 4]
+    c, r = cell
+    cells = []
+    for _ in range(n):
+        c, r = c + sc, r + sr
+        cells.append((c, r))
+        c, r = c + fc, r + fr
+        cells.append((c, r))
+    return cells
 
 
 def _turns(path: Sequence[Cell]) -> tuple[int, int]:
@@ -189,12 +252,14 @@ def _obstacles(
     rate: float,
     footprint: CarFootprint,
     gap_margin: float,
+    both_sides: bool = False,
 ) -> list[Obstacle]:
     """Rectangles against a side wall, leaving a gap >= car width + gap_margin.
 
     An obstacle stands only in a cell whose neighbours along the path are straight too (so the
     car has a cell to line up before it and after it), never in the start or goal cell and never
-    in two consecutive cells."""
+    in two consecutive cells. With `both_sides`, about PAIR_SHARE of the obstacle cells hold a
+    pair instead (see `_pair`); without, no random number is drawn for that."""
     max_depth = size - footprint.width - gap_margin
     obstacles: list[Obstacle] = []
     last = -10
@@ -204,6 +269,10 @@ def _obstacles(
         if len(steps) != 1 or k - last < 2 or rng.random() >= rate:
             continue
         ((dc, _),) = steps
+        if both_sides and rng.random() < PAIR_SHARE:
+            obstacles.extend(_pair(rng, path[k], bool(dc), size, margin, max_depth))
+            last = k
+            continue
         depth = float(rng.integers(int(MIN_DEPTH_SHARE * size), int(max_depth) + 1))  # across
         span = float(rng.integers(int(0.25 * size), int(0.5 * size) + 1))  # along the lane
         along = float(rng.integers(0, int(size - span) + 1))
@@ -220,11 +289,100 @@ def _obstacles(
     return obstacles
 
 
+def _pair(
+    rng: np.random.Generator, cell: Cell, along_x: bool, size: float, margin: float, depth: float
+) -> tuple[Obstacle, Obstacle]:
+    """Two rectangles in `cell`, one against each side wall, whose depths across the lane add up
+    to at most `depth`: the straight band beside both is as wide as beside a single obstacle.
+    Each is at least MIN_DEPTH_SHARE / 2 of the lane deep; along the lane they stand anywhere in
+    the cell, facing each other or staggered."""
+    least = int(MIN_DEPTH_SHARE * size / 2)
+    first = float(rng.integers(least, int(depth) - least + 1))
+    second = float(rng.integers(least, int(depth - first) + 1))
+    x0 = margin + cell[0] * size
+    y0 = margin + cell[1] * size
+    pair = []
+    near_first = bool(rng.random() < 0.5)
+    for d, near in ((first, near_first), (second, not near_first)):
+        span = float(rng.integers(int(0.25 * size), int(0.5 * size) + 1))
+        along = float(rng.integers(0, int(size - span) + 1))
+        if along_x:  # on the top (near) and bottom walls
+            pair.append(Obstacle(x0 + along, y0 if near else y0 + size - d, span, d))
+        else:  # on the left (near) and right walls
+            pair.append(Obstacle(x0 if near else x0 + size - d, y0 + along, d, span))
+    return pair[0], pair[1]
+
+
+def _branches(
+    rng: np.random.Generator, path: Sequence[Cell], cols: int, rows: int, count: int
+) -> list[list[Cell]] | None:
+    """`count` dead-end side corridors, each [junction, first cell, ..., dead end], or None when
+    the path has too few junctions with room.
+
+    A junction is a turn cell of `path` between two straight legs of at least two cells each (so
+    never the start, the goal or a staircase cell), and holds one branch. The branch leaves on the
+    side opposite the one the path turns to, so a car arriving at the junction faces a wall with
+    an opening on either side (a T). It runs BRANCH_CELLS cells through unused cells: straight
+    for two or more, then perhaps around one corner. A branch of one cell is taken only when no
+    free junction has room for two. Branch cells are used once, so the corridor stays a tree:
+    the only way to the goal is `path`."""
+    junctions = [
+        k
+        for k in range(2, len(path) - 2)
+        if _step(path[k - 2], path[k - 1]) == _step(path[k - 1], path[k])
+        and _step(path[k], path[k + 1]) == _step(path[k + 1], path[k + 2])
+        and _step(path[k - 1], path[k]) != _step(path[k], path[k + 1])
+    ]
+    used = set(path)
+    branches: list[list[Cell]] = []
+    for _ in range(count):
+        best: tuple[int, list[Cell]] | None = None  # (junction, cells) of a one-cell branch
+        for i in rng.permutation(len(junctions)):
+            k = junctions[int(i)]
+            cells = _branch_cells(rng, path[k], _step(path[k], path[k + 1]), cols, rows, used)
+            if len(cells) >= 2 or (cells and best is None):
+                best = (k, cells)
+                if len(cells) >= 2:
+                    break
+        if best is None:
+            return None
+        k, cells = best
+        junctions.remove(k)
+        used.update(cells)
+        branches.append([path[k], *cells])
+    return branches
+
+
+def _step(a: Cell, b: Cell) -> Cell:
+    return (b[0] - a[0], b[1] - a[1])
+
+
+def _branch_cells(
+    rng: np.random.Generator, junction: Cell, out: Cell, cols: int, rows: int, used: set[Cell]
+) -> list[Cell]:
+    """The free cells of a branch from `junction` away from the path's way `out`, cut short at
+    the first cell that is used or off the lattice."""
+    length = int(rng.integers(BRANCH_CELLS[0], BRANCH_CELLS[1] + 1))
+    straight = int(rng.integers(2, length + 1))
+    (dc, dr), way = (-out[0], -out[1]), 1 if rng.random() < 0.5 else -1
+    c, r = junction
+    cells: list[Cell] = []
+    for n in range(length):
+        if n == straight:  # around a corner, to the right (+1) or left (-1) of the way so far
+            dc, dr = -way * dr, way * dc
+        c, r = c + dc, r + dr
+        if not (0 <= c < cols and 0 <= r < rows) or (c, r) in used:
+            break
+        cells.append((c, r))
+    return cells
+
+
 def corridor_track(
     name: str,
     path: Sequence[Cell],
     *,
     rooms: Iterable[Iterable[Cell]] = (),
+    branches: Iterable[Sequence[Cell]] = (),
     obstacles: Sequence[Obstacle] = (),
     lane_width: float = DEFAULT_LANE_WIDTH,
     margin: float = DEFAULT_MARGIN,
@@ -232,16 +390,18 @@ def corridor_track(
     description: str = "",
 ) -> Track:
     """A track whose corridor follows `path`: start at the centre of the first cell facing the
-    second, goal at the centre of the last. `lattice` (cols, rows) sets the world size; by default
-    it just holds the used cells."""
-    cells = [*path, *(c for room in rooms for c in room)]
+    second, goal at the centre of the last; `branches` and `rooms` as in `corridor_walls`.
+    `lattice` (cols, rows) sets the world size; by default it just holds the used cells."""
+    branches = [tuple(branch) for branch in branches]
+    rooms = [tuple(room) for room in rooms]
+    cells = [*path, *(c for room in rooms for c in room), *(c for b in branches for c in b)]
     cols, rows = lattice or (max(c for c, _ in cells) + 1, max(r for _, r in cells) + 1)
     return Track(
         name=name,
         size=(2 * margin + cols * lane_width, 2 * margin + rows * lane_width),
         start=Start(cell_centre(path[0], lane_width, margin), _heading_deg(path[0], path[1])),
         goal=Goal(cell_centre(path[-1], lane_width, margin), GOAL_RADIUS),
-        walls=corridor_walls(path, rooms, lane_width, margin),
+        walls=corridor_walls(path, rooms, lane_width, margin, branches=branches),
         obstacles=tuple(obstacles),
         lane_width=lane_width,
         description=description,
@@ -259,6 +419,10 @@ def generate(
     name: str | None = None,
     footprint: CarFootprint = _CAR,
     gap_margin: float = DEFAULT_GAP_MARGIN,
+    lane_widths: tuple[float, float] | None = None,
+    branches: int = 0,
+    steps: int = 0,
+    obstacles_both_sides: bool = False,
 ) -> Track:
     """A random corridor track from seed `seed`.
 
@@ -271,6 +435,28 @@ def generate(
     `split_walls`) until `Track.segments()` has at least that many rows; the geometry, and so
     every sensor reading, stays that of the same seed without it. For a larger world instead,
     raise cols and rows.
+
+    Options for varied tracks, all off by default (then no random number is drawn for them):
+
+    - `lane_widths` (low, high) [px]: the lane width is drawn per track from this range (whole
+      pixels when the range holds one), instead of `lane_width`. It is the first draw, so the
+      whole layout differs from the seed's without it.
+    - `branches`: that many dead-end side corridors, each leaving the path at its own T junction
+      (a turn cell: the car faces a wall with openings on both sides) and 2-4 cells long where
+      there is room; the corridor stays a tree, and the goal stays at the end of the path.
+    - `steps`: that many one-lane steps (one cell to the side, one cell on) inserted along the
+      path in staircases of 2-3, like map9's staircase but with one-cell legs.
+    - `obstacles_both_sides`: about half of the obstacle cells hold a pair, one obstacle against
+      each side wall, together leaving footprint.width + gap_margin px straight across (single
+      obstacles stand against either wall, with or without this option).
+
+    Branches and obstacle pairs are drawn after the path: alone, they usually keep the path of the
+    seed without them (branches also its obstacles), which suits ablations; held-out tracks
+    should come from seeds not used for training.
+
+    Each track is checked with `track_file.loads(track_file.dumps(track), footprint=footprint)`
+    (a layout that fails is drawn again, from the same generator); a ValueError is raised when no
+    valid layout is found.
     """
     if cols < 4 or rows < 4:
         raise ValueError(f"the lattice needs at least 4 x 4 cells (got {cols} x {rows})")
@@ -278,17 +464,39 @@ def generate(
         raise ValueError(
             f"the lattice has at most {MAX_LATTICE} cells a side (got {cols} x {rows})"
         )
+    if lane_widths is not None:
+        if lane_width != DEFAULT_LANE_WIDTH:
+            raise ValueError("give lane_width or lane_widths, not both")
+        low, high = _lane_range(lane_widths)
+    else:
+        low = high = lane_width
     side = DEFAULT_MARGIN * 2
-    if (cols * lane_width + side) * (rows * lane_width + side) > MAX_AREA:
+    if (cols * high + side) * (rows * high + side) > MAX_AREA:
         raise ValueError(
-            f"a {cols} x {rows} lattice of {lane_width:g} px lanes is larger than the largest "
+            f"a {cols} x {rows} lattice of {high:g} px lanes is larger than the largest "
             f"world ({MAX_AREA:g} px^2)"
         )
     if not 0 <= min_segments <= MAX_SEGMENTS:
         raise ValueError(f"min_segments must be between 0 and {MAX_SEGMENTS} (got {min_segments})")
-    if lane_width - footprint.width - gap_margin < MIN_DEPTH_SHARE * lane_width:
-        raise ValueError(f"lane_width {lane_width:g} px leaves no room for obstacles")
-    track = _generate(seed, cols, rows, lane_width, obstacle_rate, footprint, gap_margin)
+    if low - footprint.width - gap_margin < MIN_DEPTH_SHARE * low:
+        what = "lane_width" if lane_widths is None else "the low end of lane_widths,"
+        least = (footprint.width + gap_margin) / (1 - MIN_DEPTH_SHARE)
+        raise ValueError(
+            f"{what} {low:g} px leaves no room for obstacles (at least {least:g} px with this "
+            "footprint and gap_margin)"
+        )
+    for option, value in (("branches", branches), ("steps", steps)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"{option} must be a whole number (got {value!r})")
+        if not 0 <= value <= MAX_FEATURES:
+            raise ValueError(f"{option} must be between 0 and {MAX_FEATURES} (got {value})")
+    options = _Options(
+        lane_widths=(low, high) if lane_widths is not None else None,
+        branches=int(branches),
+        steps=int(steps),
+        both_sides=bool(obstacles_both_sides),
+    )
+    track = _generate(seed, cols, rows, lane_width, obstacle_rate, footprint, gap_margin, options)
     if len(track.segments()) < min_segments:
         track = split_walls(track, min_segments)
         track = replace(
@@ -298,6 +506,42 @@ def generate(
             ),
         )
     return replace(track, name=name) if name is not None else track
+
+
+def _lane_range(lane_widths: tuple[float, float]) -> tuple[float, float]:
+    """(low, high) [px] of a lane_widths option, checked."""
+    try:
+        low, high = (float(w) for w in lane_widths)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"lane_widths must be two numbers (low, high) [px] (got {lane_widths!r})"
+        ) from None
+    if not (math.isfinite(low) and math.isfinite(high) and 0 < low <= high):
+        raise ValueError(f"lane_widths must be finite with 0 < low <= high (got {low:g}, {high:g})")
+    return low, high
+
+
+@dataclass(frozen=True)
+class _Options:
+    """The options of `generate` that shape the layout."""
+
+    lane_widths: tuple[float, float] | None = None
+    branches: int = 0
+    steps: int = 0
+    both_sides: bool = False
+
+    def call(self) -> str:
+        """The options that are on, as arguments of the generate() call."""
+        parts = []
+        if self.lane_widths is not None:
+            parts.append(f"lane_widths=({self.lane_widths[0]:g}, {self.lane_widths[1]:g})")
+        if self.branches:
+            parts.append(f"branches={self.branches}")
+        if self.steps:
+            parts.append(f"steps={self.steps}")
+        if self.both_sides:
+            parts.append("obstacles_both_sides=True")
+        return "".join(f", {part}" for part in parts)
 
 
 def split_walls(track: Track, min_segments: int) -> Track:
@@ -326,45 +570,108 @@ def _generate(
     obstacle_rate: float,
     footprint: CarFootprint,
     gap_margin: float,
+    options: _Options = _Options(),
 ) -> Track:
     rng = np.random.default_rng(np.random.SeedSequence(seed))
-    for attempt in range(1000):
+    if options.lane_widths is not None:  # the first draw, and only with the option on
+        lane_width = _draw_lane(rng, *options.lane_widths)
+    rejected: list[str] = []
+    for attempt in range(MAX_LAYOUTS):
         # Three turns take four runs of at least two cells: nine cells with the start.
         length = max(9, int(rng.integers(int(0.20 * cols * rows), int(0.30 * cols * rows) + 1)))
-        path = _walk(rng, cols, rows, length, min_run=2, max_run=max(4, min(cols, rows) // 2 + 1))
+        if options.steps:  # the staircases' cells count towards the share of the lattice used
+            length = max(9, length - 2 * options.steps)
+        path = _walk(
+            rng,
+            cols,
+            rows,
+            length,
+            min_run=2,
+            max_run=max(4, min(cols, rows) // 2 + 1),
+            steps=options.steps,
+        )
         if path is None:
             continue
         left, right = _turns(path)
         if left < 1 or right < 1 or left + right < 3:
             continue
         obstacles = _obstacles(
-            rng, path, lane_width, DEFAULT_MARGIN, obstacle_rate, footprint, gap_margin
+            rng,
+            path,
+            lane_width,
+            DEFAULT_MARGIN,
+            obstacle_rate,
+            footprint,
+            gap_margin,
+            options.both_sides,
         )
         if obstacle_rate > 0 and not obstacles and attempt < 100:  # small lattices may have none
             continue
+        side_ways: list[list[Cell]] = []
+        if options.branches:
+            found = _branches(rng, path, cols, rows, options.branches)
+            if found is None:
+                continue
+            side_ways = found
         call = f"seed={seed}"
         if (cols, rows) != (DEFAULT_COLS, DEFAULT_ROWS):
             call += f", cols={cols}, rows={rows}"
-        if lane_width != DEFAULT_LANE_WIDTH:
+        if lane_width != DEFAULT_LANE_WIDTH and options.lane_widths is None:
             call += f", lane_width={lane_width:g}"
         if obstacle_rate != DEFAULT_OBSTACLE_RATE:
             call += f", obstacle_rate={obstacle_rate:g}"
         if footprint != _CAR or gap_margin != DEFAULT_GAP_MARGIN:
             call += f", footprint={footprint}, gap_margin={gap_margin:g}"
-        description = (
-            f"Random track: tracks.generate.generate({call}); "
-            f"{_count(left, 'left turn')}, {_count(right, 'right turn')}, "
-            f"{_count(len(obstacles), 'obstacle')}."
-        )
-        return corridor_track(
+        call += options.call()
+        features = [_count(left, "left turn"), _count(right, "right turn")]
+        features.append(_count(len(obstacles), "obstacle"))
+        if options.lane_widths is not None:
+            features.insert(0, f"lane {lane_width:g} px")
+        if options.branches:
+            features.append(_count(len(side_ways), "dead end"))
+        if options.steps:
+            features.append(_count(options.steps, "one-cell step"))
+        description = f"Random track: tracks.generate.generate({call}); {', '.join(features)}."
+        track = corridor_track(
             f"random-{seed}",
             path,
+            branches=side_ways,
             obstacles=obstacles,
             lane_width=lane_width,
             lattice=(cols, rows),
             description=description,
         )
-    raise RuntimeError(f"no track found for seed {seed} on a {cols} x {rows} lattice")
+        problem = _problem(track, footprint)
+        if problem is None:
+            return track
+        rejected.append(problem)
+        if len(rejected) >= MAX_REJECTED:
+            break
+    why = f"; the last drawn layout failed validation: {rejected[-1]}" if rejected else ""
+    raise ValueError(
+        f"no valid track found for seed {seed} on a {cols} x {rows} lattice with these options "
+        f"after {attempt + 1} layouts{why}"
+    )
+
+
+def _draw_lane(rng: np.random.Generator, low: float, high: float) -> float:
+    """A lane width [px] from [low, high]: whole pixels when the range holds one."""
+    first, last = math.ceil(low), math.floor(high)
+    if first <= last:
+        return float(rng.integers(first, last + 1))
+    return float(rng.uniform(low, high))
+
+
+def _problem(track: Track, footprint: CarFootprint) -> str | None:
+    """Why `track` fails `track_file` validation (also of the start pose and reachability by a
+    car of `footprint`), or None when it passes."""
+    from symnav.tracks import track_file  # the file layer, imported late to keep this one light
+
+    try:
+        track_file.loads(track_file.dumps(track), f"{track.name}.yaml", footprint)
+    except track_file.TrackFormatError as exc:
+        return str(exc)
+    return None
 
 
 def _count(n: int, noun: str) -> str:

@@ -26,7 +26,18 @@ _SCALAR_TAGS = {
 _TIMESTAMP = "tag:yaml.org,2002:timestamp"
 _NULL = "tag:yaml.org,2002:null"
 _NULL_TEXTS = ("", "~", "null", "Null", "NULL")
-_CONTROL = re.compile(r"[\x00-\x1f\x7f]")  # a file name holding one would break the line
+_BREAKING = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")  # control and line-break
+MAX_INT_BITS = 400  # |integers| below 2**400 (~1e120): anything larger is a typo, not a value
+
+
+def one_line(text: str) -> str:
+    """`text` with every control or line-break character escaped (`\\n`), so that a message
+    naming a file or key that holds one stays one line."""
+    if not _BREAKING.search(text):
+        return text
+    return _BREAKING.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), text)
+
+
 _TAG_NAMES = {"int": "a whole number", "float": "a number", "bool": "true or false",
               "null": "null"}  # fmt: skip
 
@@ -81,14 +92,12 @@ class SourceError(ValueError):
     def __init__(self, source: str, line: int, column: int, path: FieldPath, message: str):
         self.source, self.line, self.column = source, line, column
         self.path, self.message = path, message
-        shown = (
-            source.encode("unicode_escape").decode("ascii") if _CONTROL.search(source) else source
-        )
-        where = f"{shown}:{line}:{column}" if line > 0 else shown
+        where = f"{source}:{line}:{column}" if line > 0 else source
         if path:
-            super().__init__(f"{where}: {format_path(path)}: {message}")
+            text_ = f"{where}: {format_path(path)}: {message}"
         else:  # about the whole file or value: `FILE:LINE:COLUMN: message`, `SOURCE: message`
-            super().__init__(f"{where}: {message}")
+            text_ = f"{where}: {message}"
+        super().__init__(one_line(text_))  # a name with a newline in it must not break it
 
 
 @dataclass(frozen=True)
@@ -145,10 +154,16 @@ class _Builder:
             if node.tag == _NULL and node.value not in _NULL_TEXTS:  # `!!null abc`
                 raise self.fail(node, path, f"expected null (got {node.value!r})")
             try:
-                return self.loader.construct_object(node)
-            except (ValueError, KeyError, TypeError, yaml.YAMLError):  # `!!int abc`, ...
+                value = self.loader.construct_object(node)
+            except (ValueError, KeyError, TypeError, IndexError, OverflowError, yaml.YAMLError):
+                # `!!int abc`, `!!int` of nothing, a base-60 float of 200 parts, ...
                 expected = _TAG_NAMES.get(node.tag.rpartition(":")[2], node.tag)
-                raise self.fail(node, path, f"expected {expected} (got {node.value!r})") from None
+                raise self.fail(
+                    node, path, f"expected {expected} (got {node.value[:60]!r})"
+                ) from None
+            if isinstance(value, int) and value.bit_length() > MAX_INT_BITS:
+                raise self.fail(node, path, f"number too large (got {node.value[:40]!r}...)")
+            return value
         if isinstance(node, yaml.SequenceNode):
             if node.tag != "tag:yaml.org,2002:seq":
                 raise self.fail(node, path, f"unsupported YAML tag (got {node.tag})")
@@ -162,7 +177,7 @@ class _Builder:
                     raise self.fail(key_node, path, "merge keys (<<) are not supported")
                 if not isinstance(key_node, yaml.ScalarNode) or key_node.tag not in _SCALAR_TAGS:
                     raise self.fail(key_node, path, "keys must be plain strings")
-                key = str(self.loader.construct_object(key_node))
+                key = str(key_node.value)  # as written: `0x10` stays "0x10", `!!int x` "x"
                 if key in result:
                     raise self.fail(key_node, (*path, key), "duplicate key")
                 mark = key_node.start_mark

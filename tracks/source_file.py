@@ -44,6 +44,8 @@ def read_bytes(
         raise fail("cannot read: the file does not exist") from None
     except OSError as exc:
         raise fail(f"cannot read: {exc.strerror}") from None
+    except ValueError:  # a NUL in the name, or a character the file system cannot encode
+        raise fail("cannot read: the name is not a valid file name") from None
     if not stat.S_ISREG(info.st_mode):
         raise fail(f"is {file_kind(info.st_mode)}, not a file")
     try:

@@ -100,7 +100,7 @@ BAD = [
     ("inf", edit("[380, 60]]", "[.inf, 60]]"), 7,
      "walls[0][1][0]: expected a finite number (got inf)"),
     ("huge integer", edit("heading: 0", "heading: 1" + "0" * 400), 4,
-     "start.heading: expected a finite number (got 1000"),
+     "start.heading: number too large (got '1000000000000000000000000000000000000000'...)"),
     ("point outside the world", edit("position: [340, 100]", "position: [440, 100]"), 5,
      "goal.position: point outside the world 0..400 x 0..200 (got [440, 100])"),
     ("wall point outside the world", edit("[[20, 140], [380, 140]]", "[[20, 140], [380, 240]]"),
