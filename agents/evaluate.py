@@ -358,13 +358,17 @@ BACKENDS = ("local", "ray")
 def make_evaluator(
     setup: Setup, population: int, workers: int, backend: str = "local", address: str | None = None
 ):
-    """Serial for one local worker, processes for several, or Ray; `workers=0`: all cores."""
+    """Serial for one local worker, processes for several, or Ray; `workers=0`: all cores.
+
+    Local workers are at most the cores this process may use: more would only add ~125 MB of
+    memory each and no speed (results do not depend on the worker count)."""
     workers = workers or default_workers()
     workers = max(1, min(workers, population))
     if backend == "ray":
         return RayEvaluator(setup, population, workers, address)
     if backend != "local":
         raise ValueError(f"unknown backend {backend!r} (valid: {', '.join(BACKENDS)})")
+    workers = min(workers, default_workers())
     if workers == 1:
         return SerialEvaluator(setup, population)
     return ProcessEvaluator(setup, population, workers)

@@ -32,7 +32,7 @@ import numpy as np
 
 from symnav.tracks.model import ParamError
 
-MAX_POPULATION = 100_000  # [chromosomes]
+MAX_POPULATION = 20_000  # [chromosomes]: a world of 20 k cars holds ~1 GB (measured)
 MAX_GENE_BOUND = 1e6  # bound of |gene_low| and |gene_high|
 MAX_POPULATION_GENES = 50_000_000
 """Bound of population x chromosome length: a population of float64 genes then holds at most
@@ -347,6 +347,7 @@ class GeneticAlgorithm:
                 "population",
                 f"population x genes = {self.params.population} x {self.n_genes} = {values} "
                 f"genes (~{values * 8 / 2**30:.1f} GiB a copy), more than {MAX_POPULATION_GENES}",
+                related=("n_genes",),
             )
 
     def initialize(self, rng: np.random.Generator) -> GAState:

@@ -2,6 +2,6 @@
 
 import sys
 
-from symnav.app.cli import main
+from symnav.app.entry import main
 
 sys.exit(main())

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Simulation
+from symnav.agents.ga import MAX_POPULATION
 from symnav.app import config as config_module
 from symnav.app.config import Config, ConfigError
 from symnav.app.replay import Controller, best_yaml_path, load_controller
@@ -35,7 +36,7 @@ from symnav.app.train import (
 from symnav.app.train import load_track as _load_track
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin
-from symnav.tracks.model import Track
+from symnav.tracks.model import ParamError, Track
 
 __all__ = [
     "Config",
@@ -110,6 +111,7 @@ def train(
     (new or empty) or a fresh folder under runs/. Ctrl-C raises KeyboardInterrupt after the
     last finished generation's checkpoint is written (resume it with `symnav train --resume`).
     """
+    _check_types(config, track)
     changes = {
         "run.seed": seed,
         "run.generations": generations,
@@ -202,6 +204,19 @@ def simulation(config: Config, track: Track, capacity: int) -> Simulation:
     `genes`, `sim.setup.network.n_genes` long) to the end of their episodes and returns their
     fitness; `sim.begin`, `sim.sense` and `sim.tick` step one tick at a time.
     """
-    if capacity < 1:
-        raise ValueError(f"capacity must be >= 1 car (got {capacity})")
+    if isinstance(capacity, bool) or not isinstance(capacity, int):
+        raise TypeError(f"capacity must be a whole number of cars (got {capacity!r})")
+    if not 1 <= capacity <= MAX_POPULATION:
+        raise ParamError(
+            "capacity", f"must be between 1 and {MAX_POPULATION} cars (got {capacity})"
+        )
+    _check_types(config, track)
     return Simulation(build_setup(config, track), capacity)
+
+
+def _check_types(config: object, track: object) -> None:
+    """TypeError for a config or track of the wrong kind (say, a track's name for a Track)."""
+    if not isinstance(config, Config):
+        raise TypeError(f"config must be a Config, from load_config (got {type(config).__name__})")
+    if not isinstance(track, Track):
+        raise TypeError(f"track must be a Track, from load_track (got {type(track).__name__})")

@@ -142,6 +142,7 @@ def children_peak_rss_mb() -> float | None:
 
 MAX_CARS = 10_000  # the ray arrays of 10 k cars x 1000 beams hold ~80 MB each
 MAX_REPEATS = 1000
+MAX_RAYS = 1_000_000  # cars x beams of one measurement (a ray cast takes ~1 s a million)
 
 
 def measure(
@@ -161,10 +162,12 @@ def measure(
         ("repeats", repeats, MAX_REPEATS),
         ("workers", workers, MAX_WORKERS),
     ):
-        if not 0 <= value <= most or (name != "workers" and value < 1):
-            least = 0 if name == "workers" else 1
+        least = {"workers": 0, "cars": 2}.get(name, 1)  # (a population of cars: at least 2)
+        if not least <= value <= most:
             raise ParamError(name, f"must be between {least} and {most} (got {value})")
     SensorSpec.from_model("basic", 80.0, beams=beams)  # the sensor's rules judge the beams
+    if cars * beams > MAX_RAYS:
+        raise ParamError("cars", f"cars x beams must be <= {MAX_RAYS} (got {cars} x {beams})")
     track = load_track(track_name, VehicleParams())
     result = {
         "track": track.name,

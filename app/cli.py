@@ -30,7 +30,7 @@ class UserError(Exception):
 
 
 MAX_SIDE_PX = 8192  # [px] bound of an image, video or window side
-MAX_PIXELS = 7680 * 4320  # [px] bound of its area (8K UHD): one RGB frame is then ~100 MB
+MAX_PIXELS = 3840 * 2160  # [px] bound of its area (4K UHD): one RGBX frame is then ~33 MB
 MAX_FPS = 240  # [frames/s]
 MAX_SEED = 2**64 - 1  # a SeedSequence's entropy
 MAX_COUNT = 1_000_000  # bound of cars, repeats and the like that have no bound of their own
@@ -49,7 +49,7 @@ def _size(text: str) -> tuple[int, int]:
     w, h = int(width), int(height)
     if w > MAX_SIDE_PX or h > MAX_SIDE_PX or w * h > MAX_PIXELS:
         raise argparse.ArgumentTypeError(
-            f"at most {MAX_SIDE_PX} px a side and {MAX_PIXELS} pixels, e.g. 7680x4320 "
+            f"at most {MAX_SIDE_PX} px a side and {MAX_PIXELS} pixels, e.g. 3840x2160 "
             f"(got {_show(text)})"
         )
     return w, h
@@ -128,12 +128,21 @@ def cmd_tracks_generate(args: argparse.Namespace) -> int:
         )
     except ValueError as exc:
         raise UserError(f"cannot generate that track: {exc}") from None
+    if args.output is not None:
+        _suffix(args.output, (".yaml", ".yml"), "tracks generate: the track")
     if args.output is None:
         sys.stdout.write(track_file.dumps(track))
     else:
         track_file.save(track, args.output)  # checked as every output is (atomic_file)
         print(f"wrote {args.output} ({len(track.segments())} segments)", file=sys.stderr)
     return 0
+
+
+def _suffix(output: Path, suffixes: tuple[str, ...], what: str) -> None:
+    """Refuse an output whose name does not end as its kind's does (so that a run's
+    history.csv or checkpoint.npz is never replaced by a video or a picture)."""
+    if output.suffix.lower() not in suffixes:
+        raise UserError(f"{what} file name must end in {' or '.join(suffixes)} (got {output})")
 
 
 def _not_an_input(output: Path, *inputs: object) -> None:
@@ -149,6 +158,7 @@ def cmd_tracks_show(args: argparse.Namespace) -> int:
     from symnav.app import display
     from symnav.tracks import atomic_file, builtin, track_file
 
+    _suffix(args.output, (".png",), "tracks show: the PNG")
     track = track_file.load(args.track)
     _not_an_input(args.output, builtin.resolve(args.track))
     atomic_file.check_target(args.output)  # before drawing: refused at once
@@ -217,9 +227,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     overrides = _train_overrides(args)
     reporter = train.Reporter(args.quiet)
     try:
+        if args.address is not None and args.backend != "ray":
+            raise UserError("--address names a Ray cluster: give it with --backend ray")
         if args.resume is not None:
             if args.config is not None:
                 raise UserError("--resume takes the run's own config.yaml; drop --config")
+            if args.out is not None:
+                raise UserError("--resume continues the run in its own folder; drop --out")
             return train.resume(args.resume, overrides, reporter, args.backend, args.address)
         config = train.with_absolute_track(api.load_config(args.config, overrides))
         track = train.load_track(config.track.name, train.vehicle_params(config))
@@ -282,6 +296,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
             f"compare: --kinds takes a comma list of distinct network kinds from "
             f"{', '.join(KINDS)} (got {_show(args.kinds)})"
         )
+    if any(item.partition("=")[0].strip() == "run.seed" for item in args.set):
+        raise UserError("compare: the seeds are --seeds, not --set run.seed")
+    if args.out.exists() and not args.out.is_dir():
+        raise UserError(f"compare: --out {args.out} is a file, not a folder")
     try:
         return compare.compare(
             kinds,
@@ -317,6 +335,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     if args.output.is_dir():
         raise UserError(f"record: {args.output} is a folder; give a file name such as out.mp4")
+    _suffix(args.output, (".mp4",), "record: the video")
     _not_an_input(args.output, replay.best_yaml_path(args.source), args.track)
     atomic_file.check_target(args.output)  # before replaying: refused at once
     try:
@@ -410,6 +429,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------- parser
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, whose usage errors are one line (the usage is one --help away)."""
+
+    def error(self, message: str):
+        from symnav.tracks.located_yaml import one_line
+
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
 class _HelpFormatter(argparse.HelpFormatter):
     """Every option's help ends with its default, when it has one worth showing."""
 
@@ -452,7 +480,7 @@ def _add_replay_set(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="symnav",
         description="Evolve symmetric neural-network drivers for a 2D car simulator.",
         formatter_class=_HelpFormatter,

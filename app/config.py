@@ -381,7 +381,11 @@ _DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]
     ("network", network_spec, {"layers": ("network", "hidden")}),
     ("ga", ga_params, {}),
     # population x chromosome length, bounded (agents/ga.py MAX_POPULATION_GENES)
-    ("ga", lambda c: GeneticAlgorithm(ga_params(c), network_spec(c).n_genes), {}),
+    (
+        "ga",
+        lambda c: GeneticAlgorithm(ga_params(c), network_spec(c).n_genes),
+        {"n_genes": ("network", "hidden")},
+    ),
     ("episode", episode_params, {"progress_cell": ("track", "progress_cell")}),
 )
 

@@ -68,6 +68,13 @@ def open_window(size: tuple[int, int], title: str, *, resizable: bool = True) ->
 
     try:
         pygame.display.init()
+        driver = pygame.display.get_driver()
+        if driver == "offscreen" and os.environ.get("SDL_VIDEODRIVER") != "offscreen":
+            # SDL found no display it could open (a stale DISPLAY) and fell back to drawing
+            # off screen: no window would appear, and the window loop would wait for ever.
+            pygame.display.quit()
+            shown = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+            raise NoDisplayError(f"cannot open a window: no display answers at {shown!r}")
         flags = pygame.RESIZABLE if resizable else 0
         screen = pygame.display.set_mode((max(1, size[0]), max(1, size[1])), flags)
     except pygame.error as exc:

@@ -31,7 +31,7 @@ from symnav.app.replay import (
     result_label,
 )
 from symnav.app.run_folder import HistoryRow, read_history
-from symnav.tracks.atomic_file import write_bytes_atomic
+from symnav.tracks.atomic_file import check_target, write_bytes_atomic
 from symnav.tracks.geometry import box_corners
 from symnav.tracks.model import Track
 
@@ -188,8 +188,12 @@ def plot_run(
     if not history_path.is_file():
         raise ControllerError(str(folder), "not a run folder (no history.csv)")
     history = read_history(history_path)  # RunFileError names the file, line and field
+    has_best = os.path.lexists(folder / "best.yaml")  # (one that is no file is refused below)
+    names = ("fitness.png", "trajectory.png", "steering.png") if has_best else ("fitness.png",)
+    for name in names:  # every output checked before the first is written
+        check_target(folder / name)
     written = [_save(fitness_figure(history), folder / "fitness.png")]
-    if not (folder / "best.yaml").is_file():
+    if not has_best:
         return written
     controller = load_controller(folder, seed=seed, overrides=overrides)
     run = replay(Simulation(controller.setup, 1), controller.genes, controller.noise)

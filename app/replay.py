@@ -140,7 +140,13 @@ def _trained_track(best: Path, saved: SavedController) -> Track:
             raise
         print(f"symnav: {reference} cannot be read; using the run's copy {copy}", file=sys.stderr)
         return track_file.load(copy, footprint)
-    if copy.is_file() and expected is not None and track_sha256(named) != expected:
+    if expected is not None and track_sha256(named) != expected:
+        if not copy.is_file():  # e.g. the file is gone and a built-in of its name differs
+            raise ControllerError(
+                str(best),
+                f"{reference} is not the track it trained on (its sha256 differs) and the run "
+                "folder keeps no copy; give the track with --track",
+            )
         print(
             f"symnav: {reference} has changed since training; using the run's copy {copy}",
             file=sys.stderr,

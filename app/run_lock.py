@@ -38,6 +38,8 @@ class RunLockError(Exception):
     """The run folder cannot be locked: another process holds it, or the folder is not
     writable. The message is one line."""
 
+    machine = False  # True: the machine refused (a full disk, a read-only folder), not a user
+
 
 def _host() -> str:
     return socket.gethostname() or "unknown"
@@ -104,7 +106,9 @@ class RunLock:
         self.release()
 
     def _cannot(self, exc: OSError) -> RunLockError:
-        return RunLockError(f"cannot lock {self.folder}: {exc.strerror or exc}")
+        error = RunLockError(f"cannot lock {self.folder}: {exc.strerror or exc}")
+        error.machine = not isinstance(exc, (FileNotFoundError, NotADirectoryError))
+        return error
 
     def _in_use(self, text: str) -> RunLockError:
         found = _HOLDER.search(text)
@@ -124,8 +128,13 @@ class RunLock:
         )
 
     def _open(self, flags: int) -> int:
+        if self.path.is_symlink():  # never write the lock line through a link to a user's file
+            raise RunLockError(
+                f"{self.path} is a symbolic link; a lock file must be a plain file (remove it)"
+            )
+        nofollow = getattr(os, "O_NOFOLLOW", 0)
         try:
-            return os.open(self.path, flags | getattr(os, "O_CLOEXEC", 0), 0o644)
+            return os.open(self.path, flags | getattr(os, "O_CLOEXEC", 0) | nofollow, 0o644)
         except OSError as exc:
             raise self._cannot(exc) from None
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import io as io_bytes
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from symnav.agents.ga import GAState, GeneticAlgorithm, best_index, sanitize_fit
 from symnav.agents.seeding import ga_rng, individual_seeds, noise_seed
 from symnav.app import crash_report, signals
 from symnav.app.config import (
+    MAX_CONFIG_BYTES,
     SECTIONS,
     Config,
     ConfigError,
@@ -54,6 +56,7 @@ from symnav.tracks import builtin, track_file
 from symnav.tracks.atomic_file import leftover_temporaries, write_bytes_atomic, write_text_atomic
 from symnav.tracks.located_yaml import SourceError
 from symnav.tracks.model import ParamError, Track
+from symnav.tracks.source_file import read_text
 
 RESUMABLE = {
     "run.generations",
@@ -86,8 +89,8 @@ def run_track(config: Config, folder: Path, say=None) -> Track:
     track its config names has changed since), or, in a folder older than copies, the one
     its config names."""
     vehicle = vehicle_params(config)
-    copy = (folder / TRACK_COPY).resolve()
-    if not copy.is_file():
+    copy = folder / TRACK_COPY
+    if not os.path.lexists(copy):  # (a FIFO or folder there is refused by the loader)
         return load_track(config.track.name, vehicle)
     track = track_file.load(copy, vehicle.footprint)
     if say is not None:
@@ -166,6 +169,8 @@ def _lock(folder: Path) -> RunLock:
     try:
         return RunLock(folder).acquire()
     except RunLockError as exc:
+        if exc.machine:  # exit 1, not 2: the user's input is fine
+            raise OSError(str(exc)) from None
         raise TrainingError(str(exc)) from None
 
 
@@ -406,7 +411,7 @@ def continue_run(trainer: Trainer) -> int:
     config before anything is written; a mismatch is a TrainingError and changes nothing."""
     folder = trainer.folder
     crash_report.set_run_folder(folder)
-    if not (folder / "checkpoint.npz").is_file():
+    if not os.path.lexists(folder / "checkpoint.npz"):  # (a folder or FIFO there: refused)
         trainer.reporter.line(f"{folder} has no checkpoint yet: starting from generation 1")
         return start_run(trainer, folder)
     checkpoint = read_checkpoint(folder)
@@ -511,11 +516,11 @@ def resume(
     if not folder.is_dir():
         raise TrainingError(f"{folder} is not a folder, so it holds no run to resume")
     config_path = folder / "config.yaml"
-    if not config_path.is_file():
+    if not os.path.lexists(config_path):
         raise TrainingError(f"{folder} holds no run to resume (no config.yaml)")
     lock = _lock(folder)
     try:
-        if not (folder / "checkpoint.npz").is_file() and not _written_by_train(config_path):
+        if not os.path.lexists(folder / "checkpoint.npz") and not _written_by_train(config_path):
             raise TrainingError(
                 f"{folder} holds no symnav run to resume: no checkpoint.npz, and its "
                 "config.yaml was not written by symnav train (start a run with --config "
@@ -533,5 +538,5 @@ def resume(
 
 
 def _written_by_train(config_path: Path) -> bool:
-    with open(config_path, encoding="utf-8", errors="replace") as fh:
-        return fh.readline() == RUN_CONFIG_HEADER
+    """Whether symnav train wrote this config.yaml (ConfigError for one that is no file)."""
+    return read_text(config_path, MAX_CONFIG_BYTES, ConfigError).startswith(RUN_CONFIG_HEADER)

@@ -70,7 +70,7 @@ class VehicleParams:
                 "speed",
                 f"speed * dt must be <= {most:g} px a tick ({MAX_SUBSTEPS} collision checks "
                 f"of half the car's smaller side; got {self.speed * self.dt!r})",
-                related=("dt",),
+                related=("dt", "length", "width"),
             )
         if self.lf + self.lr > self.length:
             raise ParamError(

@@ -25,6 +25,7 @@ _SCALAR_TAGS = {
 }
 _TIMESTAMP = "tag:yaml.org,2002:timestamp"
 _NULL = "tag:yaml.org,2002:null"
+_STR = "tag:yaml.org,2002:str"
 _NULL_TEXTS = ("", "~", "null", "Null", "NULL")
 _BREAKING = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")  # control and line-break
 MAX_INT_BITS = 400  # |integers| below 2**400 (~1e120): anything larger is a typo, not a value
@@ -67,6 +68,12 @@ class _DepthLimitedLoader(yaml.SafeLoader):
             self.depth -= 1
 
 
+# YAML 1.1 reads `1:30` as 90 (base 60); no user of a config means that: it stays text.
+_SEXAGESIMAL = re.compile(r"^[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?$")
+_DepthLimitedLoader.yaml_implicit_resolvers = {
+    first: ([(_STR, _SEXAGESIMAL)] if first in "+-0123456789" else []) + list(resolvers)
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
 _DepthLimitedLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),

@@ -38,6 +38,8 @@ from symnav.tracks.source_file import read_text
 
 FORMAT_VERSION = 1
 MAX_FILE_BYTES = 5_000_000
+MAX_TEXT = 4096  # [characters] bound of the name and the description
+MIN_LANE = 10.0  # [px] bound below of lane_width (sensor ranges are multiples of it)
 
 _TOP_KEYS = {"format", "name", "description", "size", "lane_width", "start", "goal", "walls",
              "obstacles"}  # fmt: skip
@@ -94,6 +96,8 @@ class _Reader:
     def string(self, value: Any, path: FieldPath) -> str:
         if not isinstance(value, str):
             raise self.fail(path, f"expected a string (got {_show(value)})")
+        if len(value) > MAX_TEXT:
+            raise self.fail(path, f"must be at most {MAX_TEXT} characters (got {len(value)})")
         return value
 
     def sequence(self, value: Any, path: FieldPath) -> list:
@@ -138,6 +142,8 @@ def _read(doc: LocatedDocument, default_name: str) -> Track:
                                 f"5000 (got {size[0]:g} x {size[1]:g})")  # fmt: skip
     lane_width = r.number(top.get("lane_width", DEFAULT_LANE_WIDTH), ("lane_width",),
                           positive=True)  # fmt: skip
+    if lane_width < MIN_LANE:
+        raise r.fail(("lane_width",), f"must be >= {MIN_LANE:g} px (got {lane_width:g})")
     if lane_width > max(size):
         raise r.fail(("lane_width",), f"must be <= the world's larger side {max(size):g} px "
                                       f"(got {lane_width:g})")  # fmt: skip

@@ -79,8 +79,14 @@ def test_simulation_runs_your_own_chromosomes():
     genes = np.random.default_rng(0).uniform(-1, 1, (4, sim.setup.network.n_genes))
     outcome = sim.run(genes, np.random.SeedSequence(0).spawn(4))
     assert outcome.fitness.shape == (4,) and np.all(outcome.fitness >= 0)
-    with pytest.raises(ValueError, match="capacity must be >= 1"):
+    with pytest.raises(ValueError, match=r"^capacity: must be between 1 and 20000 cars \(got 0\)"):
         api.simulation(config, api.load_track("map1"), capacity=0)
+    with pytest.raises(ValueError, match=r"^capacity: must be between 1 and 20000 cars"):
+        api.simulation(config, api.load_track("map1"), capacity=10**9)
+    with pytest.raises(TypeError, match=r"^track must be a Track, from load_track \(got str\)"):
+        api.simulation(config, "map1", capacity=4)
+    with pytest.raises(TypeError, match=r"^config must be a Config, from load_config"):
+        api.train(None, api.load_track("map1"))
 
 
 def test_bad_keyword_values_are_config_errors(tmp_path):

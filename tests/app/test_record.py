@@ -165,9 +165,16 @@ def test_cli_record_and_its_errors(run_dir, tmp_path, capsys):
     assert "frames" in capsys.readouterr().err and out.is_file()
     assert main(["record", str(run_dir), "-o", str(tmp_path / "sub" / "x.mp4")]) == 2
     assert capsys.readouterr().err == f"symnav: folder {tmp_path / 'sub'} does not exist\n"
-    best = run_dir / "best.yaml"
-    assert main(["record", str(run_dir), "-o", str(best)]) == 2  # never over its own input
-    assert capsys.readouterr().err.startswith(f"symnav: {best} is the input {best}")
+    for name in ("best.yaml", "history.csv", "checkpoint.npz", "config.yaml"):
+        before = (run_dir / name).read_bytes()
+        assert main(["record", str(run_dir), "-o", str(run_dir / name)]) == 2  # never a run file
+        err = capsys.readouterr().err
+        assert err.startswith("symnav: record: the video file name must end in .mp4 (got ")
+        assert (run_dir / name).read_bytes() == before
+    copy = tmp_path / "same.mp4"
+    copy.write_bytes((run_dir / "best.yaml").read_bytes())
+    assert main(["record", str(copy), "-o", str(copy)]) == 2  # never over its own input
+    assert capsys.readouterr().err.startswith(f"symnav: {copy} is the input {copy}")
     assert main(["record", str(tmp_path), "-o", str(tmp_path / "n.mp4")]) == 2
     assert "no best.yaml" in capsys.readouterr().err
     bad = tmp_path / "bad.yaml"

@@ -4,6 +4,7 @@ leaves every file as it was; a finished run whose recording was cut short is rec
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import subprocess
 import sys
@@ -172,4 +173,31 @@ def test_resume_records_a_finished_run_whose_recording_is_missing(finished, tmp_
     capsys.readouterr()
     before = _snapshot(folder)
     assert _resume(folder, "--set", "run.record=true") == 0  # now complete: nothing to redo
+    assert _snapshot(folder) == before
+
+
+def test_a_lock_file_that_is_a_link_is_never_written_through(finished, tmp_path, capsys):
+    folder = _copy(finished, tmp_path)
+    victim = tmp_path / "precious.txt"
+    victim.write_text("keep me")
+    (folder / ".symnav.lock").symlink_to(victim)
+    assert _resume(folder, "--set", "run.generations=3") == 2
+    assert "is a symbolic link; a lock file must be a plain file" in capsys.readouterr().err
+    assert victim.read_text() == "keep me" and (folder / ".symnav.lock").is_symlink()
+
+
+@pytest.mark.parametrize("kind", ["folder", "fifo", "dangling link"])
+def test_a_checkpoint_that_is_no_file_is_refused_not_restarted(finished, tmp_path, capsys, kind):
+    folder = _copy(finished, tmp_path)
+    checkpoint = folder / "checkpoint.npz"
+    checkpoint.unlink()
+    if kind == "folder":
+        checkpoint.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(checkpoint)
+    else:
+        checkpoint.symlink_to(tmp_path / "nowhere")
+    before = _snapshot(folder)
+    assert _resume(folder, "--set", "run.generations=3") == 2
+    assert f"{checkpoint}: " in capsys.readouterr().err
     assert _snapshot(folder) == before

@@ -60,7 +60,7 @@ def test_vehicle_speed_too_fast_for_the_collision_checks(speed):
     car = VehicleParams()
     most = MAX_SUBSTEPS * min(car.length, car.width) / 2
     error = refused(VehicleParams, speed=speed)
-    assert (error.name, error.related) == ("speed", ("dt",))
+    assert (error.name, error.related) == ("speed", ("dt", "length", "width"))
     assert str(error) == (
         f"speed: speed * dt must be <= {most:g} px a tick ({MAX_SUBSTEPS} collision checks "
         f"of half the car's smaller side; got {speed * car.dt!r})"
@@ -175,11 +175,12 @@ def test_ga_genes_at_the_bound_are_accepted():
 
 def test_ga_population_times_genes_bound():
     params = GAParams(population=MAX_POPULATION)
-    error = refused(GeneticAlgorithm, params, n_genes=1000)
-    values = MAX_POPULATION * 1000
-    assert error.name == "population"
+    genes = MAX_POPULATION_GENES // MAX_POPULATION * 2
+    error = refused(GeneticAlgorithm, params, n_genes=genes)
+    values = MAX_POPULATION * genes
+    assert error.name == "population" and error.related == ("n_genes",)
     assert str(error) == (
-        f"population: population x genes = {MAX_POPULATION} x 1000 = {values} genes "
+        f"population: population x genes = {MAX_POPULATION} x {genes} = {values} genes "
         f"(~{values * 8 / 2**30:.1f} GiB a copy), more than {MAX_POPULATION_GENES}"
     )
     most = MAX_POPULATION_GENES // MAX_POPULATION

@@ -1,0 +1,32 @@
+"""The `symnav` console command's entry point: quiet from its first instruction.
+
+A Ctrl-C (or SIGTERM, SIGHUP) that arrives while the command line's modules are still being
+imported ends the process with 128 + N and one line, not a traceback; `cli.main` then
+installs the handlers that keep a run's checkpoint (app/signals.py).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+
+def _quiet_exit(signum: int, frame: object) -> None:
+    os.write(2, b"symnav: stopped while starting\n")
+    os._exit(128 + signum)
+
+
+def main() -> int:
+    """Run `symnav` with sys.argv."""
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is not None and signal.getsignal(signum) is not signal.SIG_IGN:
+            signal.signal(signum, _quiet_exit)
+    from symnav.app.cli import main as run
+
+    return run()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
