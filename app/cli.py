@@ -85,6 +85,20 @@ def _finite(text: str) -> float:
     return value
 
 
+def _width_range(text: str) -> tuple[float, float]:
+    """An argparse type: LOW,HIGH [px], finite, 0 < LOW <= HIGH."""
+    low, sep, high = text.partition(",")
+    try:
+        pair = (float(low), float(high)) if sep else None
+    except ValueError:
+        pair = None
+    if pair is None or not all(math.isfinite(v) for v in pair) or not 0 < pair[0] <= pair[1]:
+        raise argparse.ArgumentTypeError(
+            f"expected LOW,HIGH in px, e.g. 70,120 (got {_show(text)})"
+        )
+    return pair
+
+
 _positive_int = _int_between(1, MAX_COUNT)
 _non_negative_int = _int_between(0, MAX_COUNT)
 _seed = _int_between(0, MAX_SEED)
@@ -124,7 +138,14 @@ def cmd_tracks_generate(args: argparse.Namespace) -> int:
 
     try:
         track = generate.generate(
-            args.seed, cols=args.cols, rows=args.rows, min_segments=args.min_segments
+            args.seed,
+            cols=args.cols,
+            rows=args.rows,
+            min_segments=args.min_segments,
+            lane_widths=args.lane_widths,
+            branches=args.branches,
+            steps=args.steps,
+            obstacles_both_sides=args.obstacles_both_sides,
         )
     except ValueError as exc:
         raise UserError(f"cannot generate that track: {exc}") from None
@@ -507,6 +528,21 @@ def build_parser() -> argparse.ArgumentParser:
         type=_non_negative_int,
         default=0,
         help="cut walls into pieces until there are this many segments (benchmarks)",
+    )
+    p.add_argument(
+        "--lane-widths",
+        type=_width_range,
+        metavar="LOW,HIGH",
+        help="draw the lane width [px] from this range (default: 80)",
+    )
+    p.add_argument(
+        "--branches", type=_int_between(0, 50), default=0, help="dead-end side corridors"
+    )
+    p.add_argument("--steps", type=_int_between(0, 50), default=0, help="one-lane steps")
+    p.add_argument(
+        "--obstacles-both-sides",
+        action="store_true",
+        help="pairs of obstacles against both walls in some cells",
     )
     p = _add(tsub, "show", cmd_tracks_show, "draw a track to a PNG")
     p.add_argument("track", metavar="TRACK", help="built-in name or track file")

@@ -137,3 +137,20 @@ def test_api_seed_is_checked(train_tiny_run, tmp_path):
         with pytest.raises(ParamError, match=r"^seed: must be a whole number from 0 to 2\*\*64"):
             api.evaluate(folder, seed=seed)
     assert api.evaluate(folder, seed=2**64 - 1)["ticks"] >= 1
+
+
+def test_tracks_generate_takes_the_held_out_options(tmp_path, capsys):
+    out = tmp_path / "g.yaml"
+    args = ["tracks", "generate", "--seed", "3", "--branches", "2", "--steps", "2"]
+    assert main([*args, "--lane-widths", "70,120", "--obstacles-both-sides", "-o", str(out)]) == 0
+    track = track_file.load(out)
+    assert 70 <= track.lane_width <= 120
+    assert "branches=2, steps=2" in track.description
+    capsys.readouterr()
+    assert main(["tracks", "generate", "--seed", "3", "--lane-widths", "1,x"]) == 2
+    assert capsys.readouterr().err == (
+        "symnav tracks generate: error: argument --lane-widths: expected LOW,HIGH in px, e.g. "
+        "70,120 (got '1,x') (see symnav tracks generate --help)\n"
+    )
+    assert main(["tracks", "generate", "--seed", "3", "-o", str(tmp_path / "g.csv")]) == 2
+    assert "the track file name must end in .yaml or .yml" in capsys.readouterr().err
