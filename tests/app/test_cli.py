@@ -147,7 +147,9 @@ def test_tracks_generate_takes_the_held_out_options(tmp_path, capsys):
     assert 70 <= track.lane_width <= 120
     assert "branches=2, steps=2" in track.description
     capsys.readouterr()
-    assert main(["tracks", "generate", "--seed", "3", "--lane-widths", "1,x"]) == 2
+    with pytest.raises(SystemExit) as exit_:
+        main(["tracks", "generate", "--seed", "3", "--lane-widths", "1,x"])
+    assert exit_.value.code == 2
     assert capsys.readouterr().err == (
         "symnav tracks generate: error: argument --lane-widths: expected LOW,HIGH in px, e.g. "
         "70,120 (got '1,x') (see symnav tracks generate --help)\n"
