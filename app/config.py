@@ -422,6 +422,8 @@ def config_from_text(
         doc = parse(text_, str(source), error=ConfigError)
         _apply_document(values, doc)
     for item in overrides:
+        if not isinstance(item, str):
+            raise TypeError(f"overrides must be 'section.key=value' strings (got {item!r})")
         section, key, value = parse_override(item)
 
         def fail(message: str, field_path: tuple, at_key: bool = False, item=item) -> ConfigError:

@@ -252,3 +252,10 @@ def test_builders_give_the_domain_objects():
     assert episode_params(c) == EpisodeParams(progress_cell=4.0)
     assert network_spec(c) == NetworkSpec((25, 6, 4, 2))
     assert sensor_spec(c, 60.0) == SensorSpec.from_model("lidar", 60.0)
+
+
+def test_an_override_that_is_not_text_is_a_type_error():
+    with pytest.raises(
+        TypeError, match=r"^overrides must be 'section.key=value' strings \(got 5\)"
+    ):
+        load_config(None, [5])
