@@ -13,7 +13,10 @@ import sys
 
 
 def _quiet_exit(signum: int, frame: object) -> None:
-    os.write(2, b"symnav: stopped while starting\n")
+    try:
+        os.write(2, b"symnav: stopped while starting\n")
+    except OSError:  # no stderr: end all the same
+        pass
     os._exit(128 + signum)
 
 
