@@ -387,6 +387,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     if not args.run_dir.is_dir():
         raise UserError(f"{args.run_dir} is not a run folder")
+    if args.tracks is not None:
+        path = plots.plot_held_out(args.run_dir, args.tracks, seed=args.seed, overrides=args.set)
+        print(f"wrote {path}", file=sys.stderr)
+        return 0
     for path in plots.plot_run(args.run_dir, seed=args.seed, overrides=args.set):
         print(f"wrote {path}", file=sys.stderr)
     return 0
@@ -687,6 +691,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _add(commands, "plot", cmd_plot, "write fitness, trajectory and steering PNGs of a run")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder")
+    p.add_argument(
+        "--tracks",
+        metavar="SET",
+        help="instead: drive its best on a track set (as evaluate --tracks, at most 100) and "
+        "draw them all into RUN_DIR/held_out.png",
+    )
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     _add_replay_set(p)
 

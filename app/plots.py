@@ -13,6 +13,7 @@ figure state), so importing this module stays light and it works headless.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 import os
@@ -33,7 +34,7 @@ from symnav.app.replay import (
 from symnav.app.run_folder import HistoryRow, read_history
 from symnav.tracks.atomic_file import check_target, write_bytes_atomic
 from symnav.tracks.geometry import box_corners
-from symnav.tracks.model import Track
+from symnav.tracks.model import ParamError, Track
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -169,6 +170,65 @@ def steering_figure(controller: Controller, run: Replay) -> Figure:
     ax.set_title("steering angle (positive turns clockwise on screen)")
     ax.grid(True, alpha=0.3)
     return figure
+
+
+MAX_GRID_TRACKS = 100  # tracks drawn in one held-out grid
+
+
+def held_out_figure(controller: Controller, runs: list[tuple[Track, Replay]]) -> Figure:
+    """Every track of a held-out set in a grid, each with the car's path: green where it
+    reached the goal, red where it crashed (a cross at the crash), orange where its episode
+    ended otherwise (the tick cap or a stall)."""
+    cols = max(1, math.ceil(math.sqrt(len(runs))))
+    rows = math.ceil(len(runs) / cols)
+    figure = _figure(2.6 * cols, 1.9 * rows + 0.5)
+    reached = 0
+    for k, (track, run) in enumerate(runs):
+        ax = figure.add_subplot(rows, cols, k + 1)
+        draw_track(ax, track)
+        result = result_label(run.outcome, controller.setup.episode.max_ticks)
+        color = {"goal": "tab:green", "crashed": "tab:red"}.get(result, "tab:orange")
+        reached += result == "goal"
+        ax.plot(run.poses[:, 0], run.poses[:, 1], color=color, lw=1.4)
+        if result == "crashed":
+            ax.plot(*run.poses[-1, :2], "x", color="tab:red", ms=9, mew=2.5)
+        fraction = run.best[-1] / run.total if run.total > 0 else 1.0
+        ax.set_title(f"{track.name}: {result}, {100 * fraction:.0f} %", fontsize=7)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    figure.suptitle(
+        f"{reached} of {len(runs)} held-out tracks reached (green goal, red crash, orange "
+        "tick cap or stall)",
+        fontsize=10,
+    )
+    return figure
+
+
+def plot_held_out(
+    run_dir: str | os.PathLike,
+    spec: str,
+    *,
+    seed: int | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+) -> Path:
+    """Drive the run's best on every track of the set `spec` and draw them all into
+    `run_dir/held_out.png` (see `held_out_figure`); at most MAX_GRID_TRACKS tracks."""
+    from symnav.app.track_sets import track_loaders
+
+    folder = Path(run_dir)
+    out = check_target(folder / "held_out.png")  # before the work: refused at once
+    controller = load_controller(folder, seed=seed, overrides=overrides)
+    loaders = track_loaders(spec)
+    if len(loaders) > MAX_GRID_TRACKS:
+        raise ParamError(
+            "tracks", f"a grid draws at most {MAX_GRID_TRACKS} tracks (got {len(loaders)})"
+        )
+    runs = []
+    for _, load in loaders:
+        track = load(controller.setup.vehicle.footprint)
+        setup = dataclasses.replace(controller.setup, track=track)
+        runs.append((track, replay(Simulation(setup, 1), controller.genes, controller.noise)))
+    return _save(held_out_figure(controller, runs), out)
 
 
 def plot_run(

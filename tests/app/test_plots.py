@@ -9,9 +9,10 @@ from pathlib import Path
 import pytest
 
 from symnav.app.cli import main
-from symnav.app.plots import fitness_figure, plot_run
+from symnav.app.plots import fitness_figure, plot_held_out, plot_run
 from symnav.app.replay import ControllerError
 from symnav.app.run_folder import HistoryRow, RunFileError, write_history
+from symnav.tracks.model import ParamError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -71,3 +72,14 @@ def test_cli_plot(run_dir, tmp_path, capsys):
     assert main(["plot", str(tmp_path / "missing")]) == 2
     assert main(["plot", str(tmp_path)]) == 2
     assert "no history.csv" in capsys.readouterr().err
+
+
+def test_plot_of_a_held_out_set_draws_one_panel_a_track(run_dir, capsys):
+    from matplotlib.image import imread
+
+    assert main(["plot", str(run_dir), "--tracks", "generated:4:7"]) == 0
+    out = run_dir / "held_out.png"
+    assert capsys.readouterr().err == f"wrote {out}\n"
+    assert imread(out).shape[0] > 100
+    with pytest.raises(ParamError, match=r"^tracks: a grid draws at most 100 tracks"):
+        plot_held_out(run_dir, "generated:101")
