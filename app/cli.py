@@ -17,7 +17,7 @@ from pathlib import Path
 
 from symnav.app.display import DEFAULT_WINDOW
 from symnav.tracks.atomic_file import OutputPathError, WriteError
-from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.located_yaml import SourceError, shown
 from symnav.tracks.param_error import ParamError
 
 EXIT_USAGE = 2  # bad input
@@ -36,21 +36,17 @@ MAX_SEED = 2**64 - 1  # a SeedSequence's entropy
 MAX_COUNT = 1_000_000  # bound of cars, repeats and the like that have no bound of their own
 
 
-def _show(text: str) -> str:
-    return repr(text) if len(text) <= 40 else repr(text[:37] + "...")
-
-
 def _size(text: str) -> tuple[int, int]:
     width, sep, height = text.lower().partition("x")
     if not sep or not width.isdigit() or not height.isdigit() or int(width) < 2 or int(height) < 2:
         raise argparse.ArgumentTypeError(
-            f"expected WIDTHxHEIGHT in pixels, e.g. 800x600 (got {_show(text)})"
+            f"expected WIDTHxHEIGHT in pixels, e.g. 800x600 (got {shown(text)})"
         )
     w, h = int(width), int(height)
     if w > MAX_SIDE_PX or h > MAX_SIDE_PX or w * h > MAX_PIXELS:
         raise argparse.ArgumentTypeError(
             f"at most {MAX_SIDE_PX} px a side and {MAX_PIXELS} pixels, e.g. 3840x2160 "
-            f"(got {_show(text)})"
+            f"(got {shown(text)})"
         )
     return w, h
 
@@ -64,7 +60,7 @@ def _int_between(minimum: int, maximum: int) -> Callable[[str], int]:
         except ValueError:
             value = None
         if value is None:
-            raise argparse.ArgumentTypeError(f"expected a whole number (got {_show(text)})")
+            raise argparse.ArgumentTypeError(f"expected a whole number (got {shown(text)})")
         if not minimum <= value <= maximum:
             raise argparse.ArgumentTypeError(
                 f"must be between {minimum} and {maximum} (got {value})"
@@ -81,7 +77,7 @@ def _finite(text: str) -> float:
     except ValueError:
         value = math.nan
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number (got {_show(text)})")
+        raise argparse.ArgumentTypeError(f"expected a finite number (got {shown(text)})")
     return value
 
 
@@ -94,7 +90,7 @@ def _width_range(text: str) -> tuple[float, float]:
         pair = None
     if pair is None or not all(math.isfinite(v) for v in pair) or not 0 < pair[0] <= pair[1]:
         raise argparse.ArgumentTypeError(
-            f"expected LOW,HIGH in px, e.g. 70,120 (got {_show(text)})"
+            f"expected LOW,HIGH in px, e.g. 70,120 (got {shown(text)})"
         )
     return pair
 
@@ -315,7 +311,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if unknown or len(set(kinds)) != len(kinds):
         raise UserError(
             f"compare: --kinds takes a comma list of distinct network kinds from "
-            f"{', '.join(KINDS)} (got {_show(args.kinds)})"
+            f"{', '.join(KINDS)} (got {shown(args.kinds)})"
         )
     if any(item.partition("=")[0].strip() == "run.seed" for item in args.set):
         raise UserError("compare: the seeds are --seeds, not --set run.seed")

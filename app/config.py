@@ -29,7 +29,7 @@ from symnav.agents.network import DEFAULT_HIDDEN, KINDS, NetworkSpec
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
 from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, MODELS, SensorSpec
 from symnav.physics.vehicle import VehicleParams
-from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse
+from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse, shown
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
 from symnav.tracks.source_file import read_text
 
@@ -195,51 +195,43 @@ def _check(value: Any, meta: dict, fail) -> Any:
         return None
     if kind in ("float", "int"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise fail(f"expected a number (got {_show(value)})")
+            raise fail(f"expected a number (got {shown(value)})")
         if isinstance(value, float) and not math.isfinite(value):
             raise fail(f"expected a finite number (got {value!r})")
         if kind == "int" and not (isinstance(value, int) or value.is_integer()):
             raise fail(f"expected a whole number (got {value!r})")
         if kind == "float" and isinstance(value, int) and abs(value) > 1e300:
-            raise fail(f"expected a finite number (got {_show(value)})")
+            raise fail(f"expected a finite number (got {shown(value)})")
         value = int(value) if kind == "int" else float(value)
         if "min" in meta and value < meta["min"]:
-            raise fail(f"must be >= {meta['min']} (got {_show(value)})")
+            raise fail(f"must be >= {meta['min']} (got {shown(value)})")
         if "above" in meta and value <= meta["above"]:
-            raise fail(f"must be > {meta['above']} (got {_show(value)})")
+            raise fail(f"must be > {meta['above']} (got {shown(value)})")
         if "max" in meta and value > meta["max"]:
-            raise fail(f"must be <= {meta['max']} (got {_show(value)})")
+            raise fail(f"must be <= {meta['max']} (got {shown(value)})")
         return value
     if kind == "bool":
         if not isinstance(value, bool):
-            raise fail(f"expected true or false (got {_show(value)})")
+            raise fail(f"expected true or false (got {shown(value)})")
         return value
     if kind == "str":
         if not isinstance(value, str) or not value:
-            raise fail(f"expected a non-empty string (got {_show(value)})")
+            raise fail(f"expected a non-empty string (got {shown(value)})")
         if len(value) > MAX_TEXT:
             raise fail(f"must be at most {MAX_TEXT} characters (got {len(value)})")
         return value
     if kind == "choice":
         if not isinstance(value, str) or value not in meta["choices"]:
-            raise fail(f"must be one of {', '.join(meta['choices'])} (got {_show(value)})")
+            raise fail(f"must be one of {', '.join(meta['choices'])} (got {shown(value)})")
         return value
     if kind == "int_list":
         items = value if isinstance(value, list | tuple) else None
         if items is None or any(isinstance(v, bool) or not isinstance(v, int) for v in items):
-            raise fail(f"expected a list of whole numbers (got {_show(value)})")
+            raise fail(f"expected a list of whole numbers (got {shown(value)})")
         if any(v < meta.get("min", -math.inf) for v in items):
-            raise fail(f"every entry must be >= {meta['min']} (got {_show(value)})")
+            raise fail(f"every entry must be >= {meta['min']} (got {shown(value)})")
         return tuple(items)
     raise AssertionError(f"unknown field kind {kind}")
-
-
-def _show(value: Any) -> str:
-    """repr(value), cut to 60 characters (a value may be a huge list or number)."""
-    if isinstance(value, int) and abs(value) >= 10**40:  # (str() refuses 4300+ digits)
-        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _field_meta(section: str, key: str) -> dict | None:

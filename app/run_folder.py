@@ -37,7 +37,7 @@ from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import located_yaml
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
-from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError
+from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError, shown
 from symnav.tracks.model import ParamError
 from symnav.tracks.source_file import read_bytes, read_text
 
@@ -57,19 +57,12 @@ MAX_BEST_BYTES = 50 * 2**20
 MAX_BEST_NODES = 3_000_000  # about what MAX_BEST_BYTES of YAML holds (one gene ~ 22 bytes)
 MAX_HISTORY_BYTES = 200 * 2**20
 MAX_CHECKPOINT_BYTES = 2 * 2**30
-_SHOWN = 60  # characters of a given value quoted in an error
 
 
 class RunFileError(SourceError):
     """A run folder's file that cannot be used: `FILE:LINE:COLUMN: field: what is wrong (got
     ...)`, or `FILE: field: ...` / `FILE: ...` where the file has no lines (the checkpoint) or
     the problem no field."""
-
-
-def _shown(value: object) -> str:
-    """`repr(value)`, cut short when long (a value may be a whole list or a huge line)."""
-    text = repr(value)
-    return text if len(text) <= _SHOWN else text[: _SHOWN - 3] + "..."
 
 
 # ---------------------------------------------------------------- history.csv
@@ -125,7 +118,7 @@ def read_history(path: str | os.PathLike) -> list[HistoryRow]:
         lines.pop()
     if lines[0].removesuffix("\r") != header:
         raise RunFileError(
-            source, 1, 1, (), f"expected the header line {header} (got {_shown(lines[0])})"
+            source, 1, 1, (), f"expected the header line {header} (got {shown(lines[0])})"
         )
     rows = []
     for number, line in enumerate(lines[1:], start=2):
@@ -137,7 +130,7 @@ def read_history(path: str | os.PathLike) -> list[HistoryRow]:
                 1,
                 (),
                 f"expected {len(HISTORY_HEADER)} comma-separated values, {header} "
-                f"(got {len(values)}: {_shown(line)})",
+                f"(got {len(values)}: {shown(line)})",
             )
         row = _history_row(source, number, values)
         expected = len(rows) + 1
@@ -159,20 +152,20 @@ def _history_row(source: str, number: int, values: list[str]) -> HistoryRow:
         return RunFileError(source, number, columns[i], (HISTORY_HEADER[i],), message)
 
     if not _WHOLE_TEXT.fullmatch(values[0]):
-        raise fail(0, f"expected a whole number (got {_shown(values[0])})")
+        raise fail(0, f"expected a whole number (got {shown(values[0])})")
     numbers = []
     for i in (1, 2, 3, 4, 6):
         try:
             value = float(values[i])
         except ValueError:
-            raise fail(i, f"expected a number (got {_shown(values[i])})") from None
+            raise fail(i, f"expected a number (got {shown(values[i])})") from None
         if not math.isfinite(value):
-            raise fail(i, f"expected a finite number (got {_shown(values[i])})")
+            raise fail(i, f"expected a finite number (got {shown(values[i])})")
         numbers.append(value)
     if numbers[4] < 0:
-        raise fail(6, f"must be >= 0 [s] (got {_shown(values[6])})")
+        raise fail(6, f"must be >= 0 [s] (got {shown(values[6])})")
     if values[5] not in ("0", "1"):
-        raise fail(5, f"expected 0 or 1 (got {_shown(values[5])})")
+        raise fail(5, f"expected 0 or 1 (got {shown(values[5])})")
     return HistoryRow(int(values[0]), *numbers[:4], values[5] == "1", numbers[4])
 
 
@@ -280,7 +273,7 @@ class _Checker:
     ) -> dict[str, Any]:
         """`value` as a mapping whose keys are all of `required` and some of `optional`."""
         if not isinstance(value, dict):
-            raise self.fail(path, f"expected a mapping (got {_shown(value)})")
+            raise self.fail(path, f"expected a mapping (got {shown(value)})")
         allowed = (*required, *optional)
         for key in value:
             if key not in allowed:
@@ -294,13 +287,13 @@ class _Checker:
     def number(self, path: FieldPath, value: Any) -> float:
         """A finite int or float (not a bool), as a float."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(path, f"expected a number (got {_shown(value)})")
+            raise self.fail(path, f"expected a number (got {shown(value)})")
         try:
             number = float(value)
         except OverflowError:  # an int beyond any float
-            raise self.fail(path, f"expected a finite number (got {_shown(value)})") from None
+            raise self.fail(path, f"expected a finite number (got {shown(value)})") from None
         if not math.isfinite(number):
-            raise self.fail(path, f"expected a finite number (got {_shown(value)})")
+            raise self.fail(path, f"expected a finite number (got {shown(value)})")
         return number
 
     def whole(self, path: FieldPath, value: Any, minimum: int | None = None) -> int:
@@ -308,25 +301,25 @@ class _Checker:
         if isinstance(value, float) and math.isfinite(value) and value.is_integer():
             value = int(value)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(path, f"expected a whole number (got {_shown(value)})")
+            raise self.fail(path, f"expected a whole number (got {shown(value)})")
         if minimum is not None and value < minimum:
-            raise self.fail(path, f"must be >= {minimum} (got {_shown(value)})")
+            raise self.fail(path, f"must be >= {minimum} (got {shown(value)})")
         return value
 
     def string(self, path: FieldPath, value: Any, *, empty: bool = True) -> str:
         if not isinstance(value, str) or (not empty and not value):
             kind = "a string" if empty else "a non-empty string"
-            raise self.fail(path, f"expected {kind} (got {_shown(value)})")
+            raise self.fail(path, f"expected {kind} (got {shown(value)})")
         return value
 
     def boolean(self, path: FieldPath, value: Any) -> bool:
         if not isinstance(value, bool):
-            raise self.fail(path, f"expected true or false (got {_shown(value)})")
+            raise self.fail(path, f"expected true or false (got {shown(value)})")
         return value
 
     def sequence(self, path: FieldPath, value: Any, what: str) -> list:
         if not isinstance(value, list):
-            raise self.fail(path, f"expected a list of {what} (got {_shown(value)})")
+            raise self.fail(path, f"expected a list of {what} (got {shown(value)})")
         return value
 
     def typed(self, path: FieldPath, value: Any, hint: Any) -> Any:
@@ -397,7 +390,7 @@ def read_best(path: str | os.PathLike) -> SavedController:
     if doc.value is None:
         raise check.fail((), "expected a symnav best.yaml (got an empty document)")
     if not isinstance(doc.value, dict):
-        raise check.fail((), f"expected a symnav best.yaml, a mapping (got {_shown(doc.value)})")
+        raise check.fail((), f"expected a symnav best.yaml, a mapping (got {shown(doc.value)})")
     top = check.mapping((), doc.value, _BEST_REQUIRED, _BEST_OPTIONAL)
     version = check.whole(("format",), top["format"])
     if version != BEST_FORMAT:
@@ -437,7 +430,7 @@ def read_best(path: str | os.PathLike) -> SavedController:
     if "provenance" in top:
         provenance = top["provenance"]
         if not isinstance(provenance, dict):
-            raise check.fail(("provenance",), f"expected a mapping (got {_shown(provenance)})")
+            raise check.fail(("provenance",), f"expected a mapping (got {shown(provenance)})")
         if "track_sha256" in provenance:
             check.string(("provenance", "track_sha256"), provenance["track_sha256"])
     return SavedController(
@@ -616,7 +609,7 @@ def _load_arrays(raw: bytes, source: str) -> dict[str, np.ndarray]:
     if not raw:
         raise damaged("the file is empty")
     if not raw.startswith(b"PK\x03\x04"):
-        raise damaged(f"not a .npz archive; it begins {_shown(raw[:8])}")
+        raise damaged(f"not a .npz archive; it begins {shown(raw[:8])}")
     arrays: dict[str, np.ndarray] = {}
     try:
         with np.load(io.BytesIO(raw), allow_pickle=False) as data:
@@ -747,7 +740,7 @@ def _text_of(value: np.ndarray, name: str, fail) -> str:
 def _seed_entropy(value: np.ndarray, fail) -> int:
     text = _text_of(value, "seed_entropy", fail)
     if not re.fullmatch(r"[0-9]{1,4000}", text):
-        raise fail("seed_entropy", f"expected a whole number >= 0 (got {_shown(text)})")
+        raise fail("seed_entropy", f"expected a whole number >= 0 (got {shown(text)})")
     return int(text)
 
 
@@ -763,7 +756,7 @@ def _optional_text(arrays: dict[str, np.ndarray], name: str, fail) -> str | None
 def _track_sha256(arrays: dict[str, np.ndarray], fail) -> str | None:
     text = _optional_text(arrays, "track_sha256", fail)
     if text is not None and not re.fullmatch(r"[0-9a-f]{64}", text):
-        raise fail("track_sha256", f"expected 64 hexadecimal digits (got {_shown(text)})")
+        raise fail("track_sha256", f"expected 64 hexadecimal digits (got {shown(text)})")
     return text
 
 

@@ -31,6 +31,15 @@ _BREAKING = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")  # control and line-
 MAX_INT_BITS = 400  # |integers| below 2**400 (~1e120): anything larger is a typo, not a value
 
 
+def shown(value: Any, limit: int = 60) -> str:
+    """`repr(value)` for an error message, cut to `limit` characters (a value may be a whole
+    list, a huge line or an integer of thousands of digits, which str() refuses)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**40:
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def one_line(text: str) -> str:
     """`text` with every control or line-break character escaped (`\\n`), so that a message
     naming a file or key that holds one stays one line."""

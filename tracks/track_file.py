@@ -22,7 +22,7 @@ from symnav.tracks.geometry import (
     obstacle_rects,
     points_in_rects,
 )
-from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse
+from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse, shown
 from symnav.tracks.model import (
     DEFAULT_LANE_WIDTH,
     MAX_AREA,
@@ -68,7 +68,7 @@ class _Reader:
 
     def mapping(self, value: Any, path: FieldPath, required: tuple, optional: tuple = ()) -> dict:
         if not isinstance(value, dict):
-            raise self.fail(path, f"expected a mapping (got {_show(value)})")
+            raise self.fail(path, f"expected a mapping (got {shown(value)})")
         for key in value:
             if key not in required and key not in optional:
                 allowed = ", ".join(sorted((*required, *optional)))
@@ -82,33 +82,33 @@ class _Reader:
 
     def number(self, value: Any, path: FieldPath, *, positive: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(path, f"expected a number (got {_show(value)})")
+            raise self.fail(path, f"expected a number (got {shown(value)})")
         try:
             finite = math.isfinite(value)
         except OverflowError:  # an integer too large for a float
             finite = False
         if not finite:
-            raise self.fail(path, f"expected a finite number (got {_show(value)})")
+            raise self.fail(path, f"expected a finite number (got {shown(value)})")
         if positive and value <= 0:
             raise self.fail(path, f"must be positive (got {value})")
         return float(value)
 
     def string(self, value: Any, path: FieldPath) -> str:
         if not isinstance(value, str):
-            raise self.fail(path, f"expected a string (got {_show(value)})")
+            raise self.fail(path, f"expected a string (got {shown(value)})")
         if len(value) > MAX_TEXT:
             raise self.fail(path, f"must be at most {MAX_TEXT} characters (got {len(value)})")
         return value
 
     def sequence(self, value: Any, path: FieldPath) -> list:
         if not isinstance(value, list):
-            raise self.fail(path, f"expected a list (got {_show(value)})")
+            raise self.fail(path, f"expected a list (got {shown(value)})")
         return value
 
     def point(self, value: Any, path: FieldPath, size: tuple[float, float] | None) -> tuple:
         items = self.sequence(value, path)
         if len(items) != 2:
-            raise self.fail(path, f"expected a point [x, y] (got {_show(value)})")
+            raise self.fail(path, f"expected a point [x, y] (got {shown(value)})")
         x, y = (self.number(v, (*path, i)) for i, v in enumerate(items))
         if size is not None and not (0 <= x <= size[0] and 0 <= y <= size[1]):
             raise self.fail(path, f"point outside the world 0..{size[0]:g} x 0..{size[1]:g} "
@@ -116,23 +116,18 @@ class _Reader:
         return (x, y)
 
 
-def _show(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 def _read(doc: LocatedDocument, default_name: str) -> Track:
     r = _Reader(doc)
     top = r.mapping(doc.value, (), _REQUIRED, tuple(sorted(_TOP_KEYS - set(_REQUIRED))))
     version = top["format"]
     if version != FORMAT_VERSION or isinstance(version, bool):
-        raise r.fail(("format",), f"unsupported format version (expected 1, got {_show(version)})")
+        raise r.fail(("format",), f"unsupported format version (expected 1, got {shown(version)})")
     name = r.string(top.get("name", default_name), ("name",))
     description = r.string(top.get("description", ""), ("description",))
 
     size_items = r.sequence(top["size"], ("size",))
     if len(size_items) != 2:
-        raise r.fail(("size",), f"expected [width, height] (got {_show(top['size'])})")
+        raise r.fail(("size",), f"expected [width, height] (got {shown(top['size'])})")
     size = tuple(r.number(v, ("size", i), positive=True) for i, v in enumerate(size_items))
     for i, side in enumerate(size):
         if side > MAX_SIDE:
