@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+MAX_SEED = 2**64 - 1
+"""Bound of a root or noise seed (a SeedSequence's entropy): 64 bits are plenty."""
+
 GA_STREAM = 0
 NOISE_STREAM = 1
 

@@ -32,7 +32,6 @@ class UserError(Exception):
 MAX_SIDE_PX = 8192  # [px] bound of an image, video or window side
 MAX_PIXELS = 3840 * 2160  # [px] bound of its area (4K UHD): one RGBX frame is then ~33 MB
 MAX_FPS = 240  # [frames/s]
-MAX_SEED = 2**64 - 1  # a SeedSequence's entropy
 MAX_COUNT = 1_000_000  # bound of cars, repeats and the like that have no bound of their own
 
 
@@ -97,7 +96,14 @@ def _width_range(text: str) -> tuple[float, float]:
 
 _positive_int = _int_between(1, MAX_COUNT)
 _non_negative_int = _int_between(0, MAX_COUNT)
-_seed = _int_between(0, MAX_SEED)
+
+
+def _seed(text: str) -> int:
+    """An argparse type: a seed, 0 to agents.seeding.MAX_SEED (imported only when one is
+    given, so that `symnav --help` loads no numpy)."""
+    from symnav.agents.seeding import MAX_SEED
+
+    return _int_between(0, MAX_SEED)(text)
 
 
 # ---------------------------------------------------------------- tracks

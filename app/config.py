@@ -26,6 +26,7 @@ import yaml
 from symnav.agents.episode import PROGRESS_KINDS, EpisodeParams
 from symnav.agents.ga import SELECTIONS, GAParams, GeneticAlgorithm
 from symnav.agents.network import DEFAULT_HIDDEN, KINDS, NetworkSpec
+from symnav.agents.seeding import MAX_SEED
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
 from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, MODELS, SensorSpec
 from symnav.physics.vehicle import VehicleParams
@@ -71,7 +72,6 @@ def int_list(default: tuple[int, ...], unit: str, doc: str, **rules: Any):
 SENSOR_MODELS = tuple(MODELS)
 MAX_TEXT = 4096  # [characters] bound of a string value (a track path)
 MAX_CONFIG_BYTES = 1_000_000  # bound of a config file
-MAX_SEED = 2**64 - 1  # a SeedSequence's entropy: 64 bits are plenty
 MAX_GENERATIONS = 1_000_000
 MAX_WORKERS = 1024  # [processes]
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Outcome, Setup, Simulation, Trace
+from symnav.agents.seeding import MAX_SEED
 from symnav.app.config import ConfigError, parse_replay_overrides, set_source
 from symnav.app.provenance import TRACK_COPY, track_sha256
 from symnav.app.run_folder import SavedController, read_best
@@ -75,7 +76,9 @@ def load_controller(
     `SourceError`s).
     """
     if seed is not None and (
-        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64
+        isinstance(seed, bool)
+        or not isinstance(seed, (int, np.integer))
+        or not 0 <= seed <= MAX_SEED
     ):
         raise ParamError("seed", f"must be a whole number from 0 to 2**64 - 1 (got {seed!r})")
     changes = parse_replay_overrides(overrides)  # before any file is read: refused at once
