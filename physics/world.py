@@ -281,13 +281,15 @@ class World:
         delta = target - start
         delta[:, 2] = (delta[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
         travel = np.hypot(delta[:, 0], delta[:, 1]) + self._corner_radius * np.abs(delta[:, 2])
-        if travel.size and not travel.max() <= MAX_TRAVEL_SUBSTEPS * self.max_substep:
+        steps = np.ceil(travel / self.max_substep)
+        most_f = float(steps.max(initial=1.0))
+        if not most_f <= MAX_TRAVEL_SUBSTEPS:  # (NaN or inf too) never skip the checks
             raise ValueError(  # VehicleParams bounds speed * dt well below this: a caller's bug
                 f"a car would move {travel.max():g} px in one tick, more than "
                 f"{MAX_TRAVEL_SUBSTEPS} collision checks of {self.max_substep:g} px"
             )
-        substeps = np.maximum(1, np.ceil(travel / self.max_substep)).astype(np.int64)
-        most = int(substeps.max(initial=1))
+        substeps = np.maximum(1, steps).astype(np.int64)
+        most = max(1, int(most_f))
         for s in range(1, most + 1):
             if most == 1:
                 self._poses[cars] = target

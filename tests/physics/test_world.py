@@ -409,3 +409,15 @@ def test_only_shards_with_active_cars_are_stepped(corridor: Track) -> None:
     assert steps() == before
     world.reset(n=3)
     assert np.subtract(steps(), before).tolist() == [1, 1, 0]
+
+
+def test_a_move_too_long_for_its_collision_checks_is_refused_not_skipped(corridor: Track) -> None:
+    """A move of more than MAX_TRAVEL_SUBSTEPS checks would pass through walls: refused."""
+    from symnav.physics.world import MAX_TRAVEL_SUBSTEPS
+
+    world = World(corridor, 1)
+    far = world.max_substep * (MAX_TRAVEL_SUBSTEPS + 1)
+    start = world.step(np.array([[40.0, 60.0, 0.0]]), [0])
+    assert not start[0]
+    with pytest.raises(ValueError, match=r"^a car would move .* px in one tick, more than 1000"):
+        world.step(np.array([[40.0 + far, 60.0, 0.0]]), [0])
