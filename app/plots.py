@@ -13,7 +13,6 @@ figure state), so importing this module stays light and it works headless.
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import math
 import os
@@ -213,21 +212,18 @@ def plot_held_out(
 ) -> Path:
     """Drive the run's best on every track of the set `spec` and draw them all into
     `run_dir/held_out.png` (see `held_out_figure`); at most MAX_GRID_TRACKS tracks."""
-    from symnav.app.track_sets import track_loaders
+    from symnav.app.track_sets import setups_on, track_loaders
 
     folder = Path(run_dir)
     out = check_target(folder / "held_out.png")  # before the work: refused at once
     controller = load_controller(folder, seed=seed, overrides=overrides)
-    loaders = track_loaders(spec)
-    if len(loaders) > MAX_GRID_TRACKS:
-        raise ParamError(
-            "tracks", f"a grid draws at most {MAX_GRID_TRACKS} tracks (got {len(loaders)})"
-        )
-    runs = []
-    for _, load in loaders:
-        track = load(controller.setup.vehicle.footprint)
-        setup = dataclasses.replace(controller.setup, track=track)
-        runs.append((track, replay(Simulation(setup, 1), controller.genes, controller.noise)))
+    count = len(track_loaders(spec))
+    if count > MAX_GRID_TRACKS:
+        raise ParamError("tracks", f"a grid draws at most {MAX_GRID_TRACKS} tracks (got {count})")
+    runs = [
+        (setup.track, replay(Simulation(setup, 1), controller.genes, controller.noise))
+        for _, setup in setups_on(controller, spec)
+    ]
     return _save(held_out_figure(controller, runs), out)
 
 

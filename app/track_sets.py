@@ -14,14 +14,13 @@ from __future__ import annotations
 import dataclasses
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.episode import Simulation
-from symnav.app.replay import load_controller
-from symnav.physics.vehicle import VehicleParams
+from symnav.agents.episode import Setup, Simulation
+from symnav.app.replay import Controller, load_controller
 from symnav.tracks import track_file
 from symnav.tracks.model import CarFootprint, ParamError, Track
 from symnav.tracks.source_file import read_text
@@ -88,6 +87,14 @@ def track_loaders(spec: str) -> list[tuple[str, Callable[[CarFootprint], Track]]
     return [(n, lambda footprint, n=n: track_file.load(n, footprint)) for n in names]
 
 
+def setups_on(controller: Controller, spec: str) -> Iterator[tuple[str, Setup]]:
+    """(name, the controller's set-up on that track) for every track of the set `spec`, each
+    track loaded (or generated) only when its turn comes."""
+    for name, load in track_loaders(spec):
+        track = load(controller.setup.vehicle.footprint)
+        yield name, dataclasses.replace(controller.setup, track=track)
+
+
 def evaluate_on(
     best: str | os.PathLike,
     spec: str,
@@ -109,19 +116,16 @@ def evaluate_on(
             "noise_seeds", f"must be between 1 and {MAX_NOISE_SEEDS} (got {noise_seeds})"
         )
     controller = load_controller(best, None, seed, overrides)
-    loaders = track_loaders(spec)
-    footprint = VehicleParams(**dataclasses.asdict(controller.setup.vehicle)).footprint
+    count = len(track_loaders(spec))  # (names only: nothing is loaded yet)
     if noise_seeds == 1:
         draws = [controller.noise]
     else:
         draws = [np.random.SeedSequence(seed or 0, spawn_key=(k,)) for k in range(noise_seeds)]
     genes = np.repeat(controller.genes[None, :], noise_seeds, axis=0)
     rows = []
-    for i, (name, load) in enumerate(loaders):
+    for i, (name, setup) in enumerate(setups_on(controller, spec)):
         if progress is not None:
-            progress(i, len(loaders), name)
-        track = load(footprint)
-        setup = dataclasses.replace(controller.setup, track=track)
+            progress(i, count, name)
         simulation = Simulation(setup, noise_seeds)
         outcome = simulation.run(genes, draws)
         total = simulation.total
@@ -137,7 +141,7 @@ def evaluate_on(
                 }
             )
     return {
-        "tracks": len(loaders),
+        "tracks": count,
         "success_rate": float(np.mean([r["success"] for r in rows])),
         "mean_progress_fraction": float(np.mean([r["progress_fraction"] for r in rows])),
         "per_track": rows,

@@ -235,6 +235,7 @@ class Trainer:
             field_ = _CONFIG_FIELD.get(exc.name, exc.name)
             raise TrainingError(f"{field_}: {exc.message} (on track {track.name})") from None
         self.provenance = provenance(track)
+        self.config_text = dumps_config(config)  # what each checkpoint keeps, made once
 
     def run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
         """Train from generation 1 (`resume` None) or after a checkpoint; returns an exit code."""
@@ -285,7 +286,7 @@ class Trainer:
                         outcome.fitness,
                         leaders,
                         cfg.seed,
-                        config_text=dumps_config(self.config),
+                        config_text=self.config_text,
                         track_sha256=self.provenance["track_sha256"],
                     ),
                     self.provenance,
