@@ -138,6 +138,15 @@ class RunLock:
         except OSError as exc:
             raise self._cannot(exc) from None
 
+    def _claim(self, fd: int) -> int:
+        """Write this process's holder line into the lock file `fd` now held; returns it."""
+        try:
+            _write_holder(fd)
+        except OSError as exc:
+            os.close(fd)
+            raise self._cannot(exc) from None
+        return fd
+
     def _acquire_flock(self) -> int:
         for _ in range(_ATTEMPTS):
             fd = self._open(os.O_CREAT | os.O_RDWR)
@@ -153,12 +162,7 @@ class RunLock:
             if not _same_file(fd, self.path):  # its holder released (deleted) it meanwhile
                 os.close(fd)
                 continue
-            try:
-                _write_holder(fd)
-            except OSError as exc:
-                os.close(fd)
-                raise self._cannot(exc) from None
-            return fd
+            return self._claim(fd)
         raise RunLockError(f"cannot lock {self.folder}: its lock file keeps being replaced")
 
     def _acquire_exclusive(self) -> int:
@@ -189,12 +193,7 @@ class RunLock:
                 continue
             except OSError as exc:
                 raise self._cannot(exc) from None
-            try:
-                _write_holder(fd)
-            except OSError as exc:
-                os.close(fd)
-                raise self._cannot(exc) from None
-            return fd
+            return self._claim(fd)
         raise RunLockError(f"cannot lock {self.folder}: its lock file keeps being replaced")
 
 
