@@ -360,8 +360,8 @@ def make_evaluator(
 ):
     """Serial for one local worker, processes for several, or Ray; `workers=0`: all cores.
 
-    Local workers are at most the cores this process may use: more would only add ~125 MB of
-    memory each and no speed (results do not depend on the worker count)."""
+    Local workers are at most the cores this process may use: more would only add memory (each
+    holds its own world) and no speed (results do not depend on the worker count)."""
     workers = workers or default_workers()
     workers = max(1, min(workers, population))
     if backend == "ray":

@@ -32,7 +32,7 @@ import numpy as np
 
 from symnav.tracks.model import ParamError
 
-MAX_POPULATION = 20_000  # [chromosomes]: a world of 20 k cars holds ~1 GB (measured)
+MAX_POPULATION = 20_000  # [chromosomes]: a generation of 20 k cars peaked at 1.3 GB (limits.md)
 MAX_GENE_BOUND = 1e6  # bound of |gene_low| and |gene_high|
 MAX_POPULATION_GENES = 50_000_000
 """Bound of population x chromosome length: a population of float64 genes then holds at most

@@ -142,7 +142,7 @@ def children_peak_rss_mb() -> float | None:
 
 MAX_CARS = 10_000  # the ray arrays of 10 k cars x 1000 beams hold ~80 MB each
 MAX_REPEATS = 1000
-MAX_RAYS = 1_000_000  # cars x beams of one measurement (a ray cast takes ~1 s a million)
+MAX_RAYS = 1_000_000  # cars x beams of one measurement: bounds its arrays and its time
 
 
 def measure(

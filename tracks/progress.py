@@ -38,7 +38,8 @@ from symnav.tracks.model import CarFootprint, ParamError, Track
 DEFAULT_CELL = 5.0  # [px]
 MIN_CELL, MAX_CELL = 0.5, 100.0  # [px] bounds of a cell
 MAX_GRID_CELLS = 4_000_000
-"""Bound of a field's cells: a field holds ~60 bytes a cell while it is built (~240 MB)."""
+"""Bound of a field's cells: building one of 4 M cells (2000 x 2000 px at 1 px) peaked at
+264 MB and took 6.1 s here (docs/limits.md names the measurement)."""
 MIN_CLEARANCE_CELLS = 0.75  # clearance / cell below which a diagonal step could cross a wall
 
 
