@@ -7,14 +7,11 @@ ConfigError, RunFileError, ControllerError) or a `ParamError` whose message is o
 Anything else (ValueError, TypeError, KeyError, RecursionError, OverflowError, a yaml or
 numpy error) fails, as does a call that takes longer than HANG_SECONDS.
 
-Each known bug (A-L, listed with the xfail properties at the end) has its own
-`xfail(strict=True)` property holding its minimal example. The main properties `reject()` an
-input that shows one of them, recognised narrowly by `known_bug`, so that they keep testing
-everything else; once a bug is fixed its xfail property passes (a strict XPASS fails): then
-drop its mark and its case in `known_bug`.
+The twelve bugs these properties found (A-L) are fixed; each keeps its own property with its
+minimal example (`test_fixed_bug_*`, at the end), so that it cannot come back unseen.
 
 Reproducible: derandomized, no example database. `--hypothesis-show-statistics` lists, per
-property, how often each reader returned, raised which error, or hit a known bug.
+property, how often each reader returned or raised which error.
 """
 
 from __future__ import annotations
@@ -22,7 +19,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
-import errno
 import io
 import json
 import math
@@ -30,23 +26,22 @@ import re
 import shutil
 import signal
 import tempfile
-import traceback
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, event, example, given, reject, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from symnav.agents.network import NetworkSpec
 from symnav.app.config import SECTIONS, load_config
-from symnav.app.replay import ControllerError, load_controller
+from symnav.app.replay import load_controller
 from symnav.app.run_folder import read_best, read_checkpoint, read_history
 from symnav.tracks import builtin, track_file
-from symnav.tracks.located_yaml import SourceError, format_path, parse
+from symnav.tracks.located_yaml import SourceError, parse
 from symnav.tracks.param_error import ParamError
 from symnav.tracks.source_file import decode_text
 
@@ -110,88 +105,17 @@ def one_line(text: str) -> bool:
     return bool(text) and "\n" not in text and "\r" not in text and len(text.splitlines()) == 1
 
 
-def known_bug(exc: BaseException) -> str | None:
-    """Which known bug (the xfail properties at the end) `exc` shows, if any; narrow on purpose,
-    so that anything else still fails the main properties."""
-    frames = traceback.extract_tb(exc.__traceback__)
-    if isinstance(exc, SourceError):
-        text = str(exc)
-        if not breaks(text):
-            return None
-        if isinstance(exc, ControllerError) and breaks(exc.source):
-            return "F"  # its source, a path, printed as given
-        path = format_path(exc.path) if exc.path else ""
-        rest = text.replace(exc.source, "SOURCE", 1)
-        if breaks(rest.replace(path, "PATH") if path else rest):
-            return None  # a line break somewhere else: no known bug
-        if breaks(path):
-            return "A"  # a line break in a key of the field path
-        return "E" if breaks(exc.source) else None  # U+0085/2028/2029 in the source
-    if isinstance(exc, OverflowError) and any(
-        f.name == "_show" and Path(f.filename).match("app/config.py") for f in frames
-    ):
-        return "B"
-    if isinstance(exc, ValueError) and "integer string conversion" in str(exc):
-        return "C"
-    if isinstance(exc, (ValueError, KeyError, IndexError, TypeError)) and any(
-        f.name == "build" and "key_node" in (f.line or "") for f in frames
-    ):
-        return "I"  # a tagged mapping key that its tag's constructor refuses
-    if isinstance(exc, IndexError) and frames[-1].name in YAML_NUMBER_CONSTRUCTORS:
-        return "D"
-    if isinstance(exc, OverflowError) and frames[-1].name == "construct_yaml_float":
-        return "J"  # a base-60 float beyond float range
-    if isinstance(exc, (IndexError, OverflowError)) and any(
-        f.name == "_load_arrays" for f in frames
-    ):
-        return "K"  # numpy's .npy reader, on a descr of () or a shape (2**64, 0)
-    if (
-        isinstance(exc, SystemError)
-        and "PyUnicode_New" in str(exc)
-        and any(f.name == "read_checkpoint" for f in frames)
-    ):
-        return "L"  # a '<U' array holding a code point beyond U+10FFFF
-    if (
-        isinstance(exc, ValueError)
-        and frames[-1].name == "read_bytes"
-        and ("null byte" in str(exc) or "surrogates not allowed" in str(exc))
-    ):
-        return "G"  # os.stat of a path holding a NUL or a lone surrogate
-    if (
-        isinstance(exc, OSError)
-        and exc.errno == errno.ENAMETOOLONG
-        and frames[-1].name in ("is_file", "is_dir", "stat")
-        and any(f.name in ("is_file", "is_dir") for f in frames)
-    ):
-        return "H"  # Path.is_file/is_dir of an over-long name
-    return None
-
-
-YAML_NUMBER_CONSTRUCTORS = ("construct_yaml_int", "construct_yaml_float")
-
-
-def only_project_errors(read, *args, known_bugs: str = "skip", **kwargs):
+def only_project_errors(read, *args, **kwargs):
     """`read(*args, **kwargs)`, or the project error it raised, checked to be one line; any
-    other exception propagates (and fails the test), as does a hang.
-
-    An input that shows a known bug is rejected (`known_bugs="skip"`, the main properties)
-    or fails like any other (`known_bugs="fail"`, the xfail properties of those bugs)."""
+    other exception propagates (and fails the test), as does a hang."""
     try:
         with time_limit(HANG_SECONDS):
             value = read(*args, **kwargs)
     except PROJECT_ERRORS as exc:
         event(f"{read.__name__}: {type(exc).__name__}")
         text = str(exc)
-        if not one_line(text) and known_bugs == "skip" and known_bug(exc):
-            event(f"known bug {known_bug(exc)}")
-            reject()
         assert one_line(text), f"{type(exc).__name__} is not one line: {text!r}"
         return exc
-    except Exception as exc:
-        if known_bugs == "skip" and known_bug(exc):
-            event(f"known bug {known_bug(exc)}")
-            reject()
-        raise
     event(f"{read.__name__}: returned")
     return value
 
@@ -1024,7 +948,7 @@ def _key_reader(reader: str, key: str, scratch: Path, best_doc: dict):
 @example(reader="best", key="a\nb")
 def test_fixed_bug_line_break_in_field_path(scratch, best_doc, reader, key):
     read, args = _key_reader(reader, key, scratch, best_doc)
-    only_project_errors(read, *args, known_bugs="fail")
+    only_project_errors(read, *args)
 
 
 @fuzz(20, report_multiple_bugs=False)
@@ -1042,9 +966,9 @@ def test_fixed_bug_whole_number_beyond_float_in_config(scratch, name, sign, digi
         section, key = name.split(".")
         path = scratch / "bug_b.yaml"
         path.write_text(f"{section}:\n  {key}: {sign}{digits}\n", encoding="utf-8")
-        only_project_errors(load_config, path, known_bugs="fail")
+        only_project_errors(load_config, path)
     else:
-        only_project_errors(load_config, None, [f"{name}={sign}{digits}"], known_bugs="fail")
+        only_project_errors(load_config, None, [f"{name}={sign}{digits}"])
 
 
 def _big_int_reader(reader: str, number: str, scratch: Path, best_doc: dict, run_copy: Path):
@@ -1077,7 +1001,7 @@ def test_fixed_bug_integer_too_long_for_text(scratch, best_doc, run_copy, reader
     digits = "0" * zeros if "x" in pattern else "7" * (zeros * 4 // 3)
     number = pattern.format(digits)
     read, args = _big_int_reader(reader, number, scratch, best_doc, run_copy)
-    only_project_errors(read, *args, known_bugs="fail")
+    only_project_errors(read, *args)
 
 
 def _empty_number_reader(reader: str, text: str, scratch: Path, best_doc: dict):
@@ -1111,7 +1035,7 @@ def _empty_number_reader(reader: str, text: str, scratch: Path, best_doc: dict):
 @example(reader="best", tag="!!int", value="")
 def test_fixed_bug_empty_tagged_number(scratch, best_doc, reader, tag, value):
     read, args = _empty_number_reader(reader, f"{tag} {value}".strip(), scratch, best_doc)
-    only_project_errors(read, *args, known_bugs="fail")
+    only_project_errors(read, *args)
 
 
 @fuzz(20, report_multiple_bugs=False)
@@ -1126,13 +1050,13 @@ def test_fixed_bug_empty_tagged_number(scratch, best_doc, reader, tag, value):
 def test_fixed_bug_unescaped_line_separator_in_source(scratch, reader, mark):
     missing = scratch / f"a{mark}b.yaml"
     if reader == "--set":
-        only_project_errors(load_config, None, [f"ga.population={mark}"], known_bugs="fail")
+        only_project_errors(load_config, None, [f"ga.population={mark}"])
     elif reader == "config path":
-        only_project_errors(load_config, missing, known_bugs="fail")
+        only_project_errors(load_config, missing)
     elif reader == "track path":
-        only_project_errors(track_file.load, missing, known_bugs="fail")
+        only_project_errors(track_file.load, missing)
     else:
-        only_project_errors(read_best, missing, known_bugs="fail")
+        only_project_errors(read_best, missing)
 
 
 @fuzz(10, report_multiple_bugs=False)
@@ -1141,7 +1065,7 @@ def test_fixed_bug_unescaped_line_separator_in_source(scratch, reader, mark):
 def test_fixed_bug_controller_error_prints_path_raw(scratch, name):
     folder = Path(tempfile.mkdtemp(dir=scratch)) / name
     folder.mkdir(parents=True)
-    only_project_errors(load_controller, folder, known_bugs="fail")
+    only_project_errors(load_controller, folder)
 
 
 @fuzz(10, report_multiple_bugs=False)
@@ -1156,7 +1080,7 @@ def test_fixed_bug_controller_error_prints_path_raw(scratch, name):
 @example(reader="controller", name="\ud800")
 def test_fixed_bug_unencodable_path(scratch, run_copy, reader, name):
     call, _ = _path_reader(reader, Path(name), run_copy)
-    only_project_errors(*call, known_bugs="fail")
+    only_project_errors(*call)
 
 
 def _long_name_reader(reader: str, name: str, scratch: Path, best_doc: dict, run_copy: Path):
@@ -1186,7 +1110,7 @@ def _long_name_reader(reader: str, name: str, scratch: Path, best_doc: dict, run
 @example(reader="best source", length=300)  # best.yaml track: {name: map1, source: aaa...}
 def test_fixed_bug_over_long_name(scratch, best_doc, run_copy, reader, length):
     read, args = _long_name_reader(reader, "a" * length, scratch, best_doc, run_copy)
-    only_project_errors(read, *args, known_bugs="fail")
+    only_project_errors(read, *args)
 
 
 @fuzz(20, report_multiple_bugs=False)
@@ -1210,7 +1134,7 @@ def test_fixed_bug_tagged_key(scratch, best_doc, reader, key):
         path = scratch / "bug_i_best.yaml"
         path.write_text(yaml.safe_dump(best_doc, sort_keys=False) + f"{key}: 1\n", "utf-8")
         read, args = read_best, (path,)
-    only_project_errors(read, *args, known_bugs="fail")
+    only_project_errors(read, *args)
 
 
 @fuzz(20, report_multiple_bugs=False)
@@ -1242,7 +1166,7 @@ def test_fixed_bug_base60_float_overflow(scratch, best_doc, reader, parts, tagge
         text = yaml.safe_dump(best_doc, sort_keys=False)
         path.write_text(text.replace("fitness: 2400.0", f"fitness: {number}"), "utf-8")
         read, args = read_best, (path,)
-    only_project_errors(read, *args, known_bugs="fail")
+    only_project_errors(read, *args)
 
 
 def _checkpoint_with(
@@ -1270,7 +1194,7 @@ def _checkpoint_with(
 @example(member="leader_genes.npy", header=("'<f8'", "False", "(18446744073709551616, 0)"))
 def test_fixed_bug_checkpoint_npy_header(run_copy, scratch, member, header):
     folder = _checkpoint_with(run_copy, scratch, member, header)
-    only_project_errors(read_checkpoint, folder, known_bugs="fail")
+    only_project_errors(read_checkpoint, folder)
 
 
 @fuzz(10, report_multiple_bugs=False)
@@ -1282,4 +1206,4 @@ def test_fixed_bug_checkpoint_npy_header(run_copy, scratch, member, header):
 def test_fixed_bug_checkpoint_text_beyond_unicode(run_copy, scratch, member, code):
     data = code.to_bytes(4, "little")
     folder = _checkpoint_with(run_copy, scratch, member, ("'<U1'", "False", "()"), data)
-    only_project_errors(read_checkpoint, folder, known_bugs="fail")
+    only_project_errors(read_checkpoint, folder)
