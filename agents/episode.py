@@ -8,6 +8,7 @@ from its own generator, so a car's episode does not depend on which cars share i
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -33,19 +34,27 @@ PROGRESS_KINDS = ("geodesic", "straight")
 MAX_TICKS = 1_000_000
 """Bound of max_ticks and stall_ticks: a replay keeps every tick (~250 MB for 25 beams)."""
 
+DEFAULT_TICK_CAP_FACTOR = 3.0
+"""The default tick cap is this many times the ticks the shortest path takes (see
+`EpisodeParams.tick_cap`): the best cars on map1-map9 need 1.1-1.5 of them."""
+MAX_TICK_CAP_FACTOR = 1000.0
+
 
 @dataclass(frozen=True)
 class EpisodeParams:
     """When an episode ends and how its distance is measured."""
 
-    max_ticks: int = 3000  # [ticks] tick cap
+    max_ticks: int | None = None  # [ticks] tick cap; None: tick_cap_factor x the shortest path
     stall_ticks: int = 150  # [ticks] end when best progress has not grown for this long
     progress: str = "geodesic"  # one of PROGRESS_KINDS
     progress_cell: float = DEFAULT_CELL  # [px] grid cell of the geodesic field
+    tick_cap_factor: float = DEFAULT_TICK_CAP_FACTOR  # [1] the cap when max_ticks is None
 
     def __post_init__(self) -> None:
         for name in ("max_ticks", "stall_ticks"):
             value = getattr(self, name)
+            if value is None and name == "max_ticks":
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                 raise ParamError(name, f"must be a whole number (got {value!r})")
             if not 1 <= value <= MAX_TICKS:
@@ -53,6 +62,14 @@ class EpisodeParams:
         if self.progress not in PROGRESS_KINDS:
             kinds = ", ".join(PROGRESS_KINDS)
             raise ParamError("progress", f"must be one of {kinds} (got {self.progress!r})")
+        factor = self.tick_cap_factor
+        if isinstance(factor, bool) or not isinstance(factor, (int, float, np.number)):
+            raise ParamError("tick_cap_factor", f"must be a number (got {factor!r})")
+        if not 1.0 <= factor <= MAX_TICK_CAP_FACTOR:
+            raise ParamError(
+                "tick_cap_factor",
+                f"must be between 1 and {MAX_TICK_CAP_FACTOR:g} (got {factor!r})",
+            )
         cell = self.progress_cell
         if isinstance(cell, bool) or not isinstance(cell, (int, float, np.number)):
             raise ParamError("progress_cell", f"must be a number (got {cell!r})")
@@ -60,6 +77,20 @@ class EpisodeParams:
             raise ParamError(
                 "progress_cell", f"must be between {MIN_CELL:g} and {MAX_CELL:g} px (got {cell!r})"
             )
+
+    def tick_cap(self, path_length: float, step: float) -> int:
+        """[ticks] The episode's tick cap on a track whose shortest path from start to goal is
+        `path_length` [px], for a car covering `step` [px] a tick: `max_ticks` when set, else
+        ceil(tick_cap_factor x path_length / step), within 1..MAX_TICKS.
+
+        A fixed cap cuts long tracks short and lets short ones run long; one relative to the
+        shortest path judges every track alike.
+        """
+        if self.max_ticks is not None:
+            return int(self.max_ticks)
+        if step <= 0 or not math.isfinite(path_length / step):
+            return MAX_TICKS
+        return int(min(MAX_TICKS, max(1, math.ceil(self.tick_cap_factor * path_length / step))))
 
 
 @dataclass(frozen=True)
@@ -111,6 +142,12 @@ def progress_measure(track: Track, params: EpisodeParams):
         return field_.progress, field_.total
     total = float(np.hypot(*np.subtract(track.goal.position, track.start.position)))
     return (lambda x, y: straight_progress(track, x, y)), total
+
+
+def shortest_path(track: Track, params: EpisodeParams) -> float:
+    """[px] The geodesic length from start to goal, around walls and obstacles (whatever
+    `params.progress` measures)."""
+    return progress_field(track, params.progress_cell).total
 
 
 @dataclass
@@ -181,6 +218,10 @@ class Simulation:
         self.world = World(setup.track, capacity, setup.vehicle)
         self.rangefinder = make_rangefinder(self.world, setup.sensor, setup.backend)
         self.progress, self.total = progress_measure(setup.track, setup.episode)
+        self.max_ticks = setup.episode.tick_cap(
+            shortest_path(setup.track, setup.episode), setup.vehicle.speed * setup.vehicle.dt
+        )
+        """[ticks] This track's tick cap (EpisodeParams.tick_cap)."""
         start = setup.track.start
         self.start_state = np.array([start.position[0], start.position[1], start.heading, 0.0])
 
@@ -255,7 +296,7 @@ class Simulation:
         episode.best[active] = np.maximum(episode.best[active], now)
         episode.last_gain[active[gained]] = tick
         stalled = tick - episode.last_gain[active] >= setup.episode.stall_ticks
-        capped = np.full(len(active), tick >= setup.episode.max_ticks)
+        capped = np.full(len(active), tick >= self.max_ticks)
 
         episode.collided[active[hit]] = True
         episode.success[active[at_goal]] = True

@@ -48,7 +48,7 @@ def num(default: float | None, unit: str, doc: str, **rules: Any):
     return _field(default, "float", doc, unit, **rules)
 
 
-def integer(default: int, unit: str, doc: str, **rules: Any):
+def integer(default: int | None, unit: str, doc: str, **rules: Any):
     """An integer [unit]; rules: min, max."""
     return _field(default, "int", doc, unit, **rules)
 
@@ -147,7 +147,17 @@ class GASection:
 
 @dataclass(frozen=True)
 class EpisodeSection:
-    max_ticks: int = integer(EpisodeParams.max_ticks, "ticks", "tick cap of one episode")
+    max_ticks: int | None = integer(
+        EpisodeParams.max_ticks,
+        "ticks",
+        "tick cap of one episode; null = tick_cap_factor x the shortest path's ticks",
+        optional=True,
+    )
+    tick_cap_factor: float = num(
+        EpisodeParams.tick_cap_factor,
+        "1",
+        "with max_ticks null: the cap is this many times the ticks the shortest path takes",
+    )
     stall_ticks: int = integer(
         EpisodeParams.stall_ticks, "ticks", "end when progress has not grown for this long"
     )
@@ -298,6 +308,7 @@ REPLAY_KEYS = (
     "sensor.noise_std",
     "sensor.backend",
     "episode.max_ticks",
+    "episode.tick_cap_factor",
     "episode.stall_ticks",
     "episode.progress",
     "track.progress_cell",
@@ -359,7 +370,9 @@ def ga_params(config: Config) -> GAParams:
 def episode_params(config: Config) -> EpisodeParams:
     """When an episode of a config ends (track.progress_cell included)."""
     e = config.episode
-    return EpisodeParams(e.max_ticks, e.stall_ticks, e.progress, config.track.progress_cell)
+    return EpisodeParams(
+        e.max_ticks, e.stall_ticks, e.progress, config.track.progress_cell, e.tick_cap_factor
+    )
 
 
 Locate = Callable[[tuple[tuple[str, str], ...], str], ConfigError]

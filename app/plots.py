@@ -139,7 +139,7 @@ def trajectory_figure(controller: Controller, run: Replay) -> Figure:
     ax.add_patch(Polygon(last, closed=True, facecolor="0.6" if crashed else "tab:blue",
                          edgecolor="black", lw=1.0, alpha=0.9))  # fmt: skip
     ax.plot(poses[:, 0], poses[:, 1], color="tab:orange", lw=1.5)
-    result = result_label(run.outcome, controller.setup.episode.max_ticks)
+    result = result_label(run.outcome, run.max_ticks)
     generation = "" if controller.generation is None else f"generation {controller.generation}, "
     ax.set_title(
         f"{track.name}: {generation}{result} after {run.ticks} ticks, "
@@ -185,7 +185,7 @@ def held_out_figure(controller: Controller, runs: list[tuple[Track, Replay]]) ->
     for k, (track, run) in enumerate(runs):
         ax = figure.add_subplot(rows, cols, k + 1)
         draw_track(ax, track)
-        result = result_label(run.outcome, controller.setup.episode.max_ticks)
+        result = result_label(run.outcome, run.max_ticks)
         color = {"goal": "tab:green", "crashed": "tab:red"}.get(result, "tab:orange")
         reached += result == "goal"
         ax.plot(run.poses[:, 0], run.poses[:, 1], color=color, lw=1.4)

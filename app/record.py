@@ -112,7 +112,7 @@ def film_episode(
 
     Emits ticks + 1 snapshots; the last one carries the result and the crash colour.
     """
-    trail = np.empty((simulation.setup.episode.max_ticks + 1, 2))
+    trail = np.empty((simulation.max_ticks + 1, 2))
     trail[0] = simulation.start_state[:2]
     last = {"pose": simulation.start_state.copy(), "best": 0.0}
 
@@ -132,7 +132,7 @@ def film_episode(
             measure_at(simulation, pose),
             float(outcome.progress[0]),
             trail[: ticks + 1],
-            result=result_label(outcome, simulation.setup.episode.max_ticks),
+            result=result_label(outcome, simulation.max_ticks),
             crashed=bool(outcome.collided[0]),
         )
     )
@@ -335,7 +335,7 @@ def record_episodes(
                     generation=generation,
                     ticks=int(outcome.ticks[0]),
                     frames=writer.frames - first,
-                    result=result_label(outcome, setup.episode.max_ticks),
+                    result=result_label(outcome, simulation.max_ticks),
                     success=bool(outcome.success[0]),
                     collided=bool(outcome.collided[0]),
                     fitness=float(outcome.fitness[0]),

@@ -186,6 +186,7 @@ class Replay:
     best: np.ndarray  # (T + 1,) [px] best progress so far
     outcome: Outcome
     total: float  # [px] progress at the goal
+    max_ticks: int  # [ticks] the episode's tick cap on this track
 
     @property
     def ticks(self) -> int:
@@ -199,4 +200,11 @@ def replay(simulation: Simulation, genes: np.ndarray, seed: np.random.SeedSequen
     poses = np.vstack([simulation.start_state[None, :], *(s[:1] for s in trace.states)])
     ranges = np.vstack([*(r[:1] for r in trace.ranges), measure_at(simulation, poses[-1])[None]])
     progress = np.array([0.0, *(float(p[0]) for p in trace.progress)])
-    return Replay(poses, ranges, np.maximum.accumulate(progress), outcome, simulation.total)
+    return Replay(
+        poses,
+        ranges,
+        np.maximum.accumulate(progress),
+        outcome,
+        simulation.total,
+        simulation.max_ticks,
+    )

@@ -255,6 +255,11 @@ _BEST_OPTIONAL = (
 )
 
 
+ADDED_FIELDS = frozenset({"tick_cap_factor"})
+"""Fields of best.yaml's sections added after its format 1: optional, with their defaults, so
+an older best.yaml still reads (and replays as it trained: its max_ticks is a number)."""
+
+
 class _Checker:
     """Type checks of the values of one parsed YAML document, each error located in it."""
 
@@ -344,8 +349,14 @@ class _Checker:
         """The domain object `cls` built from the mapping `value`, whose keys are exactly the
         fields of `cls`; a ParamError is located at the field it names."""
         hints = _field_types(cls)
-        body = self.mapping((name,), value, tuple(hints))
-        values = {key: self.typed((name, key), body[key], hint) for key, hint in hints.items()}
+        required = tuple(k for k in hints if k not in ADDED_FIELDS)
+        optional = tuple(k for k in hints if k in ADDED_FIELDS)
+        body = self.mapping((name,), value, required, optional)
+        values = {
+            key: self.typed((name, key), body[key], hint)
+            for key, hint in hints.items()
+            if key in body
+        }
         return self.build(name, cls, **values)
 
     def build(self, name: str, cls: type, *args: Any, **kwargs: Any) -> Any:

@@ -145,9 +145,7 @@ class ViewerApp:
             run.ranges[k],
             float(run.best[k]),
             run.poses[: k + 1, :2],
-            result=result_label(run.outcome, self.controller.setup.episode.max_ticks)
-            if done
-            else None,
+            result=result_label(run.outcome, run.max_ticks) if done else None,
             crashed=done and bool(run.outcome.collided[0]),
         )
         surf = self.renderer.draw(snapshot)

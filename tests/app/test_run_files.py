@@ -21,6 +21,7 @@ from symnav.agents.network import NetworkSpec
 from symnav.app.provenance import track_sha256
 from symnav.app.replay import ControllerError, load_controller
 from symnav.app.run_folder import (
+    ADDED_FIELDS,
     HISTORY_HEADER,
     MAX_BEST_BYTES,
     HistoryRow,
@@ -268,7 +269,9 @@ def test_an_unknown_key_is_refused_at_the_key(tmp_path, best_doc):
 def test_a_missing_key_is_refused_at_its_section(tmp_path, best_doc):
     path, text = _write_best(tmp_path, _with(best_doc, ("episode", "stall_ticks"), ...))
     line = _line(text, "episode:") + 1
-    allowed = ", ".join(f.name for f in dataclasses.fields(EpisodeParams))
+    allowed = ", ".join(
+        f.name for f in dataclasses.fields(EpisodeParams) if f.name not in ADDED_FIELDS
+    )
     assert _raises(read_best, path) == (
         f"{path}:{line}:3: episode.stall_ticks: missing (required: {allowed})"
     )
@@ -687,3 +690,12 @@ def test_check_checkpoint_names_what_changed(run_dir):
         f"{path}: holds a population of 12 x 32 genes; config.yaml needs 12 x 104 "
         "(the network (sensor.beams or network.*) changed since the run began)"
     )
+
+
+def test_a_best_yaml_older_than_the_tick_cap_factor_reads_with_its_default(tmp_path, best_doc):
+    episode = dict(best_doc["episode"])
+    del episode["tick_cap_factor"]
+    path, _ = _write_best(tmp_path, {**best_doc, "episode": episode})
+    saved = read_best(path)
+    assert saved.episode.tick_cap_factor == EpisodeParams.tick_cap_factor
+    assert saved.episode.max_ticks == best_doc["episode"]["max_ticks"]
