@@ -1,19 +1,26 @@
 """Feed-forward steering networks: the chromosome layout, its expansion and a batched forward pass.
 
 A network has layers ``(inputs, hidden..., outputs)`` (the app uses ``(beams, 8, 2)``) and the odd
-sigmoid ``sigma(x) = 1 / (1 + e^-x) - 0.5`` on every hidden and output neuron. Two kinds share
-one interface:
+sigmoid ``sigma(x) = 1 / (1 + e^-x) - 0.5`` on every hidden and output neuron. The last
+``odd_inputs`` inputs (default 0) are *odd* inputs, such as a bearing, which negate under the
+mirror; the first ``m = inputs - odd_inputs`` (the beams) are *mirrored* inputs, which the mirror
+reverses: the mirror of ``x`` is ``(x[:m][::-1], -x[m:])`` (:func:`mirror_inputs`). Two kinds
+share one interface:
 
-* ``symmetric``: no biases; for every neuron with ``k`` inputs the weight on input ``k-1-j`` is
-  minus the weight on input ``j`` and, for odd ``k``, the middle weight is 0. Mirroring the inputs
-  (``x[:, ::-1]``) then negates every output, exactly (see :func:`forward`).
-* ``unconstrained``: every weight free, biases optional.
+* ``symmetric``: no biases; for every neuron the weights on its mirrored inputs are
+  antisymmetric (with ``m`` of them, the weight on input ``m-1-j`` is minus the weight on input
+  ``j`` and, for odd ``m``, the middle weight is 0); the weights on odd inputs are free. Mirroring
+  the inputs then negates every output, exactly (see :func:`forward`). Only the first layer can
+  have odd inputs; a hidden layer's ``m`` is its whole width.
+* ``unconstrained``: every weight free, biases optional; odd inputs are just more inputs.
 
 Chromosome layout (a flat float vector, docs/method.md): layer by layer; within a layer neuron by
 neuron, all weights going into one neuron consecutive, in input order.
 
-* symmetric: each neuron with ``k`` inputs stores only its free half, ``h = k // 2`` genes
-  ``g_0 .. g_{h-1}``, giving ``w[j] = g_j`` and ``w[k-1-j] = -g_j``.
+* symmetric: each neuron with ``m`` mirrored inputs stores only their free half, ``h = m // 2``
+  genes ``g_0 .. g_{h-1}``, giving ``w[j] = g_j`` and ``w[m-1-j] = -g_j``, followed (first layer
+  only) by its ``odd_inputs`` genes, the weights ``w[m], ..., w[k-1]`` of the odd inputs. With
+  ``odd_inputs = 0`` every layer has ``m = k``: ``h = k // 2`` genes per neuron.
 * unconstrained: each neuron stores its ``k`` weights; with ``bias=True`` the layer's ``out``
   biases follow the layer's ``out * k`` weights (neuron order), before the next layer.
 
@@ -92,7 +99,8 @@ class Weights:
 
 @dataclass(frozen=True)
 class NetworkSpec:
-    """The structure of a network: layer sizes, kind and whether it has biases.
+    """The structure of a network: layer sizes, kind, whether it has biases, and how many of the
+    last inputs are odd inputs (negated by the mirror, see the module docstring).
 
     Invalid values raise ParamError (a ValueError) naming the field.
     """
@@ -100,6 +108,7 @@ class NetworkSpec:
     layers: tuple[int, ...]
     kind: Kind = "symmetric"
     bias: bool = False
+    odd_inputs: int = 0
 
     def __post_init__(self) -> None:
         try:
@@ -127,8 +136,19 @@ class NetworkSpec:
                 "unconstrained (got true)",
                 related=("kind",),
             )
+        odd = self.odd_inputs
+        if isinstance(odd, (bool, np.bool_)) or not isinstance(odd, (int, np.integer)):
+            raise ParamError("odd_inputs", f"must be a whole number (got {odd!r})")
+        if not 0 <= odd < layers[0]:
+            raise ParamError(
+                "odd_inputs",
+                f"must be >= 0 and < the {layers[0]} inputs, so that at least one mirrored "
+                f"input remains (got {odd!r})",
+                related=("layers",),
+            )
         object.__setattr__(self, "layers", layers)
         object.__setattr__(self, "bias", bool(self.bias))
+        object.__setattr__(self, "odd_inputs", int(odd))
         if self.n_genes > MAX_GENES:
             raise ParamError(
                 "layers", f"needs {self.n_genes} genes, more than {MAX_GENES} (got {layers!r})"
@@ -139,15 +159,31 @@ class NetworkSpec:
         """``(out, in)`` of every weight matrix."""
         return tuple(zip(self.layers[1:], self.layers[:-1]))
 
+    @property
+    def mirrored_inputs(self) -> int:
+        """``m``: the first-layer inputs that the mirror reverses (all but the odd inputs)."""
+        return self.layers[0] - self.odd_inputs
+
+    def _odd_per_layer(self) -> tuple[int, ...]:
+        """Per layer: its odd inputs (``odd_inputs`` for the first layer, 0 for the others)."""
+        return (self.odd_inputs,) + (0,) * (len(self.layers) - 2)
+
     def _genes_per_layer(self) -> tuple[tuple[int, int], ...]:
         """Per layer: (weight genes, bias genes)."""
         if self.kind == "symmetric":
-            return tuple((out * (k // 2), 0) for out, k in self.shapes)
+            return tuple(
+                (out * ((k - odd) // 2 + odd), 0)
+                for (out, k), odd in zip(self.shapes, self._odd_per_layer())
+            )
         return tuple((out * k, out if self.bias else 0) for out, k in self.shapes)
 
     @property
     def n_genes(self) -> int:
-        """Chromosome length (25-8-2: 104 symmetric, 216 unconstrained without biases)."""
+        """Chromosome length (25-8-2: 104 symmetric, 216 unconstrained without biases).
+
+        A symmetric neuron with ``m`` mirrored and ``o`` odd inputs has ``m // 2 + o`` genes
+        (26-8-2 with one odd input: 8 * (12 + 1) + 2 * 4 = 112); an unconstrained one ``k``.
+        """
         return sum(w + b for w, b in self._genes_per_layer())
 
     def expand(self, genes: np.ndarray) -> Weights:
@@ -161,15 +197,18 @@ class NetworkSpec:
         mats: list[np.ndarray] = []
         biases: list[np.ndarray] = []
         at = 0
-        for (out, k), (nw, nb) in zip(self.shapes, self._genes_per_layer()):
+        layers = zip(self.shapes, self._genes_per_layer(), self._odd_per_layer())
+        for (out, k), (nw, nb), odd in layers:
             block = g[:, at : at + nw]
             at += nw
             if self.kind == "symmetric":
-                h = k // 2
-                free = block.reshape(pop, out, h)
+                m = k - odd
+                h = m // 2
+                free = block.reshape(pop, out, h + odd)
                 w = np.zeros((pop, out, k))
-                w[:, :, :h] = free
-                w[:, :, k - h :] = -free[:, :, ::-1]
+                w[:, :, :h] = free[:, :, :h]
+                w[:, :, m - h : m] = -free[:, :, :h][:, :, ::-1]
+                w[:, :, m:] = free[:, :, h:]
             else:
                 w = block.reshape(pop, out, k).copy()
             mats.append(w)
@@ -181,7 +220,8 @@ class NetworkSpec:
     def compress(self, weights: Weights) -> np.ndarray:
         """The inverse of :meth:`expand`: :class:`Weights` -> chromosomes ``(P, n_genes)``.
 
-        For a symmetric network only the free half ``w[:, :, :k // 2]`` of each matrix is read.
+        For a symmetric network only the free weights are read: the half ``w[:, :, :m // 2]`` of
+        the ``m`` mirrored inputs and the weights ``w[:, :, m:]`` of the odd inputs.
         """
         if weights.layers != self.layers:
             raise ValueError(f"weights have layers {weights.layers}, spec has {self.layers}")
@@ -189,9 +229,12 @@ class NetworkSpec:
             raise ValueError("weights and spec disagree about biases")
         pop = weights.population
         parts: list[np.ndarray] = []
-        for layer, w in enumerate(weights.matrices):
-            k = w.shape[2]
-            free = w[:, :, : k // 2] if self.kind == "symmetric" else w
+        for layer, (w, odd) in enumerate(zip(weights.matrices, self._odd_per_layer())):
+            if self.kind == "symmetric":
+                m = w.shape[2] - odd
+                free = np.concatenate((w[:, :, : m // 2], w[:, :, m:]), axis=2)
+            else:
+                free = w
             parts.append(free.reshape(pop, -1))
             if weights.biases is not None:
                 parts.append(weights.biases[layer])
@@ -205,38 +248,63 @@ def subset(weights: Weights, idx: np.ndarray | list[int] | slice) -> Weights:
     return Weights(mats, biases)
 
 
-def _layer(w: np.ndarray, x: np.ndarray, bias: np.ndarray, has_bias: bool, out: np.ndarray) -> None:
+def mirror_inputs(spec: NetworkSpec, x: np.ndarray) -> np.ndarray:
+    """The mirror image of input rows ``x`` (``(..., layers[0])``): ``(x[:m][::-1], -x[m:])``.
+
+    The ``m = layers[0] - odd_inputs`` mirrored inputs (the beams) are reversed and the odd inputs
+    negated, as a left-right mirrored world would give; a symmetric network's outputs on the
+    mirror are exactly minus its outputs on ``x`` (:func:`forward`). Returns a new array.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim < 1 or x.shape[-1] != spec.layers[0]:
+        raise ValueError(f"inputs must have {spec.layers[0]} columns, got shape {x.shape}")
+    m = spec.mirrored_inputs
+    return np.concatenate((x[..., :m][..., ::-1], -x[..., m:]), axis=-1)
+
+
+def _layer(
+    w: np.ndarray, x: np.ndarray, bias: np.ndarray, has_bias: bool, m: int, out: np.ndarray
+) -> None:
     """``out[p, i] = odd_sigmoid(z[p, i])`` of one layer, ``z`` summed in the fixed order below.
 
-    ``z[p, i] = sum_j w[p, i, j] * x[p, j]``, the terms added pairwise from the outside in,
-    ``(w_j x_j + w_{k-1-j} x_{k-1-j})`` for ``j = 0 .. k//2 - 1`` starting from 0.0, then the
-    middle term for odd ``k``, then ``bias[p, i]`` when ``has_bias``. Every element is computed by
-    the same sequence of scalar IEEE operations (no fastmath: no reassociation, no fused
-    multiply-add), so the result for one individual never depends on the batch; for
-    antisymmetric rows a mirrored input gives exactly ``-z``, and libm's tanh is odd.
+    ``z[p, i] = sum_j w[p, i, j] * x[p, j]``, the first ``m`` (mirrored) terms added pairwise
+    from the outside in, ``(w_j x_j + w_{m-1-j} x_{m-1-j})`` for ``j = 0 .. m//2 - 1`` starting
+    from 0.0, then the middle term ``j = m//2`` for odd ``m``, then the odd inputs' terms
+    ``j = m .. k-1`` in order, then ``bias[p, i]`` when ``has_bias``. With ``m == k`` (no odd
+    inputs) the pairs run over all inputs. Every element is computed by the same sequence of
+    scalar IEEE operations (no fastmath: no reassociation, no fused multiply-add), so the result
+    for one individual never depends on the batch; for rows antisymmetric over the first ``m``
+    inputs, mirrored inputs (:func:`mirror_inputs`) give exactly ``-z`` (each pair, the middle
+    and each odd term negates), and libm's tanh is odd.
 
     Four neurons are summed side by side (each in its own order): four independent chains of
     adds instead of one keep the FPU busy; the last ``out % 4`` neurons go one at a time.
     """
     pop, n_out, k = w.shape
-    h = k // 2
+    h = m // 2
     for p in range(pop):
         i = 0
         while i < n_out:
             if i + 4 <= n_out:
                 z0 = z1 = z2 = z3 = 0.0
                 for j in range(h):
-                    a, b, m = x[p, j], x[p, k - 1 - j], k - 1 - j
-                    z0 += w[p, i, j] * a + w[p, i, m] * b
-                    z1 += w[p, i + 1, j] * a + w[p, i + 1, m] * b
-                    z2 += w[p, i + 2, j] * a + w[p, i + 2, m] * b
-                    z3 += w[p, i + 3, j] * a + w[p, i + 3, m] * b
-                if k % 2:
+                    a, b, r = x[p, j], x[p, m - 1 - j], m - 1 - j
+                    z0 += w[p, i, j] * a + w[p, i, r] * b
+                    z1 += w[p, i + 1, j] * a + w[p, i + 1, r] * b
+                    z2 += w[p, i + 2, j] * a + w[p, i + 2, r] * b
+                    z3 += w[p, i + 3, j] * a + w[p, i + 3, r] * b
+                if m % 2:
                     c = x[p, h]
                     z0 += w[p, i, h] * c
                     z1 += w[p, i + 1, h] * c
                     z2 += w[p, i + 2, h] * c
                     z3 += w[p, i + 3, h] * c
+                for j in range(m, k):
+                    c = x[p, j]
+                    z0 += w[p, i, j] * c
+                    z1 += w[p, i + 1, j] * c
+                    z2 += w[p, i + 2, j] * c
+                    z3 += w[p, i + 3, j] * c
                 if has_bias:
                     z0 += bias[p, i]
                     z1 += bias[p, i + 1]
@@ -250,9 +318,11 @@ def _layer(w: np.ndarray, x: np.ndarray, bias: np.ndarray, has_bias: bool, out: 
             else:
                 z = 0.0
                 for j in range(h):
-                    z += w[p, i, j] * x[p, j] + w[p, i, k - 1 - j] * x[p, k - 1 - j]
-                if k % 2:
+                    z += w[p, i, j] * x[p, j] + w[p, i, m - 1 - j] * x[p, m - 1 - j]
+                if m % 2:
                     z += w[p, i, h] * x[p, h]
+                for j in range(m, k):
+                    z += w[p, i, j] * x[p, j]
                 if has_bias:
                     z += bias[p, i]
                 out[p, i] = 0.5 * math.tanh(0.5 * z)
@@ -271,8 +341,13 @@ def _layer_kernel():
 _NO_BIAS = np.zeros((0, 0))
 
 
-def forward(weights: Weights, inputs: np.ndarray) -> np.ndarray:
+def forward(weights: Weights, inputs: np.ndarray, *, odd_inputs: int = 0) -> np.ndarray:
     """Run ``P`` networks on their own inputs ``(P, in)`` -> outputs ``(P, out)`` in [-0.5, 0.5].
+
+    ``odd_inputs`` (the spec's :attr:`NetworkSpec.odd_inputs`, 0 to ``in - 1``) is how many of the
+    last inputs are odd: the first layer pairs only its ``in - odd_inputs`` mirrored inputs, so a
+    symmetric network gives exactly ``-forward(w, x)`` on ``mirror_inputs(spec, x)``; hidden
+    layers pair all their inputs. With 0 every layer pairs all its inputs.
 
     One compiled call per layer (:func:`_layer_kernel`), whatever ``P`` (0 and 1 included), so
     individual ``p``'s output is bit-identical whatever the batch it is evaluated in (size, other
@@ -285,12 +360,18 @@ def forward(weights: Weights, inputs: np.ndarray) -> np.ndarray:
         raise ValueError(
             f"inputs must have shape ({weights.population}, {weights.layers[0]}), got {x.shape}"
         )
+    n_in = weights.layers[0]
+    whole = not isinstance(odd_inputs, (bool, np.bool_)) and hasattr(odd_inputs, "__index__")
+    if not (whole and 0 <= index(odd_inputs) < n_in):
+        raise ValueError(f"odd_inputs must be a whole number in [0, {n_in}), got {odd_inputs!r}")
+    m = n_in - index(odd_inputs)
     layer_kernel = _layer_kernel()
     for layer, w in enumerate(matrices):
         out = np.empty(w.shape[:2])
         if biases is None:
-            layer_kernel(w, x, _NO_BIAS, False, out)
+            layer_kernel(w, x, _NO_BIAS, False, m, out)
         else:
-            layer_kernel(w, x, biases[layer], True, out)
+            layer_kernel(w, x, biases[layer], True, m, out)
         x = out
+        m = w.shape[1]
     return x

@@ -14,6 +14,10 @@ interpolated bilinearly from the free cells around them; positions with no free 
 position further from every reached cell (beyond a wall, out of the corridor) the largest
 distance of the field, so progress there is 0.
 
+`goal_bearing` turns the field into route guidance: the angle from a car's heading to the
+direction in which the geodesic distance falls fastest, towards the next point of the shortest
+path around the walls (see its docstring).
+
 `is_reachable` answers the solvability question with the same grid: is there a path from the
 start to the goal whose every point keeps half the car's width from every segment?
 
@@ -41,6 +45,7 @@ MAX_GRID_CELLS = 4_000_000
 """Bound of a field's cells: building one of 4 M cells (2000 x 2000 px at 1 px) peaked at
 264 MB and took 6.1 s here (docs/limits.md names the measurement)."""
 MIN_CLEARANCE_CELLS = 0.75  # clearance / cell below which a diagonal step could cross a wall
+FLAT_SLOPE = 1e-9  # [px/px] a distance slope at most this is flat: goal_bearing gives 0 there
 
 
 @dataclass(frozen=True)
@@ -314,6 +319,46 @@ class ProgressField:
         (NaN where a coordinate is not finite)."""
         return self._query(x, y, True)
 
+    def goal_bearing(self, x, y, heading) -> np.ndarray:
+        """Bearing [rad] in (-pi, pi] from the heading [rad] of cars at (x, y) [px] to the goal
+        along the geodesic path: the direction in which the distance to the goal falls fastest.
+
+        The direction is minus the gradient of :meth:`distance_to_goal`, by central differences
+        at +-one cell in x and in y, and the bearing is ``wrap(atan2(-gy, -gx) - heading)``: the
+        angle convention of the beams (physics.sensors: a beam's world angle is the heading plus
+        its offset), so a bearing equal to a beam's offset points along that beam; positive
+        bearings lie on the side of the positive offsets, the last beams (the car's right on
+        screen, where y points down). Where the gradient is flat (slope at most FLAT_SLOPE:
+        inside the goal, on a plateau of filled cells deep in a wall) or not finite (a
+        non-finite position), 0.0; a non-finite heading gives NaN. The arguments broadcast; the
+        result has their shape.
+
+        Why the geodesic direction and not the straight line to the goal: in a maze the straight
+        line points through walls, and at a junction it may point down the branch that leads
+        away; the geodesic direction tells which way round the walls and which branch of a
+        junction leads to the goal. It is privileged map knowledge, like route guidance, not a
+        sensor reading. On the 8-connected grid the distance is an octile metric in open space,
+        so the direction is coarse there (it can be off the true shortest-path direction by up
+        to 22.5 deg); along corridors and round corners it follows the path.
+        """
+        x, y, heading = np.broadcast_arrays(
+            np.asarray(x, dtype=np.float64),
+            np.asarray(y, dtype=np.float64),
+            np.asarray(heading, dtype=np.float64),
+        )
+        shape = x.shape
+        xs, ys, hs = x.reshape(-1), y.reshape(-1), heading.reshape(-1)
+        c = self.cell
+        # One lookup of the four neighbours of every car: (x+c, y), (x-c, y), (x, y+c), (x, y-c).
+        d = self.distance_to_goal(
+            np.concatenate((xs + c, xs - c, xs, xs)), np.concatenate((ys, ys, ys + c, ys - c))
+        ).reshape(4, -1)
+        gx, gy = d[0] - d[1], d[2] - d[3]  # 2c times the gradient: the factor keeps its direction
+        with np.errstate(invalid="ignore"):
+            steep = np.hypot(gx, gy) > FLAT_SLOPE * 2.0 * c  # False for NaN as well
+        angle = np.arctan2(-np.where(steep, gy, 0.0), -np.where(steep, gx, -1.0)) - hs
+        return np.where(steep, _wrap_angle(angle), 0.0).reshape(shape)
+
     def _distance_to_goal_numpy(self, x, y) -> np.ndarray:
         """The numpy reference of :meth:`distance_to_goal` (the compiled path must equal it)."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
@@ -382,6 +427,12 @@ def _lookup_kernel():
     from numba import njit
 
     return njit(cache=True, error_model="numpy")(_lookup)
+
+
+def _wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angles [rad] wrapped into (-pi, pi] (NaN stays NaN)."""
+    out = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    return np.where(out <= -np.pi, out + 2.0 * np.pi, out)
 
 
 def straight_progress(track: Track, x, y) -> np.ndarray:
