@@ -1,9 +1,11 @@
 """Fitness of a whole generation, serially or across worker processes.
 
-Each worker builds its Simulation once (in the pool initializer) and then receives only
-chromosomes and seeds. A generation is cut into contiguous chunks, one a worker; because
-every car's episode depends only on its own chromosome and its own seed, the result is the
-same whatever the number of workers or the order of the cars.
+An evaluator drives every chromosome of a generation on every track of its set (one track, or
+a training set): each worker builds one Simulation a track once (in the pool initializer) and
+then receives only chromosomes and seeds, and the tracks again only when the set changes
+(`use`). A generation is cut into contiguous chunks, one a worker; because every car's episode
+depends only on its own chromosome, its own seed and the track, the result is the same
+whatever the number of workers or the order of the cars.
 
 Worker processes never act on the terminal's signals (Ctrl-C, SIGTERM, SIGHUP reach the whole
 process group): the parent decides when to stop and shuts the pool down. They are spawned
@@ -21,7 +23,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -30,6 +32,10 @@ from types import FrameType
 import numpy as np
 
 from symnav.agents.episode import Outcome, Setup, Simulation
+from symnav.agents.seeding import on_track
+
+Setups = tuple[Setup, ...]
+"""The set-ups of an evaluator's tracks, one a track, in the set's order."""
 
 
 class EvaluationError(RuntimeError):
@@ -61,6 +67,32 @@ def _concat(parts: list[Outcome]) -> Outcome:
     )
 
 
+def _setups(setups: Setup | Sequence[Setup]) -> Setups:
+    chosen = (setups,) if isinstance(setups, Setup) else tuple(setups)
+    if not chosen:
+        raise ValueError("an evaluator needs at least one track's set-up")
+    return chosen
+
+
+def _simulations(setups: Setups, capacity: int) -> list[Simulation]:
+    return [Simulation(setup, capacity) for setup in setups]
+
+
+def _run_all(
+    simulations: list[Simulation], genes: np.ndarray, seeds: list[np.random.SeedSequence]
+) -> list[Outcome]:
+    """Each chromosome on every track, track t with the noise seeds `on_track(seed, t)`."""
+    return [
+        simulation.run(genes, [on_track(s, t) for s in seeds])
+        for t, simulation in enumerate(simulations)
+    ]
+
+
+def _concat_all(parts: list[list[Outcome]]) -> list[Outcome]:
+    """Per track, the chunks' outcomes joined in chunk order."""
+    return [_concat([part[t] for part in parts]) for t in range(len(parts[0]))]
+
+
 def default_workers() -> int:
     """All cores this process may use."""
     try:
@@ -69,27 +101,55 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-@dataclass
-class SerialEvaluator:
-    """Evaluates in this process."""
+class _Evaluator:
+    """What every evaluator offers: `evaluate_tracks` (one Outcome a track), `evaluate` (for a
+    one-track evaluator), `use` (another set of tracks) and `close`."""
 
-    setup: Setup
-    capacity: int
+    setups: Setups
 
-    def __post_init__(self):
-        self.simulation = Simulation(self.setup, self.capacity)
+    def evaluate_tracks(
+        self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
+    ) -> list[Outcome]:
+        raise NotImplementedError
 
     def evaluate(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
-        outcomes = []
-        for lo, hi in _chunks(len(genes), self.capacity):
-            try:
-                outcomes.append(self.simulation.run(genes[lo:hi], seeds[lo:hi]))
-            except Exception as exc:  # re-raised with the chromosomes and the cause attached
-                raise _failure("evaluating failed on", lo, hi, genes, exc) from exc
-        return _concat(outcomes)
+        """The outcomes of a one-track evaluator (see `evaluate_tracks` for a set)."""
+        if len(self.setups) != 1:
+            raise ValueError(f"this evaluator has {len(self.setups)} tracks: use evaluate_tracks")
+        return self.evaluate_tracks(genes, seeds)[0]
 
     def close(self) -> None:
         pass
+
+
+class SerialEvaluator(_Evaluator):
+    """Evaluates in this process."""
+
+    def __init__(self, setups: Setup | Sequence[Setup], capacity: int):
+        self.capacity = capacity
+        self.use(setups)
+
+    def use(self, setups: Setup | Sequence[Setup]) -> None:
+        """Evaluate on these tracks from now on."""
+        self.setups = _setups(setups)
+        self.simulations = _simulations(self.setups, self.capacity)
+
+    @property
+    def simulation(self) -> Simulation:
+        """The Simulation of the first track."""
+        return self.simulations[0]
+
+    def evaluate_tracks(
+        self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
+    ) -> list[Outcome]:
+        """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed."""
+        parts = []
+        for lo, hi in _chunks(len(genes), self.capacity):
+            try:
+                parts.append(_run_all(self.simulations, genes[lo:hi], seeds[lo:hi]))
+            except Exception as exc:  # re-raised with the chromosomes and the cause attached
+                raise _failure("evaluating failed on", lo, hi, genes, exc) from exc
+        return _concat_all(parts)
 
 
 _STOP_SIGNALS = tuple(
@@ -185,11 +245,13 @@ def _watch_parent(pid: int) -> None:
     os._exit(1)
 
 
-_worker_simulation: Simulation | None = None
+_worker_simulations: list[Simulation] = []
+_worker_epoch = 0  # which of the evaluator's sets of tracks the worker's simulations are
+_worker_capacity = 0
 
 
-def _worker_init(setup: Setup, capacity: int, parent: _Parent) -> None:
-    global _worker_simulation
+def _worker_init(setups: Setups, capacity: int, parent: _Parent) -> None:
+    global _worker_simulations, _worker_capacity
     # Ctrl-C, SIGTERM and SIGHUP reach the whole process group: only the parent handles them
     # (it keeps the last checkpoint and shuts the pool down), so a worker never dies half-way
     # through a chunk. They were blocked since the spawn: ignoring them first drops any that
@@ -199,20 +261,36 @@ def _worker_init(setup: Setup, capacity: int, parent: _Parent) -> None:
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
     _die_with_parent(parent)
-    _worker_simulation = Simulation(setup, capacity)
+    _worker_capacity = capacity
+    _worker_simulations = _simulations(setups, capacity)
 
 
-def _worker_run(genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
-    assert _worker_simulation is not None, "worker not initialised"
-    return _worker_simulation.run(genes, seeds)
+def _worker_run(
+    epoch: int,
+    setups: Setups | None,
+    genes: np.ndarray,
+    seeds: list[np.random.SeedSequence],
+) -> list[Outcome]:
+    """One chunk on every track; `setups` (sent when `epoch` > 0) replace the worker's tracks
+    the first time it sees a new epoch."""
+    global _worker_simulations, _worker_epoch
+    assert _worker_simulations, "worker not initialised"
+    if epoch != _worker_epoch:
+        assert setups is not None, "a new set of tracks arrived without its set-ups"
+        _worker_simulations = []  # the old worlds go before the new ones are built
+        _worker_simulations = _simulations(setups, _worker_capacity)
+        _worker_epoch = epoch
+    return _run_all(_worker_simulations, genes, seeds)
 
 
-class ProcessEvaluator:
-    """Evaluates chunks of a generation in `workers` spawned processes, one world each."""
+class ProcessEvaluator(_Evaluator):
+    """Evaluates chunks of a generation in `workers` spawned processes, one world a track each."""
 
-    def __init__(self, setup: Setup, population: int, workers: int):
+    def __init__(self, setups: Setup | Sequence[Setup], population: int, workers: int):
         self.workers = workers
         self.chunk = -(-population // workers)
+        self.setups = _setups(setups)
+        self._epoch = 0
         self._parent = _Parent(os.getpid())
         self._futures: list[Future] = []
         with _stop_signals_held():  # multiprocessing's resource tracker may start here
@@ -220,8 +298,13 @@ class ProcessEvaluator:
                 max_workers=workers,
                 mp_context=multiprocessing.get_context("spawn"),
                 initializer=_worker_init,
-                initargs=(setup, self.chunk, self._parent),
+                initargs=(self.setups, self.chunk, self._parent),
             )
+
+    def use(self, setups: Setup | Sequence[Setup]) -> None:
+        """Evaluate on these tracks from now on (each worker rebuilds its worlds once)."""
+        self.setups = _setups(setups)
+        self._epoch += 1
 
     def _submit(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> list[Future]:
         """One future a chunk; the workers are spawned here, by the calling thread.
@@ -236,10 +319,17 @@ class ProcessEvaluator:
         """
         self._parent.spawned_by_main_thread = threading.current_thread() is threading.main_thread()
         bounds = _chunks(len(genes), self.chunk)
+        setups = self.setups if self._epoch else None  # the workers were built with set 0
         with _stop_signals_held():
-            return [self.pool.submit(_worker_run, genes[lo:hi], seeds[lo:hi]) for lo, hi in bounds]
+            return [
+                self.pool.submit(_worker_run, self._epoch, setups, genes[lo:hi], seeds[lo:hi])
+                for lo, hi in bounds
+            ]
 
-    def evaluate(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
+    def evaluate_tracks(
+        self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
+    ) -> list[Outcome]:
+        """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed."""
         bounds = _chunks(len(genes), self.chunk)
         try:
             self._futures = futures = self._submit(genes, seeds)
@@ -260,7 +350,7 @@ class ProcessEvaluator:
             except Exception as exc:  # whatever the worker raised: re-raised with its cause
                 self.close()
                 raise _failure("evaluating failed on", lo, hi, genes, exc) from exc
-        return _concat(parts)
+        return _concat_all(parts)
 
     def close(self) -> None:
         """Shut the pool down without ever waiting on a worker that will not end.
@@ -287,14 +377,20 @@ class ProcessEvaluator:
         pool.shutdown(wait=True)  # the rest of its clean-up; nothing is left to wait for
 
 
-class RayEvaluator:
-    """Evaluates chunks of a generation on Ray actors, one Simulation each (built once).
+class RayEvaluator(_Evaluator):
+    """Evaluates chunks of a generation on Ray actors, one Simulation a track each (built once).
 
     `address=None` starts a local Ray instance with `workers` CPUs; otherwise it connects to
     the cluster at `address` ("auto", "ray://host:10001", ...). Ray is an optional extra.
     """
 
-    def __init__(self, setup: Setup, population: int, workers: int, address: str | None = None):
+    def __init__(
+        self,
+        setups: Setup | Sequence[Setup],
+        population: int,
+        workers: int,
+        address: str | None = None,
+    ):
         try:
             import ray
         except ImportError:
@@ -313,9 +409,18 @@ class RayEvaluator:
                 raise RuntimeError(f"the ray backend could not start Ray: {cause}") from exc
         self.chunk = -(-population // workers)
         actor = ray.remote(num_cpus=1)(_SimulationActor)
-        self.actors = [actor.remote(setup, self.chunk) for _ in range(workers)]
+        self.setups = _setups(setups)
+        self.actors = [actor.remote(self.setups, self.chunk) for _ in range(workers)]
 
-    def evaluate(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
+    def use(self, setups: Setup | Sequence[Setup]) -> None:
+        """Evaluate on these tracks from now on (each actor rebuilds its worlds)."""
+        self.setups = _setups(setups)
+        self.ray.get([actor.use.remote(self.setups) for actor in self.actors])
+
+    def evaluate_tracks(
+        self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
+    ) -> list[Outcome]:
+        """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed."""
         bounds = _chunks(len(genes), self.chunk)
         refs = [
             actor.run.remote(genes[lo:hi], seeds[lo:hi])
@@ -327,7 +432,7 @@ class RayEvaluator:
                 parts.append(self.ray.get(ref))
             except Exception as exc:  # RayError or the task's own: re-raised with its cause
                 raise _failure("a Ray worker failed on", lo, hi, genes, exc) from exc
-        return _concat(parts)
+        return _concat_all(parts)
 
     def close(self) -> None:
         for actor in self.actors:
@@ -343,32 +448,42 @@ def _first_line(exc: BaseException) -> str:
 
 
 class _SimulationActor:
-    """A Ray actor holding one Simulation (decorated with ray.remote at run time)."""
+    """A Ray actor holding one Simulation a track (decorated with ray.remote at run time)."""
 
-    def __init__(self, setup: Setup, capacity: int):
-        self.simulation = Simulation(setup, capacity)
+    def __init__(self, setups: Setups, capacity: int):
+        self.capacity = capacity
+        self.simulations = _simulations(setups, capacity)
 
-    def run(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Outcome:
-        return self.simulation.run(genes, seeds)
+    def use(self, setups: Setups) -> None:
+        self.simulations = []
+        self.simulations = _simulations(setups, self.capacity)
+
+    def run(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> list[Outcome]:
+        return _run_all(self.simulations, genes, seeds)
 
 
 BACKENDS = ("local", "ray")
 
 
 def make_evaluator(
-    setup: Setup, population: int, workers: int, backend: str = "local", address: str | None = None
-):
-    """Serial for one local worker, processes for several, or Ray; `workers=0`: all cores.
+    setups: Setup | Sequence[Setup],
+    population: int,
+    workers: int,
+    backend: str = "local",
+    address: str | None = None,
+) -> SerialEvaluator | ProcessEvaluator | RayEvaluator:
+    """Serial for one local worker, processes for several, or Ray; `workers=0`: all cores;
+    `setups`: one track's, or one a track of a set.
 
     Local workers are at most the cores this process may use: more would only add memory (each
     holds its own world) and no speed (results do not depend on the worker count)."""
     workers = workers or default_workers()
     workers = max(1, min(workers, population))
     if backend == "ray":
-        return RayEvaluator(setup, population, workers, address)
+        return RayEvaluator(setups, population, workers, address)
     if backend != "local":
         raise ValueError(f"unknown backend {backend!r} (valid: {', '.join(BACKENDS)})")
     workers = min(workers, default_workers())
     if workers == 1:
-        return SerialEvaluator(setup, population)
-    return ProcessEvaluator(setup, population, workers)
+        return SerialEvaluator(setups, population)
+    return ProcessEvaluator(setups, population, workers)

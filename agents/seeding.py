@@ -1,7 +1,10 @@
 """Every random stream of a run, derived from its one root seed.
 
 A run has one root `SeedSequence(seed)`. Generation g's GA draws use the child with spawn key
-(0, g); individual i of generation g senses with noise from (1, g, i). Any stream is rebuilt
+(0, g); individual i of generation g senses with noise from (1, g, i) on a run's first track
+and from (1, g, i, t) on track t >= 1 of a training set; the generated tracks of epoch e (a
+set drawn afresh every K generations) take their generator seeds from (2, e, s) for the set's
+entry s. Any stream is rebuilt
 from (seed, generation, individual) alone, so results do not depend on worker count or order,
 and a resumed run needs no saved generator state.
 """
@@ -15,6 +18,11 @@ MAX_SEED = 2**64 - 1
 
 GA_STREAM = 0
 NOISE_STREAM = 1
+TRACK_STREAM = 2
+
+TRAINING_TRACK_SEEDS = 2**32
+"""Generated training tracks draw generator seeds below this (32 bits); held-out sets start
+here by default (app/track_sets.py), so the two never share a track."""
 
 
 def ga_rng(seed: int, generation: int) -> np.random.Generator:
@@ -30,3 +38,26 @@ def noise_seed(seed: int, generation: int, individual: int) -> np.random.SeedSeq
 def individual_seeds(seed: int, generation: int, n: int) -> list[np.random.SeedSequence]:
     """The noise seeds of a whole generation of `n` individuals."""
     return [noise_seed(seed, generation, i) for i in range(n)]
+
+
+def on_track(seed: np.random.SeedSequence, track: int) -> np.random.SeedSequence:
+    """The noise seed of an episode on track `track` of a set, from the individual's `seed`
+    (its own on track 0, so a one-track run draws what it always drew)."""
+    if track == 0:
+        return seed
+    return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, track))
+
+
+def training_track_seeds(seed: int, epoch: int, entry: int, n: int) -> list[int]:
+    """`n` distinct generator seeds below TRAINING_TRACK_SEEDS for entry `entry` of a run's
+    training set in epoch `epoch` (the set drawn afresh every K generations; 0 = the first)."""
+    stream = np.random.SeedSequence(seed, spawn_key=(TRACK_STREAM, epoch, entry))
+    rng = np.random.default_rng(stream)
+    drawn: list[int] = []
+    seen: set[int] = set()
+    while len(drawn) < n:  # (a repeat among 2**32 is rare; it is drawn again)
+        for value in rng.integers(0, TRAINING_TRACK_SEEDS, size=n - len(drawn)).tolist():
+            if value not in seen:
+                seen.add(value)
+                drawn.append(value)
+    return drawn

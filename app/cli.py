@@ -227,16 +227,19 @@ def cmd_config_show(args: argparse.Namespace) -> int:
 def _train_overrides(args: argparse.Namespace) -> list[str]:
     """`--set` items, then the flags that stand for config keys (later ones win)."""
     items = list(args.set)
+    tracks = list(args.track or ())
+    if len(tracks) == 1 and args.tracks is None:
+        items.append(f"track.name={json.dumps(tracks[0])}")
+    elif tracks or args.tracks is not None:
+        names = tracks + ([args.tracks] if args.tracks is not None else [])
+        items.append(f"track.names={json.dumps(names)}")
     for flag_value, key in (
-        (args.track, "track.name"),
         (args.seed, "run.seed"),
         (args.generations, "run.generations"),
         (args.workers, "run.workers"),
     ):
         if flag_value is not None:
-            items.append(
-                f"{key}={json.dumps(str(flag_value) if key == 'track.name' else flag_value)}"
-            )
+            items.append(f"{key}={json.dumps(flag_value)}")
     if args.keep_going:
         items.append("run.stop_on_success=false")
     if args.no_record:
@@ -258,9 +261,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             if args.out is not None:
                 raise UserError("--resume continues the run in its own folder; drop --out")
             return train.resume(args.resume, overrides, reporter, args.backend, args.address)
-        config = train.with_absolute_track(api.load_config(args.config, overrides))
-        track = train.load_track(config.track.name, train.vehicle_params(config))
-        status, _ = train.train_new(config, track, args.out, reporter, args.backend, args.address)
+        config = api.load_config(args.config, overrides)
+        status, _ = train.train_new(config, None, args.out, reporter, args.backend, args.address)
         return status
     except train.TrainingError as exc:
         raise UserError(f"train: {exc}") from None
@@ -584,7 +586,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, help="YAML config file (default: the built-in defaults)")
     p.add_argument(
         "--track",
-        help="built-in name or track file (default: config track.name, see symnav config show)",
+        action="append",
+        help="built-in name or track file (default: config track.name, see symnav config show); "
+        "give it again to train on several tracks at once",
+    )
+    p.add_argument(
+        "--tracks",
+        metavar="SET",
+        help="train on a set of tracks: generated:N[:SEED][,OPTION...], a folder of track files "
+        "or a file listing one a line (config track.names; docs/generalisation.md)",
     )
     p.add_argument("--seed", type=_seed, help="root seed (default: config run.seed)")
     p.add_argument(

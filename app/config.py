@@ -27,6 +27,7 @@ from symnav.agents.episode import PROGRESS_KINDS, EpisodeParams
 from symnav.agents.ga import SELECTIONS, GAParams, GeneticAlgorithm
 from symnav.agents.network import DEFAULT_HIDDEN, KINDS, NetworkSpec
 from symnav.agents.seeding import MAX_SEED
+from symnav.agents.set_fitness import AGGREGATES
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
 from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, MODELS, SensorSpec
 from symnav.physics.vehicle import VehicleParams
@@ -65,6 +66,10 @@ def text(default: str, doc: str):
     return _field(default, "str", doc)
 
 
+def text_list(default: tuple[str, ...], doc: str):
+    return _field(default, "str_list", doc)
+
+
 def int_list(default: tuple[int, ...], unit: str, doc: str, **rules: Any):
     return _field(default, "int_list", doc, unit, **rules)
 
@@ -72,6 +77,7 @@ def int_list(default: tuple[int, ...], unit: str, doc: str, **rules: Any):
 SENSOR_MODELS = tuple(MODELS)
 MAX_TEXT = 4096  # [characters] bound of a string value (a track path)
 MAX_CONFIG_BYTES = 1_000_000  # bound of a config file
+MAX_LIST = 10_000  # [entries] bound of a list value (track.names)
 MAX_GENERATIONS = 1_000_000
 MAX_WORKERS = 1024  # [processes]
 
@@ -79,6 +85,18 @@ MAX_WORKERS = 1024  # [processes]
 @dataclass(frozen=True)
 class TrackSection:
     name: str = text("map6", "built-in track name or path to a track YAML file")
+    names: tuple[str, ...] = text_list(
+        (),
+        "a training set, replacing name when not empty: built-in names, track files, folders, "
+        "list files, generated:N[:SEED][,OPTION...] (docs/generalisation.md)",
+    )
+    resample_every: int = integer(
+        0,
+        "generations",
+        "draw the generated:N entries of names afresh every K generations; 0 = never",
+        min=0,
+        max=MAX_GENERATIONS,
+    )
     progress_cell: float = num(
         EpisodeParams.progress_cell, "px", "grid cell of the geodesic progress field"
     )
@@ -162,6 +180,9 @@ class EpisodeSection:
         EpisodeParams.stall_ticks, "ticks", "end when progress has not grown for this long"
     )
     progress: str = choice(EpisodeParams.progress, PROGRESS_KINDS, "distance term of the fitness")
+    aggregate: str = choice(
+        "mean", AGGREGATES, "fitness on a track set: of each track's fitness / its best possible"
+    )
 
 
 @dataclass(frozen=True)
@@ -234,6 +255,15 @@ def _check(value: Any, meta: dict, fail) -> Any:
         if not isinstance(value, str) or value not in meta["choices"]:
             raise fail(f"must be one of {', '.join(meta['choices'])} (got {shown(value)})")
         return value
+    if kind == "str_list":
+        items = value if isinstance(value, list | tuple) else None
+        if items is None or any(not isinstance(v, str) or not v for v in items):
+            raise fail(f"expected a list of non-empty strings (got {shown(value)})")
+        if any(len(v) > MAX_TEXT for v in items):
+            raise fail(f"every entry must be at most {MAX_TEXT} characters")
+        if len(items) > MAX_LIST:
+            raise fail(f"at most {MAX_LIST} entries (got {len(items)})")
+        return tuple(items)
     if kind == "int_list":
         items = value if isinstance(value, list | tuple) else None
         if items is None or any(isinstance(v, bool) or not isinstance(v, int) for v in items):
@@ -392,7 +422,23 @@ _DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]
         {"n_genes": ("network", "hidden")},
     ),
     ("episode", episode_params, {"progress_cell": ("track", "progress_cell")}),
+    ("track", lambda c: training_set_of(c), {"tracks": ("track", "names")}),
 )
+
+
+def training_set_of(config: Config):
+    """The TrainingSet (app/track_sets.py) of `config`'s track.names, or None without one;
+    its ParamError names what is wrong (a malformed generated:N, too many tracks)."""
+    from symnav.app.track_sets import TrainingSet
+
+    t = config.track
+    if not t.names:
+        if t.resample_every:
+            raise ParamError(
+                "resample_every", "needs track.names with a generated:N entry (got none)"
+            )
+        return None
+    return TrainingSet(t.names, config.run.seed, t.resample_every)
 
 
 def _domain_checks(config: Config, locate: Locate) -> None:

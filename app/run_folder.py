@@ -169,6 +169,80 @@ def _history_row(source: str, number: int, values: list[str]) -> HistoryRow:
     return HistoryRow(int(values[0]), *numbers[:4], values[5] == "1", numbers[4])
 
 
+# ---------------------------------------------------------------- per_track.csv
+
+PER_TRACK_HEADER = ("generation", "track", "best_progress", "leader_progress", "leader_success")
+
+
+@dataclass(frozen=True)
+class PerTrackRow:
+    """One training track in one generation."""
+
+    generation: int
+    track: str  # the track's name
+    best_progress: float  # [1] the best progress fraction any chromosome reached there
+    leader_progress: float  # [1] the progress fraction of the generation's best chromosome
+    leader_success: bool  # whether that chromosome reached the goal there
+
+    def as_csv(self) -> list[str]:
+        return [
+            str(self.generation),
+            self.track,
+            repr(self.best_progress),
+            repr(self.leader_progress),
+            str(int(self.leader_success)),
+        ]
+
+
+def write_per_track(path: Path, rows: list[PerTrackRow]) -> None:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(PER_TRACK_HEADER)
+    writer.writerows(row.as_csv() for row in rows)
+    write_text_atomic(path, buffer.getvalue())
+
+
+def read_per_track(path: str | os.PathLike) -> list[PerTrackRow]:
+    """Read per_track.csv: the header PER_TRACK_HEADER, then rows of generations 1, 2, ...
+    (several a generation, none going back); anything else raises `RunFileError` at its line."""
+    source = str(path)
+    text = read_text(path, MAX_HISTORY_BYTES, RunFileError)
+    header = ",".join(PER_TRACK_HEADER)
+    lines = list(csv.reader(io.StringIO(text)))
+    if not lines or lines[0] != list(PER_TRACK_HEADER):
+        got = shown(",".join(lines[0])) if lines else "nothing"
+        raise RunFileError(source, 1, 1, (), f"expected the header line {header} (got {got})")
+    rows: list[PerTrackRow] = []
+    for number, values in enumerate(lines[1:], start=2):
+
+        def fail(field_: str, message: str, number=number) -> RunFileError:
+            return RunFileError(source, number, 1, (field_,), message)
+
+        if len(values) != len(PER_TRACK_HEADER):
+            raise RunFileError(
+                source, number, 1, (), f"expected {len(PER_TRACK_HEADER)} values, {header} "
+                f"(got {len(values)})"
+            )  # fmt: skip
+        if not _WHOLE_TEXT.fullmatch(values[0]) or int(values[0]) < 1:
+            raise fail("generation", f"expected a whole number >= 1 (got {shown(values[0])})")
+        generation = int(values[0])
+        if rows and generation < rows[-1].generation:
+            raise fail("generation", f"goes back to {generation} after {rows[-1].generation}")
+        fractions = []
+        for name, value in zip(PER_TRACK_HEADER[2:4], values[2:4]):
+            try:
+                fraction = float(value)
+            except ValueError:
+                raise fail(name, f"expected a number (got {shown(value)})") from None
+            if not math.isfinite(fraction) or fraction < 0:
+                raise fail(name, f"expected a finite number >= 0 (got {shown(value)})")
+            fractions.append(fraction)
+        if values[4] not in ("0", "1"):
+            raise fail("leader_success", f"expected 0 or 1 (got {shown(values[4])})")
+        rows.append(PerTrackRow(generation, values[1], *fractions, values[4] == "1"))
+    return rows
+
+
 # ---------------------------------------------------------------- best.yaml
 
 
@@ -250,6 +324,7 @@ _BEST_OPTIONAL = (
     "progress_fraction",
     "ticks",
     "success",
+    "tracks",
     "weights",
     "biases",
 )

@@ -1,5 +1,9 @@
 """Training: the generation loop and its run folder (behind `symnav train` and `api.train`).
 
+A run trains on one track (`track.name`) or on a set (`track.names`, app/track_sets.py): every
+chromosome drives every track of the set, its fitness combines them (agents/set_fitness.py),
+and it succeeds when it reaches every goal. best.mp4 films the first track of the set.
+
 Randomness: one root `SeedSequence(run.seed)`, its streams named in agents/seeding.py. A
 generation's result depends only on the seed, the config and the population, never on the
 worker count, and a resumed run continues exactly where it stopped.
@@ -8,6 +12,7 @@ worker count, and a resumed run continues exactly where it stopped.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import io as io_bytes
 import os
 import sys
@@ -18,10 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.episode import Outcome, Setup, progress_measure
+from symnav.agents.episode import Setup, progress_measure
 from symnav.agents.evaluate import EvaluationError, make_evaluator
 from symnav.agents.ga import GAState, GeneticAlgorithm, best_index, sanitize_fitness
 from symnav.agents.seeding import ga_rng, individual_seeds, noise_seed
+from symnav.agents.set_fitness import SetOutcome, combine
 from symnav.app import crash_report, signals
 from symnav.app.config import (
     MAX_CONFIG_BYTES,
@@ -35,6 +41,7 @@ from symnav.app.config import (
     load_config,
     network_spec,
     sensor_spec,
+    training_set_of,
     vehicle_params,
 )
 from symnav.app.provenance import TRACK_COPY, provenance, track_sha256, track_text
@@ -42,21 +49,28 @@ from symnav.app.run_folder import (
     Checkpoint,
     HistoryRow,
     Leaders,
+    PerTrackRow,
     RunFileError,
     check_checkpoint,
     read_checkpoint,
     read_history,
+    read_per_track,
     write_best,
     write_checkpoint,
     write_history,
+    write_per_track,
 )
 from symnav.app.run_lock import LOCK_NAME, RunLock, RunLockError
+from symnav.app.track_sets import TrackSetError, TrainingSet
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin, track_file
 from symnav.tracks.atomic_file import leftover_temporaries, write_bytes_atomic, write_text_atomic
 from symnav.tracks.located_yaml import SourceError
 from symnav.tracks.model import ParamError, Track
 from symnav.tracks.source_file import read_text
+
+PER_TRACK = "per_track.csv"
+"""Each training track's best progress per generation (app/run_folder.py, PerTrackRow)."""
 
 RESUMABLE = {
     "run.generations",
@@ -116,17 +130,52 @@ def build_setup(config: Config, track: Track) -> Setup:
     )
 
 
-def summarise(generation: int, outcome: Outcome, total: float, seconds: float) -> HistoryRow:
+def summarise(generation: int, outcome: SetOutcome, seconds: float) -> HistoryRow:
+    """history.csv's row: the fitness is the set's, best_progress the best chromosome's mean
+    progress fraction over the tracks, success whether it reached every goal."""
     best = best_index(outcome.fitness)
     return HistoryRow(
         generation=generation,
         best_fitness=float(sanitize_fitness(outcome.fitness)[best]),
         mean_fitness=float(np.mean(outcome.fitness)),
         median_fitness=float(np.median(outcome.fitness)),
-        best_progress=float(outcome.progress[best] / total) if total > 0 else 1.0,
+        best_progress=float(outcome.mean_fraction[best]),
         success=bool(outcome.success[best]),
         seconds=seconds,
     )
+
+
+def per_track_rows(generation: int, outcome: SetOutcome, names: list[str]) -> list[PerTrackRow]:
+    """per_track.csv's rows of one generation: each track's best progress fraction, and the
+    generation's best chromosome's there."""
+    leader = best_index(outcome.fitness)
+    return [
+        PerTrackRow(
+            generation,
+            name,
+            float(outcome.fractions[:, t].max()),
+            float(outcome.fractions[leader, t]),
+            bool(outcome.tracks[t].success[leader]),
+        )
+        for t, name in enumerate(names)
+    ]
+
+
+def set_sha256(tracks: list[Track]) -> str:
+    """What identifies a run's tracks: the track's sha256 for one, for a set the sha256 of its
+    tracks' sha256s, one a line in order."""
+    shas = [track_sha256(t) for t in tracks]
+    if len(shas) == 1:
+        return shas[0]
+    return hashlib.sha256("\n".join(shas).encode("ascii")).hexdigest()
+
+
+def training_set(config: Config) -> TrainingSet | None:
+    """The run's training set when its config names one (track.names), else None."""
+    try:
+        return training_set_of(config)
+    except TrackSetError as exc:  # (the config's own checks ran the same rules)
+        raise TrainingError(f"track.names: {exc.message}") from None
 
 
 @dataclass
@@ -148,10 +197,16 @@ class Reporter:
     def generation(self, row: HistoryRow, of: int) -> None:
         ok = "[bold green]yes[/]" if row.success else "no "
         self.line(
-            f"gen {row.generation:>4}/{of}  best {row.best_fitness:>10.1f}  "
-            f"mean {row.mean_fitness:>9.1f}  progress {100 * row.best_progress:5.1f} %  "
+            f"gen {row.generation:>4}/{of}  best {_fitness(row.best_fitness):>10}  "
+            f"mean {_fitness(row.mean_fitness):>9}  progress {100 * row.best_progress:5.1f} %  "
             f"success {ok}  {row.seconds:6.2f} s"
         )
+
+
+def _fitness(value: float) -> str:
+    """A fitness to read: px^2/tick on one track (hundreds to thousands), a fraction of the
+    best possible on a set (0 to about 1)."""
+    return f"{value:.1f}" if abs(value) >= 100 else f"{value:.3f}"
 
 
 def _say_always(reporter: Reporter, text: str) -> None:
@@ -200,13 +255,21 @@ def new_folder(out: Path | None) -> tuple[Path, RunLock]:
     raise TrainingError("cannot create a new folder under runs/")
 
 
+def _absolute(name: str) -> str:
+    if builtin.is_builtin(name) or name.startswith("generated:"):
+        return name
+    return str(Path(name).resolve())
+
+
 def with_absolute_track(config: Config) -> Config:
-    """A track given as a file path is stored absolute, so the run resumes from anywhere."""
-    name = config.track.name
-    if builtin.is_builtin(name):
-        return config
-    absolute = str(Path(name).resolve())
-    return dataclasses.replace(config, track=dataclasses.replace(config.track, name=absolute))
+    """Tracks given as paths (files, folders, lists) are stored absolute, so the run resumes
+    from anywhere."""
+    section = dataclasses.replace(
+        config.track,
+        name=_absolute(config.track.name),
+        names=tuple(_absolute(n) for n in config.track.names),
+    )
+    return dataclasses.replace(config, track=section)
 
 
 # Where a domain rule that depends on the track lives in the config.
@@ -214,28 +277,70 @@ _CONFIG_FIELD = {"progress_cell": "track.progress_cell", "max_range": "sensor.ma
 
 
 class Trainer:
-    """Runs generations of one configured run inside its folder."""
+    """Runs generations of one configured run inside its folder.
+
+    `track` is the run's one track; None: the config's (its track.name, or its training set
+    track.names, whose tracks are loaded here)."""
 
     def __init__(
         self,
         config: Config,
-        track: Track,
+        track: Track | None,
         folder: Path,
         reporter: Reporter,
         backend: str = "local",
         address: str | None = None,
     ):
-        self.config, self.track, self.folder, self.reporter = config, track, folder, reporter
+        self.config, self.folder, self.reporter = config, folder, reporter
         self.backend, self.address = backend, address
-        try:
-            self.setup = build_setup(config, track)
-            self.ga = GeneticAlgorithm(ga_params(config), self.setup.network.n_genes)
-            self.total = progress_measure(self.setup.track, self.setup.episode)[1]
-        except ParamError as exc:  # a rule that needs the track: the progress grid, the range
-            field_ = _CONFIG_FIELD.get(exc.name, exc.name)
-            raise TrainingError(f"{field_}: {exc.message} (on track {track.name})") from None
-        self.provenance = provenance(track)
+        self.training_set = training_set(config)
+        vehicle = vehicle_params(config)
+        if self.training_set is not None:
+            tracks = self._load_set(0)
+        else:
+            tracks = [track if track is not None else load_track(config.track.name, vehicle)]
+        self.epoch = 0
+        self._use(tracks)
+        self.ga = GeneticAlgorithm(ga_params(config), self.setup.network.n_genes)
+        self.tracks_sha256 = set_sha256(tracks)
+        self.provenance = provenance(self.track)
         self.config_text = dumps_config(config)  # what each checkpoint keeps, made once
+
+    def _load_set(self, epoch: int) -> list[Track]:
+        assert self.training_set is not None
+        footprint = vehicle_params(self.config).footprint
+        try:
+            return self.training_set.tracks(epoch, footprint)
+        except ValueError as exc:  # the generator found no valid layout
+            raise TrainingError(f"track.names: {exc}") from None
+
+    def _use(self, tracks: list[Track]) -> None:
+        """Train on `tracks` from now on (their set-ups, totals and names)."""
+        setups, totals = [], []
+        for track in tracks:
+            try:
+                setup = build_setup(self.config, track)
+                totals.append(progress_measure(setup.track, setup.episode)[1])
+            except ParamError as exc:  # a rule that needs the track: the progress grid, range
+                field_ = _CONFIG_FIELD.get(exc.name, exc.name)
+                raise TrainingError(f"{field_}: {exc.message} (on track {track.name})") from None
+            setups.append(setup)
+        self.tracks, self.setups, self.totals = tracks, setups, totals
+        self.track, self.setup, self.total = tracks[0], setups[0], totals[0]
+
+    def _resample(self, generation: int, evaluator) -> None:
+        """Draw the training set of `generation`'s epoch when it is a new one."""
+        if self.training_set is None:
+            return
+        epoch = self.training_set.epoch(generation)
+        if epoch != self.epoch:
+            self._use(self._load_set(epoch))
+            self.epoch = epoch
+            self.provenance = {**self.provenance, "track_sha256": track_sha256(self.track)}
+            evaluator.use(self.setups)
+            names = ", ".join(t.name for t in self.tracks[:3])
+            more = ", ..." if len(self.tracks) > 3 else ""
+            self.reporter.line(f"generation {generation}: new training set ({names}{more})")
 
     def run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
         """Train from generation 1 (`resume` None) or after a checkpoint; returns an exit code."""
@@ -257,27 +362,33 @@ class Trainer:
             state = self.ga.tell(previous, resume.fitness, ga_rng(cfg.seed, resume.generation))
         try:
             evaluator = make_evaluator(
-                self.setup, self.config.ga.population, cfg.workers, self.backend, self.address
+                self.setups, self.config.ga.population, cfg.workers, self.backend, self.address
             )
         except RuntimeError as exc:
             raise TrainingError(str(exc)) from exc
         written = resume.generation if resume is not None else 0  # last checkpoint on disk
+        per_track = self._per_track_kept(written)
+        step = self.setup.vehicle.speed * self.setup.vehicle.dt
         try:
             while True:
                 g = state.generation
                 started = time.perf_counter()
+                self._resample(g, evaluator)
                 population = self.ga.ask(state)
-                outcome = evaluator.evaluate(
+                outcomes = evaluator.evaluate_tracks(
                     population, individual_seeds(cfg.seed, g, len(population))
                 )
-                row = summarise(g, outcome, self.total, time.perf_counter() - started)
+                outcome = combine(outcomes, self.totals, step, self.config.episode.aggregate)
+                row = summarise(g, outcome, time.perf_counter() - started)
                 history.append(row)
+                per_track += per_track_rows(g, outcome, [t.name for t in self.tracks])
                 i = self.ga.best_index(outcome.fitness)
                 improved = leaders.best_fitness < outcome.fitness[i]
                 leaders = leaders.append(population[i], outcome.fitness[i], i)
                 if improved:
                     self._write_best(g, i, population[i], outcome)
                 write_history(self.folder / "history.csv", history)
+                write_per_track(self.folder / PER_TRACK, per_track)
                 write_checkpoint(
                     self.folder,
                     Checkpoint(
@@ -287,7 +398,7 @@ class Trainer:
                         leaders,
                         cfg.seed,
                         config_text=self.config_text,
-                        track_sha256=self.provenance["track_sha256"],
+                        track_sha256=self.tracks_sha256,
                     ),
                     self.provenance,
                 )
@@ -328,15 +439,43 @@ class Trainer:
             return self._record(leaders)
         return 0
 
-    def _write_best(self, g: int, i: int, genes: np.ndarray, outcome: Outcome) -> None:
-        facts = {
-            "generation": g,
-            "individual": i,
-            "fitness": float(outcome.fitness[i]),
-            "progress": float(outcome.progress[i]),
-            "progress_fraction": float(outcome.progress[i] / self.total),
-            "ticks": int(outcome.ticks[i]),
-            "success": bool(outcome.success[i]),
+    def _per_track_kept(self, generation: int) -> list[PerTrackRow]:
+        """per_track.csv's rows up to `generation` (the checkpoint's), to continue; none in a
+        folder older than per_track.csv."""
+        path = self.folder / PER_TRACK
+        if generation == 0 or not os.path.lexists(path):
+            return []
+        return [r for r in read_per_track(path) if r.generation <= generation]
+
+    def _write_best(self, g: int, i: int, genes: np.ndarray, outcome: SetOutcome) -> None:
+        """best.yaml: the chromosome and how it drove. Its track is the set's first; on a set
+        it also lists every track's result. The run's track.yaml is that track."""
+        first = outcome.tracks[0]
+        facts: dict = {"generation": g, "individual": i, "fitness": float(outcome.fitness[i])}
+        if len(outcome.tracks) == 1:
+            facts |= {
+                "progress": float(first.progress[i]),
+                "progress_fraction": float(first.progress[i] / self.total),
+                "ticks": int(first.ticks[i]),
+                "success": bool(first.success[i]),
+            }
+        else:
+            facts |= {
+                "progress_fraction": float(outcome.mean_fraction[i]),
+                "success": bool(outcome.success[i]),
+                "tracks": [
+                    {
+                        "track": track.name,
+                        "progress_fraction": float(outcome.fractions[i, t]),
+                        "success": bool(outcome.tracks[t].success[i]),
+                        "ticks": int(outcome.tracks[t].ticks[i]),
+                    }
+                    for t, track in enumerate(self.tracks)
+                ],
+            }
+            if self.training_set is not None and self.training_set.resample_every:
+                write_text_atomic(self.folder / TRACK_COPY, track_text(self.track))
+        facts |= {
             "noise_seed": {
                 "entropy": self.config.run.seed,
                 "spawn_key": list(noise_seed(self.config.run.seed, g, i).spawn_key),
@@ -398,9 +537,11 @@ def start_run(trainer: Trainer, folder: Path) -> int:
     crash_report.set_run_folder(folder)
     write_text_atomic(folder / TRACK_COPY, track_text(trainer.track))
     write_text_atomic(folder / "config.yaml", RUN_CONFIG_HEADER + dumps_config(config))
+    tracks = trainer.tracks
+    on = tracks[0].name if len(tracks) == 1 else f"{len(tracks)} tracks ({tracks[0].name}, ...)"
     trainer.reporter.line(
         f"training {config.network.kind} network {list(trainer.setup.network.layers)} "
-        f"({trainer.setup.network.n_genes} genes) on {trainer.track.name}, population "
+        f"({trainer.setup.network.n_genes} genes) on {on}, population "
         f"{config.ga.population}, seed {config.run.seed} -> {folder}"
     )
     return trainer.run(None, [])
@@ -429,11 +570,16 @@ def continue_run(trainer: Trainer) -> int:
         )
     if checkpoint.config_text is not None:
         _check_unchanged(folder, checkpoint.config_text, trainer.config)
-    sha = trainer.provenance["track_sha256"]
+    sha = trainer.tracks_sha256
     if checkpoint.track_sha256 is not None and checkpoint.track_sha256 != sha:
+        what = (
+            f"{trainer.track.name} is"
+            if trainer.training_set is None
+            else f"the set {', '.join(trainer.config.track.names)} is"
+        )
         raise TrainingError(
             f"{folder}: the track has changed since the checkpoint (its sha256 was "
-            f"{checkpoint.track_sha256[:12]}..., {trainer.track.name} is now {sha[:12]}...)"
+            f"{checkpoint.track_sha256[:12]}..., {what} now {sha[:12]}...)"
         )
     rows = read_history(folder / "history.csv")
     # history.csv is written just before the checkpoint: it may hold one generation more.
@@ -475,14 +621,15 @@ def _check_unchanged(folder: Path, saved_text: str, config: Config) -> None:
 
 def train_new(
     config: Config,
-    track: Track,
+    track: Track | None,
     out: Path | None,
     reporter: Reporter,
     backend: str = "local",
     address: str | None = None,
 ) -> tuple[int, Path]:
-    """Train `config` on `track` in a new run folder (`out`, or a fresh one under runs/);
-    returns (exit status, folder): 0 done, 130 interrupted, 1 recording failed."""
+    """Train `config` on `track` (None: the config's track or training set) in a new run folder
+    (`out`, or a fresh one under runs/); returns (exit status, folder): 0 done, 130
+    interrupted, 1 recording failed."""
     config = with_absolute_track(config)
     if backend not in BACKENDS:
         raise TrainingError(f"backend must be one of {', '.join(BACKENDS)} (got {backend!r})")
@@ -531,7 +678,8 @@ def resume(
             leftover.unlink(missing_ok=True)
             reporter.line(f"removed {leftover.name}, left by a process that was stopped")
         config = load_config(config_path, overrides)
-        track = run_track(config, folder, reporter.line)
+        # A set is loaded from its config (checked against the checkpoint's sha256).
+        track = None if config.track.names else run_track(config, folder, reporter.line)
         return continue_run(Trainer(config, track, folder, reporter, backend, address))
     finally:
         lock.release()

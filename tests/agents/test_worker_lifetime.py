@@ -57,7 +57,7 @@ _SCRIPT = textwrap.dedent(
                 while True:
                     time.sleep(0.05)
             except KeyboardInterrupt:
-                cars = sum(len(future.result().fitness) for future in futures)
+                cars = sum(len(future.result()[0].fitness) for future in futures)
                 evaluator.close()
                 print(f"interrupted: the workers evaluated all {cars} cars", file=sys.stderr)
                 sys.exit(130)

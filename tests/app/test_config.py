@@ -57,7 +57,14 @@ def test_sections_mirror_the_domain_parameters():
 
 
 # Config keeps bounds only where no domain object has a rule for the field (or a stricter one).
-OWN_BOUNDS = {"vehicle.speed", "run.seed", "run.generations", "run.workers", "run.record_every"}
+OWN_BOUNDS = {
+    "vehicle.speed",
+    "track.resample_every",
+    "run.seed",
+    "run.generations",
+    "run.workers",
+    "run.record_every",
+}
 
 
 def test_rules_are_not_repeated_in_the_config():

@@ -52,7 +52,11 @@ def test_folders_and_list_files(tmp_path):
     ("spec", "message"),
     [
         ("generated:0", "tracks: N must be between 1 and 10000 (got 'generated:0')"),
-        ("generated:abc", "tracks: expected generated:N or generated:N:SEED (got 'generated:abc')"),
+        (
+            "generated:abc",
+            "tracks: expected generated:N or generated:N:SEED, then ,OPTION... "
+            "(got 'generated:abc')",
+        ),
         ("generated:1:2:3", "tracks: expected generated:N or generated:N:SEED"),
         ("generated:2:18446744073709551615", "tracks: generator seeds must stay below 2**64"),
     ],

@@ -144,11 +144,11 @@ class _FailingEvaluator:
     def __init__(self, inner, at, error):
         self.inner, self.at, self.error, self.calls = inner, at, error, 0
 
-    def evaluate(self, genes, seeds):
+    def evaluate_tracks(self, genes, seeds):
         self.calls += 1
         if self.calls == self.at:
             raise self.error(genes)
-        return self.inner.evaluate(genes, seeds)
+        return self.inner.evaluate_tracks(genes, seeds)
 
     def close(self):
         self.inner.close()
