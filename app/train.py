@@ -383,7 +383,7 @@ class Trainer:
                 history.append(row)
                 per_track += per_track_rows(g, outcome, [t.name for t in self.tracks])
                 i = self.ga.best_index(outcome.fitness)
-                improved = leaders.best_fitness < outcome.fitness[i]
+                improved = self._best_to_beat(leaders, g) < outcome.fitness[i]
                 leaders = leaders.append(population[i], outcome.fitness[i], i)
                 if improved:
                     self._write_best(g, i, population[i], outcome)
@@ -438,6 +438,16 @@ class Trainer:
         if cfg.record:
             return self._record(leaders)
         return 0
+
+    def _best_to_beat(self, leaders: Leaders, generation: int) -> float:
+        """The fitness generation `generation`'s best must exceed to become best.yaml: the
+        run's best so far, or, on a set drawn afresh every K generations (fitness on another
+        draw is another scale), the best since the current draw began."""
+        first = 1
+        if self.training_set is not None and self.training_set.resample_every:
+            first = self.training_set.epoch(generation) * self.training_set.resample_every + 1
+        earlier = leaders.fitness[first - 1 : generation - 1]
+        return float(sanitize_fitness(earlier).max()) if len(earlier) else -np.inf
 
     def _per_track_kept(self, generation: int) -> list[PerTrackRow]:
         """per_track.csv's rows up to `generation` (the checkpoint's), to continue; none in a
