@@ -104,6 +104,14 @@ class Setup:
     episode: EpisodeParams
     backend: str = "pymunk"
 
+    def __post_init__(self) -> None:
+        inputs, odd = self.sensor.inputs, int(self.sensor.goal_bearing)
+        if self.network.layers[0] != inputs or self.network.odd_inputs != odd:
+            raise ValueError(
+                f"the sensor gives {inputs} inputs ({odd} odd), the network takes "
+                f"{self.network.layers[0]} ({self.network.odd_inputs} odd)"
+            )
+
 
 @dataclass
 class Outcome:
@@ -142,12 +150,6 @@ def progress_measure(track: Track, params: EpisodeParams):
         return field_.progress, field_.total
     total = float(np.hypot(*np.subtract(track.goal.position, track.start.position)))
     return (lambda x, y: straight_progress(track, x, y)), total
-
-
-def shortest_path(track: Track, params: EpisodeParams) -> float:
-    """[px] The geodesic length from start to goal, around walls and obstacles (whatever
-    `params.progress` measures)."""
-    return progress_field(track, params.progress_cell).total
 
 
 @dataclass
@@ -218,8 +220,10 @@ class Simulation:
         self.world = World(setup.track, capacity, setup.vehicle)
         self.rangefinder = make_rangefinder(self.world, setup.sensor, setup.backend)
         self.progress, self.total = progress_measure(setup.track, setup.episode)
+        self.geodesic = progress_field(setup.track, setup.episode.progress_cell)
+        """The geodesic field of the track (the tick cap's path length, the goal bearing)."""
         self.max_ticks = setup.episode.tick_cap(
-            shortest_path(setup.track, setup.episode), setup.vehicle.speed * setup.vehicle.dt
+            self.geodesic.total, setup.vehicle.speed * setup.vehicle.dt
         )
         """[ticks] This track's tick cap (EpisodeParams.tick_cap)."""
         start = setup.track.start
@@ -249,6 +253,16 @@ class Simulation:
             live_weights=weights,
         )
 
+    def network_inputs(self, states: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+        """(k, inputs) what the networks of cars at `states` (k, 4) see: each beam's range over
+        the sensor's range in [0, 1], then, with `sensor.goal_bearing`, the bearing to the goal
+        along the geodesic path over pi, in [-1, 1] (an odd input: mirrored, it negates)."""
+        scaled = ranges * (1.0 / self.setup.sensor.max_range)
+        if not self.setup.sensor.goal_bearing:
+            return scaled
+        bearing = self.geodesic.goal_bearing(states[:, 0], states[:, 1], states[:, 2])
+        return np.column_stack([scaled, bearing * (1.0 / math.pi)])
+
     def sense(self, episode: Episode) -> np.ndarray:
         """(k, beams) [px] readings of the active cars at their poses, noise drawn."""
         current = episode.states[episode.active]
@@ -276,7 +290,11 @@ class Simulation:
         if ranges is None:
             ranges = self.sense(episode)
         if steering is None:
-            outputs = forward(episode.live_weights, ranges * (1.0 / setup.sensor.max_range))
+            outputs = forward(
+                episode.live_weights,
+                self.network_inputs(episode.states[active], ranges),
+                odd_inputs=setup.network.odd_inputs,
+            )
             steering = steering_from_outputs(outputs, params.max_steer)
         else:
             steering = np.clip(

@@ -126,6 +126,11 @@ class SensorSection:
         None, "1", "noise standard deviation; null = the model's", optional=True
     )
     backend: str = choice("pymunk", SENSOR_BACKENDS, "ray casting implementation")
+    goal_bearing: bool = flag(
+        False,
+        "one more network input: the bearing to the goal along the geodesic path (an odd "
+        "input: a symmetric network stays symmetric)",
+    )
 
 
 @dataclass(frozen=True)
@@ -383,13 +388,17 @@ def sensor_spec(config: Config, lane_width: float) -> SensorSpec:
         fov_deg=s.fov_deg,
         max_range=s.max_range,
         noise_std=s.noise_std,
+        goal_bearing=s.goal_bearing,
     )
 
 
 def network_spec(config: Config) -> NetworkSpec:
-    """The network a config describes: one input a beam, two steering outputs."""
-    net = config.network
-    return NetworkSpec((config.sensor.beams, *net.hidden, 2), net.kind, net.bias)
+    """The network a config describes: one input a beam (and the goal bearing, an odd input,
+    when on), two steering outputs."""
+    net, bearing = config.network, int(config.sensor.goal_bearing)
+    return NetworkSpec(
+        (config.sensor.beams + bearing, *net.hidden, 2), net.kind, net.bias, odd_inputs=bearing
+    )
 
 
 def ga_params(config: Config) -> GAParams:

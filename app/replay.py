@@ -113,7 +113,11 @@ def _changed(setup: Setup, changes: dict[str, object], overrides: tuple | list) 
     try:
         if "model" in sensor:  # another model: its own defaults, but the network's beams
             spec = SensorSpec.from_model(
-                sensor.pop("model"), setup.track.lane_width, beams=spec.beams, **sensor
+                sensor.pop("model"),
+                setup.track.lane_width,
+                beams=spec.beams,
+                goal_bearing=spec.goal_bearing,
+                **sensor,
             )
         elif sensor:
             if "noise_std" in sensor and spec.noise == "none":

@@ -256,6 +256,7 @@ def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
             "layers": list(setup.network.layers),
             "kind": setup.network.kind,
             "bias": setup.network.bias,
+            **({"odd_inputs": setup.network.odd_inputs} if setup.network.odd_inputs else {}),
             "activation": ACTIVATION,
             "steering": "delta = clip(max_steer_deg * (o1 - o2), -max_steer_deg, max_steer_deg)",
         },
@@ -330,7 +331,7 @@ _BEST_OPTIONAL = (
 )
 
 
-ADDED_FIELDS = frozenset({"tick_cap_factor"})
+ADDED_FIELDS = frozenset({"tick_cap_factor", "goal_bearing", "odd_inputs"})
 """Fields of best.yaml's sections added after its format 1: optional, with their defaults, so
 an older best.yaml still reads (and replays as it trained: its max_ticks is a number)."""
 
@@ -484,11 +485,18 @@ def read_best(path: str | os.PathLike) -> SavedController:
         raise check.fail(("format",), message)
     network = _read_network(check, top["network"])
     sensor = check.section("sensor", top["sensor"], SensorSpec)
-    if network.layers[0] != sensor.beams:
+    if network.layers[0] != sensor.inputs:
+        bearing = " and one for the goal bearing" if sensor.goal_bearing else ""
         raise check.fail(
             ("network", "layers"),
-            f"the first layer must equal sensor.beams = {sensor.beams}, one input a beam "
+            f"the first layer must be {sensor.inputs}, one input a beam{bearing} "
             f"(got layers {list(network.layers)})",
+        )
+    if network.odd_inputs != int(sensor.goal_bearing):
+        raise check.fail(
+            ("network", "odd_inputs"),
+            f"must be {int(sensor.goal_bearing)}, the goal bearing's inputs "
+            f"(got {network.odd_inputs})",
         )
     vehicle = check.section("vehicle", top["vehicle"], VehicleParams)
     episode = check.section("episode", top["episode"], EpisodeParams)
@@ -537,12 +545,15 @@ def read_best(path: str | os.PathLike) -> SavedController:
 
 def _read_network(check: _Checker, value: Any) -> NetworkSpec:
     """best.yaml's `network`: its structure; the descriptive keys are not read."""
-    net = check.mapping(("network",), value, ("layers", "kind", "bias"), ("activation", "steering"))
+    net = check.mapping(
+        ("network",), value, ("layers", "kind", "bias"), ("odd_inputs", "activation", "steering")
+    )
     items = check.sequence(("network", "layers"), net["layers"], "whole numbers")
     layers = tuple(check.whole(("network", "layers", i), n) for i, n in enumerate(items))
     kind = check.string(("network", "kind"), net["kind"])
     bias = check.boolean(("network", "bias"), net["bias"])
-    network = check.build("network", NetworkSpec, layers, kind, bias)
+    odd = check.whole(("network", "odd_inputs"), net.get("odd_inputs", 0), minimum=0)
+    network = check.build("network", NetworkSpec, layers, kind, bias, odd)
     if network.layers[-1] != 2:
         raise check.fail(
             ("network", "layers"),

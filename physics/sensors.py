@@ -61,9 +61,13 @@ class SensorSpec:
     max_range: float
     noise: str
     noise_std: float
+    goal_bearing: bool = False  # one more input: the bearing to the goal along the geodesic path
 
     def __post_init__(self) -> None:
         _one_of("model", self.model, tuple(MODELS))
+        if not isinstance(self.goal_bearing, (bool, np.bool_)):
+            raise ParamError("goal_bearing", f"must be true or false (got {self.goal_bearing!r})")
+        object.__setattr__(self, "goal_bearing", bool(self.goal_bearing))
         beams = self.beams
         if isinstance(beams, bool) or not isinstance(beams, (int, np.integer)):
             raise ParamError("beams", f"must be an integer (got {beams!r})")
@@ -96,6 +100,7 @@ class SensorSpec:
         fov_deg: float | None = None,
         max_range: float | None = None,
         noise_std: float | None = None,
+        goal_bearing: bool = False,
     ) -> SensorSpec:
         """The docs/method.md defaults of `model` on a track of `lane_width` [px], with overrides.
 
@@ -117,7 +122,13 @@ class SensorSpec:
             max_range=lanes * lane_width if max_range is None else float(max_range),
             noise=noise,
             noise_std=std if noise_std is None else float(noise_std),
+            goal_bearing=goal_bearing,
         )
+
+    @property
+    def inputs(self) -> int:
+        """The network inputs this sensor gives: one a beam, and the bearing when on."""
+        return self.beams + int(self.goal_bearing)
 
     def offsets(self) -> np.ndarray:
         """(beams,) beam angles [rad] relative to the heading, from -fov/2 to +fov/2.

@@ -102,3 +102,26 @@ class Track:
         for polygon in (*(o.corners() for o in self.obstacles), self.border()):
             rows.extend((*polygon[i], *polygon[(i + 1) % 4]) for i in range(4))
         return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+def mirrored(track: Track) -> Track:
+    """The left-right mirror image of `track` (x -> width - x; headings h -> 180 - h deg).
+
+    In the mirror image a car sees its beams in reverse order and the goal bearing negated:
+    what the symmetric network's defining property is tested on."""
+    width = track.size[0]
+    return Track(
+        name=track.name + "-mirrored",
+        size=track.size,
+        start=Start(
+            (width - track.start.position[0], track.start.position[1]),
+            180.0 - track.start.heading_deg,
+        ),
+        goal=Goal((width - track.goal.position[0], track.goal.position[1]), track.goal.radius),
+        walls=tuple(tuple((width - x, y) for x, y in line) for line in track.walls),
+        obstacles=tuple(
+            Obstacle(width - o.x - o.width, o.y, o.width, o.height) for o in track.obstacles
+        ),
+        lane_width=track.lane_width,
+        description=track.description,
+    )

@@ -179,8 +179,8 @@ def test_layers_that_do_not_match_the_beams(tmp_path, best_doc):
     path, text = _write_best(tmp_path, _with(best_doc, ("network", "layers"), [9, 8, 2]))
     line = _line(text, "  layers:") + 1
     assert _raises(read_best, path) == (
-        f"{path}:{line}:3: network.layers: the first layer must equal sensor.beams = 7, one "
-        "input a beam (got layers [9, 8, 2])"
+        f"{path}:{line}:3: network.layers: the first layer must be 7, one input a beam "
+        "(got layers [9, 8, 2])"
     )
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from symnav.physics.sensors import SensorSpec, beam_angles
-from symnav.tracks.model import Goal, Obstacle, Start, Track
+from symnav.tracks.model import Goal, Start, Track, mirrored
 from symnav.tracks.progress import ProgressField
 
 OCTILE = math.radians(22.5)  # the coarsest direction error of the 8-connected grid's metric
@@ -36,25 +36,6 @@ def _l_free(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     x = np.where(top, rng.uniform(20 + m, 300 - m, n), rng.uniform(220 + m, 300 - m, n))
     y = np.where(top, rng.uniform(20 + m, 100 - m, n), rng.uniform(100, 300 - m, n))
     return x, y
-
-
-def _mirrored(track: Track) -> Track:
-    """The left-right mirror image (x -> width - x) of a track; headings h -> pi - h."""
-    width = track.size[0]
-    return Track(
-        name=track.name + "-mirrored",
-        size=track.size,
-        start=Start(
-            (width - track.start.position[0], track.start.position[1]),
-            180.0 - track.start.heading_deg,
-        ),  # fmt: skip
-        goal=Goal((width - track.goal.position[0], track.goal.position[1]), track.goal.radius),
-        walls=tuple(tuple((width - x, y) for x, y in line) for line in track.walls),
-        obstacles=tuple(
-            Obstacle(width - o.x - o.width, o.y, o.width, o.height) for o in track.obstacles
-        ),
-        lane_width=track.lane_width,
-    )
 
 
 def test_corridor_bearing_follows_the_heading(corridor):
@@ -124,7 +105,7 @@ def test_thin_wall_points_round_its_end_not_at_the_goal_behind_it():
 @pytest.mark.parametrize("make", [_l_track, "box"])
 def test_mirrored_track_negates_the_bearing(make, box_track):
     track = box_track if make == "box" else make()
-    mirror = _mirrored(track)
+    mirror = mirrored(track)
     field, field_m = ProgressField.build(track), ProgressField.build(mirror)
     rng = np.random.default_rng(7)
     if make == "box":
@@ -137,9 +118,9 @@ def test_mirrored_track_negates_the_bearing(make, box_track):
         x, y = _l_free(2000, rng)
     heading = rng.uniform(-math.pi, math.pi, x.size)
     bearing = field.goal_bearing(x, y, heading)
-    mirrored = field_m.goal_bearing(track.size[0] - x, y, math.pi - heading)
+    seen = field_m.goal_bearing(track.size[0] - x, y, math.pi - heading)
     # Compare on the circle (a bearing of pi mirrors to pi, not -pi).
-    diff = np.angle(np.exp(1j * (bearing + mirrored)))
+    diff = np.angle(np.exp(1j * (bearing + seen)))
     assert np.max(np.abs(diff)) < 1e-6
     assert np.ptp(bearing) > 3.0  # the poses cover many directions
 
