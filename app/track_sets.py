@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -49,6 +50,7 @@ class TrackSetError(ParamError):
 Loader = tuple[str, Callable[[CarFootprint], Track]]
 """(a track's name, load(footprint) -> the track), loaded only when asked."""
 
+_DIGITS = re.compile(r"[0-9]{1,20}")  # ASCII digits only: str.isdigit also takes '²'
 GENERATOR_OPTIONS = ("branches", "steps", "lane_widths", "both_sides")
 _MAX_COUNT_OPTION = 50  # branches, steps: as `symnav tracks generate` allows
 
@@ -108,7 +110,7 @@ def _option(spec: str, item: str) -> tuple[str, object]:
         if pair is None or not all(np.isfinite(pair)) or not 0 < pair[0] <= pair[1]:
             raise TrackSetError(f"lane_widths must be LOW-HIGH px, 0 < LOW <= HIGH (got {spec!r})")
         return key, pair
-    if not value.isdigit() or not 0 <= int(value) <= _MAX_COUNT_OPTION:
+    if not _DIGITS.fullmatch(value) or not 0 <= int(value) <= _MAX_COUNT_OPTION:
         raise TrackSetError(
             f"{key} must be a whole number from 0 to {_MAX_COUNT_OPTION} (got {spec!r})"
         )
@@ -120,7 +122,7 @@ def parse_generated(spec: str) -> GeneratedSet:
     head, *items = spec.split(",")
     parts = head.split(":")
     rule = f"expected generated:N or generated:N:SEED, then ,OPTION... (got {spec!r})"
-    if len(parts) not in (2, 3) or not all(p.isdigit() for p in parts[1:]):
+    if len(parts) not in (2, 3) or not all(_DIGITS.fullmatch(p) for p in parts[1:]):
         raise TrackSetError(rule)
     n = int(parts[1])
     first = int(parts[2]) if len(parts) == 3 else None
@@ -181,8 +183,10 @@ def evaluate_on(
     each: {"tracks", "success_rate", "mean_progress_fraction", "per_track": [{"track",
     "noise_seed", "success", "progress_fraction", "ticks"}, ...]}.
 
-    With one draw, the noise is the training episode's (or `seed`'s); with K draws, draw k
-    uses SeedSequence(seed or 0, spawn_key=(k,)).
+    With one draw, every track is driven with the noise seed of the training episode on its
+    first track (or `seed`'s); with K draws, draw k uses SeedSequence(seed or 0, spawn_key=(k,)).
+    (A driver trained on a set drove its track t >= 1 with `seeding.on_track(seed, t)`: with a
+    noisy sensor, its results there replay with that seed, not with this one.)
     """
     if not 1 <= noise_seeds <= MAX_NOISE_SEEDS:
         raise ParamError(
