@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from symnav.agents.episode import (
+    MAX_TICKS,
     EpisodeParams,
     Outcome,
     Setup,
@@ -25,7 +26,7 @@ from symnav.agents.episode import (
 from symnav.agents.network import NetworkSpec
 from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import VehicleParams, bicycle_step
-from symnav.tracks.model import Goal, Start, Track
+from symnav.tracks.model import Goal, ParamError, Start, Track
 from symnav.tracks.progress import progress_field
 
 BEAMS = 5
@@ -316,3 +317,41 @@ def test_batch_equals_each_car_alone_with_noisy_lidar(ell):
     part = sim.run(genes[order], [seeds[i] for i in order])
     for j, i in enumerate(order):
         _assert_same(out, part, i, j)
+
+
+def test_the_default_tick_cap_is_three_times_the_shortest_paths_ticks():
+    params = EpisodeParams()
+    assert params.max_ticks is None and params.tick_cap_factor == 3.0
+    assert params.tick_cap(1000.0, 4.0) == 750
+    assert params.tick_cap(1001.0, 4.0) == 751  # rounded up
+    assert params.tick_cap(0.0, 4.0) == 1
+    assert params.tick_cap(1e12, 4.0) == MAX_TICKS
+    assert EpisodeParams(max_ticks=10).tick_cap(1000.0, 4.0) == 10
+    assert EpisodeParams(tick_cap_factor=1.5).tick_cap(1000.0, 4.0) == 375
+    for bad in (0.5, 1001.0, float("nan"), True):
+        with pytest.raises(ParamError) as err:
+            EpisodeParams(tick_cap_factor=bad)
+        assert err.value.name == "tick_cap_factor"
+
+
+def test_a_long_track_is_not_cut_short_by_a_fixed_cap():
+    """A 14,000 px corridor: driven straight it takes ~3,400 ticks, more than the old 3000."""
+    length = 14_000.0
+    track = Track(
+        name="long",
+        size=(length, 120.0),
+        start=Start((40.0, 60.0), 0.0),
+        goal=Goal((length - 40.0, 60.0), 20.0),
+        walls=(((0.0, 20.0), (length, 20.0)), ((0.0, 100.0), (length, 100.0))),
+        lane_width=80.0,
+    )
+    sensor = SensorSpec.from_model("basic", 80.0, beams=3)
+    network = NetworkSpec((3, 2))
+    genes = np.zeros((1, network.n_genes))  # outputs 0: straight ahead
+    seeds = [np.random.SeedSequence(0)]
+    auto = Simulation(Setup(track, VehicleParams(), sensor, network, EpisodeParams()), 1)
+    assert auto.max_ticks == math.ceil(3.0 * auto.geodesic.total / 4.0)
+    assert auto.run(genes, seeds).success[0]
+    fixed = Setup(track, VehicleParams(), sensor, network, EpisodeParams(max_ticks=3000))
+    capped = Simulation(fixed, 1).run(genes, seeds)
+    assert not capped.success[0] and capped.ticks[0] == 3000 and not capped.collided[0]
