@@ -22,7 +22,7 @@ from symnav.app.provenance import TRACK_COPY, track_sha256
 from symnav.app.run_folder import SavedController, read_best
 from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import front_centres
-from symnav.tracks import track_file
+from symnav.tracks import builtin, track_file
 from symnav.tracks.located_yaml import SourceError
 from symnav.tracks.model import ParamError, Track
 
@@ -139,6 +139,8 @@ def _trained_track(best: Path, saved: SavedController) -> Track:
     reference = saved.track_reference()
     footprint = saved.vehicle.footprint
     copy = best.parent / TRACK_COPY
+    if saved.track_source is None and not builtin.is_builtin(saved.track_name) and copy.is_file():
+        return track_file.load(copy, footprint)  # a generated track: its copy is the track
     expected = (saved.provenance or {}).get("track_sha256")
     try:
         named = track_file.load(reference, footprint)
