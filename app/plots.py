@@ -30,7 +30,7 @@ from symnav.app.replay import (
     replay,
     result_label,
 )
-from symnav.app.run_folder import HistoryRow, read_history
+from symnav.app.run_folder import HistoryRow, read_history, read_per_track
 from symnav.tracks.atomic_file import check_target, write_bytes_atomic
 from symnav.tracks.geometry import box_corners
 from symnav.tracks.model import ParamError, Track
@@ -59,8 +59,9 @@ def _save(figure: Figure, path: Path) -> Path:
     return path
 
 
-def fitness_figure(history: list[HistoryRow]) -> Figure:
-    """Best, mean and median fitness per generation; the first success marked."""
+def fitness_figure(history: list[HistoryRow], on_set: bool = False) -> Figure:
+    """Best, mean and median fitness per generation; the first success marked. `on_set`: a
+    run on a set of tracks, whose fitness is a fraction of the best possible."""
     from matplotlib.ticker import MaxNLocator
 
     figure = _figure(7.0, 4.0)
@@ -80,7 +81,9 @@ def fitness_figure(history: list[HistoryRow]) -> Figure:
         ax.plot([first.generation], [first.best_fitness], "*", color="tab:red", ms=14,
                 label=f"first success (generation {first.generation})")  # fmt: skip
     ax.set_xlabel("generation")
-    ax.set_ylabel("fitness [px²/tick]")
+    ax.set_ylabel(
+        "fitness / best possible, over the tracks [1]" if on_set else "fitness [px²/tick]"
+    )
     ax.set_title("fitness per generation" + ("" if first else " (no success yet)"))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
@@ -248,7 +251,11 @@ def plot_run(
     names = ("fitness.png", "trajectory.png", "steering.png") if has_best else ("fitness.png",)
     for name in names:  # every output checked before the first is written
         check_target(folder / name)
-    written = [_save(fitness_figure(history), folder / "fitness.png")]
+    per_track = folder / "per_track.csv"
+    on_set = os.path.lexists(per_track) and (
+        len({r.track for r in read_per_track(per_track) if r.generation == 1}) > 1
+    )
+    written = [_save(fitness_figure(history, on_set), folder / "fitness.png")]
     if not has_best:
         return written
     controller = load_controller(folder, seed=seed, overrides=overrides)

@@ -11,7 +11,7 @@ import pytest
 from symnav.app.cli import main
 from symnav.app.plots import fitness_figure, plot_held_out, plot_run
 from symnav.app.replay import ControllerError
-from symnav.app.run_folder import HistoryRow, RunFileError, write_history
+from symnav.app.run_folder import HistoryRow, RunFileError, read_history, write_history
 from symnav.tracks.model import ParamError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -83,3 +83,17 @@ def test_plot_of_a_held_out_set_draws_one_panel_a_track(run_dir, capsys):
     assert imread(out).shape[0] > 100
     with pytest.raises(ParamError, match=r"^tracks: a grid draws at most 100 tracks"):
         plot_held_out(run_dir, "generated:101")
+
+
+def test_the_fitness_of_a_set_run_is_labelled_a_fraction_of_the_best_possible(tmp_path):
+    out = tmp_path / "run"
+    args = ["train", "--track", "map1", "--track", "map2", "--generations", "1", "--workers",
+            "1", "--set", "ga.population=10", "--no-record", "-q", "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    plot_run(out)
+    rows = read_history(out / "history.csv")
+    assert fitness_figure(rows, on_set=True).axes[0].get_ylabel() == (
+        "fitness / best possible, over the tracks [1]"
+    )
+    assert fitness_figure(rows).axes[0].get_ylabel() == "fitness [px²/tick]"
+    assert (out / "fitness.png").is_file() and (out / "trajectory.png").is_file()
