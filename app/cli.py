@@ -310,6 +310,69 @@ def _evaluate_set(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from symnav.app import report, reproduce, suite
+
+    if args.address is not None and args.backend != "ray":
+        raise UserError("reproduce: --address names a Ray cluster: give it with --backend ray")
+    if args.out.exists() and not args.out.is_dir():
+        raise UserError(f"reproduce: --out {args.out} is a file, not a folder")
+    chosen = suite.load_suite(args.suite)
+    if args.only:
+        chosen = chosen.only(args.only)
+    if args.seeds is not None:
+        chosen = chosen.with_seeds(args.seeds)
+    copy = args.out / "suite.yaml"
+    if copy.is_file():
+        before = suite.load_suite(copy)
+        if before.name != chosen.name:
+            raise UserError(
+                f"reproduce: {args.out} holds the suite {before.name!r}; give another --out"
+            )
+    try:
+        status, _ = reproduce.reproduce(
+            chosen,
+            args.out,
+            jobs=args.jobs,
+            backend=args.backend,
+            address=args.address,
+            quiet=args.quiet,
+            source_text=_suite_text(chosen, args),
+        )
+    except RuntimeError as exc:  # the ray backend could not start
+        raise UserError(f"reproduce: {exc}") from None
+    if status not in (0, 1):
+        return status
+    for path in report.write(args.out, videos=not args.no_videos):
+        print(f"wrote {path}", file=sys.stderr)
+    return status
+
+
+def _suite_text(chosen, args: argparse.Namespace) -> str:
+    """The suite as run: its file, with --only and --seeds written into it."""
+    import yaml
+
+    from symnav.tracks.source_file import read_text
+
+    document = yaml.safe_load(read_text(chosen.source, 1_000_000, UserError))
+    document["seeds"] = len(chosen.seeds)
+    kept = {e.id for e in chosen.experiments}
+    document["experiments"] = [e for e in document["experiments"] if e["id"] in kept]
+    return yaml.safe_dump(document, sort_keys=False, allow_unicode=True, width=100)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from symnav.app import report
+
+    try:
+        paths = report.write(args.dir, videos=not args.no_videos)
+    except report.ReportError as exc:
+        raise UserError(f"report: {exc}") from None
+    for path in paths:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from symnav.agents.network import KINDS
     from symnav.app import compare, train
@@ -626,6 +689,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep-going", action="store_true", help="do not stop at the first success")
     p.add_argument("--no-record", action="store_true", help="skip best.mp4 and plots at the end")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+
+    p = _add(commands, "reproduce", cmd_reproduce, "run the paper's experiments and write a report")
+    p.add_argument(
+        "--suite", default="paper", help="paper, quick, or a suite YAML file (default: paper)"
+    )
+    p.add_argument("--only", nargs="+", metavar="EXP", help="only these experiments (exp1 ...)")
+    p.add_argument("--seeds", type=_int_between(1, 100), help="seeds 0..N-1 (default: the suite's)")
+    p.add_argument(
+        "--jobs", type=_non_negative_int, default=0, help="runs at once; 0 = all cores (default)"
+    )
+    p.add_argument(
+        "--backend", choices=("local", "ray"), default="local", help="processes here or Ray tasks"
+    )
+    p.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
+    p.add_argument(
+        "--out", type=Path, required=True, help="the suite's folder (reused when run again)"
+    )
+    p.add_argument("--no-videos", action="store_true", help="no best.mp4 in the report")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+
+    p = _add(commands, "report", cmd_report, "the report of a reproduced suite, from its runs")
+    p.add_argument("dir", type=Path, metavar="DIR", help="the folder symnav reproduce wrote")
+    p.add_argument("--no-videos", action="store_true", help="no best.mp4 in the report")
 
     p = _add(commands, "compare", cmd_compare, "generations to success over seeds and kinds")
     p.add_argument("--config", type=Path, help="YAML config file (default: the built-in defaults)")

@@ -22,10 +22,8 @@ from symnav.app.train import (
     Trainer,
     TrainingError,
     continue_run,
-    load_track,
     run_track,
     start_run,
-    vehicle_params,
     with_absolute_track,
 )
 from symnav.tracks.atomic_file import write_text_atomic
@@ -84,18 +82,19 @@ def _same_experiment(a: Config, b: Config) -> bool:
     )
 
 
-def _run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
+def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
     """Train in `folder`: from generation 1, or on from its checkpoint when an earlier call
     left the same experiment there; a folder holding another experiment is an error."""
     if not (folder / "config.yaml").is_file():
-        track = load_track(config.track.name, vehicle_params(config))
+        trainer = Trainer(config, None, folder, reporter)  # checks the set-up first
         folder.mkdir(parents=True, exist_ok=True)
-        return start_run(Trainer(config, track, folder, reporter), folder)
+        return start_run(trainer, folder)
     if not _same_experiment(load_config(folder / "config.yaml"), config):
         raise TrainingError(
             f"{folder} holds a run of another configuration; remove it or choose another --out"
         )
-    return continue_run(Trainer(config, run_track(config, folder), folder, reporter))
+    track = None if config.track.names else run_track(config, folder)
+    return continue_run(Trainer(config, track, folder, reporter))
 
 
 def compare(
@@ -132,7 +131,7 @@ def compare(
                 items.append(f"run.workers={workers}")
             config = with_absolute_track(load_config(config_path, items))
             try:
-                status = _run_or_continue(config, folder, quiet_reporter)
+                status = run_or_continue(config, folder, quiet_reporter)
             except TrainingError as exc:
                 print(f"symnav compare: {exc}", file=sys.stderr)
                 return 2

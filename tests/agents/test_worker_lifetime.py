@@ -277,11 +277,11 @@ needs_masks = pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason=
 
 @needs_masks
 def test_a_signal_to_the_process_during_a_spawn_reaches_its_handler_after_it():
-    from symnav.agents.evaluate import _stop_signals_held
+    from symnav.agents.evaluate import stop_signals_held
 
     with _handlers(signal.SIGTERM) as (seen, handler):
         with pytest.raises(_Interrupted):
-            with _stop_signals_held() as deferred:
+            with stop_signals_held() as deferred:
                 os.kill(os.getpid(), signal.SIGTERM)  # another thread takes it
                 _poll(lambda: deferred)
                 assert (deferred, seen) == ([signal.SIGTERM], [])
@@ -292,11 +292,11 @@ def test_a_signal_to_the_process_during_a_spawn_reaches_its_handler_after_it():
 
 @needs_masks
 def test_a_signal_to_the_spawning_thread_waits_for_the_end_of_the_spawn():
-    from symnav.agents.evaluate import _stop_signals_held
+    from symnav.agents.evaluate import stop_signals_held
 
     with _handlers(signal.SIGTERM) as (seen, _):
         with pytest.raises(_Interrupted):
-            with _stop_signals_held():
+            with stop_signals_held():
                 signal.raise_signal(signal.SIGTERM)  # this thread: blocked, pending
                 assert signal.SIGTERM in signal.sigpending() and seen == []
         assert seen == [signal.SIGTERM]
@@ -307,12 +307,12 @@ def test_a_signal_to_the_spawning_thread_waits_for_the_end_of_the_spawn():
 def test_a_second_signal_during_a_spawn_is_delivered_at_once():
     """The user insists (for symnav.app.signals the second is a hard stop): both handlers
     run, in order, inside the block."""
-    from symnav.agents.evaluate import _stop_signals_held
+    from symnav.agents.evaluate import stop_signals_held
 
     reached = []
     with _handlers(signal.SIGTERM, signal.SIGHUP) as (seen, _):
         with pytest.raises(_Interrupted):
-            with _stop_signals_held() as deferred:
+            with stop_signals_held() as deferred:
                 os.kill(os.getpid(), signal.SIGTERM)
                 _poll(lambda: deferred)
                 reached.append("first deferred")

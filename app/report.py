@@ -1,0 +1,375 @@
+"""`symnav report DIR`: the report of a reproduced suite, from its run folders alone.
+
+Reads DIR/suite.yaml (the suite `symnav reproduce` ran), every run folder's history.csv,
+best.yaml and evaluation.json, and DIR/reproduce.json (timings, machine); writes
+DIR/results.json, DIR/report.md, DIR/report.html and the figures under DIR/figures/. Nothing
+is typed: every figure comes from the run folders, every verdict from the rule written in the
+suite file.
+
+Generations to success: the first generation whose best reached the goal; a run that never did
+within the suite's limit is censored (None, "> limit"), never dropped (app/suite_stats.py).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from symnav.app.reproduce import EVALUATION
+from symnav.app.run_folder import RunFileError, read_history
+from symnav.app.suite import Experiment, Suite, load_suite
+from symnav.app.suite_stats import Summary, summarise, to_json
+from symnav.app.verdicts import VERDICTS, Judgement, describe, judge, judge_rate
+from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
+
+VIDEO_SIZE = (580, 380)  # [px] the report's films: half the world, a quarter of the pixels
+
+
+class ReportError(ValueError):
+    """A folder that holds no reproduced suite."""
+
+
+def _first_success(folder: Path) -> tuple[int | None, int]:
+    """(first successful generation or None, generations run) of a run folder; (None, 0)
+    for a run that has not started."""
+    path = folder / "history.csv"
+    if not path.is_file():
+        return None, 0
+    rows = read_history(path)
+    return next((r.generation for r in rows if r.success), None), len(rows)
+
+
+def _provenance(folder: Path) -> dict:
+    import yaml
+
+    try:
+        doc = yaml.safe_load((folder / "best.yaml").read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError):
+        return {}
+    keep = ("symnav", "track_sha256", "created")
+    return {k: v for k, v in (doc.get("provenance") or {}).items() if k in keep}
+
+
+def _results(suite: Suite, out: Path) -> tuple[list[dict], list[dict], dict]:
+    """Per (experiment, setting, kind): the results' rows; the failures; the summaries."""
+    rows, failures, tables = [], [], {}
+    for exp in suite.experiments:
+        table: dict[tuple[str, str], Summary] = {}
+        for setting in exp.settings:
+            for kind in exp.kinds:
+                found, runs, prov = [], [], {}
+                for seed in suite.seeds:
+                    rel = f"runs/{exp.id}/{setting.name}/{kind}/seed-{seed}"
+                    folder = out / rel
+                    try:
+                        success, ran = _first_success(folder)
+                    except RunFileError as exc:
+                        failures.append({"run": rel, "message": str(exc)})
+                        continue
+                    if ran == 0:
+                        failures.append({"run": rel, "message": "never trained (no history.csv)"})
+                        continue
+                    if success is None and ran < suite.generations:
+                        failures.append(
+                            {"run": rel, "message": f"stopped at generation {ran} of "
+                             f"{suite.generations} without a success (unfinished)"}
+                        )  # fmt: skip
+                        continue
+                    found.append(success)
+                    runs.append(rel)
+                    prov = prov or _provenance(folder)
+                summary = summarise(found, suite.generations)
+                table[(setting.name, kind)] = summary
+                stats = to_json(summary)
+                rows.append(
+                    {
+                        "experiment": exp.id,
+                        "setting": setting.name,
+                        "kind": kind,
+                        "seeds": [int(r.rsplit("seed-", 1)[1]) for r in runs],
+                        "generations_to_success": found,
+                        "limit": suite.generations,
+                        "median": stats["median"],
+                        "iqr": stats["iqr"],
+                        "ci95": stats["ci95"],
+                        "runs": runs,
+                        "provenance": prov,
+                    }
+                )
+        tables[exp.id] = table
+    return rows, failures, tables
+
+
+def _evaluations(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
+    """Every evaluation of the experiment's runs: (run, track entry, success rate, ...)."""
+    found = []
+    for row in rows:
+        if row["experiment"] != exp.id:
+            continue
+        for rel in row["runs"]:
+            path = out / rel / EVALUATION
+            if not path.is_file():
+                continue
+            for entry, result in json.loads(path.read_text(encoding="utf-8")).items():
+                found.append(
+                    {
+                        "experiment": exp.id,
+                        "run": rel,
+                        "track": entry,
+                        "tracks": result["tracks"],
+                        "success": result["success_rate"] == 1.0,
+                        "success_rate": result["success_rate"],
+                        "progress_fraction": result["mean_progress_fraction"],
+                    }
+                )
+    return found
+
+
+def _judge(claim_rule: dict, table: dict, evaluations: list[dict]) -> Judgement:
+    if claim_rule.get("test") == "success_rate_at_least":
+        chosen = [e for e in evaluations if e["track"] in claim_rule.get("tracks", [])]
+        drives = sum(e["success_rate"] * e["tracks"] for e in chosen)
+        count = sum(e["tracks"] for e in chosen)
+        rate = drives / count if count else 0.0
+        return judge_rate(claim_rule, rate, count)
+    return judge(claim_rule, table)
+
+
+def _overall(verdicts: list[str]) -> str:
+    if verdicts and all(v == VERDICTS[0] for v in verdicts):
+        return VERDICTS[0]
+    if verdicts and all(v == VERDICTS[2] for v in verdicts):
+        return VERDICTS[2]
+    return VERDICTS[1]
+
+
+# ---------------------------------------------------------------- figures
+
+
+def _png(figure) -> bytes:
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    return buffer.getvalue()
+
+
+def _generations_figure(exp: Experiment, rows: list[dict], limit: int):
+    """Generations to success per setting and kind, one point a seed (censored: a hollow
+    triangle above the limit), the median as a bar."""
+    from symnav.app.plots import _figure
+
+    figure = _figure(max(4.0, 0.9 * len(exp.settings) + 2.0), 3.4)
+    ax = figure.add_subplot()
+    colours = {"symmetric": "tab:blue", "unconstrained": "tab:orange"}
+    width = 0.6 / max(1, len(exp.kinds))
+    for k, kind in enumerate(exp.kinds):
+        for s, setting in enumerate(exp.settings):
+            row = next(r for r in rows if r["setting"] == setting.name and r["kind"] == kind)
+            x = s + (k - (len(exp.kinds) - 1) / 2) * width
+            values = row["generations_to_success"]
+            spread = np.linspace(-width / 4, width / 4, max(1, len(values)))
+            for v, dx in zip(values, spread):
+                if v is None:
+                    ax.plot(x + dx, limit * 1.08, "^", mfc="none", color=colours.get(kind, "k"))
+                else:
+                    ax.plot(x + dx, v, "o", color=colours.get(kind, "k"), alpha=0.8)
+            if row["median"] is not None:
+                ax.hlines(row["median"], x - width / 2.5, x + width / 2.5, color="black", lw=2)
+        ax.plot([], [], "o", color=colours.get(kind, "k"), label=kind)
+    ax.axhline(limit, color="0.6", ls=":", lw=1)
+    ax.set_xticks(range(len(exp.settings)), [s.name for s in exp.settings], fontsize=8)
+    ax.set_ylabel("generations to success")
+    ax.set_title(f"{exp.id} (bar: median; ▲: no success within {limit})", fontsize=9)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.grid(True, axis="y", alpha=0.3)
+    return figure
+
+
+def _fitness_figure(exp: Experiment, out: Path, rows: list[dict]):
+    """Best fitness per generation on the experiment's first setting: the median over seeds
+    and the band between the quartiles, per kind. A run that stopped at its success keeps its
+    last value."""
+    from symnav.app.plots import _figure
+
+    setting = exp.settings[0].name
+    figure = _figure(6.0, 3.4)
+    ax = figure.add_subplot()
+    for kind in exp.kinds:
+        row = next(r for r in rows if r["setting"] == setting and r["kind"] == kind)
+        curves = [[h.best_fitness for h in read_history(out / rel / "history.csv")]
+                  for rel in row["runs"]]  # fmt: skip
+        curves = [c for c in curves if c]
+        if not curves:
+            continue
+        length = max(len(c) for c in curves)
+        grid = np.array([c + [c[-1]] * (length - len(c)) for c in curves])
+        g = np.arange(1, length + 1)
+        q1, median, q3 = np.percentile(grid, [25, 50, 75], axis=0)
+        ax.plot(g, median, label=f"{kind} (median of {len(curves)} seeds)")
+        ax.fill_between(g, q1, q3, alpha=0.25)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("best fitness [px²/tick]")
+    ax.set_title(f"{exp.id}: best fitness per generation on {setting} (band: quartiles)",
+                 fontsize=9)  # fmt: skip
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return figure
+
+
+def _drive_figures(exp: Experiment, out: Path, rows: list[dict]):
+    """The trajectory and the steering of the first winning run's best on its training track
+    and on each single track it was evaluated on (map6-map9 in the paper's suite)."""
+    from symnav.agents.episode import Simulation
+    from symnav.app.plots import _figure, draw_track
+    from symnav.app.replay import load_controller, replay
+
+    winner = next(
+        (rel for r in rows if r["experiment"] == exp.id
+         for rel, v in zip(r["runs"], r["generations_to_success"]) if v is not None), None,
+    )  # fmt: skip
+    if winner is None:
+        return None, None
+    singles = [t for t in exp.evaluate if not t.startswith("generated:") and "/" not in t]
+    tracks = [None, *singles]
+    trajectories = _figure(3.2 * len(tracks), 2.6)
+    steering = _figure(6.0, 3.0)
+    ax_s = steering.add_subplot()
+    for k, track in enumerate(tracks):
+        controller = load_controller(out / winner, track)
+        run = replay(Simulation(controller.setup, 1), controller.genes, controller.noise)
+        ax = trajectories.add_subplot(1, len(tracks), k + 1)
+        draw_track(ax, controller.setup.track)
+        ok = bool(run.outcome.success[0])
+        ax.plot(run.poses[:, 0], run.poses[:, 1], color="tab:green" if ok else "tab:red", lw=1.4)
+        name = controller.setup.track.name
+        ax.set_title(f"{name}: {'goal' if ok else 'crashed'}", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax_s.plot(np.degrees(run.poses[1:, 3]), lw=1, label=name)
+    trajectories.suptitle(f"{exp.id}: best of {winner}", fontsize=8)
+    ax_s.set_xlabel("tick")
+    ax_s.set_ylabel("steering [deg]")
+    ax_s.legend(fontsize=7)
+    ax_s.grid(True, alpha=0.3)
+    return trajectories, steering
+
+
+def _video(exp: Experiment, out: Path, rows: list[dict], videos: bool) -> str | None:
+    """best.mp4 of the experiment's first winning run (filmed now when missing), relative."""
+    if not videos:
+        return None
+    from symnav.app import record
+
+    for row in rows:
+        if row["experiment"] != exp.id:
+            continue
+        for rel, v in zip(row["runs"], row["generations_to_success"]):
+            if v is None:
+                continue
+            mp4 = out / rel / "best.mp4"
+            if not mp4.is_file():
+                record.record_best(out / rel, mp4, size=VIDEO_SIZE)
+            return f"{rel}/best.mp4"
+    return None
+
+
+# ---------------------------------------------------------------- the model
+
+
+def build_model(out: Path, *, videos: bool = True) -> dict:
+    """The report of the suite reproduced in `out`, as data (results.json's content); writes
+    the figures (and missing films) on the way."""
+    if not (out / "suite.yaml").is_file():
+        raise ReportError(f"{out} holds no reproduced suite (no suite.yaml)")
+    suite = load_suite(out / "suite.yaml")
+    (out / "figures").mkdir(exist_ok=True)
+    timings = {}
+    if (out / "reproduce.json").is_file():
+        timings = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))
+    seconds_of = {r["folder"]: r["seconds"] for r in timings.get("runs", [])}
+    rows, failures, tables = _results(suite, out)
+    total = sum(seconds_of.values()) or 1.0
+    experiments, evaluations = [], []
+    for exp in suite.experiments:
+        mine = [r for r in rows if r["experiment"] == exp.id]
+        found = _evaluations(exp, mine, out)
+        evaluations += found
+        claims = []
+        for claim in exp.claims:
+            judged = _judge(claim.rule, tables[exp.id], found)
+            claims.append(
+                {
+                    "section": claim.section,
+                    "quote": claim.quote,
+                    "paper": claim.paper,
+                    "measured": judged.measured,
+                    "verdict": judged.verdict,
+                    "rule": describe(claim.rule),
+                }
+            )
+        verdict = _overall([c["verdict"] for c in claims])
+        for row in mine:
+            row["verdict"] = verdict
+        drawn = [
+            ("generations", _generations_figure(exp, mine, suite.generations),
+             "Generations to success per setting and network, one point a seed"),
+            ("fitness", _fitness_figure(exp, out, mine),
+             "Best fitness per generation, median and quartiles over seeds"),
+        ]  # fmt: skip
+        if exp.evaluate:
+            trajectory, steering = _drive_figures(exp, out, mine)
+            drawn += [
+                ("trajectories", trajectory, "A winning chromosome on its track and the others"),
+                ("steering", steering, "Its steering angle against tick on each track"),
+            ]
+        figures = []
+        for name, figure, caption in drawn:
+            if figure is not None:
+                path = f"figures/{exp.id}-{name}.png"
+                write_bytes_atomic(out / path, _png(figure))
+                figures.append({"path": path, "caption": caption})
+        spent = sum(seconds_of.get(rel, 0.0) for r in mine for rel in r["runs"])
+        experiments.append(
+            {
+                "id": exp.id,
+                "title": exp.title,
+                "section": exp.section,
+                "seconds": spent,
+                "share": spent / total,
+                "claims": claims,
+                "figures": figures,
+                "video": _video(exp, out, mine, videos),
+            }
+        )
+    jobs, backend = timings.get("jobs", "?"), timings.get("backend", "local")
+    return {
+        "suite": suite.name,
+        "title": suite.title,
+        "created": _now(),
+        "command": f"symnav reproduce --suite {suite.name} --jobs {jobs} --backend {backend} "
+        f"--out {out}",
+        "wall_seconds": float(timings.get("wall_seconds", 0.0)),
+        "machine": timings.get("machine", {}),
+        "experiments": experiments,
+        "results": rows,
+        "evaluations": evaluations,
+        "failures": failures,
+    }
+
+
+def _now() -> str:
+    from datetime import datetime, timezone
+
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def write(out: Path, *, videos: bool = True) -> list[Path]:
+    """results.json, report.md and report.html in `out` (and the figures); returns the paths."""
+    from symnav.app.report_render import write_report
+
+    model = build_model(out, videos=videos)
+    results = out / "results.json"
+    write_text_atomic(results, json.dumps(model, indent=1, ensure_ascii=False) + "\n")
+    return [results, *write_report(model, out)]

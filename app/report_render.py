@@ -1,0 +1,539 @@
+"""The reproduction report: report.md and a self-contained report.html from the report model.
+
+The model is the plain dict `symnav reproduce` also writes as results.json (suite, title,
+created, command, wall_seconds, machine, experiments, results, evaluations, failures). Both
+renderings show the same content: per experiment its claims against the paper (with a
+verdict), its results over seeds and its figures; then the evaluations, the failures and the
+provenance of every result. A null generation count, median, IQR or CI bound is a censored
+run (it never succeeded within the result's `limit`) and is shown as `>limit`, never as a
+number.
+
+report.html opens from the file system with no server and nothing fetched: the style is
+inline, the figures are embedded as base64 `data:` URLs read from the report's folder, and
+an experiment's video is referenced by its relative path (a file beside the page). Only the
+standard library is used.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+from urllib.parse import quote
+
+from symnav.tracks.atomic_file import write_text_atomic
+
+REPORT_MD = "report.md"
+REPORT_HTML = "report.html"
+
+HEADER_BLUE = "#1f4e79"
+"""Background of every claims/results table's header row: rgb(31, 78, 121)."""
+FIGURE_RED = "#d62728"
+"""The 4 px border of every embedded figure: rgb(214, 39, 40)."""
+
+VERDICT_COLOURS = {"holds": "#c9e8c4", "partly": "#ffdf9e", "does not hold": "#f5bdb8"}
+"""Background of a verdict cell, per verdict (green-ish, amber, red-ish)."""
+
+_IMAGE_TYPES = {
+    ".png": "image/png",
+    ".jpg": "image/jpeg",
+    ".jpeg": "image/jpeg",
+    ".gif": "image/gif",
+    ".svg": "image/svg+xml",
+    ".webp": "image/webp",
+}
+
+_CSS = f"""
+body {{ font: 14px/1.45 system-ui, -apple-system, "Segoe UI", sans-serif; color: #222;
+  margin: 0 auto; max-width: 1120px; padding: 16px 24px; background: #fff; }}
+h1 {{ font-size: 24px; margin: 8px 0 12px; }}
+h2 {{ font-size: 19px; margin: 28px 0 8px; border-bottom: 1px solid #ccc; }}
+h3 {{ font-size: 15px; margin: 16px 0 6px; }}
+code {{ font: 12px ui-monospace, "DejaVu Sans Mono", monospace; background: #f2f2f2;
+  padding: 1px 3px; }}
+dl.facts {{ display: grid; grid-template-columns: max-content auto; gap: 2px 12px; }}
+dl.facts dt {{ font-weight: 600; }}
+dl.facts dd {{ margin: 0; }}
+table {{ border-collapse: collapse; margin: 6px 0 12px; }}
+th, td {{ border: 1px solid #bbb; padding: 3px 7px; text-align: left; vertical-align: top; }}
+table.results th {{ background: {HEADER_BLUE}; color: #fff; border-color: {HEADER_BLUE}; }}
+table.summary th {{ background: #eee; }}
+td.num {{ text-align: right; white-space: nowrap; }}
+td.verdict {{ font-weight: 600; white-space: nowrap; }}
+td.verdict-holds {{ background: {VERDICT_COLOURS["holds"]}; }}
+td.verdict-partly {{ background: {VERDICT_COLOURS["partly"]}; }}
+td.verdict-does-not-hold {{ background: {VERDICT_COLOURS["does not hold"]}; }}
+.figures {{ display: flex; flex-wrap: wrap; gap: 16px; align-items: flex-start; }}
+figure {{ margin: 4px 0; }}
+figcaption {{ font-size: 13px; color: #444; margin-top: 4px; max-width: 640px; }}
+img.figure {{ display: block; border: 4px solid {FIGURE_RED}; max-width: 100%;
+  height: auto; }}
+video {{ display: block; max-width: 640px; border: 1px solid #999; background: #000; }}
+.missing {{ color: #8a1c1c; font-style: italic; }}
+.note {{ color: #555; font-size: 13px; }}
+"""
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table to render: headers, rows of text cells, which columns hold a verdict or a
+    number (aligned right)."""
+
+    headers: Sequence[str]
+    rows: Sequence[Sequence[str]]
+    verdict_columns: frozenset[int] = frozenset()
+    number_columns: frozenset[int] = frozenset()
+
+
+# -- values -----------------------------------------------------------------------------------
+
+
+def _number(value: float | int) -> str:
+    """3.0 -> '3', 3.25 -> '3.25', 0.333.. -> '0.33'."""
+    if isinstance(value, float):
+        if value.is_integer():
+            return str(int(value))
+        return f"{value:.2f}".rstrip("0").rstrip(".")
+    return str(value)
+
+
+def _censored(value: float | int | None, limit: Any) -> str:
+    """A generation count, or `>limit` for null (the run never succeeded within the limit)."""
+    if value is None:
+        return f">{limit}" if limit is not None else ">limit"
+    return _number(value)
+
+
+def _interval(bounds: Sequence[float | None] | None, limit: Any) -> str:
+    """`[low, high]` with censored bounds as `>limit`; '–' when there is none."""
+    if not bounds:
+        return "–"
+    return "[" + ", ".join(_censored(bound, limit) for bound in bounds) + "]"
+
+
+def _duration(seconds: float | int | None) -> str:
+    """'61.2 s (1 min 1 s)'; '–' when unknown."""
+    if seconds is None:
+        return "–"
+    text = f"{_number(round(float(seconds), 1))} s"
+    whole = int(round(seconds))
+    if whole >= 3600:
+        text += f" ({whole // 3600} h {whole % 3600 // 60} min)"
+    elif whole >= 60:
+        text += f" ({whole // 60} min {whole % 60} s)"
+    return text
+
+
+def _percent(fraction: float | int | None) -> str:
+    if fraction is None:
+        return "–"
+    return f"{_number(round(float(fraction) * 100, 1))} %"
+
+
+def _text(value: Any) -> str:
+    """A cell's text: '–' for null, yes/no for booleans."""
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float)):
+        return _number(value)
+    return str(value)
+
+
+def _verdict_class(verdict: str) -> str:
+    """'does not hold' -> 'verdict-does-not-hold'."""
+    slug = re.sub(r"[^a-z0-9]+", "-", verdict.lower()).strip("-")
+    return f"verdict-{slug or 'none'}"
+
+
+# -- the content, shared by both renderings ---------------------------------------------------
+
+
+def _experiment_ids(model: Mapping[str, Any]) -> list[str]:
+    return [str(experiment.get("id")) for experiment in model.get("experiments", [])]
+
+
+def _summary_table(model: Mapping[str, Any]) -> Table:
+    rows = []
+    for experiment in model.get("experiments", []):
+        verdicts = [claim.get("verdict", "–") for claim in experiment.get("claims", [])]
+        rows.append(
+            [
+                _text(experiment.get("id")),
+                _text(experiment.get("section")),
+                _text(experiment.get("title")),
+                _duration(experiment.get("seconds")),
+                _percent(experiment.get("share")),
+                ", ".join(verdicts) or "–",
+            ]
+        )
+    return Table(
+        ["Experiment", "Section", "Title", "Time", "Share", "Claims' verdicts"],
+        rows,
+        number_columns=frozenset({3, 4}),
+    )
+
+
+def _machine_items(model: Mapping[str, Any]) -> list[tuple[str, str]]:
+    return [(str(key), _text(value)) for key, value in (model.get("machine") or {}).items()]
+
+
+def _claims_table(claims: Iterable[Mapping[str, Any]]) -> Table:
+    rows = [
+        [
+            _text(claim.get("section")),
+            _text(claim.get("quote")),
+            _text(claim.get("paper")),
+            _text(claim.get("measured")),
+            _text(claim.get("verdict")),
+            _text(claim.get("rule")),
+        ]
+        for claim in claims
+    ]
+    return Table(
+        ["Section", "The paper's claim", "Paper", "Measured", "Verdict", "Rule"],
+        rows,
+        verdict_columns=frozenset({4}),
+    )
+
+
+def _per_seed(result: Mapping[str, Any]) -> str:
+    """'0: 3, 1: >20': the generation of the first success of each seed."""
+    limit = result.get("limit")
+    seeds = result.get("seeds") or []
+    counts = result.get("generations_to_success") or []
+    if len(seeds) != len(counts):
+        return ", ".join(_censored(count, limit) for count in counts) or "–"
+    return ", ".join(f"{seed}: {_censored(count, limit)}" for seed, count in zip(seeds, counts))
+
+
+def _results_table(results: Iterable[Mapping[str, Any]]) -> Table:
+    rows = [
+        [
+            _text(result.get("setting")),
+            _text(result.get("kind")),
+            _per_seed(result),
+            _censored(result.get("median"), result.get("limit")),
+            _interval(result.get("iqr"), result.get("limit")),
+            _interval(result.get("ci95"), result.get("limit")),
+            _text(result.get("verdict")),
+        ]
+        for result in results
+    ]
+    return Table(
+        [
+            "Setting",
+            "Kind",
+            "Generations to success (seed: generation)",
+            "Median",
+            "IQR",
+            "95 % CI",
+            "Verdict",
+        ],
+        rows,
+        verdict_columns=frozenset({6}),
+        number_columns=frozenset({3, 4, 5}),
+    )
+
+
+def _evaluations_table(evaluations: Iterable[Mapping[str, Any]]) -> Table:
+    rows = [
+        [
+            _text(evaluation.get("experiment")),
+            _text(evaluation.get("run")),
+            _text(evaluation.get("track")),
+            _text(evaluation.get("success")),
+            _percent(evaluation.get("progress_fraction")),
+        ]
+        for evaluation in evaluations
+    ]
+    return Table(
+        ["Experiment", "Run", "Track", "Success", "Progress"],
+        rows,
+        number_columns=frozenset({4}),
+    )
+
+
+def _results_of(model: Mapping[str, Any], experiment_id: str) -> list[Mapping[str, Any]]:
+    return [r for r in model.get("results", []) if str(r.get("experiment")) == experiment_id]
+
+
+def _orphan_results(model: Mapping[str, Any]) -> list[Mapping[str, Any]]:
+    """Results of no listed experiment (shown at the end, so nothing is dropped silently)."""
+    known = set(_experiment_ids(model))
+    return [r for r in model.get("results", []) if str(r.get("experiment")) not in known]
+
+
+def _provenance_line(result: Mapping[str, Any]) -> tuple[str, str, str]:
+    """(what, run folders, provenance) of one result."""
+    what = " ".join(
+        _text(result.get(key)) for key in ("experiment", "setting", "kind") if result.get(key)
+    )
+    runs = ", ".join(str(run) for run in result.get("runs") or []) or "no run folders"
+    provenance = "; ".join(
+        f"{key} {_text(value)}" for key, value in (result.get("provenance") or {}).items()
+    )
+    return what, runs, provenance
+
+
+def _heading(experiment: Mapping[str, Any]) -> str:
+    text = f"{_text(experiment.get('id'))}: {_text(experiment.get('title'))}"
+    if experiment.get("section"):
+        text += f" ({experiment['section']})"
+    return text
+
+
+def _timing(experiment: Mapping[str, Any]) -> str:
+    return (
+        f"Time: {_duration(experiment.get('seconds'))}, "
+        f"{_percent(experiment.get('share'))} of the whole run."
+    )
+
+
+CENSORED_NOTE = "`>N`: the run never succeeded within N generations (censored), not a number."
+
+# -- markdown ---------------------------------------------------------------------------------
+
+_MD_SPECIAL = re.compile(r"([\\`*|<])")
+
+
+def _md(text: str) -> str:
+    """Text safe inside a markdown paragraph or table cell (one line, no markup, no HTML)."""
+    return _MD_SPECIAL.sub(r"\\\1", " ".join(str(text).split()))
+
+
+def _md_link_text(text: str) -> str:
+    """Text safe as a link's or image's text: `_md` with the brackets escaped too."""
+    return re.sub(r"([\[\]])", r"\\\1", _md(text))
+
+
+def _md_code(text: str) -> str:
+    """`text` as a code span, however many backticks it holds."""
+    text = " ".join(str(text).split())
+    fence = "`"
+    while fence in text:
+        fence += "`"
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    return f"{fence}{pad}{text}{pad}{fence}"
+
+
+def _md_url(path: str) -> str:
+    return quote(str(path), safe="/:._-~")
+
+
+def _md_table(table: Table) -> list[str]:
+    lines = [
+        "| " + " | ".join(_md(header) for header in table.headers) + " |",
+        "|"
+        + "|".join(
+            "---:" if column in table.number_columns else "---"
+            for column in range(len(table.headers))
+        )
+        + "|",
+    ]
+    lines += ["| " + " | ".join(_md(cell) for cell in row) + " |" for row in table.rows]
+    return [*lines, ""]
+
+
+def render_markdown(model: Mapping[str, Any]) -> str:
+    """report.md of the report model; figure and video paths are relative to its folder."""
+    out = [f"# {_md(_text(model.get('title') or 'symnav reproduction'))}", ""]
+    out += [
+        f"- Suite: {_md(_text(model.get('suite')))}",
+        f"- Command: {_md_code(_text(model.get('command')))}",
+        f"- Created: {_md(_text(model.get('created')))}",
+        f"- Wall time: {_md(_duration(model.get('wall_seconds')))}",
+    ]
+    machine = _machine_items(model)
+    if machine:
+        out.append("- Machine: " + ", ".join(f"{_md(k)} {_md(v)}" for k, v in machine))
+    out += ["", "## Experiments", "", *_md_table(_summary_table(model))]
+
+    for experiment in model.get("experiments", []):
+        out += [f"## {_md(_heading(experiment))}", "", _md(_timing(experiment)), ""]
+        claims = experiment.get("claims") or []
+        if claims:
+            out += ["### Claims", "", *_md_table(_claims_table(claims))]
+        results = _results_of(model, str(experiment.get("id")))
+        if results:
+            out += ["### Results", "", *_md_table(_results_table(results)), CENSORED_NOTE, ""]
+        figures = experiment.get("figures") or []
+        if figures:
+            out += ["### Figures", ""]
+            for figure in figures:
+                caption = _text(figure.get("caption") or figure.get("path"))
+                out += [f"![{_md_link_text(caption)}]({_md_url(figure.get('path', ''))})", ""]
+        if experiment.get("video"):
+            video = str(experiment["video"])
+            out += [f"Video of the best run: [{_md_link_text(video)}]({_md_url(video)})", ""]
+
+    orphans = _orphan_results(model)
+    if orphans:
+        out += ["## Other results", "", *_md_table(_results_table(orphans)), CENSORED_NOTE, ""]
+    evaluations = model.get("evaluations") or []
+    if evaluations:
+        out += ["## Evaluations", "", *_md_table(_evaluations_table(evaluations))]
+    failures = model.get("failures") or []
+    if failures:
+        out += ["## Failures", ""]
+        out += [
+            f"- {_md_code(_text(f.get('run')))}: {_md(_text(f.get('message')))}" for f in failures
+        ]
+        out.append("")
+    results = model.get("results") or []
+    if results:
+        out += ["## Provenance", ""]
+        for result in results:
+            what, runs, provenance = _provenance_line(result)
+            line = f"- {_md(what)}: {_md(runs)}"
+            out.append(line + (f" ({_md(provenance)})" if provenance else ""))
+        out.append("")
+    return "\n".join(out).rstrip("\n") + "\n"
+
+
+# -- HTML -------------------------------------------------------------------------------------
+
+
+def _e(text: Any) -> str:
+    return html.escape(str(text), quote=True)
+
+
+def _html_table(table: Table, css_class: str = "results") -> str:
+    head = "".join(f"<th>{_e(header)}</th>" for header in table.headers)
+    body = []
+    for row in table.rows:
+        cells = []
+        for column, cell in enumerate(row):
+            classes = []
+            if column in table.verdict_columns:
+                classes += ["verdict", _verdict_class(cell)]
+            if column in table.number_columns:
+                classes.append("num")
+            attribute = f' class="{_e(" ".join(classes))}"' if classes else ""
+            cells.append(f"<td{attribute}>{_e(cell)}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    return (
+        f'<table class="{_e(css_class)}"><thead><tr>{head}</tr></thead>'
+        f"<tbody>{''.join(body)}</tbody></table>"
+    )
+
+
+def _html_figure(figure: Mapping[str, Any], folder: Path) -> str:
+    """An embedded `<img class="figure">`, or a visible note when the file cannot be read."""
+    path = str(figure.get("path", ""))
+    caption = _text(figure.get("caption") or path)
+    mime = _IMAGE_TYPES.get(Path(path).suffix.lower())
+    if mime is None:
+        return f'<p class="missing">figure not embeddable (unknown format): {_e(path)}</p>'
+    try:
+        data = (folder / path).read_bytes()
+    except FileNotFoundError:
+        return f'<p class="missing">figure missing: {_e(path)}</p>'
+    except OSError as exc:
+        return f'<p class="missing">figure unreadable: {_e(path)} ({_e(exc.strerror)})</p>'
+    encoded = base64.b64encode(data).decode("ascii")
+    return (
+        f'<figure><img class="figure" src="data:{mime};base64,{encoded}" alt="{_e(caption)}">'
+        f"<figcaption>{_e(caption)} <code>{_e(path)}</code></figcaption></figure>"
+    )
+
+
+def _html_video(video: str, folder: Path) -> str:
+    """An inline player of the video beside the page (relative path), or a note."""
+    if not (folder / video).is_file():
+        return f'<p class="missing">video missing: {_e(video)}</p>'
+    source = Path(video).as_uri() if Path(video).is_absolute() else quote(video, safe="/._-~")
+    return (
+        f'<figure><video controls muted preload="metadata" src="{_e(source)}"></video>'
+        f"<figcaption>Best run: <code>{_e(video)}</code></figcaption></figure>"
+    )
+
+
+def render_html(model: Mapping[str, Any], folder: Path) -> str:
+    """report.html of the report model: one self-contained page (inline style, figures read
+    from `folder` and embedded as base64, videos referenced relative to `folder`)."""
+    folder = Path(folder)
+    title = _text(model.get("title") or "symnav reproduction")
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{_e(title)}</title>",
+        f"<style>{_CSS}</style>",
+        "</head><body>",
+        f"<h1>{_e(title)}</h1>",
+        '<dl class="facts">',
+        f"<dt>Suite</dt><dd>{_e(_text(model.get('suite')))}</dd>",
+        f"<dt>Command</dt><dd><code>{_e(_text(model.get('command')))}</code></dd>",
+        f"<dt>Created</dt><dd>{_e(_text(model.get('created')))}</dd>",
+        f"<dt>Wall time</dt><dd>{_e(_duration(model.get('wall_seconds')))}</dd>",
+    ]
+    machine = _machine_items(model)
+    if machine:
+        text = ", ".join(f"{key} {value}" for key, value in machine)
+        out.append(f"<dt>Machine</dt><dd>{_e(text)}</dd>")
+    out += ["</dl>", "<h2>Experiments</h2>", _html_table(_summary_table(model), "summary")]
+
+    for experiment in model.get("experiments", []):
+        anchor = _e(re.sub(r"[^A-Za-z0-9_-]+", "-", _text(experiment.get("id"))))
+        out += [
+            f'<section id="{anchor}"><h2>{_e(_heading(experiment))}</h2>',
+            f'<p class="note">{_e(_timing(experiment))}</p>',
+        ]
+        claims = experiment.get("claims") or []
+        if claims:
+            out += ["<h3>Claims</h3>", _html_table(_claims_table(claims))]
+        results = _results_of(model, str(experiment.get("id")))
+        if results:
+            out += [
+                "<h3>Results</h3>",
+                _html_table(_results_table(results)),
+                f'<p class="note">{_e(CENSORED_NOTE.replace("`", ""))}</p>',
+            ]
+        figures = experiment.get("figures") or []
+        media = [_html_figure(figure, folder) for figure in figures]
+        if experiment.get("video"):
+            media.append(_html_video(str(experiment["video"]), folder))
+        if media:
+            out += ["<h3>Figures</h3>", '<div class="figures">', *media, "</div>"]
+        out.append("</section>")
+
+    orphans = _orphan_results(model)
+    if orphans:
+        out += ["<h2>Other results</h2>", _html_table(_results_table(orphans))]
+    evaluations = model.get("evaluations") or []
+    if evaluations:
+        out += ["<h2>Evaluations</h2>", _html_table(_evaluations_table(evaluations))]
+    failures = model.get("failures") or []
+    if failures:
+        out += ["<h2>Failures</h2>", "<ul>"]
+        out += [
+            f"<li><code>{_e(_text(f.get('run')))}</code>: {_e(_text(f.get('message')))}</li>"
+            for f in failures
+        ]
+        out.append("</ul>")
+    results = model.get("results") or []
+    if results:
+        out += ["<h2>Provenance</h2>", "<ul>"]
+        for result in results:
+            what, runs, provenance = _provenance_line(result)
+            suffix = f' <span class="note">({_e(provenance)})</span>' if provenance else ""
+            out.append(f"<li>{_e(what)}: <code>{_e(runs)}</code>{suffix}</li>")
+        out.append("</ul>")
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+def write_report(model: Mapping[str, Any], folder: Path) -> tuple[Path, Path]:
+    """Write report.md and report.html into the existing `folder`, each atomically; their
+    paths (markdown, HTML)."""
+    folder = Path(folder)
+    markdown, page = folder / REPORT_MD, folder / REPORT_HTML
+    write_text_atomic(markdown, render_markdown(model))
+    write_text_atomic(page, render_html(model, folder))
+    return markdown, page

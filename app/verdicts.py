@@ -1,0 +1,435 @@
+"""The claim rules of a suite file: check one before any run, judge it on the results.
+
+A rule is a mapping with a `test` (see TESTS) and that test's keys. It is judged on a Table,
+(setting, kind) -> Summary of generations to success over seeds, except
+`success_rate_at_least`, judged on evaluations by `judge_rate`. A censored median (None,
+"> limit") counts as +inf: above every number, never below another censored one.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from symnav.app.suite_stats import Summary, format_value
+from symnav.tracks.located_yaml import shown
+
+Table = Mapping[tuple[str, str], Summary]
+VERDICTS = ("holds", "partly", "does not hold")
+HOLDS, PARTLY, FAILS = VERDICTS
+RATE_TEST = "success_rate_at_least"
+_Names = Sequence[str]  # the experiment's settings or kinds
+
+
+class RuleError(ValueError):
+    """A rule that cannot be used, read `field: what is wrong (got ...)`."""
+
+
+@dataclass(frozen=True)
+class Judgement:
+    verdict: str  # one of VERDICTS
+    measured: str  # the figures judged, in a short sentence
+
+
+# ---- checking ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Test:
+    required: tuple[str, ...]
+    optional: tuple[str, ...] = ()
+
+
+TESTS: dict[str, _Test] = {
+    "median_at_most": _Test(("kind", "value"), ("settings",)),
+    "median_above": _Test(("kind", "value"), ("settings",)),
+    "never_succeeds": _Test(("kind",), ("settings",)),
+    "faster_than": _Test(("kind", "than"), ("settings",)),
+    "fewest": _Test(("setting", "kind")),
+    "decreasing": _Test(("kind", "settings")),
+    "slower_group": _Test(("kind", "slow", "fast"), ("factor",)),
+    "all_of": _Test(("rules",)),
+    RATE_TEST: _Test(("value", "tracks")),
+}
+"""Every test, with its required and optional keys (besides `test`)."""
+
+
+def check_rule(rule: Any, settings: Sequence[str], kinds: Sequence[str]) -> None:
+    """RuleError, one line, for a rule that is malformed or names a setting or kind that the
+    experiment (`settings`, `kinds`) does not have."""
+    test = _test_of(rule)
+    spec = TESTS[test]
+    allowed = ("test", *spec.required, *spec.optional)
+    for key in rule:
+        if key not in allowed:
+            name = key if isinstance(key, str) else shown(key)
+            raise RuleError(f"{name}: unknown key for {test} (allowed: {', '.join(allowed)})")
+    for key in spec.required:
+        if key not in rule:
+            raise RuleError(f"{key}: missing (required for {test}: {', '.join(spec.required)})")
+    for key in rule:
+        if key != "test":
+            _KEY_CHECKS[key](key, rule[key], settings, kinds)
+    _check_test(test, rule)
+
+
+def _test_of(rule: Any) -> str:
+    if not isinstance(rule, Mapping):
+        raise RuleError(f"expected a mapping with a test (got {shown(rule)})")
+    if "test" not in rule:
+        raise RuleError(f"test: missing (one of {', '.join(TESTS)})")
+    test = rule["test"]
+    if not isinstance(test, str) or test not in TESTS:
+        raise RuleError(f"test: must be one of {', '.join(TESTS)} (got {shown(test)})")
+    return test
+
+
+def _kind(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    _name(key, value, kinds, "kind")
+
+
+def _setting(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    _name(key, value, settings, "setting")
+
+
+def _name(key: str, value: Any, known: Sequence[str], what: str) -> None:
+    if not isinstance(value, str) or value not in known:
+        names = ", ".join(known)
+        raise RuleError(f"{key}: must be a {what} of the experiment: {names} (got {shown(value)})")
+
+
+def _settings(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    if not isinstance(value, list) or not value:
+        raise RuleError(f"{key}: expected a non-empty list of settings (got {shown(value)})")
+    for i, item in enumerate(value):
+        _setting(f"{key}[{i}]", item, settings, kinds)
+
+
+def _tracks(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    if not isinstance(value, list) or not value:
+        raise RuleError(f"{key}: expected a non-empty list of track entries (got {shown(value)})")
+    for i, item in enumerate(value):
+        if not isinstance(item, str) or not item.strip():
+            raise RuleError(
+                f"{key}[{i}]: expected a track entry, a non-empty string (got {shown(item)})"
+            )
+
+
+def _number(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    number = isinstance(value, int) and not isinstance(value, bool) and abs(value) < 10**300
+    if not (number or (isinstance(value, float) and math.isfinite(value))):
+        raise RuleError(f"{key}: expected a finite number (got {shown(value)})")
+
+
+def _factor(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    _number(key, value, settings, kinds)
+    if value <= 0:
+        raise RuleError(f"{key}: must be > 0 (got {shown(value)})")
+
+
+def _rules(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    if not isinstance(value, list) or not value:
+        raise RuleError(f"{key}: expected a non-empty list of rules (got {shown(value)})")
+    for i, rule in enumerate(value):
+        try:
+            check_rule(rule, settings, kinds)
+        except RuleError as exc:
+            raise RuleError(f"{key}[{i}]: {exc}") from None
+        if rule["test"] == RATE_TEST:
+            raise RuleError(f"{key}[{i}]: {RATE_TEST} is judged on evaluations, not in all_of")
+
+
+_KEY_CHECKS: dict[str, Callable[[str, Any, _Names, _Names], None]] = {
+    "kind": _kind,
+    "than": _kind,
+    "setting": _setting,
+    "settings": _settings,
+    "slow": _settings,
+    "fast": _settings,
+    "value": _number,
+    "factor": _factor,
+    "rules": _rules,
+    "tracks": _tracks,
+}
+
+
+def _check_test(test: str, rule: Mapping) -> None:
+    """The checks that tie one test's keys together."""
+    if test == "faster_than" and rule["than"] == rule["kind"]:
+        raise RuleError(f"than: must differ from kind (got {shown(rule['than'])})")
+    if test == "decreasing" and len(rule["settings"]) < 2:
+        raise RuleError(f"settings: expected at least 2 settings (got {len(rule['settings'])})")
+    if test == RATE_TEST and not 0 <= rule["value"] <= 1:
+        raise RuleError(f"value: must be from 0 to 1 (got {shown(rule['value'])})")
+
+
+# ---- describing -------------------------------------------------------------------------
+
+
+def describe(rule: Mapping) -> str:
+    """The rule in words, one line."""
+    test = _test_of(rule)
+    return _DESCRIBE[test](rule)
+
+
+def _where(rule: Mapping) -> str:
+    listed = rule.get("settings")
+    return f"on {', '.join(listed)}" if listed else "on every setting"
+
+
+def _words_at_most(rule: Mapping) -> str:
+    return f"{rule['kind']} median <= {_num(rule['value'])} {_where(rule)}"
+
+
+def _words_above(rule: Mapping) -> str:
+    return f"{rule['kind']} median > {_num(rule['value'])} {_where(rule)}"
+
+
+def _words_never(rule: Mapping) -> str:
+    return f"{rule['kind']} never succeeds {_where(rule)}"
+
+
+def _words_faster(rule: Mapping) -> str:
+    return f"{rule['kind']} median < {rule['than']} median {_where(rule)}"
+
+
+def _words_fewest(rule: Mapping) -> str:
+    return f"{rule['setting']} has the lowest {rule['kind']} median of all settings"
+
+
+def _words_decreasing(rule: Mapping) -> str:
+    return f"{rule['kind']} median non-increasing along {', '.join(rule['settings'])}"
+
+
+def _words_slower(rule: Mapping) -> str:
+    factor = _num(rule.get("factor", 2))
+    slow, fast = ", ".join(rule["slow"]), ", ".join(rule["fast"])
+    return f"{rule['kind']} medians on {slow} all >= {factor} x those on {fast}"
+
+
+def _words_all(rule: Mapping) -> str:
+    return "all of: " + "; ".join(describe(r) for r in rule["rules"])
+
+
+def _words_rate(rule: Mapping) -> str:
+    return f"success rate driving {', '.join(rule['tracks'])} >= {_num(rule['value'])}"
+
+
+_DESCRIBE: dict[str, Callable[[Mapping], str]] = {
+    "median_at_most": _words_at_most,
+    "median_above": _words_above,
+    "never_succeeds": _words_never,
+    "faster_than": _words_faster,
+    "fewest": _words_fewest,
+    "decreasing": _words_decreasing,
+    "slower_group": _words_slower,
+    "all_of": _words_all,
+    RATE_TEST: _words_rate,
+}
+
+
+# ---- judging ----------------------------------------------------------------------------
+
+
+def judge(rule: Mapping, table: Table) -> Judgement:
+    """The verdict of `rule` on `table` (RuleError if the rule does not fit the table)."""
+    settings = list(dict.fromkeys(s for s, _ in table))
+    kinds = list(dict.fromkeys(k for _, k in table))
+    check_rule(rule, settings, kinds)
+    if rule["test"] == RATE_TEST:
+        raise RuleError(f"test: {RATE_TEST} is judged on evaluations: use judge_rate")
+    return _JUDGES[rule["test"]](rule, table)
+
+
+def judge_rate(rule: Mapping, rate: float, count: int) -> Judgement:
+    """The verdict of a success_rate_at_least rule on the success `rate` of `count` drives
+    of its tracks; no drives (count 0) does not hold."""
+    if _test_of(rule) != RATE_TEST:
+        raise RuleError(f"test: judge_rate judges {RATE_TEST} only (got {shown(rule['test'])})")
+    check_rule(rule, (), ())
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 0 <= rate <= 1:
+        raise ValueError(f"rate: expected a number from 0 to 1 (got {shown(rate)})")
+    if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+        raise ValueError(f"count: expected a whole number >= 0 (got {shown(count)})")
+    value = rule["value"]
+    if count == 0:
+        return Judgement(
+            FAILS, f"no drives of {', '.join(rule['tracks'])} (needed >= {_num(value)})"
+        )
+    verdict = HOLDS if rate >= value else PARTLY if rate > 0 else FAILS
+    measured = f"success rate {_rate(rate, value)} over {count} drives (needed >= {_num(value)})"
+    return Judgement(verdict, measured)
+
+
+def _rate(rate: float, value: float) -> str:
+    """`rate` to 3 significant digits, in full where those would cross `value` (0.8999 < 0.9)."""
+    text = f"{rate:.3g}"
+    return text if (float(text) >= value) == (rate >= value) else repr(float(rate))
+
+
+def _summary(table: Table, setting: str, kind: str) -> Summary:
+    summary = table.get((setting, kind))
+    if summary is None:
+        raise RuleError(f"no results for setting {setting!r}, kind {kind!r}")
+    if summary.n == 0:
+        raise RuleError(f"no runs for setting {setting!r}, kind {kind!r}")
+    return summary
+
+
+def _listed(rule: Mapping, table: Table, kind: str) -> list[str]:
+    """The rule's settings, else every setting of the table that has `kind`."""
+    return list(rule.get("settings") or dict.fromkeys(s for s, k in table if k == kind))
+
+
+def _median(summary: Summary) -> float:
+    return math.inf if summary.median is None else summary.median
+
+
+def _medians(rule: Mapping, table: Table, settings: Sequence[str]) -> list[Summary]:
+    return [_summary(table, s, rule["kind"]) for s in settings]
+
+
+def _shown_medians(settings: Sequence[str], summaries: Sequence[Summary]) -> str:
+    return ", ".join(f"{s} {format_value(x.median, x.limit)}" for s, x in zip(settings, summaries))
+
+
+def _by_count(passed: int, total: int) -> str:
+    return HOLDS if passed == total else PARTLY if passed else FAILS
+
+
+def _judge_at_most(rule: Mapping, table: Table) -> Judgement:
+    settings = _listed(rule, table, rule["kind"])
+    summaries = _medians(rule, table, settings)
+    passed = sum(_median(x) <= rule["value"] for x in summaries)
+    measured = (
+        f"{rule['kind']} medians: {_shown_medians(settings, summaries)}; "
+        f"{passed} of {len(settings)} at most {_num(rule['value'])}"
+    )
+    return Judgement(_by_count(passed, len(settings)), measured)
+
+
+def _judge_above(rule: Mapping, table: Table) -> Judgement:
+    settings = _listed(rule, table, rule["kind"])
+    summaries = _medians(rule, table, settings)
+    passed = sum(_median(x) > rule["value"] for x in summaries)
+    measured = (
+        f"{rule['kind']} medians: {_shown_medians(settings, summaries)}; "
+        f"{passed} of {len(settings)} above {_num(rule['value'])}"
+    )
+    return Judgement(_by_count(passed, len(settings)), measured)
+
+
+def _judge_never(rule: Mapping, table: Table) -> Judgement:
+    settings = _listed(rule, table, rule["kind"])
+    summaries = _medians(rule, table, settings)
+    runs, successes = sum(x.n for x in summaries), sum(x.successes for x in summaries)
+    verdict = HOLDS if successes == 0 else PARTLY if successes < runs else FAILS
+    shown_runs = ", ".join(f"{s} {x.successes}/{x.n}" for s, x in zip(settings, summaries))
+    measured = f"{rule['kind']} runs that succeeded: {shown_runs}"
+    return Judgement(verdict, measured)
+
+
+def _judge_faster(rule: Mapping, table: Table) -> Judgement:
+    kind, than = rule["kind"], rule["than"]
+    settings = _listed(rule, table, kind)
+    pairs = [(_summary(table, s, kind), _summary(table, s, than)) for s in settings]
+    passed = sum(_median(a) < _median(b) for a, b in pairs)
+    shown_pairs = ", ".join(
+        f"{s} {format_value(a.median, a.limit)} vs {format_value(b.median, b.limit)}"
+        for s, (a, b) in zip(settings, pairs)
+    )
+    measured = f"medians {kind} vs {than}: {shown_pairs}; faster on {passed} of {len(settings)}"
+    return Judgement(_by_count(passed, len(settings)), measured)
+
+
+def _judge_fewest(rule: Mapping, table: Table) -> Judgement:
+    """A censored median of the named setting is never lowest: nothing shows it fewest."""
+    settings = _listed({}, table, rule["kind"])
+    summaries = _medians(rule, table, settings)
+    medians = [_median(x) for x in summaries]
+    named = medians[settings.index(rule["setting"])]
+    lowest, middle = min(medians), statistics.median(medians)
+    bound = min(x.limit for x in summaries)  # an infinite median of medians is > this
+    if math.isinf(named):
+        verdict = FAILS
+    else:
+        verdict = HOLDS if named <= lowest else PARTLY if named <= middle else FAILS
+    measured = (
+        f"{rule['kind']} medians: {_shown_medians(settings, summaries)}; "
+        f"{rule['setting']} {_finite(named, bound)}, lowest {_finite(lowest, bound)}, "
+        f"median of medians {_finite(middle, bound)}"
+    )
+    return Judgement(verdict, measured)
+
+
+def _judge_decreasing(rule: Mapping, table: Table) -> Judgement:
+    """A censored last median shows no fall: the rule does not hold (even when every median
+    is censored, which read literally would be non-increasing)."""
+    settings = rule["settings"]
+    summaries = _medians(rule, table, settings)
+    medians = [_median(x) for x in summaries]
+    if summaries[-1].median is None:
+        verdict, how = FAILS, "the last never reached the goal"
+    elif all(a >= b for a, b in zip(medians, medians[1:])):
+        verdict, how = HOLDS, "non-increasing"
+    elif medians[-1] < medians[0]:
+        verdict, how = PARTLY, "not monotone, but the last below the first"
+    else:
+        verdict, how = FAILS, "the last not below the first"
+    measured = f"{rule['kind']} medians in order: {_shown_medians(settings, summaries)}; {how}"
+    return Judgement(verdict, measured)
+
+
+def _judge_slower(rule: Mapping, table: Table) -> Judgement:
+    """A censored fast median leaves nothing shown slower: the rule does not hold."""
+    factor = rule.get("factor", 2)
+    slow = _medians(rule, table, rule["slow"])
+    fast = _medians(rule, table, rule["fast"])
+    low = min(_median(x) for x in slow)
+    high = max(_median(x) for x in fast)
+    bound = min(x.limit for x in (*slow, *fast))
+    if math.isinf(high):
+        verdict = FAILS
+    else:
+        verdict = HOLDS if low >= factor * high else PARTLY if low > high else FAILS
+    measured = (
+        f"{rule['kind']} medians: slow {_shown_medians(rule['slow'], slow)}; "
+        f"fast {_shown_medians(rule['fast'], fast)}; min slow {_finite(low, bound)} vs "
+        f"{_num(factor)} x max fast {_finite(high, bound)} = {_finite(factor * high, bound)}"
+    )
+    return Judgement(verdict, measured)
+
+
+def _judge_all(rule: Mapping, table: Table) -> Judgement:
+    parts = [judge(r, table) for r in rule["rules"]]
+    verdicts = {p.verdict for p in parts}
+    verdict = HOLDS if verdicts == {HOLDS} else FAILS if verdicts == {FAILS} else PARTLY
+    measured = "; ".join(f"{p.measured} ({p.verdict})" for p in parts)
+    return Judgement(verdict, measured)
+
+
+_JUDGES: dict[str, Callable[[Mapping, Table], Judgement]] = {
+    "median_at_most": _judge_at_most,
+    "median_above": _judge_above,
+    "never_succeeds": _judge_never,
+    "faster_than": _judge_faster,
+    "fewest": _judge_fewest,
+    "decreasing": _judge_decreasing,
+    "slower_group": _judge_slower,
+    "all_of": _judge_all,
+}
+
+
+def _num(value: float) -> str:
+    """A rule's number as written: whole when integral, else as Python prints it."""
+    if isinstance(value, int):
+        return str(value)
+    return str(int(value)) if value.is_integer() else repr(value)
+
+
+def _finite(value: float, bound: int) -> str:
+    """A derived figure: `>bound` for an infinite one (it comes from censored medians)."""
+    return format_value(None if math.isinf(value) else value, bound)

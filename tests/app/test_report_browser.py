@@ -1,0 +1,266 @@
+"""report.html in a real browser: headless Chromium opens it from the file system and takes a
+screenshot, in which the tables and the embedded figures must be seen rendered.
+
+The page gives every claims/results table a header row of exactly rgb(31, 78, 121) and every
+figure a 4 px border of exactly rgb(214, 39, 40); the screenshot is searched for those colours.
+The test plots use only matplotlib's first two colours (C0, C1), never C3 (#d62728), so a
+red frame can only be a figure border. Chromium missing is a failure, not a skip: `.ci/run`
+installs Debian's `chromium` package.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from symnav.app.report_render import VERDICT_COLOURS, write_report
+
+BROWSERS = ("chromium", "chromium-browser", "google-chrome")
+WIDTH, HEIGHT = 1200, 2400
+HEADER = (31, 78, 121)
+BORDER = (214, 39, 40)
+LINE = (31, 119, 180)  # matplotlib's C0, the first plotted line
+TOLERANCE = 2  # per channel, for anti-aliasing
+FIGURES = {"figures/exp1-generations.png": (4.0, 3.0), "figures/exp2-progress.png": (5.0, 2.5)}
+DPI = 80  # 320 x 240 and 400 x 200 px
+
+
+def _browser() -> str:
+    for name in BROWSERS:
+        found = shutil.which(name)
+        if found:
+            return found
+    pytest.fail(
+        "Chromium is missing (none of chromium, chromium-browser, google-chrome is on PATH): "
+        "this test opens report.html in a real browser. .ci/run installs Debian's `chromium` "
+        "package (apt-get install chromium); install it the same way to run this test."
+    )
+
+
+def _plot(path: Path, size: tuple[float, float]) -> tuple[int, int]:
+    """A matplotlib plot (two lines, C0 and C1) as a PNG at `path`; its (width, height) px."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=size, dpi=DPI)
+    axes = figure.add_subplot()
+    axes.plot([1, 2, 3, 4], [3, 1, 2, 4], color="C0", linewidth=2)
+    axes.plot([1, 2, 3, 4], [1, 2, 3, 2], color="C1", linewidth=2)
+    axes.set_xlabel("generation")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, format="png")
+    return round(size[0] * DPI), round(size[1] * DPI)
+
+
+def _claim(section: str, verdict: str) -> dict[str, str]:
+    return {
+        "section": section,
+        "quote": "the symmetric network succeeds within 8 generations on all ten maps",
+        "paper": "≤ 8 everywhere",
+        "measured": "medians 3 and >20",
+        "verdict": verdict,
+        "rule": "every symmetric median <= 8",
+    }
+
+
+def _result(setting: str, counts: list[int | None], median: float | None) -> dict[str, Any]:
+    return {
+        "experiment": "exp1",
+        "setting": setting,
+        "kind": "symmetric",
+        "seeds": list(range(len(counts))),
+        "generations_to_success": counts,
+        "limit": 20,
+        "median": median,
+        "iqr": [median, median],
+        "ci95": [median, None],
+        "verdict": "holds" if median is not None else "does not hold",
+        "runs": [f"runs/exp1/{setting}/symmetric/seed-{s}" for s in range(len(counts))],
+        "provenance": {"symnav": "0.1.0", "track_sha256": "ab12cd"},
+    }
+
+
+def _model() -> dict[str, Any]:
+    paths = list(FIGURES)
+    return {
+        "suite": "quick",
+        "title": "symnav reproduction: quick suite",
+        "created": "2026-12-15T16:00:00+00:00",
+        "command": "symnav reproduce --suite quick --out runs/quick",
+        "wall_seconds": 61.2,
+        "machine": {"cores": 2, "backend": "local", "jobs": 2, "symnav": "0.1.0"},
+        "experiments": [
+            {
+                "id": "exp1",
+                "title": "Symmetric against unconstrained",
+                "section": "§5.1",
+                "seconds": 12.3,
+                "share": 0.2,
+                "claims": [_claim("§5.1", "holds"), _claim("§5.1", "partly")],
+                "figures": [{"path": paths[0], "caption": "Generations to success per map"}],
+                "video": None,
+            },
+            {
+                "id": "exp2",
+                "title": "Generalisation",
+                "section": "§5.2",
+                "seconds": 48.9,
+                "share": 0.8,
+                "claims": [_claim("§5.2", "does not hold")],
+                "figures": [{"path": paths[1], "caption": "Progress on unseen maps"}],
+                "video": None,
+            },
+        ],
+        "results": [_result("map1", [3, 2, 4], 3.0), _result("map6", [None, None, None], None)],
+        "evaluations": [
+            {
+                "experiment": "exp2",
+                "run": "runs/exp1/map1/symmetric/seed-0",
+                "track": "map7",
+                "success": True,
+                "progress_fraction": 0.81,
+            }
+        ],
+        "failures": [{"run": "runs/exp2/map9/symmetric/seed-0", "message": "track map9 unknown"}],
+    }
+
+
+def _screenshot(browser: str, page: Path, tmp_path: Path) -> np.ndarray:
+    """Headless Chromium's WIDTH x HEIGHT screenshot of `page`, as an RGB uint8 array."""
+    from PIL import Image  # Pillow: a dependency of matplotlib
+
+    out = tmp_path / "screenshot.png"
+    home = tmp_path / "home"
+    home.mkdir()
+    command = [
+        browser,
+        "--headless=new",
+        "--no-sandbox",  # needed when running as root
+        "--disable-gpu",
+        "--hide-scrollbars",
+        "--force-device-scale-factor=1",
+        "--no-first-run",
+        "--no-default-browser-check",
+        f"--user-data-dir={tmp_path / 'chromium-profile'}",
+        f"--window-size={WIDTH},{HEIGHT}",
+        f"--screenshot={out}",
+        page.resolve().as_uri(),
+    ]
+    env = {**os.environ, "HOME": str(home), "XDG_CONFIG_HOME": str(home / ".config")}
+    env["XDG_CACHE_HOME"] = str(home / ".cache")
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,  # its own process group: a hung browser is killed whole
+    )
+    try:
+        _, stderr = process.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        pytest.fail(f"{browser} took more than 60 s to take a screenshot of {page}")
+    assert process.returncode == 0 and out.is_file(), (
+        f"{browser} failed ({process.returncode}):\n" + "\n".join(stderr.splitlines()[-20:])
+    )
+    with Image.open(out) as image:
+        return np.asarray(image.convert("RGB"))
+
+
+def _mask(pixels: np.ndarray, colour: tuple[int, int, int]) -> np.ndarray:
+    """Where `pixels` is `colour`, give or take TOLERANCE per channel."""
+    near = np.ones(pixels.shape[:2], dtype=bool)
+    for channel, value in enumerate(colour):
+        plane = pixels[..., channel]
+        near &= (plane >= value - TOLERANCE) & (plane <= value + TOLERANCE)
+    return near
+
+
+def _distinct(pixels: np.ndarray) -> int:
+    """How many different colours `pixels` holds."""
+    packed = pixels.astype(np.uint32)
+    return len(np.unique((packed[..., 0] << 16) | (packed[..., 1] << 8) | packed[..., 2]))
+
+
+def _bands(rows: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) of each run of consecutive True rows."""
+    bands: list[tuple[int, int]] = []
+    for row in np.flatnonzero(rows):
+        if bands and row == bands[-1][1] + 1:
+            bands[-1] = (bands[-1][0], int(row))
+        else:
+            bands.append((int(row), int(row)))
+    return bands
+
+
+def _components(mask: np.ndarray) -> list[tuple[int, int, int, int, int]]:
+    """(top, left, bottom, right, pixels) of each 8-connected region of `mask`."""
+    left = set(zip(*(axis.tolist() for axis in np.nonzero(mask))))
+    found = []
+    while left:
+        start = left.pop()
+        queue, members = deque([start]), [start]
+        while queue:
+            y, x = queue.popleft()
+            for dy in (-1, 0, 1):
+                for dx in (-1, 0, 1):
+                    neighbour = (y + dy, x + dx)
+                    if neighbour in left:
+                        left.remove(neighbour)
+                        queue.append(neighbour)
+                        members.append(neighbour)
+        ys, xs = zip(*members)
+        found.append((min(ys), min(xs), max(ys), max(xs), len(members)))
+    return sorted(found)
+
+
+def test_report_renders_in_chromium(tmp_path):
+    browser = _browser()
+    sizes = [_plot(tmp_path / path, size) for path, size in FIGURES.items()]
+    _, page = write_report(_model(), tmp_path)
+    tables = page.read_text(encoding="utf-8").count('<table class="results">')
+    assert tables == 4  # three claims or results tables and the evaluations
+
+    pixels = _screenshot(browser, page, tmp_path)
+    assert pixels.shape == (HEIGHT, WIDTH, 3)
+    colours = _distinct(pixels)
+    assert colours > 200, f"the screenshot looks blank: {colours} distinct colours"
+    assert (pixels[-200:] == 255).all(), "the page does not fit the screenshot; enlarge it"
+
+    # Table headers: a horizontal band of header blue per table, hundreds of px wide.
+    header = _mask(pixels, HEADER)
+    assert header.sum() > 5_000, f"only {header.sum()} header-blue pixels: no table rendered"
+    bands = [b for b in _bands(header.sum(axis=1) >= 150) if b[1] - b[0] >= 10]
+    assert len(bands) == tables, f"header bands at rows {bands}, expected {tables} tables"
+
+    # Figures: a hollow red frame each, around a picture of the PNG's own size with its plot.
+    frames = []
+    for top, left, bottom, right, count in _components(_mask(pixels, BORDER)):
+        height, width = bottom - top + 1, right - left + 1
+        if height > 50 and width > 50 and count < 0.2 * height * width:
+            frames.append((top, left, bottom, right))
+    assert len(frames) == len(FIGURES), f"figure frames {frames}, expected {len(FIGURES)}"
+    seen = []
+    for top, left, bottom, right in frames:
+        inside = pixels[top + 4 : bottom - 3, left + 4 : right - 3]
+        seen.append((inside.shape[1], inside.shape[0]))
+        assert _mask(inside, LINE).sum() > 100, "a frame holds no plot: the image did not load"
+        assert _distinct(inside) > 30
+    assert sorted(seen) == sorted(sizes), f"pictures of {seen} px, the PNGs are {sizes}"
+
+    # Verdict cells: each verdict's own background.
+    for verdict, colour in VERDICT_COLOURS.items():
+        rgb = tuple(int(colour[i : i + 2], 16) for i in (1, 3, 5))
+        assert _mask(pixels, rgb).sum() > 200, f"no {verdict!r} cell background in the page"
