@@ -161,7 +161,7 @@ _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 @dataclass
-class _Parent:
+class Parent:
     """What a worker knows of its parent: its pid, and whether the thread that spawns it is
     the main thread (see `ProcessEvaluator._submit`)."""
 
@@ -170,7 +170,7 @@ class _Parent:
 
 
 @contextlib.contextmanager
-def _stop_signals_held() -> Iterator[list[int]]:
+def stop_signals_held() -> Iterator[list[int]]:
     """Spawn worker processes in this block: they start with the stop signals blocked. The
     block sees the list of signals deferred so far.
 
@@ -224,7 +224,7 @@ def _stop_signals_held() -> Iterator[list[int]]:
             deliver()
 
 
-def _die_with_parent(parent: _Parent) -> None:
+def _die_with_parent(parent: Parent) -> None:
     """End this worker as soon as its parent process is gone, even SIGKILLed."""
     if sys.platform.startswith("linux") and parent.spawned_by_main_thread:
         # The kernel kills us when the thread that spawned us ends; that is the parent's
@@ -250,17 +250,25 @@ _worker_epoch = 0  # which of the evaluator's sets of tracks the worker's simula
 _worker_capacity = 0
 
 
-def _worker_init(setups: Setups, capacity: int, parent: _Parent) -> None:
-    global _worker_simulations, _worker_capacity
-    # Ctrl-C, SIGTERM and SIGHUP reach the whole process group: only the parent handles them
-    # (it keeps the last checkpoint and shuts the pool down), so a worker never dies half-way
-    # through a chunk. They were blocked since the spawn: ignoring them first drops any that
-    # arrived while this process was starting.
+def detach_worker(parent: Parent) -> None:
+    """Make this freshly spawned worker process deaf to the stop signals and mortal with its
+    parent (call it first in a pool's initializer; spawn inside `stop_signals_held`).
+
+    Ctrl-C, SIGTERM and SIGHUP reach the whole process group: only the parent handles them
+    (it keeps the last checkpoint and shuts the pool down), so a worker never dies half-way
+    through its work. They were blocked since the spawn: ignoring them first drops any that
+    arrived while this process was starting.
+    """
     for signum in _STOP_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
     _die_with_parent(parent)
+
+
+def _worker_init(setups: Setups, capacity: int, parent: Parent) -> None:
+    global _worker_simulations, _worker_capacity
+    detach_worker(parent)
     _worker_capacity = capacity
     _worker_simulations = _simulations(setups, capacity)
 
@@ -291,9 +299,9 @@ class ProcessEvaluator(_Evaluator):
         self.chunk = -(-population // workers)
         self.setups = _setups(setups)
         self._epoch = 0
-        self._parent = _Parent(os.getpid())
+        self._parent = Parent(os.getpid())
         self._futures: list[Future] = []
-        with _stop_signals_held():  # multiprocessing's resource tracker may start here
+        with stop_signals_held():  # multiprocessing's resource tracker may start here
             self.pool = ProcessPoolExecutor(
                 max_workers=workers,
                 mp_context=multiprocessing.get_context("spawn"),
@@ -320,7 +328,7 @@ class ProcessEvaluator(_Evaluator):
         self._parent.spawned_by_main_thread = threading.current_thread() is threading.main_thread()
         bounds = _chunks(len(genes), self.chunk)
         setups = self.setups if self._epoch else None  # the workers were built with set 0
-        with _stop_signals_held():
+        with stop_signals_held():
             return [
                 self.pool.submit(_worker_run, self._epoch, setups, genes[lo:hi], seeds[lo:hi])
                 for lo, hi in bounds
