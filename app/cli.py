@@ -364,6 +364,11 @@ def _suite_text(chosen, args: argparse.Namespace) -> str:
 def cmd_report(args: argparse.Namespace) -> int:
     from symnav.app import report
 
+    if args.tables:
+        from symnav.app.report_render import render_tables
+
+        sys.stdout.write(render_tables(report.read_results(args.dir)))
+        return 0
     try:
         paths = report.write(args.dir, videos=not args.no_videos)
     except report.ReportError as exc:
@@ -712,6 +717,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = _add(commands, "report", cmd_report, "the report of a reproduced suite, from its runs")
     p.add_argument("dir", type=Path, metavar="DIR", help="the folder symnav reproduce wrote")
     p.add_argument("--no-videos", action="store_true", help="no best.mp4 in the report")
+    p.add_argument(
+        "--tables",
+        action="store_true",
+        help="print the tables of DIR/results.json as markdown (what docs/results.md copies)",
+    )
 
     p = _add(commands, "compare", cmd_compare, "generations to success over seeds and kinds")
     p.add_argument("--config", type=Path, help="YAML config file (default: the built-in defaults)")

@@ -24,6 +24,7 @@ from symnav.app.suite import Experiment, Suite, load_suite
 from symnav.app.suite_stats import Summary, summarise, to_json
 from symnav.app.verdicts import VERDICTS, Judgement, describe, judge, judge_rate
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
+from symnav.tracks.located_yaml import SourceError
 
 VIDEO_SIZE = (580, 380)  # [px] the report's films: half the world, a quarter of the pixels
 
@@ -373,3 +374,20 @@ def write(out: Path, *, videos: bool = True) -> list[Path]:
     results = out / "results.json"
     write_text_atomic(results, json.dumps(model, indent=1, ensure_ascii=False) + "\n")
     return [results, *write_report(model, out)]
+
+
+MAX_RESULTS_BYTES = 50 * 2**20
+
+
+def read_results(folder: Path) -> dict:
+    """DIR/results.json (or the file given), as written by `write` (ReportError otherwise)."""
+    from symnav.tracks.source_file import read_text
+
+    path = folder / "results.json" if folder.is_dir() else folder
+    try:
+        model = json.loads(read_text(path, MAX_RESULTS_BYTES, SourceError))
+    except ValueError as exc:
+        raise ReportError(f"{path} is not a report's results.json ({exc})") from None
+    if not isinstance(model, dict) or "experiments" not in model or "results" not in model:
+        raise ReportError(f"{path} is not a report's results.json (no experiments and results)")
+    return model

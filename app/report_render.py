@@ -340,6 +340,25 @@ def _md_table(table: Table) -> list[str]:
     return [*lines, ""]
 
 
+def render_tables(model: Mapping[str, Any]) -> str:
+    """The report's tables alone, in markdown: the experiments' summary, then each one's claims
+    and results (what docs/results.md copies between its markers, and `symnav report DIR
+    --tables` prints)."""
+    out = [*_md_table(_summary_table(model))]
+    for experiment in model.get("experiments", []):
+        out += [f"### {_md(_heading(experiment))}", ""]
+        claims = experiment.get("claims") or []
+        if claims:
+            out += [*_md_table(_claims_table(claims))]
+        results = _results_of(model, str(experiment.get("id")))
+        if results:
+            out += [*_md_table(_results_table(results)), CENSORED_NOTE, ""]
+    evaluations = model.get("evaluations") or []
+    if evaluations:
+        out += ["### Evaluations", "", *_md_table(_evaluations_table(evaluations))]
+    return "\n".join(out).rstrip("\n") + "\n"
+
+
 def render_markdown(model: Mapping[str, Any]) -> str:
     """report.md of the report model; figure and video paths are relative to its folder."""
     out = [f"# {_md(_text(model.get('title') or 'symnav reproduction'))}", ""]
