@@ -90,12 +90,17 @@ class HistoryRow:
         ]
 
 
-def write_history(path: Path, rows: list[HistoryRow]) -> None:
+def _write_csv(path: Path, header: tuple[str, ...], rows: list) -> None:
+    """A header line, then each row's `as_csv()`, written atomically."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(HISTORY_HEADER)
+    writer.writerow(header)
     writer.writerows(row.as_csv() for row in rows)
     write_text_atomic(path, buffer.getvalue())
+
+
+def write_history(path: Path, rows: list[HistoryRow]) -> None:
+    _write_csv(path, HISTORY_HEADER, rows)
 
 
 _WHOLE_TEXT = re.compile(r"[0-9]{1,18}")
@@ -195,11 +200,7 @@ class PerTrackRow:
 
 
 def write_per_track(path: Path, rows: list[PerTrackRow]) -> None:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(PER_TRACK_HEADER)
-    writer.writerows(row.as_csv() for row in rows)
-    write_text_atomic(path, buffer.getvalue())
+    _write_csv(path, PER_TRACK_HEADER, rows)
 
 
 def read_per_track(path: str | os.PathLike) -> list[PerTrackRow]:
@@ -353,17 +354,7 @@ class _Checker:
         optional: tuple[str, ...] = (),
     ) -> dict[str, Any]:
         """`value` as a mapping whose keys are all of `required` and some of `optional`."""
-        if not isinstance(value, dict):
-            raise self.fail(path, f"expected a mapping (got {shown(value)})")
-        allowed = (*required, *optional)
-        for key in value:
-            if key not in allowed:
-                message = f"unknown key (allowed: {', '.join(allowed)})"
-                raise self.doc.key_error((*path, key), message, RunFileError)
-        for key in required:
-            if key not in value:
-                raise self.fail((*path, key), f"missing (required: {', '.join(required)})")
-        return value
+        return self.doc.mapping(path, value, required, optional, RunFileError)
 
     def number(self, path: FieldPath, value: Any) -> float:
         """A finite int or float (not a bool), as a float."""

@@ -195,17 +195,7 @@ class _Reader:
         return self.doc.error(path, message, SuiteError)
 
     def mapping(self, path: tuple, value: Any, required: tuple, optional: tuple = ()) -> dict:
-        if not isinstance(value, dict):
-            raise self.fail(path, f"expected a mapping (got {shown(value)})")
-        allowed = (*required, *optional)
-        for key in value:
-            if key not in allowed:
-                message = f"unknown key (allowed: {', '.join(allowed)})"
-                raise self.doc.key_error((*path, key), message, SuiteError)
-        for key in required:
-            if key not in value:
-                raise self.fail((*path, key), f"missing (required: {', '.join(required)})")
-        return value
+        return self.doc.mapping(path, value, required, optional, SuiteError)
 
     def text(self, path: tuple, value: Any) -> str:
         if not isinstance(value, str) or not value.strip():
