@@ -224,15 +224,24 @@ def cmd_config_show(args: argparse.Namespace) -> int:
     return 0
 
 
+_FLAG_ITEMS: dict[str, str] = {}
+"""The `--set` items `_train_overrides` made from flags, each with the flags it stands for (so
+that an error names what the user typed)."""
+
+
 def _train_overrides(args: argparse.Namespace) -> list[str]:
     """`--set` items, then the flags that stand for config keys (later ones win)."""
     items = list(args.set)
     tracks = list(args.track or ())
     if len(tracks) == 1 and args.tracks is None:
         items.append(f"track.name={json.dumps(tracks[0])}")
+        _FLAG_ITEMS[items[-1]] = "--track"
     elif tracks or args.tracks is not None:
         names = tracks + ([args.tracks] if args.tracks is not None else [])
         items.append(f"track.names={json.dumps(names)}")
+        _FLAG_ITEMS[items[-1]] = "/".join(
+            f for f, given in (("--track", tracks), ("--tracks", args.tracks)) if given
+        )
     for flag_value, key in (
         (args.seed, "run.seed"),
         (args.generations, "run.generations"),
@@ -261,7 +270,17 @@ def cmd_train(args: argparse.Namespace) -> int:
             if args.out is not None:
                 raise UserError("--resume continues the run in its own folder; drop --out")
             return train.resume(args.resume, overrides, reporter, args.backend, args.address)
-        config = api.load_config(args.config, overrides)
+        from symnav.app.config import set_source
+
+        try:
+            config = api.load_config(args.config, overrides)
+        except api.ConfigError as exc:
+            flag = next(
+                (f for item, f in _FLAG_ITEMS.items() if exc.source == set_source(item)), None
+            )
+            if flag is None:
+                raise
+            raise UserError(f"train: {flag}: {exc.message}") from None
         status, _ = train.train_new(config, None, args.out, reporter, args.backend, args.address)
         return status
     except train.TrainingError as exc:

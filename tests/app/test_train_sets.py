@@ -312,7 +312,7 @@ def _refused(capsys, tmp_path, *args: str) -> str:
     [
         (
             ["--tracks", "generated:2,bogus=1"],
-            "track.names: unknown generator option 'bogus'",
+            "train: --tracks: unknown generator option 'bogus'",
         ),
         (
             ["--set", "track.resample_every=3"],
@@ -320,9 +320,16 @@ def _refused(capsys, tmp_path, *args: str) -> str:
         ),
         (
             ["--tracks", "generated:2:5", "--set", "track.resample_every=2"],
-            "track.names: resample_every needs an entry generated:N without SEED",
+            "train: --tracks: resample_every needs an entry generated:N without SEED",
         ),
-        (["--track", "map1", "--tracks", "generated:0"], "track.names: N must be between 1"),
+        (
+            ["--track", "map1", "--tracks", "generated:0"],
+            "train: --track/--tracks: N must be between 1",
+        ),
+        (
+            ["--set", 'track.names=["generated:0"]'],
+            '--set track.names=["generated:0"]: track.names: N must be between 1',
+        ),
     ],
 )
 def test_bad_sets_on_the_command_line_exit_2(capsys, tmp_path, monkeypatch, args, expected):
@@ -336,7 +343,7 @@ def test_a_folder_without_track_files_exits_2(capsys, tmp_path, monkeypatch):
     empty.mkdir()
     (empty / "notes.txt").write_text("not a track\n")
     err = _refused(capsys, tmp_path, "--tracks", str(empty))
-    assert err.endswith(f"track.names: the folder {empty} holds no .yaml track files")
+    assert err.endswith(f"--tracks: the folder {empty} holds no .yaml track files")
 
 
 # ---------------------------------------------------------------- per_track.csv
