@@ -383,12 +383,12 @@ def _suite_text(chosen, args: argparse.Namespace) -> str:
 def cmd_report(args: argparse.Namespace) -> int:
     from symnav.app import report
 
-    if args.tables:
-        from symnav.app.report_render import render_tables
-
-        sys.stdout.write(render_tables(report.read_results(args.dir)))
-        return 0
     try:
+        if args.tables:
+            from symnav.app.report_render import render_tables
+
+            sys.stdout.write(render_tables(report.read_results(args.dir)))
+            return 0
         paths = report.write(args.dir, videos=not args.no_videos)
     except report.ReportError as exc:
         raise UserError(f"report: {exc}") from None
