@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -348,6 +349,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             raise UserError(
                 f"reproduce: {args.out} holds the suite {before.name!r}; give another --out"
             )
+        if before.seeds != chosen.seeds:
+            raise UserError(
+                f"reproduce: {args.out} holds the suite with {len(before.seeds)} seeds, not "
+                f"{len(chosen.seeds)}; give --seeds {len(before.seeds)} or another --out"
+            )
     try:
         status, _ = reproduce.reproduce(
             chosen,
@@ -357,6 +363,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             address=args.address,
             quiet=args.quiet,
             source_text=_suite_text(chosen, args),
+            command=_reproduce_command(args),
         )
     except RuntimeError as exc:  # the ray backend could not start
         raise UserError(f"reproduce: {exc}") from None
@@ -368,16 +375,36 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _suite_text(chosen, args: argparse.Namespace) -> str:
-    """The suite as run: its file, with --only and --seeds written into it."""
+    """The suite as run into --out: its file, with --seeds written into it and, with --only,
+    its experiments those of an earlier run into the same folder plus these (so that the report
+    covers every experiment the folder holds)."""
     import yaml
 
+    from symnav.app.suite import load_suite
     from symnav.tracks.source_file import read_text
 
     document = yaml.safe_load(read_text(chosen.source, 1_000_000, UserError))
     document["seeds"] = len(chosen.seeds)
     kept = {e.id for e in chosen.experiments}
+    copy = args.out / "suite.yaml"
+    if args.only and copy.is_file():
+        kept |= {e.id for e in load_suite(copy).experiments}
     document["experiments"] = [e for e in document["experiments"] if e["id"] in kept]
     return yaml.safe_dump(document, sort_keys=False, allow_unicode=True, width=100)
+
+
+def _reproduce_command(args: argparse.Namespace) -> str:
+    """The command line that runs (or continues) this suite into its folder."""
+    words = ["symnav", "reproduce", "--suite", str(args.suite)]
+    if args.only:
+        words += ["--only", *args.only]
+    if args.seeds is not None:
+        words += ["--seeds", str(args.seeds)]
+    words += ["--jobs", str(args.jobs), "--backend", args.backend]
+    if args.address:
+        words += ["--address", args.address]
+    words += ["--out", str(args.out)]
+    return " ".join(shlex.quote(w) for w in words)
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -22,11 +22,12 @@ from symnav.app.train import (
     Trainer,
     TrainingError,
     continue_run,
+    lock_run_folder,
     run_track,
     start_run,
     with_absolute_track,
 )
-from symnav.tracks.atomic_file import write_text_atomic
+from symnav.tracks.atomic_file import leftover_temporaries, write_text_atomic
 
 MAX_SEEDS = 10_000
 
@@ -84,17 +85,26 @@ def _same_experiment(a: Config, b: Config) -> bool:
 
 def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
     """Train in `folder`: from generation 1, or on from its checkpoint when an earlier call
-    left the same experiment there; a folder holding another experiment is an error."""
-    if not (folder / "config.yaml").is_file():
-        trainer = Trainer(config, None, folder, reporter)  # checks the set-up first
-        folder.mkdir(parents=True, exist_ok=True)
-        return start_run(trainer, folder)
-    if not _same_experiment(load_config(folder / "config.yaml"), config):
-        raise TrainingError(
-            f"{folder} holds a run of another configuration; remove it or choose another --out"
-        )
-    track = None if config.track.names else run_track(config, folder)
-    return continue_run(Trainer(config, track, folder, reporter))
+    left the same experiment there; a folder holding another experiment is an error. The
+    folder is locked while it trains (two commands never train it at once), and temporary
+    files a killed process left are removed first."""
+    fresh = not (folder / "config.yaml").is_file()
+    trainer = Trainer(config, None, folder, reporter) if fresh else None  # checks the set-up
+    folder.mkdir(parents=True, exist_ok=True)
+    lock = lock_run_folder(folder)
+    try:
+        for leftover in leftover_temporaries(folder):
+            leftover.unlink(missing_ok=True)
+        if trainer is not None:
+            return start_run(trainer, folder)
+        if not _same_experiment(load_config(folder / "config.yaml"), config):
+            raise TrainingError(
+                f"{folder} holds a run of another configuration; remove it or choose another --out"
+            )
+        track = None if config.track.names else run_track(config, folder)
+        return continue_run(Trainer(config, track, folder, reporter))
+    finally:
+        lock.release()
 
 
 def compare(

@@ -349,8 +349,8 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
         "suite": suite.name,
         "title": suite.title,
         "created": _now(),
-        "command": f"symnav reproduce --suite {suite.name} --jobs {jobs} --backend {backend} "
-        f"--out {out}",
+        "command": timings.get("command")
+        or f"symnav reproduce --suite {suite.name} --jobs {jobs} --backend {backend} --out {out}",
         "wall_seconds": float(timings.get("wall_seconds", 0.0)),
         "machine": timings.get("machine", {}),
         "experiments": experiments,

@@ -148,6 +148,7 @@ def reproduce(
     address: str | None = None,
     quiet: bool = False,
     source_text: str | None = None,
+    command: str | None = None,
 ) -> tuple[int, list[RunResult]]:
     """Run every run of `suite` into `out` (reusing finished ones); returns (exit status,
     results). `source_text`: the suite's YAML as run (default: its file), kept as
@@ -174,7 +175,7 @@ def reproduce(
         status = signals.exit_status(exc)
     finally:
         progress.close()
-    _write_timings(out, suite, results, time.perf_counter() - started, jobs, backend)
+    _write_timings(out, suite, results, time.perf_counter() - started, jobs, backend, command)
     if status:
         done = sum(r.status == 0 for r in results)
         print(
@@ -244,7 +245,13 @@ def _run_ray(out: str, specs: list[RunSpec], evaluate: dict, jobs: int, address:
 
 
 def _write_timings(
-    out: Path, suite: Suite, results: list[RunResult], wall: float, jobs: int, backend: str
+    out: Path,
+    suite: Suite,
+    results: list[RunResult],
+    wall: float,
+    jobs: int,
+    backend: str,
+    command: str | None,
 ) -> None:
     """reproduce.json: the suite's wall time, each run's, and the machine (for the report)."""
     from symnav.app.provenance import _version
@@ -255,6 +262,7 @@ def _write_timings(
         earlier = {}
     document = {
         "suite": suite.name,
+        "command": command or earlier.get("command"),
         "wall_seconds": wall + float(earlier.get("wall_seconds", 0.0)),
         "jobs": jobs,
         "backend": backend,
@@ -277,11 +285,16 @@ def _write_timings(
 def _merged(out: Path, results: list[RunResult]) -> list[RunResult]:
     """This call's results, each run's seconds added to what earlier calls spent on it."""
     try:
-        earlier = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))["runs"]
-        spent = {r["folder"]: float(r["seconds"]) for r in earlier}
-    except (OSError, ValueError, KeyError, TypeError):
-        spent = {}
-    return [
+        earlier = [
+            RunResult(r["folder"], int(r["status"]), float(r["seconds"]), str(r["message"]))
+            for r in json.loads((out / "reproduce.json").read_text(encoding="utf-8"))["runs"]
+        ]
+    except (OSError, ValueError, KeyError, TypeError):  # none yet, or unreadable
+        earlier = []
+    spent = {r.folder: r.seconds for r in earlier}
+    now = [
         RunResult(r.folder, r.status, r.seconds + spent.get(r.folder, 0.0), r.message)
         for r in results
     ]
+    done = {r.folder for r in now}
+    return [r for r in earlier if r.folder not in done] + now

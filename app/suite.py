@@ -233,6 +233,7 @@ def parse_suite(text: str, source: str) -> Suite:
     seeds = r.whole(("seeds",), top["seeds"], 1, MAX_SEEDS)
     generations = r.whole(("generations",), top["generations"], 1, 1_000_000)
     shared = r.strings(("set",), top.get("set", []))
+    _check_items(r, ("set",), shared, ())
     items = top["experiments"]
     if not isinstance(items, list) or not items:
         raise r.fail(("experiments",), f"expected a non-empty list (got {shown(items)})")
@@ -271,11 +272,7 @@ def _experiment(r: _Reader, path: tuple, value: Any, shared: tuple[str, ...]) ->
                           r.strings((*where, "set"), entry.get("set", [])))  # fmt: skip
         if setting.name in [x.name for x in settings]:
             raise r.fail((*where, "name"), f"a second setting {setting.name!r}")
-        try:  # every item is a valid --set, and together they make a valid config
-            config_from_text(None, None, (*shared, *setting.overrides))
-        except ConfigError as exc:
-            field_ = ".".join(str(p) for p in exc.path)
-            raise r.fail((*where, "set"), f"{field_}: {exc.message}") from None
+        _check_items(r, (*where, "set"), setting.overrides, shared)
         settings.append(setting)
     claims = []
     names = [s.name for s in settings]
@@ -312,6 +309,23 @@ def _experiment(r: _Reader, path: tuple, value: Any, shared: tuple[str, ...]) ->
         tuple(claims),
         r.strings((*path, "evaluate"), body.get("evaluate", [])),
     )
+
+
+def _check_items(r: _Reader, path: tuple, items: tuple[str, ...], shared: tuple[str, ...]) -> None:
+    """Each item at `path` is a valid `--set` on its own, and after `shared` they make a valid
+    config; the error names the item's place (or the list's, for a rule two items break)."""
+    for i, item in enumerate(items):
+        try:
+            config_from_text(None, None, (*shared, item))
+        except ConfigError as exc:
+            field_ = ".".join(str(p) for p in exc.path)
+            message = f"{field_}: {exc.message}" if field_ else f"{exc.message} (got {item!r})"
+            raise r.fail((*path, i), message) from None
+    try:
+        config_from_text(None, None, (*shared, *items))
+    except ConfigError as exc:
+        field_ = ".".join(str(p) for p in exc.path)
+        raise r.fail(path, f"{field_}: {exc.message}") from None
 
 
 def _list(r: _Reader, path: tuple, value: Any) -> list:

@@ -220,7 +220,9 @@ def _say_always(reporter: Reporter, text: str) -> None:
         pass
 
 
-def _lock(folder: Path) -> RunLock:
+def lock_run_folder(folder: Path) -> RunLock:
+    """The run folder's lock, taken (TrainingError when another process holds it; OSError
+    when the file system refuses locks)."""
     try:
         return RunLock(folder).acquire()
     except RunLockError as exc:
@@ -239,7 +241,7 @@ def new_folder(out: Path | None) -> tuple[Path, RunLock]:
             out.mkdir(parents=True, exist_ok=True)
         except FileExistsError:  # a parent is a file
             raise TrainingError(f"cannot make {out}: a parent is not a folder") from None
-        lock = _lock(out)
+        lock = lock_run_folder(out)
         if any(p.name != LOCK_NAME for p in out.iterdir()):
             lock.release()
             raise TrainingError(f"{out} exists and is not empty; use --resume {out} to continue it")
@@ -251,7 +253,7 @@ def new_folder(out: Path | None) -> tuple[Path, RunLock]:
             folder.mkdir(parents=True)
         except FileExistsError:
             continue
-        return folder, _lock(folder)
+        return folder, lock_run_folder(folder)
     raise TrainingError("cannot create a new folder under runs/")
 
 
@@ -676,7 +678,7 @@ def resume(
     config_path = folder / "config.yaml"
     if not os.path.lexists(config_path):
         raise TrainingError(f"{folder} holds no run to resume (no config.yaml)")
-    lock = _lock(folder)
+    lock = lock_run_folder(folder)
     try:
         if not os.path.lexists(folder / "checkpoint.npz") and not _written_by_train(config_path):
             raise TrainingError(
