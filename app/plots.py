@@ -183,7 +183,7 @@ def held_out_figure(controller: Controller, runs: list[tuple[Track, Replay]]) ->
     ended otherwise (the tick cap or a stall)."""
     cols = max(1, math.ceil(math.sqrt(len(runs))))
     rows = math.ceil(len(runs) / cols)
-    figure = _figure(2.6 * cols, 1.9 * rows + 0.5)
+    figure = _figure(2.6 * cols, 2.1 * rows + 0.5)
     reached = 0
     for k, (track, run) in enumerate(runs):
         ax = figure.add_subplot(rows, cols, k + 1)
@@ -195,7 +195,7 @@ def held_out_figure(controller: Controller, runs: list[tuple[Track, Replay]]) ->
         if result == "crashed":
             ax.plot(*run.poses[-1, :2], "x", color="tab:red", ms=9, mew=2.5)
         fraction = run.best[-1] / run.total if run.total > 0 else 1.0
-        ax.set_title(f"{track.name}: {result}, {100 * fraction:.0f} %", fontsize=7)
+        ax.set_title(f"{track.name}\n{result}, {100 * fraction:.0f} %", fontsize=7)
         ax.set_xticks([])
         ax.set_yticks([])
     figure.suptitle(
