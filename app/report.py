@@ -61,7 +61,7 @@ def _results(suite: Suite, out: Path) -> tuple[list[dict], list[dict], dict]:
         table: dict[tuple[str, str], Summary] = {}
         for setting in exp.settings:
             for kind in exp.kinds:
-                found, runs, prov = [], [], {}
+                found, runs, prov = [], [], []
                 for seed in suite.seeds:
                     rel = f"runs/{exp.id}/{setting.name}/{kind}/seed-{seed}"
                     folder = out / rel
@@ -81,7 +81,7 @@ def _results(suite: Suite, out: Path) -> tuple[list[dict], list[dict], dict]:
                         continue
                     found.append(success)
                     runs.append(rel)
-                    prov = prov or _provenance(folder)
+                    prov.append(_provenance(folder))
                 summary = summarise(found, suite.generations)
                 table[(setting.name, kind)] = summary
                 stats = to_json(summary)
@@ -258,9 +258,8 @@ def _drive_figures(exp: Experiment, out: Path, rows: list[dict]):
 
 
 def _video(exp: Experiment, out: Path, rows: list[dict], videos: bool) -> str | None:
-    """best.mp4 of the experiment's first winning run (filmed now when missing), relative."""
-    if not videos:
-        return None
+    """best.mp4 of the experiment's first winning run, relative; filmed now when missing,
+    unless `videos` is off (then only a film already there is shown)."""
     from symnav.app import record
 
     for row in rows:
@@ -271,6 +270,8 @@ def _video(exp: Experiment, out: Path, rows: list[dict], videos: bool) -> str | 
                 continue
             mp4 = out / rel / "best.mp4"
             if not mp4.is_file():
+                if not videos:
+                    return None
                 record.record_best(out / rel, mp4, size=VIDEO_SIZE)
             return f"{rel}/best.mp4"
     return None

@@ -275,9 +275,11 @@ def _provenance_line(result: Mapping[str, Any]) -> tuple[str, str, str]:
         _text(result.get(key)) for key in ("experiment", "setting", "kind") if result.get(key)
     )
     runs = ", ".join(str(run) for run in result.get("runs") or []) or "no run folders"
-    provenance = "; ".join(
-        f"{key} {_text(value)}" for key, value in (result.get("provenance") or {}).items()
-    )
+    given = result.get("provenance") or {}
+    each = given if isinstance(given, list) else [given]  # one a run, or one for all
+    provenance = " | ".join(
+        "; ".join(f"{key} {_text(value)}" for key, value in (item or {}).items()) for item in each
+    ).strip(" |")
     return what, runs, provenance
 
 
