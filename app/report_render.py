@@ -233,7 +233,7 @@ def _results_table(results: Iterable[Mapping[str, Any]]) -> Table:
             "Median",
             "IQR",
             "95 % CI",
-            "Verdict",
+            "Experiment's verdict",
         ],
         rows,
         verdict_columns=frozenset({6}),
