@@ -127,6 +127,8 @@ def _describe(result: RunResult, out: Path) -> str:
     from symnav.app.compare import first_success
     from symnav.app.run_folder import RunFileError, read_history
 
+    if result.status >= 128:
+        return f"{result.folder}: stopped; its last checkpoint is kept"
     if result.status != 0:
         return f"{result.folder}: failed (status {result.status}): {result.message}"
     folder = out / result.folder
@@ -171,6 +173,9 @@ def reproduce(
         for result in run(str(out), specs, evaluate, jobs, address):
             results.append(result)
             progress.done(result, out)
+            if result.status >= 128:  # one job, in this process: the run kept its checkpoint
+                status = result.status
+                break
     except KeyboardInterrupt as exc:
         status = signals.exit_status(exc)
     finally:

@@ -488,3 +488,35 @@ def test_report_regenerates_the_figures_from_the_run_folders_alone(quick, tmp_pa
     assert sorted(p.name for p in (out / "figures").glob("*.png")) == pngs
     for name in pngs:  # the same figures, byte for byte
         assert (out / "figures" / name).read_bytes() == (source / "figures" / name).read_bytes()
+
+
+def test_sigterm_stops_a_one_job_suite_after_the_run_in_flight_keeps_its_checkpoint(
+    quick, tmp_path
+):
+    """With one job the runs train in this process: the signal stops the run in flight (its
+    checkpoint kept) and no further run starts."""
+    out = tmp_path / "one-job"
+    argv = [*QUICK, "--out", str(out), "--jobs", "1", "--no-videos", "-q"]
+    child = subprocess.Popen(
+        [sys.executable, "-m", "symnav.app", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    end = time.monotonic() + 120
+    while not glob.glob(str(out / "runs/*/*/*/*/checkpoint.npz")):
+        assert child.poll() is None, child.communicate()
+        assert time.monotonic() < end, "no run wrote a checkpoint in 120 s"
+        time.sleep(0.02)
+    os.killpg(child.pid, signal.SIGTERM)
+    _, err = child.communicate(timeout=120)
+    assert child.returncode == 143, err
+    assert "Traceback" not in err
+    assert re.search(r"stopped after \d+ of 18 runs; the same command continues", err), err
+    timings = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))
+    assert timings["runs"][-1]["status"] == 143  # the run in flight, and no run after it
+    assert all(r["status"] == 0 for r in timings["runs"][:-1])
+    assert len(timings["runs"]) < 18
+    assert main(argv) == 0
+    assert _rows(_results(out)) == _rows(quick["results"])
