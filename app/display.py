@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+import warnings
 from typing import Any
 
 DEFAULT_WINDOW = (1100, 760)  # [px] (width, height) of the viewer's and the editor's window
@@ -24,6 +25,20 @@ def quiet_pygame() -> None:
     """Hide pygame's import banner and keep SDL audio silent; call before `import pygame`."""
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+
+def import_pygame() -> Any:
+    """pygame, imported quietly: its banner hidden, and the warnings its import of
+    pkg_resources raises (pkg_resources' deprecation, and its note that the namespace package
+    symnav was imported before it) kept out of callers that turn warnings into errors (a
+    Gymnasium environment checker)."""
+    quiet_pygame()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="pkg_resources is deprecated")
+        warnings.filterwarnings("ignore", message="Module .* was already imported from")
+        warnings.filterwarnings("ignore", message="Deprecated call to `pkg_resources")
+        import pygame
+    return pygame
 
 
 def lacks_display() -> bool:
