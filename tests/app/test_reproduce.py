@@ -253,10 +253,8 @@ def test_jobs_1_gives_the_same_figures_as_jobs_2(quick, tmp_path):
 # ---------------------------------------------------------------- 4. Ctrl-C
 
 
-@pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
-def test_ctrl_c_stops_the_suite_and_the_same_command_continues_it(quick, tmp_path):
-    out = tmp_path / "stopped"
-    argv = [*QUICK, "--out", str(out), "--jobs", "2"]
+def _started_until_a_checkpoint(argv: list[str], out: Path) -> subprocess.Popen:
+    """`symnav ARGV` in a session of its own, once one of its runs has written a checkpoint."""
     child = subprocess.Popen(
         [sys.executable, "-m", "symnav.app", *argv],
         stdout=subprocess.PIPE,
@@ -269,6 +267,14 @@ def test_ctrl_c_stops_the_suite_and_the_same_command_continues_it(quick, tmp_pat
         assert child.poll() is None, child.communicate()
         assert time.monotonic() < end, "no run wrote a checkpoint in 120 s"
         time.sleep(0.02)
+    return child
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
+def test_ctrl_c_stops_the_suite_and_the_same_command_continues_it(quick, tmp_path):
+    out = tmp_path / "stopped"
+    argv = [*QUICK, "--out", str(out), "--jobs", "2"]
+    child = _started_until_a_checkpoint(argv, out)
     os.killpg(child.pid, signal.SIGINT)  # as a terminal sends Ctrl-C: the whole group
     _, err = child.communicate(timeout=120)
     assert child.returncode == 130, err
@@ -490,6 +496,7 @@ def test_report_regenerates_the_figures_from_the_run_folders_alone(quick, tmp_pa
         assert (out / "figures" / name).read_bytes() == (source / "figures" / name).read_bytes()
 
 
+@pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
 def test_sigterm_stops_a_one_job_suite_after_the_run_in_flight_keeps_its_checkpoint(
     quick, tmp_path
 ):
@@ -497,18 +504,7 @@ def test_sigterm_stops_a_one_job_suite_after_the_run_in_flight_keeps_its_checkpo
     checkpoint kept) and no further run starts."""
     out = tmp_path / "one-job"
     argv = [*QUICK, "--out", str(out), "--jobs", "1", "--no-videos", "-q"]
-    child = subprocess.Popen(
-        [sys.executable, "-m", "symnav.app", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    end = time.monotonic() + 120
-    while not glob.glob(str(out / "runs/*/*/*/*/checkpoint.npz")):
-        assert child.poll() is None, child.communicate()
-        assert time.monotonic() < end, "no run wrote a checkpoint in 120 s"
-        time.sleep(0.02)
+    child = _started_until_a_checkpoint(argv, out)
     os.killpg(child.pid, signal.SIGTERM)
     _, err = child.communicate(timeout=120)
     assert child.returncode == 143, err
