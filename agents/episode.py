@@ -303,7 +303,10 @@ class Simulation:
         new = bicycle_step(episode.states[active], steering, params)
         hit = self.world.step(new, active)
         episode.states[active] = new
-        episode.ticks[active] = tick
+        # Each car counts its own ticks (equal to the batch's for cars that began together;
+        # a car started again mid-episode, as a vector environment does, counts from 0).
+        ticks = episode.ticks[active] + 1
+        episode.ticks[active] = ticks
 
         at_goal = setup.track.goal.contains(new[:, 0], new[:, 1]) & ~hit
         # The pose of a colliding tick is inside a wall: it earns no progress ("distance
@@ -312,9 +315,9 @@ class Simulation:
         now[hit] = 0.0
         gained = now > episode.best[active]
         episode.best[active] = np.maximum(episode.best[active], now)
-        episode.last_gain[active[gained]] = tick
-        stalled = tick - episode.last_gain[active] >= setup.episode.stall_ticks
-        capped = np.full(len(active), tick >= self.max_ticks)
+        episode.last_gain[active[gained]] = ticks[gained]
+        stalled = ticks - episode.last_gain[active] >= setup.episode.stall_ticks
+        capped = ticks >= self.max_ticks
 
         episode.collided[active[hit]] = True
         episode.success[active[at_goal]] = True
