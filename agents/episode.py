@@ -253,6 +253,32 @@ class Simulation:
             live_weights=weights,
         )
 
+    def restart(
+        self, episode: Episode, cars: np.ndarray, seeds: list[np.random.SeedSequence]
+    ) -> None:
+        """Start `cars` (k,), whose episodes have ended, again from the start pose with fresh
+        noise from `seeds` while the others drive on (a vector environment's autoreset). Each
+        car then counts its ticks from 0, as a car of a new episode does."""
+        given = np.asarray(cars, dtype=np.intp).reshape(-1)
+        if len(seeds) != given.size:
+            raise ValueError(f"{given.size} cars need as many noise seeds (got {len(seeds)})")
+        if np.unique(given).size != given.size:
+            raise ValueError("a car is listed twice")
+        order = np.argsort(given, kind="stable")
+        cars, seeds = given[order], [seeds[i] for i in order]
+        if np.isin(cars, episode.active).any():
+            raise ValueError("only cars whose episode has ended can start again")
+        episode.states[cars] = self.start_state
+        episode.best[cars] = 0.0
+        episode.last_gain[cars] = 0
+        episode.ticks[cars] = 0
+        episode.collided[cars] = False
+        episode.success[cars] = False
+        episode.noise.replace(cars, [np.random.default_rng(s) for s in seeds])
+        self.world.activate(cars, episode.states[cars])
+        episode.active = np.union1d(episode.active, cars)
+        episode.live_weights = subset(episode.weights, episode.active)
+
     def network_inputs(self, states: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         """(k, inputs) what the networks of cars at `states` (k, 4) see: each beam's range over
         the sensor's range in [0, 1], then, with `sensor.goal_bearing`, the bearing to the goal

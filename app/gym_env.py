@@ -198,5 +198,136 @@ class TrackEnv(gymnasium.Env):
             self._window = None
 
 
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="symnav.app.gym_env:TrackEnv")
+class TrackVectorEnv(gymnasium.vector.VectorEnv):
+    """`num_envs` cars of symnav/Track-v0 in one world, stepped by one `Simulation.tick` a call.
+
+    Each car is its own environment: the same spaces, rewards and ends as TrackEnv, and with
+    the same seeds and actions the same results as `num_envs` TrackEnvs (tested against
+    Gymnasium's SyncVectorEnv). Autoreset is Gymnasium's next-step mode: a car whose episode
+    ended at one call starts again at the next, which returns its reset observation with
+    reward 0 and its action unused. `reset(seed=s)` seeds car i with s + i, as SyncVectorEnv
+    seeds its environments.
+    """
+
+    metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        track: str | os.PathLike = "map6",
+        config: Config | str | os.PathLike | None = None,
+        overrides: list[str] | tuple[str, ...] = (),
+        render_mode: str | None = None,
+    ):
+        if render_mode is not None:
+            raise ValueError("the vector environment does not render; render a TrackEnv")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be a whole number >= 1 (got {num_envs!r})")
+        one = TrackEnv(track, config, overrides)
+        self.num_envs = num_envs
+        self.single_observation_space = one.observation_space
+        self.single_action_space = one.action_space
+        self.observation_space = gymnasium.vector.utils.batch_space(one.observation_space, num_envs)
+        self.action_space = gymnasium.vector.utils.batch_space(one.action_space, num_envs)
+        self.simulation = Simulation(one.simulation.setup, num_envs)
+        self.render_mode = None
+        self._genes = np.zeros((num_envs, one.simulation.setup.network.n_genes))
+        self._rngs: list[np.random.Generator] = []
+        self._episode: Episode | None = None
+        self._ranges = np.zeros((num_envs, one.simulation.setup.sensor.beams))
+        self._ended = np.zeros(num_envs, dtype=bool)
+
+    def _noise(self, car: int) -> np.random.SeedSequence:
+        return np.random.SeedSequence(int(self._rngs[car].integers(0, 2**63)))
+
+    def _observations(self) -> np.ndarray:
+        assert self._episode is not None
+        inputs = self.simulation.network_inputs(self._episode.states, self._ranges)
+        space = self.single_observation_space
+        return np.clip(inputs, space.low, space.high).astype(np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        episode = self._episode
+        assert episode is not None
+        total = self.simulation.total
+        fraction = episode.best / total if total > 0 else np.ones(self.num_envs)
+        return {
+            "progress_fraction": fraction.astype(np.float64),
+            "success": episode.success.copy(),
+            "collided": episode.collided.copy(),
+            "ticks": episode.ticks.astype(np.int64),
+        }
+
+    def _sense(self, cars: np.ndarray) -> None:
+        """Readings of `cars`: noisy for those still driving, noise-free at the end's pose."""
+        episode = self._episode
+        assert episode is not None
+        live = np.intersect1d(cars, episode.active)
+        if live.size:
+            current = episode.states[live]
+            vehicle = self.simulation.setup.vehicle
+            measured = self.simulation.rangefinder.measure(
+                front_centres(current, vehicle), current[:, 2]
+            )
+            self._ranges[live] = episode.noise.apply(measured, live)
+        done = np.setdiff1d(cars, episode.active)
+        if done.size:
+            pose = episode.states[done]
+            self._ranges[done] = self.simulation.rangefinder.measure(
+                front_centres(pose, self.simulation.setup.vehicle), pose[:, 2]
+            )
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        if seed is None or isinstance(seed, int):
+            seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"{self.num_envs} environments need as many seeds")
+        if not self._rngs:  # as a TrackEnv's first reset: unseeded ones from fresh entropy
+            self._rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
+        else:  # seeded ones start again; the others go on with their generator
+            for i, s in enumerate(seeds):
+                if s is not None:
+                    self._rngs[i] = gymnasium.utils.seeding.np_random(s)[0]
+        noise = [self._noise(i) for i in range(self.num_envs)]
+        self._episode = self.simulation.begin(self._genes, noise)
+        self._ended[:] = False
+        self._sense(np.arange(self.num_envs))
+        return self._observations(), self._info()
+
+    def step(self, actions):
+        episode = self._episode
+        if episode is None:
+            raise RuntimeError("call reset() before step()")
+        n = self.num_envs
+        actions = np.asarray(actions, dtype=np.float64).reshape(n, -1)[:, 0]
+        reward = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        restarting = np.flatnonzero(self._ended)
+        before = episode.best.copy()
+        driving = episode.active.copy()
+        if driving.size:
+            fractions = np.clip(actions[driving], -1.0, 1.0)
+            steering = fractions * self.simulation.setup.vehicle.max_steer
+            tick = self.simulation.tick(episode, ranges=self._ranges[driving], steering=steering)
+            total = self.simulation.total
+            gain = (episode.best[driving] - before[driving]) / total if total > 0 else 0.0
+            reward[driving] = gain - COLLISION_PENALTY * tick.collided
+            terminated[driving] = tick.collided | tick.reached
+            truncated[driving] = ~terminated[driving] & (tick.stalled | tick.capped)
+        if restarting.size:
+            self.simulation.restart(episode, restarting, [self._noise(i) for i in restarting])
+        self._sense(np.union1d(driving, restarting))
+        self._ended[:] = terminated | truncated
+        return self._observations(), reward, terminated, truncated, self._info()
+
+
+if ENV_ID not in gymnasium.registry or gymnasium.registry[ENV_ID].vector_entry_point is None:
+    gymnasium.registry.pop(ENV_ID, None)
+    gymnasium.register(
+        id=ENV_ID,
+        entry_point="symnav.app.gym_env:TrackEnv",
+        vector_entry_point="symnav.app.gym_env:TrackVectorEnv",
+    )

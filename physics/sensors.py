@@ -275,6 +275,16 @@ class BeamNoise:
             noisy = ranges + (spec.noise_std * spec.max_range) * z
         return np.clip(noisy, 0.0, spec.max_range, out=noisy)
 
+    def replace(self, cars: np.ndarray, rngs: list[np.random.Generator]) -> None:
+        """Car `cars[j]` draws from `rngs[j]` from now on (a car starting a new episode), as
+        if it were a new BeamNoise's: nothing read ahead from its old generator is used."""
+        cars = np.asarray(cars, dtype=np.intp).reshape(-1)
+        if len(rngs) != cars.size:
+            raise ValueError(f"{cars.size} cars need as many generators (got {len(rngs)})")
+        for car, rng in zip(cars.tolist(), rngs):
+            self._rngs[car] = rng
+        self._used[cars] = self._size  # all used: the next draw refills from the new generator
+
     def _draw(self, cars: np.ndarray) -> np.ndarray:
         """(k, beams) standard normal variates, the next `beams` of each car's stream."""
         beams = self.spec.beams

@@ -301,6 +301,30 @@ class World:
             self._advance()
         return (self._hit_tick[cars] == self._tick) | (self._touching[cars] > 0)
 
+    def activate(self, cars: np.ndarray, states: np.ndarray) -> None:
+        """Put inactive `cars` (k,) back into the spaces at `states` (k, 3 or 4): they drive
+        again from the next `step` (a car that starts a new episode while others drive on).
+        The other cars and the tick are untouched."""
+        cars = np.asarray(cars, dtype=np.intp).reshape(-1)
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[0] != cars.size or states.shape[1] < 3:
+            raise ValueError(f"states must have shape ({cars.size}, 3 or 4) (got {states.shape})")
+        if not np.isfinite(states[:, :3]).all():
+            raise ValueError("states must be finite")
+        if np.count_nonzero(np.bincount(cars, minlength=1) > 1):
+            raise ValueError("a car is listed twice")
+        if cars.size and self._active[cars].any():
+            raise ValueError(f"cars {cars[self._active[cars]].tolist()} are already active")
+        if cars.size == 0:
+            return
+        self._poses[cars] = states[:, :3]
+        self._touching[cars] = 0
+        self._hit_tick[cars] = -1
+        for i in cars.tolist():
+            self.spaces[self._shard[i]].add(self._bodies[i], *self._bodies[i].shapes)
+        self._active[cars] = True
+        self._index_bodies(np.unique(self._shard[cars]))
+
     def deactivate(self, cars: np.ndarray) -> None:
         """Take `cars` out of the spaces; inactive ones are ignored. They cost nothing after,
         and a shard whose cars are all inactive is no longer stepped."""

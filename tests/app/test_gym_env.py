@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from symnav.app.gym_env import COLLISION_PENALTY, ENV_ID, TrackEnv
+from symnav.app.gym_env import COLLISION_PENALTY, ENV_ID, TrackEnv, TrackVectorEnv
 from symnav.physics.sensors import MODELS
 from symnav.tracks import builtin
 
@@ -113,3 +113,57 @@ def test_pygame_waits_for_a_frame_and_make_imports_the_module_itself():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
+
+
+@pytest.mark.parametrize("model", ["basic", "lidar"])
+def test_the_native_vector_env_equals_sync_single_envs_to_the_bit(model):
+    """Same seeds, same actions: the same observations, rewards and ends, car by car,
+    across many next-step autoresets."""
+    n, overrides = 6, [f"sensor.model={model}"]
+    native = gymnasium.make_vec(
+        ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", track="map2",
+        overrides=overrides,
+    )  # fmt: skip
+    sync = gymnasium.vector.SyncVectorEnv(
+        [lambda: gymnasium.make(ENV_ID, track="map2", overrides=overrides) for _ in range(n)]
+    )
+    assert native.single_observation_space == sync.single_observation_space
+    assert native.single_action_space == sync.single_action_space
+    first, _ = native.reset(seed=11)
+    assert np.array_equal(first, sync.reset(seed=11)[0])
+    rng = np.random.default_rng(1)
+    ends = 0
+    for _ in range(300):
+        actions = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
+        ours, theirs = native.step(actions), sync.step(actions)
+        for mine, other in zip(ours[:4], theirs[:4]):
+            assert np.array_equal(mine, other)
+        ends += int(np.sum(ours[2] | ours[3]))
+    assert ends > 20  # the comparison crossed many autoresets
+
+
+def test_a_vector_car_starts_again_at_the_next_step_with_no_reward():
+    env = gymnasium.make_vec(
+        ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", track="map1"
+    )
+    start, _ = env.reset(seed=0)
+    hard = np.array([[1.0], [0.0]], dtype=np.float32)  # car 0 into the wall, car 1 straight on
+    for _ in range(200):
+        _, reward, terminated, truncated, info = env.step(hard)
+        if terminated[0]:
+            break
+    assert terminated[0] and info["collided"][0] and reward[0] < -0.9
+    observation, reward, terminated, truncated, info = env.step(hard)
+    assert reward[0] == 0.0 and not terminated[0] and not truncated[0]
+    assert info["ticks"][0] == 0 and not info["collided"][0]
+    assert info["ticks"][1] > 1  # the other car drove on
+    np.testing.assert_allclose(observation[0], start[0], atol=0.05)  # the start pose again
+
+
+def test_the_vector_env_refuses_what_it_cannot_do():
+    with pytest.raises(ValueError, match="num_envs must be a whole number >= 1"):
+        TrackVectorEnv(0, "map1")
+    with pytest.raises(ValueError, match="does not render"):
+        TrackVectorEnv(2, "map1", render_mode="rgb_array")
+    with pytest.raises(RuntimeError, match="call reset"):
+        TrackVectorEnv(2, "map1").step(np.zeros((2, 1), dtype=np.float32))

@@ -421,3 +421,19 @@ def test_a_move_too_long_for_its_collision_checks_is_refused_not_skipped(corrido
     assert not start[0]
     with pytest.raises(ValueError, match=r"^a car would move .* px in one tick, more than 1000"):
         world.step(np.array([[40.0 + far, 60.0, 0.0]]), [0])
+
+
+def test_activate_puts_a_finished_car_back_and_refuses_an_active_one(corridor):
+    world = World(corridor, 2)
+    start = np.array([[40.0, 60.0, 0.0], [40.0, 60.0, 0.0]])
+    world.reset(start)
+    world.deactivate(np.array([0]))
+    assert world.active.tolist() == [False, True]
+    world.activate(np.array([0]), start[:1])
+    assert world.active.tolist() == [True, True]
+    hit = world.step(np.array([[40.0, 30.0, 0.0], [60.0, 60.0, 0.0]]), np.array([0, 1]))
+    assert hit.tolist() == [True, False]  # the car put back collides as any other
+    with pytest.raises(ValueError, match=r"cars \[1\] are already active"):
+        world.activate(np.array([1]), start[:1])
+    with pytest.raises(ValueError, match="a car is listed twice"):
+        world.activate(np.array([0, 0]), start)
