@@ -145,6 +145,51 @@ MAX_REPEATS = 1000
 MAX_RAYS = 1_000_000  # cars x beams of one measurement: bounds its arrays and its time
 
 
+ENV_CARS = 256  # environments of the env-steps/s figures (the Gymnasium issue's N)
+
+
+def env_step_rates(track_name: str, backend: str, n: int = ENV_CARS, seed: int = 0) -> dict:
+    """Environment steps/s of symnav/Track-v0 with random actions: one environment, Gymnasium's
+    SyncVectorEnv over `n` of them, and the native vector environment of `n` cars in one
+    world (each after one warm-up step; steps of ended episodes, autoresets, count)."""
+    import gymnasium
+
+    from symnav.app.gym_env import ENV_ID, TrackEnv
+
+    overrides = [f"sensor.backend={backend}"]
+    rng = np.random.default_rng(seed)
+
+    def vector_rate(env, steps: int) -> float:
+        env.reset(seed=seed)
+        actions = rng.uniform(-1, 1, (steps + 1, n, 1)).astype(np.float32)
+        env.step(actions[0])
+        started = time.perf_counter()
+        for action in actions[1:]:
+            env.step(action)
+        return n * steps / (time.perf_counter() - started)
+
+    single = TrackEnv(track_name, overrides=overrides)
+    single.reset(seed=seed)
+    actions = rng.uniform(-1, 1, (2000, 1)).astype(np.float32)
+    started = time.perf_counter()
+    for action in actions:
+        if any(single.step(action)[2:4]):
+            single.reset()
+    one = len(actions) / (time.perf_counter() - started)
+    sync = gymnasium.vector.SyncVectorEnv(
+        [lambda: TrackEnv(track_name, overrides=overrides) for _ in range(n)]
+    )
+    native = gymnasium.make_vec(
+        ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", track=track_name,
+        overrides=overrides,
+    )  # fmt: skip
+    return {
+        "single": one,
+        "sync_vector": vector_rate(sync, 10),
+        "native_vector": vector_rate(native, 100),
+    }
+
+
 def measure(
     track_name: str = "map6",
     *,
@@ -178,6 +223,7 @@ def measure(
     result.update(ray_rates(track, cars, beams, repeats, seed))
     result["car_ticks_per_s"] = tick_rates(track_name, cars, beams, max(1, repeats // 4))
     result.update(generation_seconds("map6", workers or default_workers(), 7, backend))
+    result["env_steps_per_s"] = env_step_rates(track_name, backend)
     result["backend"] = backend
     return result
 
@@ -191,6 +237,8 @@ def print_report(r: dict) -> None:
         print(f"  rays/s {name:>8}: {rate / 1e6:8.2f} M{extra}")
     for name, rate in r["car_ticks_per_s"].items():
         print(f"  car-ticks/s {name:>8}: {rate / 1e3:8.1f} k")
+    for name, rate in r["env_steps_per_s"].items():
+        print(f"  env-steps/s {name:>13}: {rate / 1e3:8.1f} k  ({ENV_CARS} envs for the vectors)")
     g = r["generation_s"]
     rss = r["worker_peak_rss_mb"]
     print(

@@ -19,8 +19,9 @@ one `Simulation.tick` (agents/episode.py), with the steering given instead of a 
 - `render_mode="rgb_array"` returns the renderer's frame (H, W, 3) uint8; `"human"` shows it in a
   window. pygame is imported only when a frame is asked for.
 
-This is the first part of the Gymnasium issue: the native vector environment and other
-optimisers are not built yet.
+`TrackVectorEnv` (`gymnasium.make_vec(ENV_ID, num_envs=N, vectorization_mode=
+"vector_entry_point")`) steps N such cars in one world. Other optimisers than the GA on the same
+evaluator are not built yet.
 """
 
 from __future__ import annotations

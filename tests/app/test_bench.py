@@ -18,6 +18,7 @@ EXPECTED = {
     "generation_s": {"one_worker", "all_workers"},
     "workers": None,
     "car_ticks_per_s": {"pymunk", "batched"},
+    "env_steps_per_s": {"single", "sync_vector", "native_vector"},
     "worker_peak_rss_mb": None,
 }
 
@@ -44,6 +45,7 @@ def _check(result: dict, cars: int) -> None:
         *result["rays_per_s"].values(),
         *result["car_ticks_per_s"].values(),
         *result["generation_s"].values(),
+        *result["env_steps_per_s"].values(),
         result["worker_peak_rss_mb"],
     ]
     assert all(isinstance(r, float) and math.isfinite(r) and r > 0 for r in rates), rates
