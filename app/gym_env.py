@@ -252,12 +252,14 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         assert episode is not None
         total = self.simulation.total
         fraction = episode.best / total if total > 0 else np.ones(self.num_envs)
-        return {
+        info = {
             "progress_fraction": fraction.astype(np.float64),
             "success": episode.success.copy(),
             "collided": episode.collided.copy(),
             "ticks": episode.ticks.astype(np.int64),
         }
+        # Gymnasium's vector convention: "_key" says which environments carry `key`.
+        return info | {f"_{key}": np.ones(self.num_envs, dtype=bool) for key in list(info)}
 
     def _sense(self, cars: np.ndarray) -> None:
         """Readings of `cars`: noisy for those still driving, noise-free at the end's pose."""

@@ -167,3 +167,18 @@ def test_the_vector_env_refuses_what_it_cannot_do():
         TrackVectorEnv(2, "map1", render_mode="rgb_array")
     with pytest.raises(RuntimeError, match="call reset"):
         TrackVectorEnv(2, "map1").step(np.zeros((2, 1), dtype=np.float32))
+
+
+def test_the_vector_info_matches_sync_single_envs():
+    n = 3
+    native = TrackVectorEnv(n, "map1")
+    sync = gymnasium.vector.SyncVectorEnv([lambda: TrackEnv("map1") for _ in range(n)])
+    ours, theirs = native.reset(seed=2)[1], sync.reset(seed=2)[1]
+    assert set(ours) == set(theirs)
+    for key in ours:
+        assert np.array_equal(ours[key], theirs[key]), key
+    actions = np.zeros((n, 1), dtype=np.float32)
+    ours, theirs = native.step(actions)[4], sync.step(actions)[4]
+    assert set(ours) == set(theirs)
+    for key in ours:
+        assert np.array_equal(ours[key], theirs[key]), key
