@@ -36,7 +36,8 @@ MAX_TICKS = 1_000_000
 
 DEFAULT_TICK_CAP_FACTOR = 3.0
 """The default tick cap is this many times the ticks the shortest path takes (see
-`EpisodeParams.tick_cap`): the best cars on map1-map9 need 1.1-1.5 of them."""
+`EpisodeParams.tick_cap`): the successful best cars of docs/reports/paper's exp1 (map1-map9,
+both networks, seeds 0-4) needed 1.00-1.12 of them."""
 MAX_TICK_CAP_FACTOR = 1000.0
 
 
@@ -289,12 +290,14 @@ class Simulation:
         bearing = self.geodesic.goal_bearing(states[:, 0], states[:, 1], states[:, 2])
         return np.column_stack([scaled, bearing * (1.0 / math.pi)])
 
+    def measure(self, states: np.ndarray) -> np.ndarray:
+        """(k, beams) [px] noise-free readings of cars at `states` (k, 4), e.g. at an episode's
+        end, where no noise is drawn."""
+        return self.rangefinder.measure(front_centres(states, self.setup.vehicle), states[:, 2])
+
     def sense(self, episode: Episode) -> np.ndarray:
         """(k, beams) [px] readings of the active cars at their poses, noise drawn."""
-        current = episode.states[episode.active]
-        params = self.setup.vehicle
-        measured = self.rangefinder.measure(front_centres(current, params), current[:, 2])
-        return episode.noise.apply(measured, episode.active)
+        return episode.noise.apply(self.measure(episode.states[episode.active]), episode.active)
 
     def tick(
         self,
@@ -315,10 +318,11 @@ class Simulation:
         tick = episode.tick + 1
         if ranges is None:
             ranges = self.sense(episode)
+        current = episode.states[active]
         if steering is None:
             outputs = forward(
                 episode.live_weights,
-                self.network_inputs(episode.states[active], ranges),
+                self.network_inputs(current, ranges),
                 odd_inputs=setup.network.odd_inputs,
             )
             steering = steering_from_outputs(outputs, params.max_steer)
@@ -326,7 +330,7 @@ class Simulation:
             steering = np.clip(
                 np.asarray(steering, dtype=float), -params.max_steer, params.max_steer
             )
-        new = bicycle_step(episode.states[active], steering, params)
+        new = bicycle_step(current, steering, params)
         hit = self.world.step(new, active)
         episode.states[active] = new
         # Each car counts its own ticks (equal to the batch's for cars that began together;

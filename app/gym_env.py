@@ -37,7 +37,6 @@ from gymnasium import spaces
 from symnav.agents.episode import Episode, Simulation
 from symnav.app.config import Config, load_config
 from symnav.app.train import build_setup, load_track, vehicle_params
-from symnav.physics.vehicle import front_centres
 
 ENV_ID = "symnav/Track-v0"
 COLLISION_PENALTY = 1.0
@@ -130,10 +129,7 @@ class TrackEnv(gymnasium.Env):
         terminated = collided or reached
         truncated = not terminated and bool(tick.stalled[0] or tick.capped[0])
         if episode.done:  # the last pose's readings, noise-free (no draw after the end)
-            vehicle = self.simulation.setup.vehicle
-            pose = episode.states[:1]
-            origins = front_centres(pose, vehicle)
-            self._ranges = self.simulation.rangefinder.measure(origins, pose[:, 2])
+            self._ranges = self.simulation.measure(episode.states[:1])
         else:
             self._ranges = self.simulation.sense(episode)
         observation = self._observe(episode.states, self._ranges)
@@ -261,24 +257,15 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         # Gymnasium's vector convention: "_key" says which environments carry `key`.
         return info | {f"_{key}": np.ones(self.num_envs, dtype=bool) for key in list(info)}
 
-    def _sense(self, cars: np.ndarray) -> None:
-        """Readings of `cars`: noisy for those still driving, noise-free at the end's pose."""
+    def _sense(self, ended: np.ndarray) -> None:
+        """Readings of every car: noisy for those driving, noise-free at the last pose of those
+        whose episode has just `ended`."""
         episode = self._episode
         assert episode is not None
-        live = np.intersect1d(cars, episode.active)
-        if live.size:
-            current = episode.states[live]
-            vehicle = self.simulation.setup.vehicle
-            measured = self.simulation.rangefinder.measure(
-                front_centres(current, vehicle), current[:, 2]
-            )
-            self._ranges[live] = episode.noise.apply(measured, live)
-        done = np.setdiff1d(cars, episode.active)
-        if done.size:
-            pose = episode.states[done]
-            self._ranges[done] = self.simulation.rangefinder.measure(
-                front_centres(pose, self.simulation.setup.vehicle), pose[:, 2]
-            )
+        if episode.active.size:
+            self._ranges[episode.active] = self.simulation.sense(episode)
+        if ended.size:
+            self._ranges[ended] = self.simulation.measure(episode.states[ended])
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         if seed is None or isinstance(seed, int):
@@ -296,7 +283,7 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         noise = [self._noise(i) for i in range(self.num_envs)]
         self._episode = self.simulation.begin(self._genes, noise)
         self._ended[:] = False
-        self._sense(np.arange(self.num_envs))
+        self._sense(np.empty(0, dtype=np.intp))
         return self._observations(), self._info()
 
     def step(self, actions):
@@ -322,8 +309,8 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
             truncated[driving] = ~terminated[driving] & (tick.stalled | tick.capped)
         if restarting.size:
             self.simulation.restart(episode, restarting, [self._noise(i) for i in restarting])
-        self._sense(np.union1d(driving, restarting))
         self._ended[:] = terminated | truncated
+        self._sense(np.flatnonzero(self._ended))
         return self._observations(), reward, terminated, truncated, self._info()
 
 

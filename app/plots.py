@@ -43,7 +43,8 @@ DPI = 120
 OUTLINES = 30  # about this many car outlines along the trajectory
 
 
-def _figure(width_in: float, height_in: float) -> Figure:
+def new_figure(width_in: float, height_in: float) -> Figure:
+    """A matplotlib Figure on the Agg canvas (no pyplot, no GUI), `width_in` x `height_in` in."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -64,7 +65,7 @@ def fitness_figure(history: list[HistoryRow], on_set: bool = False) -> Figure:
     run on a set of tracks, whose fitness is a fraction of the best possible."""
     from matplotlib.ticker import MaxNLocator
 
-    figure = _figure(7.0, 4.0)
+    figure = new_figure(7.0, 4.0)
     ax = figure.add_subplot()
     gens = np.array([r.generation for r in history])
     for key, label, style in (
@@ -126,7 +127,7 @@ def trajectory_figure(controller: Controller, run: Replay) -> Figure:
     track, vehicle = controller.setup.track, controller.setup.vehicle
     w, h = track.size
     width_in = 9.0
-    figure = _figure(width_in, max(2.5, width_in * h / w + 0.6))
+    figure = new_figure(width_in, max(2.5, width_in * h / w + 0.6))
     ax = figure.add_subplot()
     draw_track(ax, track)
     poses = run.poses
@@ -157,7 +158,7 @@ def trajectory_figure(controller: Controller, run: Replay) -> Figure:
 
 def steering_figure(controller: Controller, run: Replay) -> Figure:
     """Steering angle [deg] against tick, with the steering limits."""
-    figure = _figure(7.0, 3.5)
+    figure = new_figure(7.0, 3.5)
     ax = figure.add_subplot()
     ticks = np.arange(1, run.ticks + 1)
     ax.plot(ticks, np.degrees(run.poses[1:, 3]), color="tab:blue", lw=1.2)
@@ -183,7 +184,7 @@ def held_out_figure(controller: Controller, runs: list[tuple[Track, Replay]]) ->
     ended otherwise (the tick cap or a stall)."""
     cols = max(1, math.ceil(math.sqrt(len(runs))))
     rows = math.ceil(len(runs) / cols)
-    figure = _figure(2.6 * cols, 2.1 * rows + 0.5)
+    figure = new_figure(2.6 * cols, 2.1 * rows + 0.5)
     reached = 0
     for k, (track, run) in enumerate(runs):
         ax = figure.add_subplot(rows, cols, k + 1)

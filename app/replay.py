@@ -21,7 +21,6 @@ from symnav.app.config import ConfigError, parse_replay_overrides, set_source
 from symnav.app.provenance import TRACK_COPY, track_sha256
 from symnav.app.run_folder import SavedController, read_best
 from symnav.physics.sensors import SensorSpec
-from symnav.physics.vehicle import front_centres
 from symnav.tracks import builtin, track_file
 from symnav.tracks.located_yaml import SourceError
 from symnav.tracks.model import ParamError, Track
@@ -178,9 +177,7 @@ def result_label(outcome: Outcome, max_ticks: int, car: int = 0) -> str:
 
 def measure_at(simulation: Simulation, pose: np.ndarray) -> np.ndarray:
     """Noise-free ranges (beams,) [px] of a car at `pose`, e.g. at the episode's end."""
-    poses = pose[None, :]
-    origins = front_centres(poses, simulation.setup.vehicle)
-    return simulation.rangefinder.measure(origins, poses[:, 2])[0]
+    return simulation.measure(pose[None, :])[0]
 
 
 @dataclass(frozen=True)

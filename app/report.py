@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from symnav.app.reproduce import EVALUATION
-from symnav.app.run_folder import RunFileError, read_history
+from symnav.app.run_folder import RunFileError, read_best, read_history
 from symnav.app.suite import Experiment, Suite, load_suite
 from symnav.app.suite_stats import Summary, summarise, to_json
 from symnav.app.verdicts import VERDICTS, Judgement, describe, judge, judge_rate
@@ -44,14 +44,12 @@ def _first_success(folder: Path) -> tuple[int | None, int]:
 
 
 def _provenance(folder: Path) -> dict:
-    import yaml
-
-    try:
-        doc = yaml.safe_load((folder / "best.yaml").read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError):
+    """What made a run (its best.yaml's provenance: version, track hash, time); {} without."""
+    path = folder / "best.yaml"
+    if not path.is_file():
         return {}
     keep = ("symnav", "track_sha256", "created")
-    return {k: v for k, v in (doc.get("provenance") or {}).items() if k in keep}
+    return {k: v for k, v in (read_best(path).provenance or {}).items() if k in keep}
 
 
 def _results(suite: Suite, out: Path) -> tuple[list[dict], list[dict], dict]:
@@ -67,7 +65,8 @@ def _results(suite: Suite, out: Path) -> tuple[list[dict], list[dict], dict]:
                     folder = out / rel
                     try:
                         success, ran = _first_success(folder)
-                    except RunFileError as exc:
+                        made = _provenance(folder)
+                    except RunFileError as exc:  # a damaged history.csv or best.yaml
                         failures.append({"run": rel, "message": str(exc)})
                         continue
                     if ran == 0:
@@ -81,7 +80,7 @@ def _results(suite: Suite, out: Path) -> tuple[list[dict], list[dict], dict]:
                         continue
                     found.append(success)
                     runs.append(rel)
-                    prov.append(_provenance(folder))
+                    prov.append(made)
                 summary = summarise(found, suite.generations)
                 table[(setting.name, kind)] = summary
                 stats = to_json(summary)
@@ -159,9 +158,9 @@ def _png(figure) -> bytes:
 def _generations_figure(exp: Experiment, rows: list[dict], limit: int):
     """Generations to success per setting and kind, one point a seed (censored: a hollow
     triangle above the limit), the median as a bar."""
-    from symnav.app.plots import _figure
+    from symnav.app.plots import new_figure
 
-    figure = _figure(max(4.0, 0.9 * len(exp.settings) + 2.0), 3.4)
+    figure = new_figure(max(4.0, 0.9 * len(exp.settings) + 2.0), 3.4)
     ax = figure.add_subplot()
     colours = {"symmetric": "tab:blue", "unconstrained": "tab:orange"}
     width = 0.6 / max(1, len(exp.kinds))
@@ -192,10 +191,10 @@ def _fitness_figure(exp: Experiment, out: Path, rows: list[dict]):
     """Best fitness per generation on the experiment's first setting: the median over seeds
     and the band between the quartiles, per kind. A run that stopped at its success keeps its
     last value."""
-    from symnav.app.plots import _figure
+    from symnav.app.plots import new_figure
 
     setting = exp.settings[0].name
-    figure = _figure(6.0, 3.4)
+    figure = new_figure(6.0, 3.4)
     ax = figure.add_subplot()
     for kind in exp.kinds:
         row = next(r for r in rows if r["setting"] == setting and r["kind"] == kind)
@@ -223,7 +222,7 @@ def _drive_figures(exp: Experiment, out: Path, rows: list[dict]):
     """The trajectory and the steering of the first winning run's best on its training track
     and on each single track it was evaluated on (map6-map9 in the paper's suite)."""
     from symnav.agents.episode import Simulation
-    from symnav.app.plots import _figure, draw_track
+    from symnav.app.plots import draw_track, new_figure
     from symnav.app.replay import load_controller, replay
 
     winner = next(
@@ -234,8 +233,8 @@ def _drive_figures(exp: Experiment, out: Path, rows: list[dict]):
         return None, None
     singles = [t for t in exp.evaluate if not t.startswith("generated:") and "/" not in t]
     tracks = [None, *singles]
-    trajectories = _figure(3.2 * len(tracks), 2.6)
-    steering = _figure(6.0, 3.0)
+    trajectories = new_figure(3.2 * len(tracks), 2.6)
+    steering = new_figure(6.0, 3.0)
     ax_s = steering.add_subplot()
     for k, track in enumerate(tracks):
         controller = load_controller(out / winner, track)
