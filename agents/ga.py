@@ -329,33 +329,40 @@ class GAState:
 
 @dataclass(frozen=True)
 class GeneticAlgorithm:
-    """The GA's structure (hyperparameters and chromosome length); state lives in :class:`GAState`.
+    """The paper's GA as an :class:`~symnav.agents.optimizer.Optimizer`: its structure is the
+    hyperparameters; the state of a generation is a :class:`GAState`.
 
-    ``initialize(rng)`` -> generation 1; then repeat ``ask(state)`` -> evaluate -> ``tell(state,
-    fitness, rng)`` -> next state. Fitness is maximised.
+    ``initialize(rng, n_genes)`` -> generation 1; then repeat ``ask(state)`` -> evaluate ->
+    ``tell(state, fitness, rng)`` -> next state. Fitness is maximised. The state is its
+    population alone, so a checkpoint of the GA holds no arrays beside it (``save`` is empty).
     """
 
     params: GAParams
-    n_genes: int
+    kind = "ga"
 
-    def __post_init__(self) -> None:
-        if not _is_int(self.n_genes) or self.n_genes < 0:
-            raise ValueError(f"n_genes: must be an integer >= 0 (got {self.n_genes!r})")
-        values = int(self.params.population) * int(self.n_genes)  # no int64 wrap-around
+    @property
+    def population_size(self) -> int:
+        return self.params.population
+
+    def check(self, n_genes: int) -> None:
+        """ParamError when chromosomes of `n_genes` genes cannot be bred: a negative length,
+        or a population that would not fit in memory (MAX_POPULATION_GENES)."""
+        if not _is_int(n_genes) or n_genes < 0:
+            raise ParamError("n_genes", f"must be an integer >= 0 (got {n_genes!r})")
+        values = int(self.params.population) * int(n_genes)  # no int64 wrap-around
         if values > MAX_POPULATION_GENES:
             raise ParamError(
                 "population",
-                f"population x genes = {self.params.population} x {self.n_genes} = {values} "
+                f"population x genes = {self.params.population} x {n_genes} = {values} "
                 f"genes (~{values * 8 / 2**30:.1f} GiB a copy), more than {MAX_POPULATION_GENES}",
                 related=("n_genes",),
             )
 
-    def initialize(self, rng: np.random.Generator) -> GAState:
-        """Generation 1: ``population`` chromosomes from U(gene_low, gene_high)."""
+    def initialize(self, rng: np.random.Generator, n_genes: int) -> GAState:
+        """Generation 1: ``population`` chromosomes of ``n_genes`` from U(gene_low, gene_high)."""
+        self.check(n_genes)
         p = self.params
-        return GAState(
-            1, random_chromosomes(rng, p.population, self.n_genes, p.gene_low, p.gene_high)
-        )
+        return GAState(1, random_chromosomes(rng, p.population, n_genes, p.gene_low, p.gene_high))
 
     def ask(self, state: GAState) -> np.ndarray:
         """The chromosomes to evaluate, ``(population, n_genes)``, read-only."""
@@ -370,12 +377,32 @@ class GeneticAlgorithm:
             raise ValueError(f"fitness must have shape ({self.params.population},), got {f.shape}")
         return GAState(state.generation + 1, next_population(rng, state.population, f, self.params))
 
+    def save(self, state: GAState) -> dict[str, np.ndarray]:
+        """Nothing beside the population: the GA's state is its population."""
+        self._check(state)
+        return {}
+
+    def load(
+        self, generation: int, population: np.ndarray, arrays: dict[str, np.ndarray]
+    ) -> GAState:
+        """The state of a checkpoint's generation; ValueError when it holds arrays the GA
+        never saves (another optimiser's)."""
+        if arrays:
+            raise ValueError(
+                f"holds arrays of another optimiser ({', '.join(sorted(arrays))}), not the GA's"
+            )
+        state = GAState(generation, population)
+        self._check(state)
+        return state
+
     @staticmethod
     def best_index(fitness: np.ndarray) -> int:
         """Index of the best individual; NaN and infinite fitness never win."""
         return best_index(fitness)
 
     def _check(self, state: GAState) -> None:
-        expected = (self.params.population, self.n_genes)
-        if state.population.shape != expected:
-            raise ValueError(f"state population has shape {state.population.shape}, not {expected}")
+        if state.population.shape[0] != self.params.population:
+            raise ValueError(
+                f"state population has shape {state.population.shape}, not "
+                f"({self.params.population}, genes)"
+            )

@@ -85,7 +85,9 @@ def _generation(config_overrides: list[str], track_name: str):
     config = load_config(None, [f"track.name={json.dumps(track_name)}", *config_overrides])
     track = load_track(config.track.name, vehicle_params(config))
     trainer = Trainer(config, track, Path("."), Reporter(quiet=True))
-    population = trainer.ga.ask(trainer.ga.initialize(ga_rng(config.run.seed, 0)))
+    optimizer = trainer.optimizer
+    n_genes = trainer.setup.network.n_genes
+    population = optimizer.ask(optimizer.initialize(ga_rng(config.run.seed, 0), n_genes))
     seeds = individual_seeds(config.run.seed, 1, len(population))
     return trainer.setup, population, seeds
 

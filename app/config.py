@@ -23,9 +23,11 @@ from typing import Any
 
 import yaml
 
+from symnav.agents.cmaes import CMAESParams
 from symnav.agents.episode import PROGRESS_KINDS, EpisodeParams
-from symnav.agents.ga import SELECTIONS, GAParams, GeneticAlgorithm
+from symnav.agents.ga import SELECTIONS, GAParams
 from symnav.agents.network import DEFAULT_HIDDEN, KINDS, NetworkSpec
+from symnav.agents.optimizer import OPTIMIZERS, Optimizer, make_optimizer
 from symnav.agents.seeding import MAX_SEED
 from symnav.agents.set_fitness import AGGREGATES
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
@@ -143,8 +145,22 @@ class NetworkSection:
 
 
 @dataclass(frozen=True)
+class OptimizerSection:
+    kind: str = choice(
+        "ga", OPTIMIZERS, "ga: the paper's genetic algorithm; cmaes: CMA-ES (symnav[cmaes])"
+    )
+    sigma0: float = num(
+        CMAESParams.sigma0,
+        "gene units",
+        "cmaes: initial step size (its mean starts in U(ga.gene_low, ga.gene_high))",
+    )
+
+
+@dataclass(frozen=True)
 class GASection:
-    population: int = integer(GAParams.population, "chromosomes", "population size")
+    population: int = integer(
+        GAParams.population, "chromosomes", "population size (of either optimizer)"
+    )
     crossover_probability: float = num(
         GAParams.crossover_probability, "1", "probability a pair is crossed"
     )
@@ -216,6 +232,7 @@ class Config:
     vehicle: VehicleSection = field(default_factory=VehicleSection)
     sensor: SensorSection = field(default_factory=SensorSection)
     network: NetworkSection = field(default_factory=NetworkSection)
+    optimizer: OptimizerSection = field(default_factory=OptimizerSection)
     ga: GASection = field(default_factory=GASection)
     episode: EpisodeSection = field(default_factory=EpisodeSection)
     run: RunSection = field(default_factory=RunSection)
@@ -406,6 +423,20 @@ def ga_params(config: Config) -> GAParams:
     return GAParams(**dataclasses.asdict(config.ga))
 
 
+def cmaes_params(config: Config) -> CMAESParams:
+    """CMA-ES's settings a config describes: ga.population, optimizer.sigma0, and the initial
+    mean's range ga.gene_low..ga.gene_high."""
+    g = config.ga
+    return CMAESParams(g.population, config.optimizer.sigma0, g.gene_low, g.gene_high)
+
+
+def optimizer_of(config: Config) -> Optimizer:
+    """The optimiser a config names (optimizer.kind), with its settings."""
+    kind = config.optimizer.kind
+    cmaes = cmaes_params(config) if kind == "cmaes" else CMAESParams()
+    return make_optimizer(kind, ga_params(config), cmaes)
+
+
 def episode_params(config: Config) -> EpisodeParams:
     """When an episode of a config ends (track.progress_cell included)."""
     e = config.episode
@@ -424,11 +455,21 @@ _DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]
     ("sensor", lambda c: sensor_spec(c, DEFAULT_LANE_WIDTH), {}),
     ("network", network_spec, {"layers": ("network", "hidden")}),
     ("ga", ga_params, {}),
-    # population x chromosome length, bounded (agents/ga.py MAX_POPULATION_GENES)
     (
-        "ga",
-        lambda c: GeneticAlgorithm(ga_params(c), network_spec(c).n_genes),
-        {"n_genes": ("network", "hidden")},
+        "optimizer",
+        lambda c: cmaes_params(c) if c.optimizer.kind == "cmaes" else None,
+        {
+            "population": ("ga", "population"),
+            "mean_low": ("ga", "gene_low"),
+            "mean_high": ("ga", "gene_high"),
+        },
+    ),
+    # the chromosome length the optimiser takes (population x genes for the GA, genes for
+    # CMA-ES: agents/ga.py MAX_POPULATION_GENES, agents/cmaes.py MAX_CMAES_GENES)
+    (
+        "optimizer",
+        lambda c: optimizer_of(c).check(network_spec(c).n_genes),
+        {"n_genes": ("network", "hidden"), "population": ("ga", "population")},
     ),
     ("episode", episode_params, {"progress_cell": ("track", "progress_cell")}),
     ("track", lambda c: training_set_of(c), {"tracks": ("track", "names")}),

@@ -610,7 +610,9 @@ class Checkpoint:
     leaders of every generation so far (for best.yaml and progress videos).
 
     `config_text` (the run's resolved config.yaml) and `track_sha256` (of the track it
-    trains on) are None in checkpoints written before they were kept."""
+    trains on) are None in checkpoints written before they were kept. `optimizer` holds the
+    optimiser's state beside the population (agents/optimizer.py: none for the GA, pycma's
+    for CMA-ES), stored as the arrays `optimizer.NAME`."""
 
     generation: int
     population: np.ndarray  # (population, genes)
@@ -619,6 +621,7 @@ class Checkpoint:
     seed_entropy: int
     config_text: str | None = None
     track_sha256: str | None = None
+    optimizer: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
 
 
 _CHECKPOINT_ARRAYS = (
@@ -631,6 +634,9 @@ _CHECKPOINT_ARRAYS = (
     "seed_entropy",
 )
 _CHECKPOINT_OPTIONAL = ("config_text", "track_sha256")
+OPTIMIZER_PREFIX = "optimizer."
+"""Checkpoint arrays named `optimizer.NAME` are the optimiser's state array NAME."""
+MAX_OPTIMIZER_ARRAYS = 100
 
 
 def write_checkpoint(folder: Path, cp: Checkpoint, provenance: dict | None = None) -> None:
@@ -648,6 +654,8 @@ def write_checkpoint(folder: Path, cp: Checkpoint, provenance: dict | None = Non
     for name in _CHECKPOINT_OPTIONAL:
         if getattr(cp, name) is not None:
             arrays[name] = np.str_(getattr(cp, name))
+    for name, value in cp.optimizer.items():
+        arrays[OPTIMIZER_PREFIX + name] = value
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     write_bytes_atomic(folder / "checkpoint.npz", buffer.getvalue())
@@ -658,8 +666,9 @@ def write_checkpoint(folder: Path, cp: Checkpoint, provenance: dict | None = Non
         "rng": {
             "kind": "numpy SeedSequence",
             "entropy": int(cp.seed_entropy),
-            "note": "generation g draws from SeedSequence(entropy, spawn_key=(0, g)) for the GA "
-            "and (1, g, i) for individual i's sensor noise, so this is the whole RNG state",
+            "note": "generation g draws from SeedSequence(entropy, spawn_key=(0, g)) for the "
+            "optimiser (GA or CMA-ES) and (1, g, i) for individual i's sensor noise, so this "
+            "is the whole RNG state",
         },
         "arrays": f"checkpoint.npz: {', '.join(arrays)}",
     }
@@ -755,10 +764,18 @@ def read_checkpoint(folder: str | os.PathLike) -> Checkpoint:
     def fail(name: str, message: str) -> RunFileError:
         return RunFileError(source, 0, 0, (name,), message)
 
+    optimizer = {}
     for name in arrays:
-        if name not in (*_CHECKPOINT_ARRAYS, *_CHECKPOINT_OPTIONAL):
-            known = ", ".join((*_CHECKPOINT_ARRAYS, *_CHECKPOINT_OPTIONAL))
+        if name.startswith(OPTIMIZER_PREFIX) and len(name) > len(OPTIMIZER_PREFIX):
+            if arrays[name].dtype.kind not in "biuf":
+                raise fail(name, f"expected numbers (got {arrays[name].dtype})")
+            optimizer[name[len(OPTIMIZER_PREFIX) :]] = arrays[name]
+        elif name not in (*_CHECKPOINT_ARRAYS, *_CHECKPOINT_OPTIONAL):
+            known = ", ".join((*_CHECKPOINT_ARRAYS, *_CHECKPOINT_OPTIONAL, "optimizer.NAME"))
             raise RunFileError(source, 0, 0, (), f"unknown array {name!r} (known: {known})")
+    if len(optimizer) > MAX_OPTIMIZER_ARRAYS:
+        many = f"more than {MAX_OPTIMIZER_ARRAYS} optimizer arrays ({len(optimizer)})"
+        raise RunFileError(source, 0, 0, (), many)
     for name in _CHECKPOINT_ARRAYS:
         if name not in arrays:
             raise RunFileError(source, 0, 0, (), f"damaged (no {name} array)")
@@ -807,6 +824,7 @@ def read_checkpoint(folder: str | os.PathLike) -> Checkpoint:
         seed_entropy=_seed_entropy(array("seed_entropy", "U", (), "a string"), fail),
         config_text=_optional_text(arrays, "config_text", fail),
         track_sha256=_track_sha256(arrays, fail),
+        optimizer=optimizer,
     )
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from symnav.agents.episode import Setup, progress_measure
 from symnav.agents.evaluate import EvaluationError, make_evaluator
-from symnav.agents.ga import GAState, GeneticAlgorithm, best_index, sanitize_fitness
+from symnav.agents.ga import best_index, sanitize_fitness
 from symnav.agents.seeding import ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine
 from symnav.app import crash_report, signals
@@ -37,9 +37,9 @@ from symnav.app.config import (
     config_from_text,
     dumps_config,
     episode_params,
-    ga_params,
     load_config,
     network_spec,
+    optimizer_of,
     sensor_spec,
     training_set_of,
     vehicle_params,
@@ -303,7 +303,14 @@ class Trainer:
             tracks = [track if track is not None else load_track(config.track.name, vehicle)]
         self.epoch = 0
         self._use(tracks)
-        self.ga = GeneticAlgorithm(ga_params(config), self.setup.network.n_genes)
+        self.optimizer = optimizer_of(config)
+        if self.optimizer.kind == "cmaes":
+            from symnav.agents.cmaes import import_cma
+
+            try:
+                import_cma()
+            except RuntimeError as exc:
+                raise TrainingError(f"optimizer.kind=cmaes: {exc}") from None
         self.tracks_sha256 = set_sha256(tracks)
         self.provenance = provenance(self.track)
         self.config_text = dumps_config(config)  # what each checkpoint keeps, made once
@@ -349,7 +356,7 @@ class Trainer:
         cfg = self.config.run
         n_genes = self.setup.network.n_genes
         if resume is None:
-            state = self.ga.initialize(ga_rng(cfg.seed, 0))
+            state = self.optimizer.initialize(ga_rng(cfg.seed, 0), n_genes)
             leaders = Leaders(np.empty((0, n_genes)), np.empty(0), np.empty(0, dtype=np.int64))
         else:
             leaders = resume.leaders
@@ -360,8 +367,18 @@ class Trainer:
                 if self.recording_missing():  # a signal cut the recording short
                     return self._record(leaders)
                 return 0
-            previous = GAState(resume.generation, resume.population)
-            state = self.ga.tell(previous, resume.fitness, ga_rng(cfg.seed, resume.generation))
+            try:
+                previous = self.optimizer.load(
+                    resume.generation, resume.population, resume.optimizer
+                )
+            except ValueError as exc:
+                raise TrainingError(
+                    f"{self.folder / 'checkpoint.npz'}: {exc} "
+                    f"(optimizer.kind is {self.optimizer.kind})"
+                ) from None
+            state = self.optimizer.tell(
+                previous, resume.fitness, ga_rng(cfg.seed, resume.generation)
+            )
         try:
             evaluator = make_evaluator(
                 self.setups, self.config.ga.population, cfg.workers, self.backend, self.address
@@ -376,7 +393,7 @@ class Trainer:
                 g = state.generation
                 started = time.perf_counter()
                 self._resample(g, evaluator)
-                population = self.ga.ask(state)
+                population = self.optimizer.ask(state)
                 outcomes = evaluator.evaluate_tracks(
                     population, individual_seeds(cfg.seed, g, len(population))
                 )
@@ -384,7 +401,7 @@ class Trainer:
                 row = summarise(g, outcome, time.perf_counter() - started)
                 history.append(row)
                 per_track += per_track_rows(g, outcome, [t.name for t in self.tracks])
-                i = self.ga.best_index(outcome.fitness)
+                i = best_index(outcome.fitness)
                 improved = self._best_to_beat(leaders, g) < outcome.fitness[i]
                 leaders = leaders.append(population[i], outcome.fitness[i], i)
                 if improved:
@@ -401,6 +418,7 @@ class Trainer:
                         cfg.seed,
                         config_text=self.config_text,
                         track_sha256=self.tracks_sha256,
+                        optimizer=self.optimizer.save(state),
                     ),
                     self.provenance,
                 )
@@ -408,7 +426,7 @@ class Trainer:
                 self.reporter.generation(row, cfg.generations)
                 if g >= cfg.generations or (cfg.stop_on_success and row.success):
                     break
-                state = self.ga.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
+                state = self.optimizer.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
         except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP (app/signals.py)
             written = self._kept_generation(written)
             kept = f"checkpoint of generation {written} kept" if written else "no generation done"

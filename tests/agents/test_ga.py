@@ -227,12 +227,12 @@ def test_roulette_with_degenerate_fitness_still_breeds_everyone() -> None:
 @pytest.mark.parametrize("selection", SELECTIONS)
 def test_ask_tell_generations_and_determinism(selection: str) -> None:
     params = GAParams(population=21, selection=selection, tournament_size=4, elite_count=5)
-    ga = GeneticAlgorithm(params, 30)
+    ga = GeneticAlgorithm(params)
 
     def run(seed: int) -> list[np.ndarray]:
         root = np.random.SeedSequence(seed)
         init_seq, *gen_seqs = root.spawn(4)
-        state = ga.initialize(np.random.default_rng(init_seq))
+        state = ga.initialize(np.random.default_rng(init_seq), 30)
         assert state.generation == 1
         history = [state.population]
         for number, seq in enumerate(gen_seqs, start=2):
@@ -263,19 +263,29 @@ def test_state_is_read_only_and_copied() -> None:
 
 
 def test_tell_checks_shapes() -> None:
-    ga = GeneticAlgorithm(GAParams(population=10), 6)
-    state = ga.initialize(_rng())
+    ga = GeneticAlgorithm(GAParams(population=10))
+    state = ga.initialize(_rng(), 6)
     with pytest.raises(ValueError, match="fitness"):
         ga.tell(state, np.zeros(9), _rng())
-    with pytest.raises(ValueError, match="shape"):
-        ga.ask(GAState(1, np.zeros((10, 5))))
+    with pytest.raises(ValueError, match=r"shape \(9, 6\), not \(10, genes\)"):
+        ga.ask(GAState(1, np.zeros((9, 6))))
+
+
+def test_the_ga_state_is_its_population_alone() -> None:
+    ga = GeneticAlgorithm(GAParams(population=10))
+    state = ga.initialize(_rng(), 6)
+    assert ga.save(state) == {}
+    loaded = ga.load(4, state.population, {})
+    assert loaded.generation == 4 and np.array_equal(loaded.population, state.population)
+    with pytest.raises(ValueError, match=r"another optimiser \(mean, sigma\)"):
+        ga.load(4, state.population, {"sigma": np.float64(1), "mean": np.zeros(6)})
 
 
 def test_the_optimum_improves() -> None:
     params = GAParams(population=60, tournament_size=5)
-    ga = GeneticAlgorithm(params, 10)
+    ga = GeneticAlgorithm(params)
     rng = _rng(11)
-    state = ga.initialize(rng)
+    state = ga.initialize(rng, 10)
     target = np.linspace(-0.8, 0.8, 10)
 
     def score(pop: np.ndarray) -> np.ndarray:

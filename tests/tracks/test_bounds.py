@@ -176,7 +176,7 @@ def test_ga_genes_at_the_bound_are_accepted():
 def test_ga_population_times_genes_bound():
     params = GAParams(population=MAX_POPULATION)
     genes = MAX_POPULATION_GENES // MAX_POPULATION * 2
-    error = refused(GeneticAlgorithm, params, n_genes=genes)
+    error = refused(GeneticAlgorithm(params).check, genes)
     values = MAX_POPULATION * genes
     assert error.name == "population" and error.related == ("n_genes",)
     assert str(error) == (
@@ -184,14 +184,16 @@ def test_ga_population_times_genes_bound():
         f"(~{values * 8 / 2**30:.1f} GiB a copy), more than {MAX_POPULATION_GENES}"
     )
     most = MAX_POPULATION_GENES // MAX_POPULATION
-    assert GeneticAlgorithm(params, n_genes=most).n_genes == most
-    assert refused(GeneticAlgorithm, params, n_genes=most + 1).name == "population"
+    assert GeneticAlgorithm(params).check(most) is None
+    assert refused(GeneticAlgorithm(params).check, most + 1).name == "population"
 
 
 def test_ga_population_times_genes_bound_with_a_numpy_integer():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow warning
-        error = refused(GeneticAlgorithm, GAParams(population=MAX_POPULATION), np.int64(2**62))
+        error = refused(
+            GeneticAlgorithm(GAParams(population=MAX_POPULATION)).check, np.int64(2**62)
+        )
     assert error.name == "population"
 
 
