@@ -457,7 +457,12 @@ _DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]
     ("ga", ga_params, {}),
     (
         "optimizer",
-        lambda c: cmaes_params(c) if c.optimizer.kind == "cmaes" else None,
+        # (a GA run's optimizer.sigma0 is checked too, alone)
+        lambda c: (
+            cmaes_params(c)
+            if c.optimizer.kind == "cmaes"
+            else CMAESParams(sigma0=c.optimizer.sigma0)
+        ),
         {
             "population": ("ga", "population"),
             "mean_low": ("ga", "gene_low"),

@@ -1,0 +1,157 @@
+"""`--set optimizer.kind=cmaes` end to end: the run folder, resume, workers, errors."""
+
+from __future__ import annotations
+
+import io
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from symnav.app.cli import main
+from symnav.app.run_folder import HISTORY_HEADER, read_checkpoint
+
+TINY = [
+    "--set",
+    "optimizer.kind=cmaes",
+    "--set",
+    "ga.population=12",
+    "--set",
+    "sensor.beams=7",
+    "--set",
+    "episode.max_ticks=120",
+    "--set",
+    "episode.stall_ticks=40",
+    "--no-record",
+    "-q",
+]
+
+
+def _train(tmp_path, name, *extra):
+    out = tmp_path / name
+    status = main(["train", "--track", "map6", "--seed", "3", "--out", str(out), *TINY, *extra])
+    return status, out
+
+
+def _rows(folder):
+    lines = (folder / "history.csv").read_text().splitlines()
+    return lines[0], [line.rsplit(",", 1)[0] for line in lines[1:]]  # without the seconds
+
+
+def test_a_cmaes_run_writes_the_same_run_folder(tmp_path):
+    status, out = _train(tmp_path, "run", "--generations", "4", "--keep-going")
+    assert status == 0
+    header, rows = _rows(out)
+    assert tuple(header.split(",")) == HISTORY_HEADER
+    assert [int(r.split(",")[0]) for r in rows] == [1, 2, 3, 4]
+    assert yaml.safe_load((out / "config.yaml").read_text())["optimizer"]["kind"] == "cmaes"
+    checkpoint = read_checkpoint(out)
+    assert checkpoint.generation == 4 and checkpoint.population.shape == (12, 32)
+    state = checkpoint.optimizer
+    assert state["C"].shape == (32, 32) and state["mean"].shape == (32,)
+    assert int(state["countiter"]) == 3 and float(state["sigma"]) > 0
+    best = yaml.safe_load((out / "best.yaml").read_text())
+    assert len(best["genes"]) == 32
+    assert max(float(r.split(",")[1]) for r in rows) == pytest.approx(best["fitness"])
+    text = (out / "checkpoint.yaml").read_text()
+    assert "optimizer.sigma" in text and "optimizer.C" in text
+
+
+def test_resume_equals_uninterrupted(tmp_path):
+    _, whole = _train(tmp_path, "whole", "--generations", "6", "--keep-going")
+    _, part = _train(tmp_path, "part", "--generations", "3", "--keep-going")
+    assert main(["train", "--resume", str(part), "--set", "run.generations=6", "-q"]) == 0
+    assert _rows(whole) == _rows(part)
+    a, b = read_checkpoint(whole), read_checkpoint(part)
+    assert np.array_equal(a.population, b.population) and set(a.optimizer) == set(b.optimizer)
+    assert all(np.array_equal(a.optimizer[k], b.optimizer[k]) for k in a.optimizer)
+
+
+def test_same_history_whatever_the_workers(tmp_path):
+    _, one = _train(tmp_path, "one", "--generations", "3", "--keep-going", "--workers", "1")
+    _, two = _train(tmp_path, "two", "--generations", "3", "--keep-going", "--workers", "2")
+    assert _rows(one) == _rows(two)
+
+
+def test_the_ga_and_cmaes_differ_from_the_first_generation_on(tmp_path):
+    _, es = _train(tmp_path, "es", "--generations", "2", "--keep-going")
+    ga = tmp_path / "ga"
+    tiny_ga = [item if item != "optimizer.kind=cmaes" else "optimizer.kind=ga" for item in TINY]
+    tiny_ga += ["--set", "ga.tournament_size=3"]
+    args = ["train", "--track", "map6", "--seed", "3", "--out", str(ga), *tiny_ga]
+    assert main([*args, "--generations", "2", "--keep-going"]) == 0
+    assert read_checkpoint(ga).optimizer == {}
+    assert not np.array_equal(read_checkpoint(ga).population, read_checkpoint(es).population)
+
+
+def test_resume_refuses_another_optimizer(tmp_path, capsys):
+    _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going")
+    config = out / "config.yaml"
+    config.write_text(config.read_text().replace("kind: cmaes", "kind: ga"))
+    capsys.readouterr()
+    assert main(["train", "--resume", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "optimizer.kind was 'cmaes', is now 'ga'" in err and "Traceback" not in err
+
+
+def test_a_damaged_optimizer_array_is_one_line(tmp_path, capsys):
+    _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going")
+    path = out / "checkpoint.npz"
+    with np.load(path) as loaded:
+        arrays = {name: loaded[name] for name in loaded.files}
+    arrays["optimizer.C"] = np.zeros((3, 3))
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    path.write_bytes(buffer.getvalue())
+    capsys.readouterr()
+    assert main(["train", "--resume", str(out), "--set", "run.generations=3", "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith(
+        "checkpoint.npz: CMA-ES array 'C': expected numbers of shape (32, 32) (got shape "
+        "(3, 3) of float64) (optimizer.kind is cmaes)"
+    )
+    assert len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("items", "message"),
+    [
+        (["optimizer.kind=pso"], "optimizer.kind: must be one of ga, cmaes (got 'pso')"),
+        (["optimizer.sigma0=0"], "optimizer.sigma0: must be > 0 (got 0.0)"),
+        (["optimizer.sigma0=.nan"], "optimizer.sigma0: expected a finite number"),
+        (
+            ["optimizer.kind=cmaes", "ga.population=2", "ga.tournament_size=2"],
+            "ga.population: must be between 3 and 20000 for CMA-ES (got 2)",
+        ),
+        (
+            ["optimizer.kind=cmaes", "network.hidden=[200, 200]"],
+            "network.hidden: CMA-ES takes at most 2000 genes",
+        ),
+        (
+            ["optimizer.kind=cmaes", "ga.gene_low=1", "ga.gene_high=1"],
+            "ga.gene_high: must be > gene_low = 1.0",
+        ),
+    ],
+    ids=["kind", "sigma0", "nan", "population", "genes", "range"],
+)
+def test_bad_optimizer_settings_are_one_line_errors(tmp_path, capsys, items, message):
+    args = ["train", "--out", str(tmp_path / "x"), "--no-record", "-q"]
+    for item in items:
+        args += ["--set", item]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_without_pycma_the_error_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "cma", None)  # `import cma` raises ImportError
+    status, out = _train(tmp_path, "run", "--generations", "1")
+    assert status == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith(
+        "optimizer.kind=cmaes: CMA-ES needs pycma: pip install 'symnav[cmaes]' "
+        "(or pip install 'cma~=4.6.0')"
+    )
+    assert not out.exists()
