@@ -48,8 +48,11 @@ HISTORY_HEADER = (
     "median_fitness",
     "best_progress",
     "success",
+    "car_ticks",
     "seconds",
 )
+OLD_HISTORY_HEADER = tuple(c for c in HISTORY_HEADER if c != "car_ticks")
+"""history.csv as symnav wrote it before car_ticks: still read (car_ticks None)."""
 ACTIVATION = "sigmoid(x) - 0.5"
 BEST_FORMAT = 1  # best.yaml's `format`
 
@@ -77,6 +80,9 @@ class HistoryRow:
     best_progress: float  # [1] fraction of the track reached by the generation's best car
     success: bool
     seconds: float  # [s] wall time of the generation
+    car_ticks: int | None = None
+    """[ticks] simulated in the generation, summed over its cars and tracks (its compute
+    budget); None for a generation an older symnav wrote, empty in the file."""
 
     def as_csv(self) -> list[str]:
         return [
@@ -86,6 +92,7 @@ class HistoryRow:
             repr(self.median_fitness),
             repr(self.best_progress),
             str(int(self.success)),
+            "" if self.car_ticks is None else str(self.car_ticks),
             f"{self.seconds:.3f}",
         ]
 
@@ -109,9 +116,10 @@ _WHOLE_TEXT = re.compile(r"[0-9]{1,18}")
 def read_history(path: str | os.PathLike) -> list[HistoryRow]:
     """Read history.csv: the header HISTORY_HEADER, then one row a generation, 1, 2, 3, ...
 
-    A row holds 7 comma-separated values: a whole generation, finite numbers, success 0 or 1
-    and seconds >= 0. Anything else raises `RunFileError` at its line and column; a file with
-    only the header holds no rows.
+    A row holds 8 comma-separated values: a whole generation, finite numbers, success 0 or 1,
+    car_ticks (a whole number, or empty when unknown) and seconds >= 0. Anything else raises
+    `RunFileError` at its line and column; a file with only the header holds no rows. A file
+    with OLD_HISTORY_HEADER (no car_ticks) reads with car_ticks None.
     """
     source = str(path)
     text = read_text(path, MAX_HISTORY_BYTES, RunFileError)
@@ -121,22 +129,26 @@ def read_history(path: str | os.PathLike) -> list[HistoryRow]:
     lines = text.split("\n")
     if lines[-1] == "":
         lines.pop()
-    if lines[0].removesuffix("\r") != header:
+    columns = {",".join(h): h for h in (HISTORY_HEADER, OLD_HISTORY_HEADER)}
+    names = columns.get(lines[0].removesuffix("\r"))
+    if names is None:
         raise RunFileError(
             source, 1, 1, (), f"expected the header line {header} (got {shown(lines[0])})"
         )
     rows = []
     for number, line in enumerate(lines[1:], start=2):
         values = line.removesuffix("\r").split(",")
-        if len(values) != len(HISTORY_HEADER):
+        if len(values) != len(names):
             raise RunFileError(
                 source,
                 number,
                 1,
                 (),
-                f"expected {len(HISTORY_HEADER)} comma-separated values, {header} "
+                f"expected {len(names)} comma-separated values, {','.join(names)} "
                 f"(got {len(values)}: {shown(line)})",
             )
+        if names is OLD_HISTORY_HEADER:
+            values.insert(HISTORY_HEADER.index("car_ticks"), "")
         row = _history_row(source, number, values)
         expected = len(rows) + 1
         if row.generation != expected:
@@ -159,7 +171,7 @@ def _history_row(source: str, number: int, values: list[str]) -> HistoryRow:
     if not _WHOLE_TEXT.fullmatch(values[0]):
         raise fail(0, f"expected a whole number (got {shown(values[0])})")
     numbers = []
-    for i in (1, 2, 3, 4, 6):
+    for i in (1, 2, 3, 4, 7):
         try:
             value = float(values[i])
         except ValueError:
@@ -168,10 +180,13 @@ def _history_row(source: str, number: int, values: list[str]) -> HistoryRow:
             raise fail(i, f"expected a finite number (got {shown(values[i])})")
         numbers.append(value)
     if numbers[4] < 0:
-        raise fail(6, f"must be >= 0 [s] (got {shown(values[6])})")
+        raise fail(7, f"must be >= 0 [s] (got {shown(values[7])})")
     if values[5] not in ("0", "1"):
         raise fail(5, f"expected 0 or 1 (got {shown(values[5])})")
-    return HistoryRow(int(values[0]), *numbers[:4], values[5] == "1", numbers[4])
+    if values[6] and not _WHOLE_TEXT.fullmatch(values[6]):
+        raise fail(6, f"expected a whole number of ticks or nothing (got {shown(values[6])})")
+    car_ticks = int(values[6]) if values[6] else None
+    return HistoryRow(int(values[0]), *numbers[:4], values[5] == "1", numbers[4], car_ticks)
 
 
 # ---------------------------------------------------------------- per_track.csv

@@ -142,6 +142,7 @@ def summarise(generation: int, outcome: SetOutcome, seconds: float) -> HistoryRo
         best_progress=float(outcome.mean_fraction[best]),
         success=bool(outcome.success[best]),
         seconds=seconds,
+        car_ticks=sum(int(np.sum(track.ticks)) for track in outcome.tracks),
     )
 
 

@@ -400,16 +400,35 @@ def _write_history_text(tmp_path: Path, text: str | bytes) -> Path:
 
 
 ROWS = [
-    "1,10.5,5.0,4.0,0.25,0,0.507",
-    "2,12.0,6.5,5.0,0.5,1,0.036",
-    "3,12.0,7.0,5.5,0.5,1,0.040",
+    "1,10.5,5.0,4.0,0.25,0,4000,0.507",
+    "2,12.0,6.5,5.0,0.5,1,5210,0.036",
+    "3,12.0,7.0,5.5,0.5,1,,0.040",
 ]
 
 
 def test_history_round_trip(tmp_path):
-    rows = [HistoryRow(g, 10.0 * g, 5.0 * g, 4.0, 0.25 * g, g == 2, 0.5) for g in (1, 2, 3)]
+    rows = [
+        HistoryRow(g, 10.0 * g, 5.0 * g, 4.0, 0.25 * g, g == 2, 0.5, None if g == 2 else 99 * g)
+        for g in (1, 2, 3)
+    ]
     write_history(tmp_path / "history.csv", rows)
     assert read_history(tmp_path / "history.csv") == rows
+    assert (tmp_path / "history.csv").read_text().splitlines()[2] == "2,20.0,10.0,4.0,0.5,1,,0.500"
+
+
+def test_a_history_without_car_ticks_reads_with_none(tmp_path):
+    old = "generation,best_fitness,mean_fitness,median_fitness,best_progress,success,seconds"
+    path = _write_history_text(tmp_path, old + "\n1,10.5,5.0,4.0,0.25,0,0.507\n")
+    assert read_history(path) == [HistoryRow(1, 10.5, 5.0, 4.0, 0.25, False, 0.507, None)]
+    path = _write_history_text(tmp_path, old + "\n" + ROWS[0] + "\n")
+    assert _raises(read_history, path) == (
+        f"{path}:2:1: expected 7 comma-separated values, {old} (got 8: '{ROWS[0]}')"
+    )
+
+
+def test_a_real_history_counts_its_car_ticks(run_dir):
+    rows = read_history(run_dir / "history.csv")
+    assert all(r.car_ticks is not None and r.car_ticks > 0 for r in rows)
 
 
 def test_a_real_history_reads(run_dir):
@@ -477,13 +496,18 @@ def test_a_non_number(tmp_path):
 @pytest.mark.parametrize(
     ("row", "message"),
     [
-        ("1,10.5,nan,4.0,0.25,0,0.5", "2:8: mean_fitness: expected a finite number (got 'nan')"),
-        ("1,10.5,5.0,4.0,0.25,0,-1.000", "2:23: seconds: must be >= 0 [s] (got '-1.000')"),
-        ("1,10.5,5.0,4.0,0.25,yes,0.5", "2:21: success: expected 0 or 1 (got 'yes')"),
-        ("1.0,10.5,5.0,4.0,0.25,0,0.5", "2:1: generation: expected a whole number (got '1.0')"),
+        ("1,10.5,nan,4.0,0.25,0,9,0.5", "2:8: mean_fitness: expected a finite number (got 'nan')"),
+        ("1,10.5,5.0,4.0,0.25,0,9,-1.000", "2:25: seconds: must be >= 0 [s] (got '-1.000')"),
+        ("1,10.5,5.0,4.0,0.25,yes,9,0.5", "2:21: success: expected 0 or 1 (got 'yes')"),
+        ("1.0,10.5,5.0,4.0,0.25,0,9,0.5", "2:1: generation: expected a whole number (got '1.0')"),
         (
-            "1,10.5,5.0,4.0,0.25,0",
-            f"2:1: expected 7 comma-separated values, {HEADER} (got 6: '1,10.5,5.0,4.0,0.25,0')",
+            "1,10.5,5.0,4.0,0.25,0,-9,0.5",
+            "2:23: car_ticks: expected a whole number of ticks or nothing (got '-9')",
+        ),
+        (
+            "1,10.5,5.0,4.0,0.25,0,0.5",
+            f"2:1: expected 8 comma-separated values, {HEADER} "
+            "(got 7: '1,10.5,5.0,4.0,0.25,0,0.5')",
         ),
     ],
 )
