@@ -435,14 +435,28 @@ def cmd_compare(args: argparse.Namespace) -> int:
             f"compare: --kinds takes a comma list of distinct network kinds from "
             f"{', '.join(KINDS)} (got {shown(args.kinds)})"
         )
-    if any(item.partition("=")[0].strip() == "run.seed" for item in args.set):
-        raise UserError("compare: the seeds are --seeds, not --set run.seed")
+    from symnav.agents.optimizer import OPTIMIZERS
+
+    optimizers = [o.strip() for o in args.optimizers.split(",")]
+    if any(o not in OPTIMIZERS for o in optimizers) or len(set(optimizers)) != len(optimizers):
+        raise UserError(
+            f"compare: --optimizers takes a comma list of distinct optimizers from "
+            f"{', '.join(OPTIMIZERS)} (got {shown(args.optimizers)})"
+        )
+    for key, what in (
+        ("run.seed", "the seeds are --seeds"),
+        ("optimizer.kind", "the optimizers are --optimizers"),
+        ("network.kind", "the network kinds are --kinds"),
+    ):
+        if any(item.partition("=")[0].strip() == key for item in args.set):
+            raise UserError(f"compare: {what}, not --set {key}")
     if args.out.exists() and not args.out.is_dir():
         raise UserError(f"compare: --out {args.out} is a file, not a folder")
     try:
         return compare.compare(
             kinds,
             args.seeds,
+            optimizers=optimizers,
             generations=args.generations,
             config_path=args.config,
             overrides=args.set,
@@ -769,11 +783,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="print the tables of DIR/results.json as markdown (what docs/results.md copies)",
     )
 
-    p = _add(commands, "compare", cmd_compare, "generations to success over seeds and kinds")
+    p = _add(
+        commands,
+        "compare",
+        cmd_compare,
+        "generations to success over seeds, network kinds and optimizers",
+    )
     p.add_argument("--config", type=Path, help="YAML config file (default: the built-in defaults)")
     p.add_argument("--track", help="built-in name or track file")
     p.add_argument(
         "--kinds", default="symmetric,unconstrained", help="network kinds, comma-separated"
+    )
+    p.add_argument(
+        "--optimizers",
+        default="ga",
+        help="optimizers, comma-separated: ga (the paper's), cmaes (symnav[cmaes])",
     )
     p.add_argument(
         "--seeds", type=_seed_list, default="5", help="N (seeds 0..N-1), A-B, or a comma list"

@@ -1,8 +1,11 @@
-"""`symnav compare`: generations to success over seeds, for several network kinds.
+"""`symnav compare`: generations to success over seeds, for several optimisers and network kinds.
 
-The paper's y-axis ("generations to success", Figs. 7, 8, 18-20 and 25): each (kind, seed)
-is one full training run in its own folder under OUT; the table lists the generation of the
-first success, or `>N` when a run never succeeded within N generations.
+The paper's y-axis ("generations to success", Figs. 7, 8, 18-20 and 25): each (optimiser, kind,
+seed) is one full training run in its own folder under OUT (`KIND-seedS` for the GA, as before
+optimisers were compared; `OPTIMIZER-KIND-seedS` for another); the table lists the generation
+of the first success, or `>N` when a run never succeeded within N generations, and what the
+generations up to it cost: training seconds (history.csv's `seconds`, start-up and recording
+left out) and car-ticks (its `car_ticks`).
 """
 
 from __future__ import annotations
@@ -13,8 +16,10 @@ import io
 import json
 import statistics
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
+from symnav.app import crash_report
 from symnav.app.config import Config, load_config
 from symnav.app.run_folder import read_history
 from symnav.app.train import (
@@ -58,6 +63,65 @@ def parse_seeds(text: str) -> list[int]:
 
 def first_success(folder: Path) -> int | None:
     return next((r.generation for r in read_history(folder / "history.csv") if r.success), None)
+
+
+@dataclass(frozen=True)
+class Result:
+    """One run's row of compare.csv: generations to success (None: none within `ran`), and
+    the training seconds and car-ticks of generations 1..success (of all `ran` without one;
+    car-ticks None when an older symnav wrote part of the history)."""
+
+    optimizer: str
+    kind: str
+    seed: int
+    found: int | None
+    ran: int
+    seconds: float
+    car_ticks: int | None
+
+    @classmethod
+    def of(cls, folder: Path, optimizer: str, kind: str, seed: int) -> Result:
+        rows = read_history(folder / "history.csv")
+        found = next((r.generation for r in rows if r.success), None)
+        spent = rows[: found or len(rows)]
+        ticks = [r.car_ticks for r in spent]
+        return cls(
+            optimizer,
+            kind,
+            seed,
+            found,
+            len(rows),
+            sum(r.seconds for r in spent),
+            None if None in ticks else sum(t for t in ticks if t is not None),
+        )
+
+    def as_csv(self) -> list[object]:
+        return [
+            self.optimizer,
+            self.kind,
+            self.seed,
+            self.found or "",
+            self.ran,
+            f"{self.seconds:.3f}",
+            "" if self.car_ticks is None else self.car_ticks,
+        ]
+
+
+CSV_HEADER = (
+    "optimizer",
+    "kind",
+    "seed",
+    "generations_to_success",
+    "generations_run",
+    "seconds",
+    "car_ticks",
+)
+
+
+def run_folder_name(optimizer: str, kind: str, seed: int) -> str:
+    """`KIND-seedS` for the GA (the names before optimisers were compared), else
+    `OPTIMIZER-KIND-seedS`."""
+    return f"{kind}-seed{seed}" if optimizer == "ga" else f"{optimizer}-{kind}-seed{seed}"
 
 
 def _same_experiment(a: Config, b: Config) -> bool:
@@ -105,12 +169,14 @@ def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
         return continue_run(Trainer(config, track, folder, reporter))
     finally:
         lock.release()
+        crash_report.set_run_folder(None)  # (start_run and continue_run named the folder)
 
 
 def compare(
     kinds: list[str],
     seeds: list[int],
     *,
+    optimizers: list[str] | tuple[str, ...] = ("ga",),
     generations: int = 100,
     config_path: Path | None = None,
     overrides: list[str] | tuple[str, ...] = (),
@@ -119,54 +185,80 @@ def compare(
     out: Path = Path("runs/compare"),
     quiet: bool = False,
 ) -> int:
-    """Train every (kind, seed) in its folder under `out` (reusing finished runs), write
-    compare.csv and print the table; returns an exit status."""
+    """Train every (optimizer, kind, seed) in its folder under `out` (reusing finished runs),
+    write compare.csv and print the table; returns an exit status."""
     quiet_reporter = Reporter(quiet=True)
     say = Reporter(quiet=quiet)
-    rows: list[tuple[str, int, int | None, int]] = []
+    results: list[Result] = []
     out.mkdir(parents=True, exist_ok=True)
-    for kind in kinds:
-        for seed in seeds:
-            folder = out / f"{kind}-seed{seed}"
-            items = [
-                *overrides,
-                f"network.kind={kind}",
-                f"run.seed={seed}",
-                f"run.generations={generations}",
-                "run.record=false",
-            ]
-            if track:
-                items.append(f"track.name={json.dumps(track)}")
-            if workers is not None:
-                items.append(f"run.workers={workers}")
-            config = with_absolute_track(load_config(config_path, items))
-            try:
-                status = run_or_continue(config, folder, quiet_reporter)
-            except TrainingError as exc:
-                print(f"symnav compare: {exc}", file=sys.stderr)
-                return 2
-            if status != 0:
-                return status
-            ran = len(read_history(folder / "history.csv"))
-            found = first_success(folder)
-            rows.append((kind, seed, found, ran))
-            say.line(
-                f"{kind:>13} seed {seed:>3}: "
-                + (f"success at generation {found}" if found else f"no success in {ran}")
-            )
+    for optimizer in optimizers:
+        for kind in kinds:
+            for seed in seeds:
+                folder = out / run_folder_name(optimizer, kind, seed)
+                items = [
+                    *overrides,
+                    f"optimizer.kind={optimizer}",
+                    f"network.kind={kind}",
+                    f"run.seed={seed}",
+                    f"run.generations={generations}",
+                    "run.record=false",
+                ]
+                if track:
+                    items.append(f"track.name={json.dumps(track)}")
+                if workers is not None:
+                    items.append(f"run.workers={workers}")
+                config = with_absolute_track(load_config(config_path, items))
+                try:
+                    status = run_or_continue(config, folder, quiet_reporter)
+                except TrainingError as exc:
+                    print(f"symnav compare: {exc}", file=sys.stderr)
+                    return 2
+                if status != 0:
+                    return status
+                result = Result.of(folder, optimizer, kind, seed)
+                results.append(result)
+                say.line(
+                    f"{optimizer:>5} {kind:>13} seed {seed:>3}: "
+                    + (
+                        f"success at generation {result.found}"
+                        if result.found
+                        else f"no success in {result.ran}"
+                    )
+                    + f" ({result.seconds:.1f} s)"
+                )
     table = io.StringIO()
     writer = csv.writer(table, lineterminator="\n")
-    writer.writerow(["kind", "seed", "generations_to_success", "generations_run"])
-    for kind, seed, found, ran in rows:
-        writer.writerow([kind, seed, found if found else "", ran])
+    writer.writerow(CSV_HEADER)
+    writer.writerows(r.as_csv() for r in results)
     write_text_atomic(out / "compare.csv", table.getvalue())
-    print("| kind | seeds | generations to success (each seed) | median |")
-    print("|---|---|---|---|")
-    for kind in kinds:
-        found = [f for k, _, f, _ in rows if k == kind]
-        cells = ", ".join(str(f) if f else f">{generations}" for f in found)
-        solved = [f for f in found if f]
-        median = statistics.median(solved) if len(solved) == len(found) else "n/a"
-        print(f"| {kind} | {len(found)} | {cells} | {median} |")
+    print(markdown_table(results, generations))
     sys.stdout.flush()
     return 0
+
+
+def markdown_table(results: list[Result], generations: int) -> str:
+    """One row per (optimizer, kind): each seed's generations to success, their median, and
+    the median training seconds and car-ticks to success (n/a unless every seed succeeded)."""
+    lines = [
+        "| optimizer | kind | seeds | generations to success (each seed) | median "
+        "| median seconds | median car-ticks |",
+        "|---|---|---|---|---:|---:|---:|",
+    ]
+    groups: dict[tuple[str, str], list[Result]] = {}
+    for r in results:
+        groups.setdefault((r.optimizer, r.kind), []).append(r)
+    for (optimizer, kind), rows in groups.items():
+        cells = ", ".join(str(r.found) if r.found else f">{generations}" for r in rows)
+        solved = all(r.found for r in rows)
+        ticks = [r.car_ticks for r in rows]
+        median = statistics.median(r.found for r in rows) if solved else "n/a"
+        seconds = f"{statistics.median(r.seconds for r in rows):.1f}" if solved else "n/a"
+        car_ticks = (
+            f"{statistics.median(t for t in ticks if t is not None):,.0f}"
+            if solved and None not in ticks
+            else "n/a"
+        )
+        lines.append(
+            f"| {optimizer} | {kind} | {len(rows)} | {cells} | {median} | {seconds} | {car_ticks} |"
+        )
+    return "\n".join(lines)

@@ -30,9 +30,9 @@ def test_table_and_reuse(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", *COMMON, "--generations", "2", "--out", str(out)]) == 0
     table = capsys.readouterr().out
-    assert "| symmetric | 2 |" in table
+    assert "| ga | symmetric | 2 |" in table
     assert (out / "compare.csv").read_text().splitlines()[0] == (
-        "kind,seed,generations_to_success,generations_run"
+        "optimizer,kind,seed,generations_to_success,generations_run,seconds,car_ticks"
     )
     first = read_checkpoint(out / "symmetric-seed0")
     succeeded = any(r.success for r in read_history(out / "symmetric-seed0" / "history.csv"))
@@ -67,7 +67,54 @@ def test_every_seed_gets_the_generations_asked_for(tmp_path, capsys):
     rows = (out / "compare.csv").read_text().splitlines()[1:]
     table = capsys.readouterr().out
     for row in rows:
-        kind, seed, found, ran = row.split(",")
+        optimizer, kind, seed, found, ran, seconds, car_ticks = row.split(",")
         assert int(ran) == (int(found) if found else 5)
         if not found:
             assert ">5" in table
+
+
+def test_optimizers_side_by_side_with_their_cost(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    args = ["compare", *COMMON, "--optimizers", "ga,cmaes", "--generations", "2"]
+    assert main([*args, "--out", str(out)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0] == (
+        "| optimizer | kind | seeds | generations to success (each seed) | median "
+        "| median seconds | median car-ticks |"
+    )
+    assert [line.split(" | ")[0:2] for line in table[2:]] == [
+        ["| ga", "symmetric"],
+        ["| cmaes", "symmetric"],
+    ]
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [
+        "cmaes-symmetric-seed0",
+        "cmaes-symmetric-seed1",
+        "symmetric-seed0",
+        "symmetric-seed1",
+    ]
+    for line in (out / "compare.csv").read_text().splitlines()[1:]:
+        optimizer, kind, seed, found, ran, seconds, car_ticks = line.split(",")
+        folder = out / (f"{kind}-seed{seed}" if optimizer == "ga" else f"cmaes-{kind}-seed{seed}")
+        rows = read_history(folder / "history.csv")
+        spent = rows[: int(found) if found else len(rows)]
+        assert int(car_ticks) == sum(r.car_ticks for r in spent) > 0
+        assert float(seconds) == round(sum(r.seconds for r in spent), 3)
+        config = (folder / "config.yaml").read_text()
+        assert f"kind: {optimizer}" in config
+
+
+def test_bad_optimizers_are_one_line_errors(tmp_path, capsys):
+    for given, message in [
+        ("ga,pso", "--optimizers takes a comma list of distinct optimizers from ga, cmaes"),
+        ("ga,ga", "(got 'ga,ga')"),
+        ("", "(got '')"),
+    ]:
+        assert main(["compare", "--optimizers", given, "--out", str(tmp_path / "x")]) == 2
+        assert message in capsys.readouterr().err
+    for item, message in [
+        ("optimizer.kind=cmaes", "the optimizers are --optimizers, not --set optimizer.kind"),
+        ("network.kind=symmetric", "the network kinds are --kinds, not --set network.kind"),
+    ]:
+        assert main(["compare", "--set", item, "--out", str(tmp_path / "x")]) == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
