@@ -32,6 +32,7 @@ from symnav.app.train import (
     start_run,
     with_absolute_track,
 )
+from symnav.tracks import builtin
 from symnav.tracks.atomic_file import leftover_temporaries, write_text_atomic
 
 MAX_SEEDS = 10_000
@@ -71,6 +72,7 @@ class Result:
     the training seconds and car-ticks of generations 1..success (of all `ran` without one;
     car-ticks None when an older symnav wrote part of the history)."""
 
+    track: str
     optimizer: str
     kind: str
     seed: int
@@ -80,12 +82,13 @@ class Result:
     car_ticks: int | None
 
     @classmethod
-    def of(cls, folder: Path, optimizer: str, kind: str, seed: int) -> Result:
+    def of(cls, folder: Path, track: str, optimizer: str, kind: str, seed: int) -> Result:
         rows = read_history(folder / "history.csv")
         found = next((r.generation for r in rows if r.success), None)
         spent = rows[: found or len(rows)]
         ticks = [r.car_ticks for r in spent]
         return cls(
+            track,
             optimizer,
             kind,
             seed,
@@ -97,6 +100,7 @@ class Result:
 
     def as_csv(self) -> list[object]:
         return [
+            self.track,
             self.optimizer,
             self.kind,
             self.seed,
@@ -108,6 +112,7 @@ class Result:
 
 
 CSV_HEADER = (
+    "track",
     "optimizer",
     "kind",
     "seed",
@@ -116,6 +121,12 @@ CSV_HEADER = (
     "seconds",
     "car_ticks",
 )
+
+
+def track_label(config: Config) -> str:
+    """The tracks a config trains on, short: built-in names as they are, files by name."""
+    names = config.track.names or (config.track.name,)
+    return ", ".join(n if builtin.is_builtin(n) else Path(n).name for n in names)
 
 
 def run_folder_name(optimizer: str, kind: str, seed: int) -> str:
@@ -215,7 +226,7 @@ def compare(
                     return 2
                 if status != 0:
                     return status
-                result = Result.of(folder, optimizer, kind, seed)
+                result = Result.of(folder, track_label(config), optimizer, kind, seed)
                 results.append(result)
                 say.line(
                     f"{optimizer:>5} {kind:>13} seed {seed:>3}: "
@@ -237,17 +248,18 @@ def compare(
 
 
 def markdown_table(results: list[Result], generations: int) -> str:
-    """One row per (optimizer, kind): each seed's generations to success, their median, and
-    the median training seconds and car-ticks to success (n/a unless every seed succeeded)."""
+    """One row per (optimizer, kind): its track, each seed's generations to success, their
+    median, and the median training seconds and car-ticks to success (n/a unless every seed
+    succeeded)."""
     lines = [
-        "| optimizer | kind | seeds | generations to success (each seed) | median "
+        "| track | optimizer | kind | seeds | generations to success (each seed) | median "
         "| median seconds | median car-ticks |",
-        "|---|---|---|---|---:|---:|---:|",
+        "|---|---|---|---|---|---:|---:|---:|",
     ]
-    groups: dict[tuple[str, str], list[Result]] = {}
+    groups: dict[tuple[str, str, str], list[Result]] = {}
     for r in results:
-        groups.setdefault((r.optimizer, r.kind), []).append(r)
-    for (optimizer, kind), rows in groups.items():
+        groups.setdefault((r.track, r.optimizer, r.kind), []).append(r)
+    for (track, optimizer, kind), rows in groups.items():
         cells = ", ".join(str(r.found) if r.found else f">{generations}" for r in rows)
         solved = all(r.found for r in rows)
         ticks = [r.car_ticks for r in rows]
@@ -259,6 +271,7 @@ def markdown_table(results: list[Result], generations: int) -> str:
             else "n/a"
         )
         lines.append(
-            f"| {optimizer} | {kind} | {len(rows)} | {cells} | {median} | {seconds} | {car_ticks} |"
+            f"| {track} | {optimizer} | {kind} | {len(rows)} | {cells} | {median} | {seconds} "
+            f"| {car_ticks} |"
         )
     return "\n".join(lines)

@@ -30,9 +30,9 @@ def test_table_and_reuse(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", *COMMON, "--generations", "2", "--out", str(out)]) == 0
     table = capsys.readouterr().out
-    assert "| ga | symmetric | 2 |" in table
+    assert "| map6 | ga | symmetric | 2 |" in table
     assert (out / "compare.csv").read_text().splitlines()[0] == (
-        "optimizer,kind,seed,generations_to_success,generations_run,seconds,car_ticks"
+        "track,optimizer,kind,seed,generations_to_success,generations_run,seconds,car_ticks"
     )
     first = read_checkpoint(out / "symmetric-seed0")
     succeeded = any(r.success for r in read_history(out / "symmetric-seed0" / "history.csv"))
@@ -67,8 +67,8 @@ def test_every_seed_gets_the_generations_asked_for(tmp_path, capsys):
     rows = (out / "compare.csv").read_text().splitlines()[1:]
     table = capsys.readouterr().out
     for row in rows:
-        optimizer, kind, seed, found, ran, seconds, car_ticks = row.split(",")
-        assert int(ran) == (int(found) if found else 5)
+        track, optimizer, kind, seed, found, ran, seconds, car_ticks = row.split(",")
+        assert track == "map1" and int(ran) == (int(found) if found else 5)
         if not found:
             assert ">5" in table
 
@@ -79,12 +79,12 @@ def test_optimizers_side_by_side_with_their_cost(tmp_path, capsys):
     assert main([*args, "--out", str(out)]) == 0
     table = capsys.readouterr().out.splitlines()
     assert table[0] == (
-        "| optimizer | kind | seeds | generations to success (each seed) | median "
+        "| track | optimizer | kind | seeds | generations to success (each seed) | median "
         "| median seconds | median car-ticks |"
     )
-    assert [line.split(" | ")[0:2] for line in table[2:]] == [
-        ["| ga", "symmetric"],
-        ["| cmaes", "symmetric"],
+    assert [line.split(" | ")[0:3] for line in table[2:]] == [
+        ["| map6", "ga", "symmetric"],
+        ["| map6", "cmaes", "symmetric"],
     ]
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [
         "cmaes-symmetric-seed0",
@@ -93,7 +93,7 @@ def test_optimizers_side_by_side_with_their_cost(tmp_path, capsys):
         "symmetric-seed1",
     ]
     for line in (out / "compare.csv").read_text().splitlines()[1:]:
-        optimizer, kind, seed, found, ran, seconds, car_ticks = line.split(",")
+        track, optimizer, kind, seed, found, ran, seconds, car_ticks = line.split(",")
         folder = out / (f"{kind}-seed{seed}" if optimizer == "ga" else f"cmaes-{kind}-seed{seed}")
         rows = read_history(folder / "history.csv")
         spent = rows[: int(found) if found else len(rows)]
