@@ -226,8 +226,9 @@ class CMAES:
         unknown = sorted(set(arrays) - names)
         if unknown:
             raise ValueError(f"holds arrays CMA-ES never saves ({', '.join(unknown)})")
-        for name in names - set(arrays) - set(OPTIONAL):
-            raise ValueError(f"has no CMA-ES array {name!r}")
+        missing = sorted(names - set(arrays) - set(OPTIONAL))
+        if missing:
+            raise ValueError(f"has no CMA-ES array {missing[0]!r}")
         for name, value in arrays.items():
             value = np.asarray(value)
             if name in _VECTORS:

@@ -20,8 +20,8 @@ one `Simulation.tick` (agents/episode.py), with the steering given instead of a 
   window. pygame is imported only when a frame is asked for.
 
 `TrackVectorEnv` (`gymnasium.make_vec(ENV_ID, num_envs=N, vectorization_mode=
-"vector_entry_point")`) steps N such cars in one world. Other optimisers than the GA on the same
-evaluator are not built yet.
+"vector_entry_point")`) steps N such cars in one world. examples/ppo_first_goal.py trains
+Stable-Baselines3's PPO on it (docs/results.md compares it with the GA).
 """
 
 from __future__ import annotations
