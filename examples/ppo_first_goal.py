@@ -142,6 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--quiet", action="store_true", help="no progress line on stderr after each rollout"
     )
+    parser.add_argument(
+        "--summary",
+        nargs="+",
+        metavar="JSONL",
+        help="train nothing: print the per-track medians of the JSON lines in these files",
+    )
     return parser
 
 
@@ -271,9 +277,58 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def summary(rows: list[dict]) -> str:
+    """Per track: the seeds, how many reached the goal, and the median env steps and wall
+    seconds to the first goal (n/a unless every seed reached it)."""
+    import statistics
+
+    lines = [
+        "| track | seeds | reached goal | median env steps | median wall s |",
+        "| --- | --- | ---: | ---: | ---: |",
+    ]
+    tracks = list(dict.fromkeys(r["track"] for r in rows))
+    for track in tracks:
+        runs = [r for r in rows if r["track"] == track]
+        reached = [r for r in runs if r["reached_goal"]]
+        every = len(reached) == len(runs)
+        steps = f"{statistics.median(r['env_steps'] for r in runs):,.0f}" if every else "n/a"
+        seconds = f"{statistics.median(r['wall_seconds'] for r in runs):.1f}" if every else "n/a"
+        seeds = ", ".join(str(r["seed"]) for r in runs)
+        lines.append(f"| {track} | {seeds} | {len(reached)}/{len(runs)} | {steps} | {seconds} |")
+    return "\n".join(lines)
+
+
+def read_rows(paths: list[str], parser: argparse.ArgumentParser) -> list[dict]:
+    """The JSON lines (one run each) of `paths`; lines that are not JSON objects are skipped
+    (the table a run prints after them)."""
+    rows = []
+    for path in paths:
+        try:
+            with open(path, encoding="utf-8") as fh:
+                lines = fh.read().splitlines()
+        except (OSError, UnicodeDecodeError) as error:
+            parser.error(f"{path}: {error.strerror if isinstance(error, OSError) else error}")
+        for line in lines:
+            if line.startswith("{"):
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError as error:
+                    parser.error(f"{path}: not a JSON line ({error})")
+                keys = ("track", "seed", "reached_goal", "env_steps", "wall_seconds")
+                if not isinstance(row, dict) or any(k not in row for k in keys):
+                    parser.error(f"{path}: a line without {', '.join(keys)}: {line[:80]}")
+                rows.append(row)
+    if not rows:
+        parser.error(f"no runs in {', '.join(paths)}")
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.summary:
+        print(summary(read_rows(args.summary, parser)))
+        return 0
     overrides = [*BASE_OVERRIDES, *args.overrides]
 
     try:
