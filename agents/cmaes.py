@@ -32,7 +32,7 @@ from symnav.tracks.model import ParamError
 
 MAX_CMAES_GENES = 2_000
 """Bound of the chromosome length CMA-ES takes: its covariance is n x n (32 MB at 2,000) and
-pycma decomposes it in O(n^3) every few generations (about a second at 2,000 here)."""
+pycma decomposes it in O(n^3) every few generations."""
 
 INSTALL_HINT = "CMA-ES needs pycma: pip install 'symnav[cmaes]' (or pip install 'cma~=4.6.0')"
 
