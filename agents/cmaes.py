@@ -19,7 +19,6 @@ the initial range [mean_low, mean_high].
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import ModuleType
@@ -27,7 +26,14 @@ from typing import Any
 
 import numpy as np
 
-from symnav.agents.ga import MAX_GENE_BOUND, MAX_POPULATION, GAParams, sanitize_fitness
+from symnav.agents.ga import (
+    MAX_GENE_BOUND,
+    MAX_POPULATION,
+    GAParams,
+    is_int,
+    is_real,
+    sanitize_fitness,
+)
 from symnav.tracks.model import ParamError
 
 MAX_CMAES_GENES = 2_000
@@ -79,14 +85,6 @@ _MATRICES = ("C", "B")
 _FINITE = ("x0", "mean", "sigma", "mean_old", "mean_after_tell", "pc", "pc2", "C", "B", "D", "ps")
 
 
-def _is_int(value: object) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
-
-
-def _is_real(value: object) -> bool:
-    return _is_int(value) or (isinstance(value, (float, np.floating)) and math.isfinite(value))
-
-
 @dataclass(frozen=True)
 class CMAESParams:
     """CMA-ES's settings: the population (a run's ``ga.population``), the initial step size and
@@ -104,12 +102,12 @@ class CMAESParams:
         def fail(name: str, rule: str, related: tuple[str, ...] = ()) -> ParamError:
             return ParamError(name, f"must be {rule} (got {getattr(self, name)!r})", related)
 
-        if not _is_int(self.population):
+        if not is_int(self.population):
             raise fail("population", "an integer")
         if not 3 <= self.population <= MAX_POPULATION:  # (pycma needs 3)
             raise fail("population", f"between 3 and {MAX_POPULATION} for CMA-ES")
         for name in ("sigma0", "mean_low", "mean_high"):
-            if not _is_real(getattr(self, name)):
+            if not is_real(getattr(self, name)):
                 raise fail(name, "a finite number")
             if abs(getattr(self, name)) > MAX_GENE_BOUND:
                 raise fail(name, f"between {-MAX_GENE_BOUND:g} and {MAX_GENE_BOUND:g}")
@@ -129,7 +127,7 @@ class CMAState:
     arrays: dict[str, np.ndarray]
 
     def __post_init__(self) -> None:
-        if not _is_int(self.generation) or self.generation < 1:
+        if not is_int(self.generation) or self.generation < 1:
             raise ValueError(f"generation: must be an integer >= 1 (got {self.generation!r})")
         pop = np.array(self.population, dtype=np.float64)
         if pop.ndim != 2:
@@ -177,7 +175,7 @@ class CMAES:
 
     def check(self, n_genes: int) -> None:
         """ParamError when CMA-ES cannot take chromosomes of `n_genes` genes."""
-        if not _is_int(n_genes) or n_genes < 1:
+        if not is_int(n_genes) or n_genes < 1:
             raise ParamError("n_genes", f"must be an integer >= 1 (got {n_genes!r})")
         if n_genes > MAX_CMAES_GENES:
             raise ParamError(

@@ -42,12 +42,14 @@ Selection = Literal["tournament", "top_random", "elitism", "roulette"]
 SELECTIONS: tuple[str, ...] = ("tournament", "top_random", "elitism", "roulette")
 
 
-def _is_int(value: object) -> bool:
+def is_int(value: object) -> bool:
+    """A Python or numpy integer, not a bool."""
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
-def _is_real(value: object) -> bool:
-    return _is_int(value) or (isinstance(value, (float, np.floating)) and math.isfinite(value))
+def is_real(value: object) -> bool:
+    """A finite Python or numpy number, not a bool."""
+    return is_int(value) or (isinstance(value, (float, np.floating)) and math.isfinite(value))
 
 
 @dataclass(frozen=True)
@@ -75,7 +77,7 @@ class GAParams:
         def fail(name: str, rule: str, related: tuple[str, ...] = ()) -> ParamError:
             return ParamError(name, f"must be {rule} (got {getattr(self, name)!r})", related)
 
-        if not _is_int(self.population):
+        if not is_int(self.population):
             raise fail("population", "an integer")
         if self.population < 2:
             raise fail("population", ">= 2")
@@ -84,7 +86,7 @@ class GAParams:
         reals = ("crossover_probability", "mutation_probability", "crossover_cut_mean",
                  "crossover_cut_std", "gene_low", "gene_high")  # fmt: skip
         for name in reals:
-            if not _is_real(getattr(self, name)):
+            if not is_real(getattr(self, name)):
                 raise fail(name, "a finite number")
         for name in ("crossover_probability", "mutation_probability", "crossover_cut_mean"):
             if getattr(self, name) < 0.0:
@@ -96,7 +98,7 @@ class GAParams:
         if self.selection not in SELECTIONS:
             raise fail("selection", f"one of {', '.join(SELECTIONS)}")
         for name in ("tournament_size", "elite_count"):
-            if not _is_int(getattr(self, name)):
+            if not is_int(getattr(self, name)):
                 raise fail(name, "an integer")
             if getattr(self, name) < 1:
                 raise fail(name, ">= 1")
@@ -317,7 +319,7 @@ class GAState:
     population: np.ndarray
 
     def __post_init__(self) -> None:
-        if not _is_int(self.generation) or self.generation < 1:
+        if not is_int(self.generation) or self.generation < 1:
             raise ValueError(f"generation: must be an integer >= 1 (got {self.generation!r})")
         pop = np.array(self.population, dtype=np.float64)
         if pop.ndim != 2:
@@ -347,7 +349,7 @@ class GeneticAlgorithm:
     def check(self, n_genes: int) -> None:
         """ParamError when chromosomes of `n_genes` genes cannot be bred: a negative length,
         or a population that would not fit in memory (MAX_POPULATION_GENES)."""
-        if not _is_int(n_genes) or n_genes < 0:
+        if not is_int(n_genes) or n_genes < 0:
             raise ParamError("n_genes", f"must be an integer >= 0 (got {n_genes!r})")
         values = int(self.params.population) * int(n_genes)  # no int64 wrap-around
         if values > MAX_POPULATION_GENES:
