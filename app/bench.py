@@ -4,7 +4,8 @@ Everything is measured in one run on the same random legal poses: rays/s of the 
 per-beam `segment_query_first` loop (the baseline), the default pymunk path and the batched
 kernel, with their largest difference from the baseline; car-ticks/s of whole ticks (sense,
 forward pass, vehicle update, pymunk step) with each path; the seconds of one generation
-(the seeded initial population) with one worker and with all; a worker's peak memory.
+(the seeded initial population) with one worker and with all; a worker's peak memory;
+env-steps/s of the Gymnasium environments; frames/s of recording (`record_fps`).
 The best of several repeats is reported, since other load on the machine only slows runs.
 """
 
@@ -90,6 +91,36 @@ def _generation(config_overrides: list[str], track_name: str):
     population = optimizer.ask(optimizer.initialize(ga_rng(config.run.seed, 0), n_genes))
     seeds = individual_seeds(config.run.seed, 1, len(population))
     return trainer.setup, population, seeds
+
+
+RECORD_EPISODES = 20
+"""Episodes `record_fps` films: the first chromosomes of map6's seeded initial population."""
+
+
+def record_rate(repeats: int, out_dir: Path, episodes: int = RECORD_EPISODES) -> dict:
+    """Frames/s of `symnav record`'s pipeline (simulate, draw, convert, encode H.264) filming
+    `episodes` episodes of map6's seeded initial population at the track's own size (1160 x
+    760) into one MP4 without held frames; the best of `repeats`, with the file's size."""
+    from symnav.app import record
+
+    setup, population, seeds = _generation([], "map6")
+    items = [(1, population[i], seeds[i]) for i in range(min(episodes, len(population)))]
+    out = out_dir / "symnav-bench.mp4"
+    best = None
+    try:
+        for _ in range(repeats + 1):  # (the first warms the kernels and the font)
+            summary = record.record_episodes(setup, items, out, hold=0.0)
+            if best is None or summary.seconds < best.seconds:
+                best = summary
+        size = out.stat().st_size
+    finally:
+        out.unlink(missing_ok=True)
+    return {
+        "record_fps": best.frames / best.seconds,
+        "record_frames": best.frames,
+        "record_size": list(best.size),
+        "record_mb": size / 1e6,
+    }
 
 
 def tick_rates(track_name: str, cars: int, beams: int, repeats: int) -> dict:
@@ -226,6 +257,7 @@ def measure(
     result["car_ticks_per_s"] = tick_rates(track_name, cars, beams, max(1, repeats // 4))
     result.update(generation_seconds("map6", workers or default_workers(), 7, backend))
     result["env_steps_per_s"] = env_step_rates(track_name, backend)
+    result.update(record_rate(max(1, min(3, repeats // 4)), Path(".")))
     result["backend"] = backend
     return result
 
@@ -241,6 +273,11 @@ def print_report(r: dict) -> None:
         print(f"  car-ticks/s {name:>8}: {rate / 1e3:8.1f} k")
     for name, rate in r["env_steps_per_s"].items():
         print(f"  env-steps/s {name:>13}: {rate / 1e3:8.1f} k  ({ENV_CARS} envs for the vectors)")
+    width, height = r["record_size"]
+    print(
+        f"  record: {r['record_fps']:.0f} frames/s at {width}x{height} "
+        f"({r['record_frames']} frames, {r['record_mb']:.1f} MB)"
+    )
     g = r["generation_s"]
     rss = r["worker_peak_rss_mb"]
     print(

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 import os
+import queue
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -26,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Outcome, Setup, Simulation
-from symnav.app import display
+from symnav.app import display, yuv420
 from symnav.app.render import Beams, Renderer, Snapshot
 from symnav.app.replay import load_controller, measure_at, result_label
 from symnav.physics.sensors import beam_angles
@@ -157,11 +159,22 @@ def _h264_encoder(av) -> str:
     raise EncoderError("this PyAV has no H.264 encoder (libx264 or libopenh264)")
 
 
+PRESET = "veryfast"
+TUNE = "zerolatency"
+"""libx264's preset and tune, chosen by measurement (docs/performance.md, Recording)."""
+QUEUE_FRAMES = 8
+"""Converted frames that wait for the encoder's thread."""
+
+
 class Mp4Writer:
     """H.264 (libx264, yuv420p) MP4 through PyAV; written to a temporary file, then renamed.
 
-    Use as a context manager: on an exception the temporary file is removed and `out` is
-    left as it was. Frames are (H, W, 3) uint8 RGB arrays of the size given, both sides even.
+    The caller's thread converts each frame to YUV 4:2:0 (app/yuv420.py; for a surface drawn
+    by a Renderer, only the rectangles its `changed` names); a second thread encodes it while
+    the caller draws the next. An error on that thread is raised by the next call. Use as a
+    context manager: on an exception the thread stops, the temporary file is removed and `out`
+    is left as it was. Frames are RGB or RGBX arrays or pygame surfaces of the size given,
+    both sides even.
     """
 
     def __init__(
@@ -171,7 +184,8 @@ class Mp4Writer:
         fps: int = DEFAULT_FPS,
         *,
         crf: int = 23,
-        preset: str = "veryfast",
+        preset: str = PRESET,
+        tune: str | None = TUNE,
     ):
         import av
 
@@ -187,6 +201,7 @@ class Mp4Writer:
         fd, self.partial = atomic_file.open_temporary(self.out, ".partial")
         os.close(fd)
         self._av = av
+        self._thread: threading.Thread | None = None
         self._container = av.open(
             str(self.partial), mode="w", format="mp4", options={"movflags": "+faststart"}
         )
@@ -196,11 +211,19 @@ class Mp4Writer:
             stream.pix_fmt = "yuv420p"
             stream.codec_context.time_base = Fraction(1, fps)
             if stream.codec_context.name == "libx264":
-                stream.options = {"crf": str(crf), "preset": preset}
+                options = {"crf": str(crf), "preset": preset}
+                stream.options = options | ({"tune": tune} if tune else {})
         except BaseException:
             self.abort()
             raise
         self._stream = stream
+        self._yuv = np.zeros((height * 3 // 2, width), np.uint8)  # the last frame, converted
+        self._fresh = True  # no frame converted yet
+        self._frames: queue.Queue = queue.Queue(QUEUE_FRAMES)
+        self._error: BaseException | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._encode_loop, name="mp4-encode", daemon=True)
+        self._thread.start()
 
     def write(self, image: np.ndarray) -> None:
         """Encode one frame: an RGB (H, W, 3) or RGBX (H, W, 4) uint8 array."""
@@ -208,23 +231,44 @@ class Mp4Writer:
             raise ValueError(
                 f"frame of shape {image.shape}, expected ({self.size[1]}, {self.size[0]}, 3 or 4)"
             )
-        rgb = "rgb24" if image.shape[2] == 3 else "rgba"
-        frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format=rgb)
-        frame = frame.reformat(format="yuv420p", interpolation="BILINEAR")
-        frame.pts = self.frames
-        frame.time_base = Fraction(1, self.fps)
-        self._container.mux(self._stream.encode(frame))
-        self.frames += 1
+        layout = "RGB" if image.shape[2] == 3 else "RGBX"
+        yuv420.to_yuv420(np.asarray(image, dtype=np.uint8), layout, self._yuv)
+        self._fresh = False
+        self._send()
 
-    def write_surface(self, surface: pygame.Surface) -> None:
-        """Encode a pygame surface of the writer's size (faster than going through RGB)."""
+    def write_surface(
+        self, surface: pygame.Surface, changed: Sequence[pygame.Rect] | None = None
+    ) -> None:
+        """Encode a pygame surface of the writer's size. `changed`: where it differs from the
+        frame written before it (a Renderer's `changed` after drawing it); None: anywhere."""
         width, height = surface.get_size()
-        data = pygame.image.tobytes(surface, "RGBX")  # the surface's own layout: no packing
-        self.write(np.frombuffer(data, dtype=np.uint8).reshape(height, width, 4))
+        layout = _surface_layout(surface)
+        if (width, height) != self.size or layout is None:
+            self.write(_surface_rgb(surface))  # (another size is refused there)
+            return
+        pixels = np.frombuffer(surface.get_view("1"), dtype=np.uint8).reshape(height, -1)
+        pixels = pixels[:, : 4 * width]
+        if changed is None or self._fresh:
+            yuv420.to_yuv420(pixels, layout, self._yuv)
+        else:
+            for rect in changed:
+                yuv420.convert_rect(pixels, layout, self._yuv, _even_box(rect, self.size))
+        self._fresh = False
+        self._send()
+
+    def repeat(self, count: int) -> None:
+        """The last frame `count` more times (converted once)."""
+        if self._fresh:
+            raise ValueError("no frame to repeat yet")
+        for _ in range(count):
+            self._put("again")
 
     def close(self) -> Path:
         """Flush the encoder, finish the file and move it to `out`; returns `out`."""
-        self._container.mux(self._stream.encode(None))
+        self._put("end")
+        if self._thread is not None:
+            self._thread.join()
+        self._raise_error()
         self._container.close()
         with open(self.partial, "rb+") as fh:
             os.fsync(fh.fileno())
@@ -232,7 +276,10 @@ class Mp4Writer:
         return self.out
 
     def abort(self) -> None:
-        """Drop the unfinished file."""
+        """Stop the encoder's thread and drop the unfinished file."""
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join()
         try:
             self._container.close()
         except Exception:  # noqa: BLE001  (already failing; the file is discarded anyway)
@@ -251,6 +298,73 @@ class Mp4Writer:
         except BaseException:
             self.abort()
             raise
+
+    def _send(self) -> None:
+        """Queue the converted frame (PyAV copies it) for the encoder."""
+        self._put(self._av.VideoFrame.from_ndarray(self._yuv, format="yuv420p"))
+
+    def _put(self, item) -> None:
+        """Queue a frame, "again" or "end", waiting while the queue is full; raises what the
+        encoder's thread raised."""
+        while True:
+            if self._error is not None:
+                raise self._error
+            try:
+                self._frames.put(item, timeout=0.05)
+                break
+            except queue.Full:
+                continue
+        if not (isinstance(item, str) and item == "end"):
+            self.frames += 1
+
+    def _raise_error(self) -> None:
+        if self._error is not None:
+            raise self._error
+
+    def _encode_loop(self) -> None:
+        frame = None
+        pts = 0
+        try:
+            while not self._stop.is_set():
+                try:
+                    item = self._frames.get(timeout=0.05)
+                except queue.Empty:
+                    continue
+                if isinstance(item, str) and item == "end":
+                    self._container.mux(self._stream.encode(None))
+                    return
+                if not isinstance(item, str):  # ("again": the last frame once more)
+                    frame = item
+                    frame.time_base = Fraction(1, self.fps)
+                frame.pts = pts
+                self._container.mux(self._stream.encode(frame))
+                pts += 1
+        except BaseException as exc:  # noqa: BLE001  (raised again on the caller's thread)
+            self._error = exc
+
+
+def _even_box(rect: pygame.Rect, size: tuple[int, int]) -> tuple[int, int, int, int]:
+    """`rect` clipped to the frame and grown to even corners: (x0, y0, x1, y1)."""
+    width, height = size
+    x0 = max(0, min(width, rect.left)) // 2 * 2
+    y0 = max(0, min(height, rect.top)) // 2 * 2
+    x1 = min(width, -(-max(0, rect.right) // 2) * 2)
+    y1 = min(height, -(-max(0, rect.bottom) // 2) * 2)
+    return x0, y0, max(x0, x1), max(y0, y1)
+
+
+def _surface_layout(surface: pygame.Surface) -> str | None:
+    """The LAYOUTS name of a 32-bit surface's memory (B, G, R, X on a common surface), or
+    None for another kind of surface."""
+    if surface.get_bitsize() != 32:
+        return None
+    return {(16, 8, 0): "BGRX", (0, 8, 16): "RGBX"}.get(tuple(surface.get_shifts()[:3]))
+
+
+def _surface_rgb(surface: pygame.Surface) -> np.ndarray:
+    width, height = surface.get_size()
+    data = pygame.image.tobytes(surface, "RGB")
+    return np.frombuffer(data, dtype=np.uint8).reshape(height, width, 3)
 
 
 # ---------------------------------------------------------------- public
@@ -319,7 +433,8 @@ def record_episodes(
             first = writer.frames
 
             def emit(snapshot: Snapshot) -> None:
-                writer.write_surface(renderer.draw(snapshot))
+                surface = renderer.draw(snapshot)
+                writer.write_surface(surface, renderer.changed)
 
             outcome = film_episode(
                 simulation,
@@ -328,8 +443,7 @@ def record_episodes(
                 framer,
                 emit,
             )
-            for _ in range(held):  # the renderer's surface still shows the last frame
-                writer.write_surface(renderer.surface)
+            writer.repeat(held)
             episodes.append(
                 EpisodeResult(
                     generation=generation,

@@ -150,7 +150,12 @@ class Renderer:
     its aspect, centred. Without `size` the output is the world at 1 pixel per world px.
     With `even=True` (default) both output sides are rounded up to even numbers, as H.264
     in yuv420p requires. The static picture (floor, grid, walls, obstacles, start, goal) is
-    drawn once per track and view and cached.
+    drawn once per track and view and cached; a trail that grows from one frame to the next
+    is drawn onto a copy of it one new segment at a time.
+
+    After each `draw`, `changed` holds the rectangles where the frame differs from the one
+    drawn before it (None: anywhere), so a video encoder converts only those
+    (app/record.py).
     """
 
     def __init__(
@@ -175,6 +180,11 @@ class Renderer:
         self._font: pygame.font.Font | None | bool = False  # False: not tried yet
         self._background: pygame.Surface | None = None
         self._bg_key: tuple | None = None
+        self._base: pygame.Surface | None = None  # the background with the trail drawn so far
+        self._base_key: tuple | None = None
+        self._trail_drawn = np.empty((0, 2))  # the trail points on the base, finite, [world px]
+        self._overlay: list[pygame.Rect] | None = None  # what the last frame drew on its base
+        self.changed: list[pygame.Rect] | None = None
         if size is None:
             w, h = (math.ceil(track.size[0]), math.ceil(track.size[1]))
             self._size = (_even_up(w), _even_up(h)) if even else (w, h)
@@ -308,16 +318,60 @@ class Renderer:
         pygame.draw.circle(surf, self.palette.start, (cx, cy), self._dot_px())
 
     def draw(self, snapshot: Snapshot | None = None) -> pygame.Surface:
-        """Draw one frame onto the renderer's surface and return that surface."""
+        """Draw one frame onto the renderer's surface and return that surface (`changed`
+        says where it differs from the frame before)."""
         track = snapshot.track if snapshot is not None else self._track
-        self._surface.blit(self.background(track), (0, 0))
+        trail = None if snapshot is None else snapshot.trail
+        base, grown = self._base_with(track, trail)
+        self._surface.blit(base, (0, 0))
+        overlay: list[pygame.Rect] = []
         if snapshot is not None:
-            self._draw_trail(snapshot)
             if self.show_beams and snapshot.beams is not None:
-                self._draw_beams(snapshot.beams)
-            self._draw_cars(snapshot)
-            self._draw_hud(snapshot.hud)
+                overlay.append(self._draw_beams(snapshot.beams))
+            overlay.extend(self._draw_cars(snapshot))
+            panel = self._draw_hud(snapshot.hud)
+            if panel is not None:
+                overlay.append(panel)
+        overlay = [r for r in overlay if r.width and r.height]
+        if grown is None or self._overlay is None:
+            self.changed = None
+        else:
+            self.changed = [*grown, *self._overlay, *overlay]
+        self._overlay = overlay
         return self._surface
+
+    def _base_with(
+        self, track: Track, trail: np.ndarray | None
+    ) -> tuple[pygame.Surface, list[pygame.Rect] | None]:
+        """The background of `track` with `trail` drawn on it, and where it changed since the
+        last frame (None: the base was drawn afresh). A trail that extends the one drawn
+        last time only adds its new segments."""
+        background = self.background(track)
+        points = np.empty((0, 2)) if trail is None else np.asarray(trail, dtype=float)
+        points = points[np.isfinite(points).all(axis=1)] if len(points) else points.reshape(0, 2)
+        key = (self._bg_key, id(background))
+        old = self._trail_drawn
+        extends = (
+            self._base is not None
+            and self._base_key == key
+            and len(points) >= len(old)
+            and np.array_equal(points[: len(old)], old)
+        )
+        if not extends:
+            self._base = background.copy()
+            self._base_key = key
+            self._trail_drawn = np.empty((0, 2))
+            old = self._trail_drawn
+        grown: list[pygame.Rect] = []
+        if len(points) >= 2 and len(points) > len(old):
+            start = max(0, len(old) - 1)  # (the last point drawn begins the new segment)
+            pts = self._px(points[start:])
+            if len(pts) >= 2:
+                grown.append(
+                    pygame.draw.lines(self._base, self.palette.trail, False, pts, self._len(2.0))
+                )
+        self._trail_drawn = points.copy()
+        return self._base, (grown if extends else None)
 
     def render(self, snapshot: Snapshot | None = None) -> np.ndarray:
         """Draw one frame and return it as an RGB array (H, W, 3) uint8."""
@@ -331,38 +385,37 @@ class Renderer:
         """The surface of the last frame drawn (for blitting to a window)."""
         return self._surface
 
-    def _draw_trail(self, snapshot: Snapshot) -> None:
-        trail = snapshot.trail
-        if trail is None or len(trail) < 2:
-            return
-        pts = self._px(trail[np.isfinite(trail).all(axis=1)])
-        if len(pts) >= 2:
-            pygame.draw.lines(self._surface, self.palette.trail, False, pts, self._len(2.0))
-
-    def _draw_beams(self, beams: Beams) -> None:
+    def _draw_beams(self, beams: Beams) -> pygame.Rect:
+        """The beams; returns the rectangle they cover."""
         ends = beams.ends()
         ratio = np.nan_to_num(beams.ranges / beams.max_range, nan=1.0, posinf=1.0)
         dot = self._len(2.0, minimum=2)
+        covered = pygame.Rect(0, 0, 0, 0)
         for n in range(len(beams.origins)):
             (o,) = self._px([beams.origins[n]])
             for p, t in zip(self._px(ends[n]), ratio[n]):
                 color = _beam_color(float(t))
-                pygame.draw.line(self._surface, color, o, p)
+                covered = _union(covered, pygame.draw.line(self._surface, color, o, p))
                 if t < 1.0:
-                    pygame.draw.circle(self._surface, color, p, dot)
+                    covered = _union(covered, pygame.draw.circle(self._surface, color, p, dot))
+        return covered
 
-    def _draw_cars(self, snapshot: Snapshot) -> None:
+    def _draw_cars(self, snapshot: Snapshot) -> list[pygame.Rect]:
+        """The cars; returns the rectangles they cover."""
         length, width = snapshot.car_size
         pal = self.palette
         crashed = snapshot.crashed
+        covered = []
         for i in range(len(snapshot.cars) - 1, -1, -1):  # the first car ends on top
             x, y, h = snapshot.cars[i]
             if not np.isfinite((x, y, h)).all():
                 continue
             hit = crashed is not None and i < len(crashed) and bool(crashed[i])
             body = self._px(box_corners(x, y, h, length, width))
-            pygame.draw.polygon(self._surface, pal.car_crashed if hit else pal.car, body)
-            pygame.draw.polygon(self._surface, pal.car_outline, body, 1)
+            covered.append(
+                pygame.draw.polygon(self._surface, pal.car_crashed if hit else pal.car, body)
+            )
+            covered.append(pygame.draw.polygon(self._surface, pal.car_outline, body, 1))
             c, s = math.cos(h), math.sin(h)
             local = (
                 (0.45 * length, 0.0),
@@ -370,7 +423,8 @@ class Renderer:
                 (0.2 * length, -0.3 * width),
             )
             nose = [(x + u * c - v * s, y + u * s + v * c) for u, v in local]
-            pygame.draw.polygon(self._surface, pal.car_outline, self._px(nose))
+            covered.append(pygame.draw.polygon(self._surface, pal.car_outline, self._px(nose)))
+        return covered
 
     def font(self) -> pygame.font.Font | None:
         """The HUD font, or None when pygame has no usable font (then text is skipped)."""
@@ -419,8 +473,17 @@ class Renderer:
                 self._surface.blit(value, (rect.left + pad + column + gap, y))
         return rect
 
-    def _draw_hud(self, hud: tuple[tuple[str, str], ...]) -> None:
-        self.text_panel(hud, (6, 6))
+    def _draw_hud(self, hud: tuple[tuple[str, str], ...]) -> pygame.Rect | None:
+        return self.text_panel(hud, (6, 6))
+
+
+def _union(a: pygame.Rect, b: pygame.Rect) -> pygame.Rect:
+    """The rectangle covering both (an empty one covers nothing)."""
+    if not (a.width and a.height):
+        return b
+    if not (b.width and b.height):
+        return a
+    return a.union(b)
 
 
 def save_png(array: np.ndarray, path: str | os.PathLike) -> None:

@@ -20,6 +20,10 @@ EXPECTED = {
     "car_ticks_per_s": {"pymunk", "batched"},
     "env_steps_per_s": {"single", "sync_vector", "native_vector"},
     "worker_peak_rss_mb": None,
+    "record_fps": None,
+    "record_frames": None,
+    "record_size": None,
+    "record_mb": None,
 }
 
 
@@ -39,6 +43,7 @@ def _check(result: dict, cars: int) -> None:
             assert set(result[key]) == inner, key
     assert result["workers"] == 1
     assert result["cars"] == cars and result["beams"] == 5
+    assert result["record_size"] == [1160, 760] and result["record_frames"] > 20
     for name, diff in result["max_abs_diff_px"].items():
         assert 0.0 <= diff <= 1e-6, name
     rates = [
@@ -47,6 +52,8 @@ def _check(result: dict, cars: int) -> None:
         *result["generation_s"].values(),
         *result["env_steps_per_s"].values(),
         result["worker_peak_rss_mb"],
+        result["record_fps"],
+        result["record_mb"],
     ]
     assert all(isinstance(r, float) and math.isfinite(r) and r > 0 for r in rates), rates
 

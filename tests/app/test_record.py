@@ -112,13 +112,13 @@ def test_generations_go_into_one_video_one_after_another(run_dir, tmp_path):
 def test_the_final_name_appears_only_when_the_video_is_complete(run_dir, tmp_path, monkeypatch):
     out = tmp_path / "best.mp4"
     seen = []
-    original = Mp4Writer.write
+    original = Mp4Writer.write_surface
 
-    def spy(self, image):
+    def spy(self, surface, changed=None):
         seen.append((out.exists(), self.partial.exists()))
-        original(self, image)
+        original(self, surface, changed)
 
-    monkeypatch.setattr(Mp4Writer, "write", spy)
+    monkeypatch.setattr(Mp4Writer, "write_surface", spy)
     record_best(run_dir, out, size=SMALL, hold=0)
     assert seen and all(s == (False, True) for s in seen)
     assert out.is_file() and [p.name for p in tmp_path.iterdir()] == ["best.mp4"]
@@ -183,3 +183,65 @@ def test_cli_record_and_its_errors(run_dir, tmp_path, capsys):
     assert "bad.yaml:1:1: network: missing (required: " in capsys.readouterr().err
     assert main(["record", str(run_dir), "--track", "nope", "-o", str(tmp_path / "n.mp4")]) == 2
     assert not (tmp_path / "n.mp4").exists()
+
+
+def test_converting_only_what_changed_gives_every_whole_frame(run_dir):
+    """The renderer's `changed` rectangles, converted into the last frame, give the frame
+    converted whole, to the bit, through two episodes (a driver and a car that crashes)."""
+    from symnav.app.render import Renderer
+    from symnav.app.yuv420 import to_yuv420
+
+    controller = load_controller(run_dir, None, None, ())
+    setup = controller.setup
+    simulation = Simulation(setup, 1)
+    renderer = Renderer(setup.track)  # the default, full-size frame
+    framer = Framer(setup, simulation.total)
+    width, height = renderer.size
+    kept = np.zeros((height * 3 // 2, width), np.uint8)
+    partial = []
+
+    def emit(snapshot):
+        surface = renderer.draw(snapshot)
+        pixels = np.frombuffer(surface.get_view("1"), np.uint8).reshape(height, -1)
+        if renderer.changed is None:
+            to_yuv420(pixels, "BGRX", kept)
+        else:
+            partial.append(sum(r.width * r.height for r in renderer.changed) / (width * height))
+            for rect in renderer.changed:
+                record.yuv420.convert_rect(
+                    pixels, "BGRX", kept, record._even_box(rect, (width, height))
+                )
+        assert np.array_equal(kept, to_yuv420(pixels, "BGRX"))
+
+    seed = np.random.SeedSequence(0)
+    first = film_episode(simulation, controller.genes, seed, framer, emit)
+    frames = len(partial)
+    film_episode(simulation, np.zeros_like(controller.genes), seed, framer, emit)
+    assert frames >= int(first.ticks[0]) - 1 and len(partial) > frames
+    assert np.median(partial) < 0.5  # most frames convert well under half the picture
+
+
+def test_an_encoder_failure_is_raised_on_the_callers_thread(tmp_path, monkeypatch):
+    out = tmp_path / "x.mp4"
+    writer = Mp4Writer(out, (64, 48), fps=5)
+
+    def broken(frame=None):
+        raise RuntimeError("broken encoder")
+
+    monkeypatch.setattr(writer, "_stream", type("S", (), {"encode": staticmethod(broken)})())
+    with pytest.raises(RuntimeError, match="broken encoder"):
+        with writer:
+            for _ in range(100):  # the queue fills, then the thread's error comes back
+                writer.write(np.zeros((48, 64, 3), np.uint8))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_repeat_needs_a_frame_and_counts_what_it_adds(tmp_path):
+    with Mp4Writer(tmp_path / "r.mp4", (64, 48), fps=5) as writer:
+        with pytest.raises(ValueError, match="no frame to repeat"):
+            writer.repeat(3)
+        writer.write(np.full((48, 64, 3), 90, np.uint8))
+        writer.repeat(4)
+        assert writer.frames == 5
+    _, frames = _decode(tmp_path / "r.mp4")
+    assert len(frames) == 5 and all(abs(f.mean() - 90) < 2 for f in frames)
