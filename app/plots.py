@@ -43,6 +43,12 @@ DPI = 120
 OUTLINES = 30  # about this many car outlines along the trajectory
 
 
+def warm_up() -> None:
+    """Import matplotlib's Agg canvas, so that the first plot does not wait for it."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
+    from matplotlib.figure import Figure  # noqa: F401
+
+
 def new_figure(width_in: float, height_in: float) -> Figure:
     """A matplotlib Figure on the Agg canvas (no pyplot, no GUI), `width_in` x `height_in` in."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg

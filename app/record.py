@@ -404,6 +404,19 @@ class RecordSummary:
         return bool(self.episodes) and self.episodes[-1].success
 
 
+def warm_up() -> None:
+    """Import and compile what filming needs (PyAV, the YUV kernels), so that a first
+    recording does not wait for it: `symnav train` calls it on a thread while its workers
+    evaluate."""
+    import av  # noqa: F401
+
+    frame = np.zeros((2, 8), np.uint8)  # (one 2 x 2 BGRX picture)
+    yuv420.to_yuv420(frame, "BGRX", np.empty((3, 2), np.uint8))
+    yuv420.convert_rect(
+        np.zeros((4, 16), np.uint8)[:2], "BGRX", np.empty((6, 4), np.uint8), (0, 0, 2, 2)
+    )
+
+
 def record_episodes(
     setup: Setup,
     items: Sequence[tuple[int | None, np.ndarray]],
@@ -423,7 +436,7 @@ def record_episodes(
     started = time.perf_counter()
     display.ensure_video_driver()
     simulation = Simulation(setup, 1)
-    renderer = Renderer(setup.track, size=size)
+    renderer = Renderer(setup.track, size=size, exclusive=True)
     framer = Framer(setup, simulation.total)
     held = max(0, round(hold * fps))
     episodes = []

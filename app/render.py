@@ -154,8 +154,9 @@ class Renderer:
     is drawn onto a copy of it one new segment at a time.
 
     After each `draw`, `changed` holds the rectangles where the frame differs from the one
-    drawn before it (None: anywhere), so a video encoder converts only those
-    (app/record.py).
+    drawn before it (None: anywhere), counting what `draw` and `text_panel` drew, so a video
+    encoder converts only those (app/record.py). With `exclusive=True` (nothing else draws
+    on the surface) `draw` also repaints only those rectangles instead of the whole frame.
     """
 
     def __init__(
@@ -169,8 +170,10 @@ class Renderer:
         margin: float = 0.0,
         palette: Palette = PALETTE,
         font_px: int = 16,
+        exclusive: bool = False,
     ):
         self.show_beams = show_beams
+        self._exclusive = exclusive
         self.palette = palette
         self.margin = margin
         self._track = track
@@ -183,7 +186,8 @@ class Renderer:
         self._base: pygame.Surface | None = None  # the background with the trail drawn so far
         self._base_key: tuple | None = None
         self._trail_drawn = np.empty((0, 2))  # the trail points on the base, finite, [world px]
-        self._overlay: list[pygame.Rect] | None = None  # what the last frame drew on its base
+        # what was drawn over the base since it was last painted (None: unknown, repaint all)
+        self._drawn: list[pygame.Rect] | None = None
         self.changed: list[pygame.Rect] | None = None
         if size is None:
             w, h = (math.ceil(track.size[0]), math.ceil(track.size[1]))
@@ -233,6 +237,7 @@ class Renderer:
         w, h = max(2, int(size[0])), max(2, int(size[1]))
         self._size = (_even_up(w), _even_up(h)) if self._even else (w, h)
         self._surface = pygame.Surface(self._size)
+        self._drawn = None
         self.fit()
 
     def fit(self) -> None:
@@ -323,21 +328,20 @@ class Renderer:
         track = snapshot.track if snapshot is not None else self._track
         trail = None if snapshot is None else snapshot.trail
         base, grown = self._base_with(track, trail)
-        self._surface.blit(base, (0, 0))
-        overlay: list[pygame.Rect] = []
+        before = None if grown is None or self._drawn is None else [*grown, *self._drawn]
+        if self._exclusive and before is not None:
+            for rect in before:
+                self._surface.blit(base, rect, rect)
+        else:
+            self._surface.blit(base, (0, 0))
+        self._drawn = drawn = []
         if snapshot is not None:
             if self.show_beams and snapshot.beams is not None:
-                overlay.append(self._draw_beams(snapshot.beams))
-            overlay.extend(self._draw_cars(snapshot))
-            panel = self._draw_hud(snapshot.hud)
-            if panel is not None:
-                overlay.append(panel)
-        overlay = [r for r in overlay if r.width and r.height]
-        if grown is None or self._overlay is None:
-            self.changed = None
-        else:
-            self.changed = [*grown, *self._overlay, *overlay]
-        self._overlay = overlay
+                drawn.append(self._draw_beams(snapshot.beams))
+            drawn.extend(self._draw_cars(snapshot))
+            self._draw_hud(snapshot.hud)  # (text_panel adds its rectangle)
+        drawn[:] = [r for r in drawn if r.width and r.height]
+        self.changed = None if before is None else [*before, *drawn]
         return self._surface
 
     def _base_with(
@@ -466,6 +470,8 @@ class Renderer:
         panel = pygame.Surface(rect.size, pygame.SRCALPHA)
         panel.fill((0, 0, 0, 160))
         self._surface.blit(panel, rect.topleft)
+        if self._drawn is not None:
+            self._drawn.append(rect.copy())
         for i, (label, value) in enumerate(zip(labels, values)):
             y = rect.top + pad + i * line_h
             self._surface.blit(label, (rect.left + pad, y))

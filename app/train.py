@@ -16,6 +16,7 @@ import hashlib
 import io as io_bytes
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from datetime import datetime
@@ -388,6 +389,9 @@ class Trainer:
             raise TrainingError(str(exc)) from exc
         written = resume.generation if resume is not None else 0  # last checkpoint on disk
         per_track = self._per_track_kept(written)
+        if cfg.record:  # while the workers evaluate, this process has time to spare
+            self._warming = threading.Thread(target=_warm_up_recording, name="warm-up", daemon=True)
+            self._warming.start()
         step = self.setup.vehicle.speed * self.setup.vehicle.dt
         try:
             while True:
@@ -516,22 +520,32 @@ class Trainer:
         write_best(self.folder / "best.yaml", self.setup, genes, facts)
 
     def _record(self, leaders: Leaders) -> int:
-        """best.mp4, the plots and, with run.record_every, progress.mp4; failures are reported."""
+        """best.mp4, the plots and, with run.record_every, progress.mp4; failures are reported.
+
+        The plots are drawn on a second thread while the videos are filmed: matplotlib's
+        drawing and the H.264 encoder's thread share the two cores the filming leaves."""
+        from concurrent.futures import ThreadPoolExecutor
+
         from symnav.app import plots, record
 
         folder, every = self.folder, self.config.run.record_every
+        warming = getattr(self, "_warming", None)
+        if warming is not None:
+            warming.join()
         try:
-            self.reporter.line(f"recording {folder / 'best.mp4'} ...")
-            summary = record.record_best(folder / "best.yaml", folder / "best.mp4")
-            self.reporter.line(f"  {summary.frames} frames in {summary.seconds:.1f} s")
-            if every:
-                items = leaders.every(every, self.config.run.seed)
-                self.reporter.line(
-                    f"recording {folder / 'progress.mp4'} ({len(items)} episodes) ..."
-                )
-                record.record_episodes(self.setup, items, folder / "progress.mp4")
-            for path in plots.plot_run(folder):
-                self.reporter.line(f"wrote {path}")
+            with ThreadPoolExecutor(1, thread_name_prefix="plots") as pool:
+                plotted = pool.submit(plots.plot_run, folder)
+                self.reporter.line(f"recording {folder / 'best.mp4'} ...")
+                summary = record.record_best(folder / "best.yaml", folder / "best.mp4")
+                self.reporter.line(f"  {summary.frames} frames in {summary.seconds:.1f} s")
+                if every:
+                    items = leaders.every(every, self.config.run.seed)
+                    self.reporter.line(
+                        f"recording {folder / 'progress.mp4'} ({len(items)} episodes) ..."
+                    )
+                    record.record_episodes(self.setup, items, folder / "progress.mp4")
+                for path in plotted.result():
+                    self.reporter.line(f"wrote {path}")
         except (SourceError, record.EncoderError, OSError) as exc:
             print(f"symnav train: the run is complete but recording failed: {exc}", file=sys.stderr)
             return 1
@@ -558,6 +572,14 @@ class Trainer:
             ("progress.mp4",) if self.config.run.record_every else ()
         )
         return self.config.run.record and not all((self.folder / n).is_file() for n in names)
+
+
+def _warm_up_recording() -> None:
+    """Import and compile what the recording and the plots at a run's end need."""
+    from symnav.app import plots, record
+
+    record.warm_up()
+    plots.warm_up()
 
 
 def start_run(trainer: Trainer, folder: Path) -> int:

@@ -194,7 +194,8 @@ def test_converting_only_what_changed_gives_every_whole_frame(run_dir):
     controller = load_controller(run_dir, None, None, ())
     setup = controller.setup
     simulation = Simulation(setup, 1)
-    renderer = Renderer(setup.track)  # the default, full-size frame
+    renderer = Renderer(setup.track, exclusive=True)  # repaints only what changed
+    painter = Renderer(setup.track)  # repaints the whole frame
     framer = Framer(setup, simulation.total)
     width, height = renderer.size
     kept = np.zeros((height * 3 // 2, width), np.uint8)
@@ -203,6 +204,8 @@ def test_converting_only_what_changed_gives_every_whole_frame(run_dir):
     def emit(snapshot):
         surface = renderer.draw(snapshot)
         pixels = np.frombuffer(surface.get_view("1"), np.uint8).reshape(height, -1)
+        whole = np.frombuffer(painter.draw(snapshot).get_view("1"), np.uint8).reshape(height, -1)
+        assert np.array_equal(pixels, whole)
         if renderer.changed is None:
             to_yuv420(pixels, "BGRX", kept)
         else:
