@@ -44,3 +44,36 @@ def test_importing_loads_no_ui_stack(module):
 
 def test_the_probe_sees_pygame_when_it_is_loaded():
     assert "pygame" in _loaded_by("symnav.app.window_loop")
+
+
+_COMPILED = (
+    "import importlib, json, pkgutil, sys\n"
+    "names = []\n"
+    "for sub in ('tracks', 'physics', 'agents', 'app'):\n"
+    "    package = importlib.import_module('symnav.' + sub)\n"
+    "    prefix = package.__name__ + '.'\n"
+    "    found = pkgutil.iter_modules(package.__path__, prefix)\n"
+    "    names += [m.name for m in found if not m.name.endswith('__main__')]\n"
+    "for name in names:\n"
+    "    importlib.import_module(name)\n"
+    "from numba.core.registry import CPUDispatcher\n"
+    "kernels = {}\n"
+    "for name in names:\n"
+    "    for attr, value in vars(sys.modules[name]).items():\n"
+    "        if isinstance(value, CPUDispatcher):\n"
+    "            kernels[name + '.' + attr] = len(value.signatures)\n"
+    "print(json.dumps(kernels))"
+)
+
+
+def test_importing_every_module_compiles_no_kernel():
+    """numba compiles (or loads from its cache) a kernel at its first call, never at import,
+    so `symnav --help` and the light commands pay nothing for the kernels."""
+    done = subprocess.run(
+        [sys.executable, "-c", _COMPILED], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    kernels = json.loads(done.stdout.strip().splitlines()[-1])
+    assert len(kernels) >= 5  # (the ray caster's, the network's, the progress lookup, YUV...)
+    assert "symnav.app.yuv420._convert" in kernels
+    assert {name: n for name, n in kernels.items() if n} == {}
