@@ -8,6 +8,7 @@ from its own generator, so a car's episode does not depend on which cars share i
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -187,6 +188,51 @@ class Episode:
         )
 
 
+def _account(
+    active, x, y, hit, raw, total, gx, gy, r2, best, last_gain, ticks, stall_ticks, max_ticks,
+    collided, success, now, at_goal, stalled, capped, ended,
+):  # fmt: skip  # pragma: no cover  (compiled)
+    """One tick's episode bookkeeping for the active cars, car by car: the goal test, the
+    progress (`raw` the progress field's, the total at the goal, 0 on a colliding tick), the
+    best progress and the tick of its last gain, the stall window, the tick cap. It repeats
+    the whole-array operations of `Simulation.tick` as they were, in their order (no fastmath),
+    so the results are the same to the bit."""
+    for i in range(active.shape[0]):
+        car = active[i]
+        t = ticks[car] + 1
+        ticks[car] = t
+        dx = x[i] - gx
+        dy = y[i] - gy
+        goal = dx * dx + dy * dy <= r2 and not hit[i]
+        value = total if goal else raw[i]
+        if hit[i]:
+            value = 0.0
+        old = best[car]
+        if value > old:
+            last_gain[car] = t
+        if value != value or old != old:  # (np.maximum: NaN wins)
+            best[car] = math.nan
+        elif value > old:
+            best[car] = value
+        now[i] = value
+        at_goal[i] = goal
+        stalled[i] = t - last_gain[car] >= stall_ticks
+        capped[i] = t >= max_ticks
+        if hit[i]:
+            collided[car] = True
+        if goal:
+            success[car] = True
+        ended[i] = hit[i] or goal or stalled[i] or capped[i]
+
+
+@functools.cache
+def _account_kernel():
+    """:func:`_account` compiled by numba on first use (numba is imported only then)."""
+    from numba import njit
+
+    return njit(cache=True, error_model="numpy")(_account)
+
+
 @dataclass
 class Tick:
     """What one tick did to the cars that were active at its start (rows = `cars`)."""
@@ -243,7 +289,7 @@ class Simulation:
         self.world.reset(states, n)
         return Episode(
             weights=weights,
-            noise=BeamNoise(self.setup.sensor, [np.random.default_rng(s) for s in seeds]),
+            noise=BeamNoise(self.setup.sensor, self._generators(seeds)),
             states=states,
             best=np.zeros(n),
             last_gain=np.zeros(n, dtype=np.int64),
@@ -275,10 +321,17 @@ class Simulation:
         episode.ticks[cars] = 0
         episode.collided[cars] = False
         episode.success[cars] = False
-        episode.noise.replace(cars, [np.random.default_rng(s) for s in seeds])
+        episode.noise.replace(cars, self._generators(seeds))
         self.world.activate(cars, episode.states[cars])
         episode.active = np.union1d(episode.active, cars)
         episode.live_weights = subset(episode.weights, episode.active)
+
+    def _generators(self, seeds: list[np.random.SeedSequence]) -> list:
+        """The noise generators of cars with these seeds; a noise-free sensor draws nothing,
+        so it gets none (making 200 generators costs about as much as 10 ticks)."""
+        if self.setup.sensor.noise_free:
+            return [None] * len(seeds)
+        return [np.random.default_rng(s) for s in seeds]
 
     def network_inputs(self, states: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         """(k, inputs) what the networks of cars at `states` (k, 4) see: each beam's range over
@@ -335,24 +388,21 @@ class Simulation:
         episode.states[active] = new
         # Each car counts its own ticks (equal to the batch's for cars that began together;
         # a car started again mid-episode, as a vector environment does, counts from 0).
-        ticks = episode.ticks[active] + 1
-        episode.ticks[active] = ticks
-
-        at_goal = setup.track.goal.contains(new[:, 0], new[:, 1]) & ~hit
         # The pose of a colliding tick is inside a wall: it earns no progress ("distance
         # before the first collision"), and a thin wall's far side is never counted.
-        now = np.where(at_goal, self.total, self.progress(new[:, 0], new[:, 1]))
-        now[hit] = 0.0
-        gained = now > episode.best[active]
-        episode.best[active] = np.maximum(episode.best[active], now)
-        episode.last_gain[active[gained]] = ticks[gained]
-        stalled = ticks - episode.last_gain[active] >= setup.episode.stall_ticks
-        capped = ticks >= self.max_ticks
-
-        episode.collided[active[hit]] = True
-        episode.success[active[at_goal]] = True
+        k = len(active)
+        now, ended = np.empty(k), np.empty(k, dtype=bool)
+        at_goal, stalled, capped = (np.empty(k, dtype=bool) for _ in range(3))
+        goal = setup.track.goal
+        _account_kernel()(
+            active, new[:, 0], new[:, 1], hit, self.progress(new[:, 0], new[:, 1]),
+            float(self.total), float(goal.position[0]), float(goal.position[1]),
+            float(goal.radius * goal.radius), episode.best, episode.last_gain, episode.ticks,
+            setup.episode.stall_ticks, self.max_ticks, episode.collided, episode.success,
+            now, at_goal, stalled, capped, ended,
+        )  # fmt: skip
         result = Tick(active, ranges, steering, new, now, hit, at_goal, stalled, capped)
-        done = result.ended
+        done = ended
         if done.any():
             self.world.deactivate(active[done])
             episode.active = active[~done]

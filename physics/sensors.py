@@ -130,6 +130,11 @@ class SensorSpec:
         """The network inputs this sensor gives: one a beam, and the bearing when on."""
         return self.beams + int(self.goal_bearing)
 
+    @property
+    def noise_free(self) -> bool:
+        """True when readings carry no noise (no generator is ever drawn from)."""
+        return self.noise == "none" or self.noise_std == 0
+
     def offsets(self) -> np.ndarray:
         """(beams,) beam angles [rad] relative to the heading, from -fov/2 to +fov/2.
 
@@ -266,7 +271,7 @@ class BeamNoise:
             raise ValueError(
                 f"ranges must have shape ({cars.size}, {spec.beams}) (got {ranges.shape})"
             )
-        if spec.noise == "none" or spec.noise_std == 0:
+        if spec.noise_free:
             return np.clip(ranges, 0.0, spec.max_range)
         z = self._draw(cars)
         if spec.noise == "multiplicative":
