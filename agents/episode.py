@@ -384,7 +384,7 @@ class Simulation:
                 np.asarray(steering, dtype=float), -params.max_steer, params.max_steer
             )
         new = bicycle_step(current, steering, params)
-        hit = self.world.step(new, active)
+        hit = self.world.step(new, active, checked=False)  # (active: distinct and active)
         episode.states[active] = new
         # Each car counts its own ticks (equal to the batch's for cars that began together;
         # a car started again mid-episode, as a vector environment does, counts from 0).

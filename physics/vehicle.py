@@ -122,6 +122,7 @@ def front_centres(state: np.ndarray, params: VehicleParams) -> np.ndarray:
     """Centres (N, 2) [px] of the cars' front edges: the sensor origin."""
     state = np.asarray(state, dtype=float)
     half = params.length / 2.0
-    return np.column_stack(
-        (state[:, 0] + half * np.cos(state[:, 2]), state[:, 1] + half * np.sin(state[:, 2]))
-    )
+    centres = np.empty((len(state), 2))
+    centres[:, 0] = state[:, 0] + half * np.cos(state[:, 2])
+    centres[:, 1] = state[:, 1] + half * np.sin(state[:, 2])
+    return centres

@@ -257,11 +257,13 @@ class World:
         self._index_bodies(np.union1d(self._shard[was_active], self._shard[:n]))
         self._advance()
 
-    def step(self, new_states: np.ndarray, cars: np.ndarray) -> np.ndarray:
+    def step(self, new_states: np.ndarray, cars: np.ndarray, *, checked: bool = True) -> np.ndarray:
         """Move active `cars` (k,) to `new_states` (k, 3 or 4) and advance one tick.
 
         Returns (k,) True for each car that touched a wall at any sub-step of this tick,
-        or still touches one. Cars not listed stay where they are.
+        or still touches one. Cars not listed stay where they are. `checked=False` skips
+        checking that the cars are active and distinct, for a caller that keeps them so
+        (Simulation.tick's episodes); the states are always checked to be finite.
         """
         cars = np.asarray(cars, dtype=np.intp).reshape(-1)
         target = np.asarray(new_states, dtype=float)
@@ -272,10 +274,11 @@ class World:
         target = target[:, :3]
         if not np.isfinite(target).all():
             raise ValueError("new_states must be finite")
-        if cars.size and not self._active[cars].all():
-            raise ValueError(f"cars {cars[~self._active[cars]].tolist()} are not active")
-        if np.count_nonzero(np.bincount(cars, minlength=1) > 1):
-            raise ValueError("a car is listed twice")
+        if checked:
+            if cars.size and not self._active[cars].all():
+                raise ValueError(f"cars {cars[~self._active[cars]].tolist()} are not active")
+            if np.count_nonzero(np.bincount(cars, minlength=1) > 1):
+                raise ValueError("a car is listed twice")
         self._tick += 1
         start = self._poses[cars]
         delta = target - start
