@@ -16,6 +16,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from symnav.app import h264
 from symnav.app.display import DEFAULT_WINDOW
 from symnav.tracks.atomic_file import OutputPathError, WriteError
 from symnav.tracks.located_yaml import SourceError, shown
@@ -501,6 +502,8 @@ def cmd_record(args: argparse.Namespace) -> int:
             seed=args.seed,
             hold=args.hold,
             overrides=args.set,
+            preset=args.preset,
+            tune=args.tune,
         )
     except record.EncoderError as exc:
         raise UserError(str(exc)) from None
@@ -865,6 +868,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, help="frame size WxH [px] (default: the world's)")
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     p.add_argument("--hold", type=_seconds, default=1.0, help="show the last frame this long [s]")
+    p.add_argument(
+        "--preset",
+        choices=h264.PRESETS,
+        default=h264.PRESET,
+        help="libx264 preset: slower ones make smaller files (docs/performance.md)",
+    )
+    p.add_argument(
+        "--tune", choices=h264.TUNES, default=h264.TUNE, help="libx264 tune (none: none)"
+    )
     _add_replay_set(p)
 
     p = _add(commands, "plot", cmd_plot, "write fitness, trajectory and steering PNGs of a run")

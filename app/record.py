@@ -29,6 +29,7 @@ import numpy as np
 
 from symnav.agents.episode import Outcome, Setup, Simulation
 from symnav.app import display, yuv420
+from symnav.app.h264 import CRF, PRESET, TUNE
 from symnav.app.render import Beams, Renderer, Snapshot
 from symnav.app.replay import load_controller, measure_at, result_label
 from symnav.physics.sensors import beam_angles
@@ -159,9 +160,6 @@ def _h264_encoder(av) -> str:
     raise EncoderError("this PyAV has no H.264 encoder (libx264 or libopenh264)")
 
 
-PRESET = "veryfast"
-TUNE = "zerolatency"
-"""libx264's preset and tune, chosen by measurement (docs/performance.md, Recording)."""
 QUEUE_FRAMES = 8
 """Converted frames that wait for the encoder's thread."""
 
@@ -183,7 +181,7 @@ class Mp4Writer:
         size: tuple[int, int],
         fps: int = DEFAULT_FPS,
         *,
-        crf: int = 23,
+        crf: int = CRF,
         preset: str = PRESET,
         tune: str | None = TUNE,
     ):
@@ -426,10 +424,13 @@ def record_episodes(
     size: tuple[int, int] | None = None,
     seed: int = 0,
     hold: float = DEFAULT_HOLD,
+    preset: str = PRESET,
+    tune: str | None = TUNE,
 ) -> RecordSummary:
     """Film one episode per (generation, genes[, noise SeedSequence]) item into one MP4.
 
-    An item without its own SeedSequence drives with `SeedSequence(seed)`.
+    An item without its own SeedSequence drives with `SeedSequence(seed)`; `preset` and
+    `tune` are libx264's (`tune` None or "none": none).
     """
     if fps < 1:
         raise ValueError(f"fps must be >= 1 (got {fps})")
@@ -440,7 +441,8 @@ def record_episodes(
     framer = Framer(setup, simulation.total)
     held = max(0, round(hold * fps))
     episodes = []
-    with Mp4Writer(out, renderer.size, fps) as writer:
+    tune = None if tune in (None, "none") else tune
+    with Mp4Writer(out, renderer.size, fps, preset=preset, tune=tune) as writer:
         for generation, genes, *noise in items:
             framer.generation = generation
             first = writer.frames
@@ -487,6 +489,8 @@ def record_best(
     seed: int | None = None,
     hold: float = DEFAULT_HOLD,
     overrides: list[str] | tuple[str, ...] = (),
+    preset: str = PRESET,
+    tune: str | None = TUNE,
 ) -> RecordSummary:
     """Film the chromosome of best.yaml (or of a run folder) for one episode into `out`.
 
@@ -502,4 +506,6 @@ def record_best(
         fps=fps,
         size=size,
         hold=hold,
+        preset=preset,
+        tune=tune,
     )

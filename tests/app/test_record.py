@@ -248,3 +248,13 @@ def test_repeat_needs_a_frame_and_counts_what_it_adds(tmp_path):
         assert writer.frames == 5
     _, frames = _decode(tmp_path / "r.mp4")
     assert len(frames) == 5 and all(abs(f.mean() - 90) < 2 for f in frames)
+
+
+def test_preset_and_tune_from_the_command_line(run_dir, tmp_path, capsys):
+    out = tmp_path / "fast.mp4"
+    args = ["record", str(run_dir), "-o", str(out), "--size", "240x160", "--hold", "0"]
+    assert main([*args, "--preset", "ultrafast", "--tune", "none"]) == 0
+    (info, _), frames = _decode(out)[0], _decode(out)[1]
+    assert info == "h264" and len(frames) > 1
+    assert main([*args, "--preset", "placebo"]) == 2
+    assert "invalid choice: 'placebo'" in capsys.readouterr().err
