@@ -254,7 +254,7 @@ def test_preset_and_tune_from_the_command_line(run_dir, tmp_path, capsys):
     out = tmp_path / "fast.mp4"
     args = ["record", str(run_dir), "-o", str(out), "--size", "240x160", "--hold", "0"]
     assert main([*args, "--preset", "ultrafast", "--tune", "none"]) == 0
-    (info, _), frames = _decode(out)[0], _decode(out)[1]
-    assert info == "h264" and len(frames) > 1
+    info, frames = _decode(out)
+    assert info[:2] == ("h264", "yuv420p") and len(frames) > 1
     assert main([*args, "--preset", "placebo"]) == 2
     assert "invalid choice: 'placebo'" in capsys.readouterr().err
