@@ -256,5 +256,7 @@ def test_preset_and_tune_from_the_command_line(run_dir, tmp_path, capsys):
     assert main([*args, "--preset", "ultrafast", "--tune", "none"]) == 0
     info, frames = _decode(out)
     assert info[:2] == ("h264", "yuv420p") and len(frames) > 1
-    assert main([*args, "--preset", "placebo"]) == 2
+    with pytest.raises(SystemExit) as exited:
+        main([*args, "--preset", "placebo"])
+    assert exited.value.code == 2
     assert "invalid choice: 'placebo'" in capsys.readouterr().err
