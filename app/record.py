@@ -187,6 +187,7 @@ class Mp4Writer:
     ):
         import av
 
+        tune = None if tune == "none" else tune
         width, height = size
         if width % 2 or height % 2 or width < 2 or height < 2:
             raise ValueError(f"H.264 in yuv420p needs even frame sides (got {width}x{height})")

@@ -389,9 +389,7 @@ class Trainer:
             raise TrainingError(str(exc)) from exc
         written = resume.generation if resume is not None else 0  # last checkpoint on disk
         per_track = self._per_track_kept(written)
-        if cfg.record:  # while the workers evaluate, this process has time to spare
-            self._warming = threading.Thread(target=_warm_up_recording, name="warm-up", daemon=True)
-            self._warming.start()
+        self._warming: threading.Thread | None = None
         step = self.setup.vehicle.speed * self.setup.vehicle.dt
         try:
             while True:
@@ -429,6 +427,13 @@ class Trainer:
                 )
                 written = g
                 self.reporter.generation(row, cfg.generations)
+                if cfg.record and self._warming is None:
+                    # While the workers evaluate, this process has time to spare (from the
+                    # second generation on: the workers' start takes both cores).
+                    self._warming = threading.Thread(
+                        target=_warm_up_recording, name="warm-up", daemon=True
+                    )
+                    self._warming.start()
                 if g >= cfg.generations or (cfg.stop_on_success and row.success):
                     break
                 state = self.optimizer.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
@@ -529,9 +534,8 @@ class Trainer:
         from symnav.app import plots, record
 
         folder, every = self.folder, self.config.run.record_every
-        warming = getattr(self, "_warming", None)
-        if warming is not None:
-            warming.join()
+        if getattr(self, "_warming", None) is not None:
+            self._warming.join()
         try:
             with ThreadPoolExecutor(1, thread_name_prefix="plots") as pool:
                 plotted = pool.submit(plots.plot_run, folder)
