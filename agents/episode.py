@@ -196,7 +196,9 @@ def _account(
     progress (`raw` the progress field's, the total at the goal, 0 on a colliding tick), the
     best progress and the tick of its last gain, the stall window, the tick cap. It repeats
     the whole-array operations of `Simulation.tick` as they were, in their order (no fastmath),
-    so the results are the same to the bit."""
+    so the results are the same values (a NaN best is numpy's default NaN and a -0.0 best
+    stays -0.0, where np.maximum kept the NaN's bits and gave +0.0; neither input reaches it
+    from a tick: the world refuses non-finite poses and progress is >= +0)."""
     for i in range(active.shape[0]):
         car = active[i]
         t = ticks[car] + 1

@@ -472,6 +472,8 @@ class Renderer:
         self._surface.blit(panel, rect.topleft)
         if self._drawn is not None:
             self._drawn.append(rect.copy())
+        if self.changed is not None:  # (a panel drawn after `draw` changed the frame too)
+            self.changed.append(rect.copy())
         for i, (label, value) in enumerate(zip(labels, values)):
             y = rect.top + pad + i * line_h
             self._surface.blit(label, (rect.left + pad, y))

@@ -534,9 +534,9 @@ class Trainer:
         from symnav.app import plots, record
 
         folder, every = self.folder, self.config.run.record_every
-        if getattr(self, "_warming", None) is not None:
-            self._warming.join()
         try:
+            if getattr(self, "_warming", None) is not None:
+                self._warming.join()
             with ThreadPoolExecutor(1, thread_name_prefix="plots") as pool:
                 plotted = pool.submit(plots.plot_run, folder)
                 self.reporter.line(f"recording {folder / 'best.mp4'} ...")
@@ -579,11 +579,15 @@ class Trainer:
 
 
 def _warm_up_recording() -> None:
-    """Import and compile what the recording and the plots at a run's end need."""
-    from symnav.app import plots, record
+    """Import and compile what the recording and the plots at a run's end need. A failure
+    is left for the recording itself to meet and report (it does the same work again)."""
+    try:
+        from symnav.app import plots, record
 
-    record.warm_up()
-    plots.warm_up()
+        record.warm_up()
+        plots.warm_up()
+    except Exception:  # noqa: BLE001  (reported by _record, which imports the same again)
+        pass
 
 
 def start_run(trainer: Trainer, folder: Path) -> int:

@@ -137,3 +137,33 @@ def test_save_png_round_trips(tmp_path, corridor):
     save_png(image, tmp_path / "track.png")
     loaded = pygame.surfarray.array3d(pygame.image.load(str(tmp_path / "track.png")))
     assert np.array_equal(loaded.transpose(1, 0, 2), image)
+
+
+def test_changed_covers_a_panel_drawn_after_the_frame(corridor):
+    """What `draw` and a later `text_panel` (as the viewer's status line) drew is in `changed`,
+    and an exclusive renderer's partial repaint equals a whole one."""
+    exclusive, whole = Renderer(corridor, exclusive=True), Renderer(corridor)
+    pose = np.array([[60.0, 30.0, 0.0]])
+    for k, renderer in enumerate((exclusive, whole)):
+        renderer.draw(Snapshot(corridor, cars=pose, trail=np.array([[40.0, 30.0], [60.0, 30.0]])))
+        renderer.text_panel([f"status {k}"], (6, renderer.size[1] - 6), anchor="bottomleft")
+    assert exclusive.changed is None  # (the first frame: anything may have changed)
+    before = np.frombuffer(exclusive.surface.get_view("1"), np.uint8).copy()
+    later = Snapshot(
+        corridor,
+        cars=pose + [[5.0, 0.0, 0.0]],
+        trail=np.array([[40.0, 30.0], [60.0, 30.0], [65.0, 30.0]]),
+    )
+    for renderer in (exclusive, whole):
+        renderer.draw(later)
+        renderer.text_panel(
+            ["a longer status line"], (6, renderer.size[1] - 6), anchor="bottomleft"
+        )
+    after = np.frombuffer(exclusive.surface.get_view("1"), np.uint8)
+    assert np.array_equal(after, np.frombuffer(whole.surface.get_view("1"), np.uint8))
+    width, height = exclusive.size
+    differs = (after != before).reshape(height, -1).reshape(height, width, 4).any(axis=2)
+    covered = np.zeros((height, width), bool)
+    for rect in exclusive.changed:
+        covered[max(0, rect.top) : rect.bottom, max(0, rect.left) : rect.right] = True
+    assert differs.any() and not (differs & ~covered).any()
