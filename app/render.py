@@ -327,6 +327,7 @@ class Renderer:
         says where it differs from the frame before)."""
         track = snapshot.track if snapshot is not None else self._track
         trail = None if snapshot is None else snapshot.trail
+        self.changed = None  # (set when the frame is done; the HUD's panel is in `drawn`)
         base, grown = self._base_with(track, trail)
         before = None if grown is None or self._drawn is None else [*grown, *self._drawn]
         if self._exclusive and before is not None:
