@@ -30,6 +30,7 @@ from symnav.agents.ga import (
     MAX_GENE_BOUND,
     MAX_POPULATION,
     GAParams,
+    checked_generation,
     is_int,
     is_real,
     sanitize_fitness,
@@ -127,18 +128,13 @@ class CMAState:
     arrays: dict[str, np.ndarray]
 
     def __post_init__(self) -> None:
-        if not is_int(self.generation) or self.generation < 1:
-            raise ValueError(f"generation: must be an integer >= 1 (got {self.generation!r})")
-        pop = np.array(self.population, dtype=np.float64)
-        if pop.ndim != 2:
-            raise ValueError(f"population: must be a 2-D array (got shape {pop.shape})")
-        pop.flags.writeable = False
+        generation, pop = checked_generation(self.generation, self.population)
         arrays = {}
         for name, value in self.arrays.items():
             copy = np.array(value, copy=True, order="K")  # (the memory order decides BLAS)
             copy.flags.writeable = False
             arrays[name] = copy
-        object.__setattr__(self, "generation", int(self.generation))
+        object.__setattr__(self, "generation", generation)
         object.__setattr__(self, "population", pop)
         object.__setattr__(self, "arrays", arrays)
 

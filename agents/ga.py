@@ -308,6 +308,18 @@ def next_population(
 # --- ask / tell ----------------------------------------------------------------------------------
 
 
+def checked_generation(generation: object, population: object) -> tuple[int, np.ndarray]:
+    """An optimiser state's generation (an integer >= 1) and population (a read-only float64
+    copy, 2-D); ValueError naming the one that is not."""
+    if not is_int(generation) or generation < 1:
+        raise ValueError(f"generation: must be an integer >= 1 (got {generation!r})")
+    pop = np.array(population, dtype=np.float64)
+    if pop.ndim != 2:
+        raise ValueError(f"population: must be a 2-D array (got shape {pop.shape})")
+    pop.flags.writeable = False
+    return int(generation), pop
+
+
 @dataclass(frozen=True, eq=False)
 class GAState:
     """One generation: its number (1 = the initial random population) and its chromosomes.
@@ -319,14 +331,9 @@ class GAState:
     population: np.ndarray
 
     def __post_init__(self) -> None:
-        if not is_int(self.generation) or self.generation < 1:
-            raise ValueError(f"generation: must be an integer >= 1 (got {self.generation!r})")
-        pop = np.array(self.population, dtype=np.float64)
-        if pop.ndim != 2:
-            raise ValueError(f"population: must be a 2-D array (got shape {pop.shape})")
-        pop.flags.writeable = False
-        object.__setattr__(self, "generation", int(self.generation))
-        object.__setattr__(self, "population", pop)
+        generation, population = checked_generation(self.generation, self.population)
+        object.__setattr__(self, "generation", generation)
+        object.__setattr__(self, "population", population)
 
 
 @dataclass(frozen=True)
