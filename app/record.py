@@ -306,8 +306,7 @@ class Mp4Writer:
         """Queue a frame, "again" or "end", waiting while the queue is full; raises what the
         encoder's thread raised."""
         while True:
-            if self._error is not None:
-                raise self._error
+            self._raise_error()
             try:
                 self._frames.put(item, timeout=0.05)
                 break
