@@ -152,7 +152,7 @@ def test_changed_covers_a_panel_drawn_after_the_frame(corridor):
     later = Snapshot(
         corridor,
         cars=pose + [[5.0, 0.0, 0.0]],
-        trail=np.array([[40.0, 30.0], [60.0, 30.0], [65.0, 30.0]]),
+        trail=np.array([[40.0, 30.0], [60.0, 30.0], [60.0, 48.0]]),  # (grows away from the car)
     )
     for renderer in (exclusive, whole):
         renderer.draw(later)
