@@ -350,9 +350,12 @@ class Simulation:
         end, where no noise is drawn."""
         return self.rangefinder.measure(front_centres(states, self.setup.vehicle), states[:, 2])
 
-    def sense(self, episode: Episode) -> np.ndarray:
-        """(k, beams) [px] readings of the active cars at their poses, noise drawn."""
-        return episode.noise.apply(self.measure(episode.states[episode.active]), episode.active)
+    def sense(self, episode: Episode, states: np.ndarray | None = None) -> np.ndarray:
+        """(k, beams) [px] readings of the active cars at their poses, noise drawn; `states`
+        are those cars' states when the caller already gathered them."""
+        if states is None:
+            states = episode.states[episode.active]
+        return episode.noise.apply(self.measure(states), episode.active)
 
     def tick(
         self,
@@ -371,9 +374,9 @@ class Simulation:
         setup, params = self.setup, self.setup.vehicle
         active = episode.active
         tick = episode.tick + 1
-        if ranges is None:
-            ranges = self.sense(episode)
         current = episode.states[active]
+        if ranges is None:
+            ranges = self.sense(episode, current)
         if steering is None:
             outputs = forward(
                 episode.live_weights,
