@@ -196,13 +196,25 @@ class PymunkRangefinder:
     boxes, which all overlap at the start of an episode, cost the queries nothing; given a
     Space, they run in it. Either way the query filter sees walls only. Readings equal
     `naive_measure` exactly.
+
+    The queries are called from a compiled loop (physics/chipmunk_query.py) where the platform's
+    calling convention allows it, else from a cffi loop; `compiled` chooses (None: the compiled
+    loop where available). Both call the same C function with the same arguments.
     """
 
-    def __init__(self, space_or_world: pymunk.Space | World, spec: SensorSpec):
+    def __init__(
+        self, space_or_world: pymunk.Space | World, spec: SensorSpec, compiled: bool | None = None
+    ):
         if isinstance(space_or_world, World):
             space_or_world, _ = wall_space(space_or_world.segments)
         self.space = space_or_world
         self.spec = spec
+        self._compiled = None
+        if compiled is not False:
+            from symnav.physics import chipmunk_query  # numba: imported only when a car senses
+
+            if compiled or chipmunk_query.available():
+                self._compiled = chipmunk_query.CompiledQuery(self.space, WALLS_ONLY)
         self._filter = ffi.new("cpShapeFilter *", WALLS_ONLY)[0]
         self._infos = ffi.new("cpSegmentQueryInfo[]", 0)
         self._slots: list = []  # pointers to each element of _infos, made once
@@ -211,6 +223,8 @@ class PymunkRangefinder:
         """(N, beams) ranges [px] from `origins` (N, 2) [px] for `headings` (N,) [rad]."""
         origins = np.ascontiguousarray(origins, dtype=float).reshape(-1, 2)
         ends = beam_ends(origins, headings, self.spec)
+        if self._compiled is not None:
+            return self._compiled.measure(origins, ends, self.spec.max_range)
         n_cars, n_beams = ends.shape[:2]
         rays = n_cars * n_beams
         if len(self._infos) < rays:

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from symnav.physics import chipmunk_query
 from symnav.physics.sensors import (
     DEFAULT_BEAMS,
     MAX_BEAMS,
@@ -19,8 +20,10 @@ from symnav.physics.sensors import (
     naive_measure,
 )
 from symnav.physics.vehicle import VehicleParams, front_centres
-from symnav.physics.world import World, wall_space
+from symnav.physics.world import WALLS_ONLY, World, wall_space
+from symnav.tracks import builtin
 from symnav.tracks.model import Goal, Obstacle, ParamError, Start, Track
+from symnav.tracks.track_file import load as load_track
 
 
 def obstacle_track() -> Track:
@@ -158,19 +161,74 @@ def test_beams_aimed_at_obstacle_corners_do_not_slip_through(rng: np.random.Gene
     assert entering > 500
 
 
-def test_lean_path_equals_the_naive_loop_exactly(rng: np.random.Generator) -> None:
+COMPILED_LOOP = pytest.mark.skipif(
+    not chipmunk_query.available(), reason="the compiled query loop needs x86-64 Linux or macOS"
+)
+
+
+@pytest.mark.parametrize("compiled", [pytest.param(True, marks=COMPILED_LOOP), False])
+def test_lean_path_equals_the_naive_loop_exactly(rng: np.random.Generator, compiled: bool) -> None:
     track = obstacle_track()
     world = World(track, 30)
     spec = SensorSpec.from_model("basic", track.lane_width, beams=15)
-    lean = PymunkRangefinder(world, spec)
-    in_world = PymunkRangefinder(world.space, spec)
-    for n in (30, 7, 30, 1, 0):  # shrinking and growing batches reuse buffers
+    lean = PymunkRangefinder(world, spec, compiled=compiled)
+    in_world = PymunkRangefinder(world.space, spec, compiled=compiled)
+    assert (lean._compiled is not None) is compiled
+    for n in (30, 7, 30, 1, 0, 60):  # shrinking and growing batches reuse buffers
         origins, headings = random_poses(track, rng, n)
-        world.reset(np.column_stack((origins, headings)))
+        world.reset(np.column_stack((origins, headings))[:30])
         expected = naive_measure(world.space, origins, headings, spec)
         assert expected.shape == (n, 15)
         np.testing.assert_array_equal(lean.measure(origins, headings), expected)
         np.testing.assert_array_equal(in_world.measure(origins, headings), expected)
+
+
+@COMPILED_LOOP
+def test_the_compiled_loop_reads_what_the_cffi_loop_reads_on_every_built_in_track() -> None:
+    """Same bits on real tracks, beams from walls' own points and non-finite poses included."""
+    rng = np.random.default_rng(11)
+    for name in builtin.names():
+        track = load_track(name)
+        world = World(track, 0)
+        spec = SensorSpec.from_model("basic", track.lane_width, beams=25)
+        compiled = PymunkRangefinder(world, spec)
+        loop = PymunkRangefinder(world, spec, compiled=False)
+        assert compiled._compiled is not None and loop._compiled is None
+        w, h = track.size
+        origins = np.column_stack((rng.uniform(-50, w + 50, 400), rng.uniform(-50, h + 50, 400)))
+        on_walls = min(40, len(world.segments))
+        origins[:on_walls] = world.segments[:on_walls, :2]  # beams from a wall's end point
+        origins[40, 0], origins[41, 1], origins[42] = np.nan, np.inf, -np.inf
+        headings = rng.uniform(-4, 4, 400)
+        got = compiled.measure(origins, headings)
+        np.testing.assert_array_equal(got, loop.measure(origins, headings))
+        assert np.isfinite(got[43:]).all() and (got[43:] < spec.max_range).any()
+
+
+def test_the_compiled_loop_is_refused_where_its_calling_convention_is_not_known(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(chipmunk_query, "available", lambda: False)
+    spec = SensorSpec.from_model("basic", 80.0, beams=5)
+    world = World(obstacle_track(), 0)
+    assert PymunkRangefinder(world, spec)._compiled is None  # the default falls back
+    with pytest.raises(RuntimeError, match="needs x86-64 Linux or macOS"):
+        PymunkRangefinder(world, spec, compiled=True)
+
+
+@COMPILED_LOOP
+def test_the_compiled_loop_checks_its_arrays() -> None:
+    query = chipmunk_query.CompiledQuery(
+        wall_space(World(obstacle_track(), 0).segments)[0], WALLS_ONLY
+    )
+    good = np.zeros((2, 2)), np.zeros((2, 3, 2))
+    assert query.measure(*good, 10.0).shape == (2, 3)
+    with pytest.raises(ValueError, match="do not match"):
+        query.measure(np.zeros((3, 2)), good[1], 10.0)
+    with pytest.raises(ValueError, match="C-contiguous float64"):
+        query.measure(good[0].astype(np.float32), good[1], 10.0)
+    with pytest.raises(ValueError, match="C-contiguous float64"):
+        query.measure(good[0], np.zeros((2, 2, 3)).transpose(0, 2, 1).copy(order="F"), 10.0)
 
 
 @pytest.mark.parametrize("beams", [5, 10, 25])
