@@ -355,7 +355,10 @@ class Simulation:
         are those cars' states when the caller already gathered them."""
         if states is None:
             states = episode.states[episode.active]
-        return episode.noise.apply(self.measure(states), episode.active)
+        ranges = self.measure(states)
+        if self.setup.sensor.noise_free:  # readings lie in [0, max_range] already: clip is a no-op
+            return ranges
+        return episode.noise.apply(ranges, episode.active)
 
     def tick(
         self,
@@ -388,7 +391,7 @@ class Simulation:
             steering = np.clip(
                 np.asarray(steering, dtype=float), -params.max_steer, params.max_steer
             )
-        new = bicycle_step(current, steering, params)
+        new = bicycle_step(current, steering, params, clipped=True)
         hit = self.world.step(new, active, checked=False)  # (active: distinct and active)
         episode.states[active] = new
         # Each car counts its own ticks (equal to the batch's for cars that began together;

@@ -97,16 +97,21 @@ def steering_from_outputs(outputs: np.ndarray, max_steer: float) -> np.ndarray:
     return np.clip(max_steer * (outputs[:, 0] - outputs[:, 1]), -max_steer, max_steer)
 
 
-def bicycle_step(state: np.ndarray, delta_cmd: np.ndarray, params: VehicleParams) -> np.ndarray:
+def bicycle_step(
+    state: np.ndarray, delta_cmd: np.ndarray, params: VehicleParams, *, clipped: bool = False
+) -> np.ndarray:
     """One tick of the kinematic bicycle (Kong et al. 2015) at the centre of gravity.
 
-    The new steering angle is the command clipped to +-max_steer; the pose then advances
-    with it: beta = atan(lr / (lf + lr) * tan delta), x += v cos(theta + beta) dt,
-    y += v sin(theta + beta) dt, theta += v / lr * sin(beta) dt. Returns a new (N, 4) array.
+    The new steering angle is the command clipped to +-max_steer (`clipped=True`: the caller
+    has clipped it already); the pose then advances with it: beta = atan(lr / (lf + lr) *
+    tan delta), x += v cos(theta + beta) dt, y += v sin(theta + beta) dt,
+    theta += v / lr * sin(beta) dt. Returns a new (N, 4) array.
     """
     state = np.asarray(state, dtype=float)
     limit = params.max_steer
-    delta = np.clip(np.asarray(delta_cmd, dtype=float), -limit, limit)
+    delta = np.asarray(delta_cmd, dtype=float)
+    if not clipped:
+        delta = np.clip(delta, -limit, limit)
     beta = np.arctan(params.lr / (params.lf + params.lr) * np.tan(delta))
     course = state[:, 2] + beta
     step = params.speed * params.dt

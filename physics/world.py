@@ -28,7 +28,9 @@ car's sequence of steps what it was with one space.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -279,7 +281,6 @@ class World:
                 raise ValueError(f"cars {cars[~self._active[cars]].tolist()} are not active")
             if np.count_nonzero(np.bincount(cars, minlength=1) > 1):
                 raise ValueError("a car is listed twice")
-        self._tick += 1
         start = self._poses[cars]
         delta = target - start
         delta[:, 2] = (delta[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
@@ -291,18 +292,22 @@ class World:
                 f"a car would move {travel.max():g} px in one tick, more than "
                 f"{MAX_TRAVEL_SUBSTEPS} collision checks of {self.max_substep:g} px"
             )
-        substeps = np.maximum(1, steps).astype(np.int64)
+        self._tick += 1
         most = max(1, int(most_f))
-        for s in range(1, most + 1):
-            if most == 1:
-                self._poses[cars] = target
-            else:
+        if most == 1:
+            self._poses[cars] = target
+            self._advance()
+        else:
+            substeps = np.maximum(1, steps).astype(np.int64)
+            for s in range(1, most + 1):
                 fraction = np.minimum(s, substeps) / substeps
                 self._poses[cars] = np.where(
                     fraction[:, None] == 1.0, target, start + fraction[:, None] * delta
                 )
-            self._advance()
-        return (self._hit_tick[cars] == self._tick) | (self._touching[cars] > 0)
+                self._advance()
+        hit = np.empty(cars.size, dtype=bool)
+        _kernels().hits(cars, self._hit_tick, self._touching, self._tick, hit)
+        return hit
 
     def activate(self, cars: np.ndarray, states: np.ndarray) -> None:
         """Put inactive `cars` (k,) back into the spaces at `states` (k, 3 or 4): they drive
@@ -386,9 +391,7 @@ class World:
     def _advance(self) -> None:
         """Write every active car's pose into pymunk and step every shard holding an active
         car once (what `set_space_bodies` and `Space.step` do, minus their Python)."""
-        poses = self._poses[self._row_cars]
-        self._records[self._rows, 0] = poses[:, 2]
-        self._records[self._rows, 1:] = poses[:, :2]
+        _kernels().write_records(self._poses, self._row_cars, self._rows, self._records)
         if self.plain_pymunk:
             self._advance_plain()
             return
@@ -408,6 +411,39 @@ class World:
                 buffer.set_float_buf(np.ascontiguousarray(rows).tobytes())
                 pymunk.batch.set_space_bodies(space, _POSE_FIELDS, buffer)
                 space.step(self.vehicle.dt)
+
+
+def _write_records(
+    poses: np.ndarray, row_cars: np.ndarray, rows: np.ndarray, records: np.ndarray
+) -> None:
+    """records[rows[q]] = [angle, x, y] of car row_cars[q]'s pose [x, y, angle]: copies only."""
+    for q in range(rows.shape[0]):
+        row, car = rows[q], row_cars[q]
+        records[row, 0] = poses[car, 2]
+        records[row, 1] = poses[car, 0]
+        records[row, 2] = poses[car, 1]
+
+
+def _hits(
+    cars: np.ndarray, hit_tick: np.ndarray, touching: np.ndarray, tick: int, out: np.ndarray
+) -> None:
+    """out[i]: car cars[i] began touching a wall during `tick` or still touches one."""
+    for i in range(cars.shape[0]):
+        out[i] = hit_tick[cars[i]] == tick or touching[cars[i]] > 0
+
+
+class _Kernels(NamedTuple):
+    write_records: Callable[..., None]
+    hits: Callable[..., None]
+
+
+@functools.cache
+def _kernels() -> _Kernels:
+    """World's two per-tick loops compiled by numba on first use (numba is imported only then).
+    They copy and compare; no arithmetic, so no result depends on them being compiled."""
+    from numba import njit
+
+    return _Kernels(njit(cache=True)(_write_records), njit(cache=True)(_hits))
 
 
 class _Batch:

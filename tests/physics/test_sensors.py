@@ -205,6 +205,27 @@ def test_the_compiled_loop_reads_what_the_cffi_loop_reads_on_every_built_in_trac
         assert np.isfinite(got[43:]).all() and (got[43:] < spec.max_range).any()
 
 
+@pytest.mark.parametrize("backend", ["pymunk", "batched"])
+def test_readings_lie_in_zero_to_max_range_without_a_negative_zero(backend: str) -> None:
+    """What lets a noise-free sensor skip BeamNoise's clip (Simulation.sense): clipping these
+    readings to [0, max_range] changes no bit."""
+    rng = np.random.default_rng(5)
+    for name in builtin.names():
+        track = load_track(name)
+        world = World(track, 0)
+        spec = SensorSpec.from_model("camera", track.lane_width, beams=31)
+        rangefinder = make_rangefinder(world, spec, backend)
+        w, h = track.size
+        origins = np.column_stack((rng.uniform(0, w, 300), rng.uniform(0, h, 300)))
+        on_walls = min(100, len(world.segments))
+        origins[:on_walls] = world.segments[:on_walls, 2:]  # beams from a wall's end point
+        ranges = rangefinder.measure(origins, rng.uniform(-4, 4, 300))
+        assert ((ranges >= 0) & (ranges <= spec.max_range)).all()
+        assert not np.signbit(ranges).any()
+        assert (ranges == 0).any() and (ranges < spec.max_range).any()
+        assert np.array_equal(np.clip(ranges, 0.0, spec.max_range), ranges)
+
+
 def test_the_compiled_loop_is_refused_where_its_calling_convention_is_not_known(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

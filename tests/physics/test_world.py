@@ -423,6 +423,26 @@ def test_a_move_too_long_for_its_collision_checks_is_refused_not_skipped(corrido
         world.step(np.array([[40.0 + far, 60.0, 0.0]]), [0])
 
 
+@pytest.mark.parametrize("column", [0, 1, 2])
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_state_is_refused_and_leaves_the_world_as_it_was(
+    corridor: Track, column: int, value: float
+) -> None:
+    world = World(corridor, 2)
+    world.step(np.array([[40.0, 60.0, 0.0], [41.0, 60.0, 0.0]]), [0, 1])
+    poses, tick, log = world.poses, world.tick, world.collisions
+    bad = np.array([[42.0, 60.0, 0.0, 0.0], [43.0, 60.0, 0.0, 0.0]])
+    bad[1, column] = value
+    for checked in (True, False):
+        with pytest.raises(ValueError, match=r"^new_states must be finite$"):
+            world.step(bad, [0, 1], checked=checked)
+    np.testing.assert_array_equal(world.poses, poses)
+    assert (world.tick, world.collisions) == (tick, log)
+    bad[1, 3] = value  # the steering column is ignored
+    bad[1, column] = 43.0 if column == 0 else 60.0 if column == 1 else 0.0
+    assert world.step(bad, [0, 1]).tolist() == [False, False]
+
+
 def test_activate_puts_a_finished_car_back_and_refuses_an_active_one(corridor):
     world = World(corridor, 2)
     start = np.array([[40.0, 60.0, 0.0], [40.0, 60.0, 0.0]])
