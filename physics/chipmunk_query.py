@@ -92,12 +92,14 @@ def _measure(fn, space, group, bits, origins, ends, infos, max_range, out):
 
 class CompiledQuery:
     """Every beam's `cpSpaceSegmentQueryFirst` in `space`, with `shape_filter`, in one compiled
-    loop. Holds the space, so its address stays valid as long as this object lives."""
+    loop. Holds the space, so its address stays valid as long as this object lives; copies
+    and pickles are built afresh on their own (copied) space."""
 
     def __init__(self, space: pymunk.Space, shape_filter: pymunk.ShapeFilter):
         if not available():
             raise RuntimeError("the compiled segment query needs x86-64 Linux or macOS")
         self.space = space
+        self.shape_filter = shape_filter
         words = np.frombuffer(ffi.buffer(ffi.new("cpShapeFilter *", shape_filter)), np.uint64)
         self._group, self._bits = np.uint64(words[0]), np.uint64(words[1])
         self._fn = np.uint64(
@@ -105,6 +107,10 @@ class CompiledQuery:
         )
         self._space = np.uint64(int(ffi.cast("uintptr_t", space._space)))
         self._infos = np.zeros(0)
+
+    def __reduce__(self) -> tuple:
+        """A copy or an unpickled object takes its own space's address, never this one's."""
+        return (CompiledQuery, (self.space, self.shape_filter))
 
     def measure(self, origins: np.ndarray, ends: np.ndarray, max_range: float) -> np.ndarray:
         """(N, B) readings [px]: alpha * max_range of each beam from `origins` (N, 2) to `ends`

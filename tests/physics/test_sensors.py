@@ -238,6 +238,27 @@ def test_the_compiled_loop_is_refused_where_its_calling_convention_is_not_known(
 
 
 @COMPILED_LOOP
+def test_a_copied_or_pickled_compiled_query_queries_its_own_space() -> None:
+    import copy
+    import gc
+    import pickle
+
+    world = World(obstacle_track(), 0)
+    origins = np.array([[40.0, 200.0], [300.0, 200.0]])
+    ends = np.array([[[460.0, 200.0], [40.0, -10.0]], [[300.0, 410.0], [510.0, 200.0]]])
+    query = chipmunk_query.CompiledQuery(wall_space(world.segments)[0], WALLS_ONLY)
+    expected = query.measure(origins, ends, 100.0)
+    assert (expected < 100.0).all()
+    copies = [copy.deepcopy(query), pickle.loads(pickle.dumps(query))]
+    for other in copies:
+        assert other.space is not query.space and other._space != query._space
+    del query
+    gc.collect()  # the original space is freed: a copy holding its address would read garbage
+    for other in copies:
+        np.testing.assert_array_equal(other.measure(origins, ends, 100.0), expected)
+
+
+@COMPILED_LOOP
 def test_the_compiled_loop_checks_its_arrays() -> None:
     query = chipmunk_query.CompiledQuery(
         wall_space(World(obstacle_track(), 0).segments)[0], WALLS_ONLY
