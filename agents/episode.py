@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from symnav.agents.network import NetworkSpec, forward, subset
+from symnav.agents.network import NetworkSpec, Weights, forward, subset
 from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
 from symnav.physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
 from symnav.physics.world import World
@@ -162,7 +162,7 @@ class Episode:
     the cars still driving.
     """
 
-    weights: list[np.ndarray]  # every car's network weights
+    weights: Weights  # every car's network weights
     noise: BeamNoise
     states: np.ndarray  # (n, 4) [x px, y px, heading rad, steer rad]
     best: np.ndarray  # (n,) [px] best progress so far
@@ -171,7 +171,7 @@ class Episode:
     collided: np.ndarray  # (n,) bool
     success: np.ndarray  # (n,) bool
     active: np.ndarray  # indices of the cars still driving
-    live_weights: list[np.ndarray]  # the active cars' weights
+    live_weights: Weights | None  # the active cars' weights; None: taken when next needed
     tick: int = 0  # ticks done
 
     @property
@@ -326,7 +326,7 @@ class Simulation:
         episode.noise.replace(cars, self._generators(seeds))
         self.world.activate(cars, episode.states[cars])
         episode.active = np.union1d(episode.active, cars)
-        episode.live_weights = subset(episode.weights, episode.active)
+        episode.live_weights = None
 
     def _generators(self, seeds: list[np.random.SeedSequence]) -> list:
         """The noise generators of cars with these seeds; a noise-free sensor draws nothing,
@@ -381,6 +381,8 @@ class Simulation:
         if ranges is None:
             ranges = self.sense(episode, current)
         if steering is None:
+            if episode.live_weights is None:  # (a vector environment's steering never needs them)
+                episode.live_weights = subset(episode.weights, episode.active)
             outputs = forward(
                 episode.live_weights,
                 self.network_inputs(current, ranges),
@@ -414,7 +416,7 @@ class Simulation:
         if done.any():
             self.world.deactivate(active[done])
             episode.active = active[~done]
-            episode.live_weights = subset(episode.weights, episode.active)
+            episode.live_weights = None
         episode.tick = tick
         return result
 
