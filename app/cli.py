@@ -18,6 +18,7 @@ from pathlib import Path
 
 from symnav.app import h264
 from symnav.app.display import DEFAULT_WINDOW
+from symnav.tracks import atomic_file
 from symnav.tracks.atomic_file import OutputPathError, WriteError
 from symnav.tracks.located_yaml import SourceError, shown
 from symnav.tracks.param_error import ParamError
@@ -181,7 +182,7 @@ def _not_an_input(output: Path, *inputs: object) -> None:
 
 def cmd_tracks_show(args: argparse.Namespace) -> int:
     from symnav.app import display
-    from symnav.tracks import atomic_file, builtin, track_file
+    from symnav.tracks import builtin, track_file
 
     _suffix(args.output, (".png",), "tracks show: the PNG")
     track = track_file.load(args.track)
@@ -485,7 +486,6 @@ def _seconds(text: str) -> float:
 
 def cmd_record(args: argparse.Namespace) -> int:
     from symnav.app import record, replay
-    from symnav.tracks import atomic_file
 
     if args.output.is_dir():
         raise UserError(f"record: {args.output} is a folder; give a file name such as out.mp4")
@@ -960,6 +960,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(crash_report.report(exc, argv))
         return EXIT_BUG
     finally:
+        # A write that a stop or an error cut short between making its temporary file and
+        # the block that deletes it on failure: the command is over, nothing writes now.
+        atomic_file.remove_pending()
         if signals.stopping() is None:
             signals.reset()
         else:  # the run is kept and the process ends: Python's finalisation would restore the

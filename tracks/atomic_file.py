@@ -13,9 +13,10 @@ folder's leftovers from a killed process are found by `leftover_temporaries`.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import secrets
 import stat
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
@@ -24,6 +25,16 @@ from symnav.tracks.source_file import file_kind
 
 TEMPORARY_SUFFIXES = (".tmp", ".partial")
 """How this project's temporary files end: `.NAME.RANDOM.tmp` or `.NAME.RANDOM.partial`."""
+_NAME_TRIES = 100  # random names tried before giving up (each of 2**48)
+# what tempfile.mkstemp opens with: a new file only, never through a symbolic link
+_CREATE_FLAGS = (
+    os.O_RDWR
+    | os.O_CREAT
+    | os.O_EXCL
+    | getattr(os, "O_NOFOLLOW", 0)
+    | getattr(os, "O_BINARY", 0)
+    | getattr(os, "O_NOINHERIT", 0)
+)
 
 
 class OutputPathError(ValueError):
@@ -101,16 +112,27 @@ def _mode_for(target: Path) -> int:
 
 def open_temporary(path: str | os.PathLike, suffix: str = ".tmp") -> tuple[int, Path]:
     """(descriptor, name) of a new temporary file beside the checked target of `path`, with
-    the permissions the target will have, remembered as pending until `commit` or `discard`."""
+    the permissions the target will have, remembered as pending until `commit` or `discard`.
+
+    The name is remembered before the file is made, so a stop (a signal's exception) at any
+    instruction leaves no temporary file that `remove_pending` does not know of."""
     target = check_target(path)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=suffix)
-    except OSError as exc:
-        raise WriteError(exc.errno, exc.strerror, str(path)) from None
-    _pending.add(tmp)
-    if hasattr(os, "fchmod"):
-        os.fchmod(fd, _mode_for(target))
-    return fd, Path(tmp)
+    folder = os.path.abspath(target.parent)
+    for _ in range(_NAME_TRIES):
+        tmp = os.path.join(folder, f".{target.name}.{secrets.token_hex(6)}{suffix}")
+        _pending.add(tmp)
+        try:
+            fd = os.open(tmp, _CREATE_FLAGS, 0o600)
+        except FileExistsError:
+            _pending.discard(tmp)
+            continue
+        except OSError as exc:
+            _pending.discard(tmp)
+            raise WriteError(exc.errno, exc.strerror, str(path)) from None
+        if hasattr(os, "fchmod"):
+            os.fchmod(fd, _mode_for(target))
+        return fd, Path(tmp)
+    raise WriteError(errno.EEXIST, "no unused temporary file name beside it", str(path))
 
 
 def discard(tmp: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
@@ -126,6 +127,22 @@ def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, ca
     text = log.read_text(encoding="utf-8")
     assert "command: symnav tracks list" in text and "Traceback" in text
     assert "ZeroDivisionError: division by zero" in text
+
+
+def test_a_temporary_file_a_stop_cut_short_is_gone_when_the_command_ends(tmp_path, monkeypatch):
+    """Ctrl-C between making a temporary file and the block that deletes it on failure: the
+    command's end removes it (the stop itself is reported as ever, 130)."""
+    from symnav.app import cli
+    from symnav.tracks import atomic_file
+
+    def interrupted(args):
+        fd, _ = atomic_file.open_temporary(tmp_path / "history.csv")  # made, then the stop
+        os.close(fd)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "cmd_tracks_list", interrupted)
+    assert cli.main(["tracks", "list"]) == 130
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_api_seed_is_checked(train_tiny_run, tmp_path):
