@@ -957,6 +957,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001  the one place a bug becomes a report, not a traceback
         from symnav.app import crash_report
 
+        missing = crash_report.missing_package(exc)
+        if missing is not None:
+            _say(missing)
+            return EXIT_FAILURE
         _say(crash_report.report(exc, argv))
         return EXIT_BUG
     finally:

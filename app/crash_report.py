@@ -53,6 +53,21 @@ def write_log(exc: BaseException, argv: list[str]) -> Path | None:
     return None
 
 
+def missing_package(exc: BaseException) -> str | None:
+    """The one line for an exception that is a package symnav imports being absent or broken
+    (not a bug in symnav: the install is incomplete); None for any other exception."""
+    if not isinstance(exc, ModuleNotFoundError) or not exc.name:
+        return None
+    package = exc.name.partition(".")[0]
+    if package == "symnav":
+        return None
+    return (
+        f"symnav: cannot import the package {package!r}, which symnav needs ({exc}); install "
+        "symnav again with its dependencies: pip install --force-reinstall symnav (or, in its "
+        "source folder, pip install --force-reinstall .)"
+    )
+
+
 def report(exc: BaseException, argv: list[str]) -> str:
     """The one line a user sees for an unexpected exception (its log written first)."""
     log = write_log(exc, argv)

@@ -26,8 +26,16 @@ def main() -> int:
         signum = getattr(signal, name, None)
         if signum is not None and signal.getsignal(signum) is not signal.SIG_IGN:
             signal.signal(signum, _quiet_exit)
-    from symnav.app.cli import main as run
+    try:
+        from symnav.app.cli import main as run
+    except ModuleNotFoundError as exc:  # a package the command line imports is not installed
+        from symnav.app.crash_report import missing_package
 
+        line = missing_package(exc)
+        if line is None:
+            raise
+        print(line, file=sys.stderr)
+        return 1  # cli.EXIT_FAILURE: the machine (here its install), not the input
     return run()
 
 

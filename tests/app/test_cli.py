@@ -129,6 +129,51 @@ def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, ca
     assert "ZeroDivisionError: division by zero" in text
 
 
+@pytest.mark.parametrize("name", ["pymunk", "matplotlib.ticker"])
+def test_a_missing_package_is_named_not_reported_as_a_bug(monkeypatch, capsys, name):
+    from symnav.app import cli
+
+    def without(args):
+        raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+    monkeypatch.setattr(cli, "cmd_tracks_list", without)
+    assert cli.main(["tracks", "list"]) == 1
+    err = capsys.readouterr().err
+    top = name.partition(".")[0]
+    assert err.count("\n") == 1 and "internal error" not in err
+    assert err.startswith(f"symnav: cannot import the package {top!r}, which symnav needs (")
+    assert "pip install --force-reinstall symnav" in err
+
+
+def test_a_missing_module_of_symnav_itself_is_a_bug(tmp_path, monkeypatch, capsys):
+    from symnav.app import cli
+
+    def without(args):
+        raise ModuleNotFoundError("No module named 'symnav.app.gone'", name="symnav.app.gone")
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(cli, "cmd_tracks_list", without)
+    assert cli.main(["tracks", "list"]) == 70
+    assert "internal error (ModuleNotFoundError" in capsys.readouterr().err
+
+
+def test_a_package_the_command_line_itself_imports_missing_is_one_line():
+    """PyYAML absent: the command line's own imports fail before its error handling exists."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['yaml'] = None; "
+        "from symnav.app.entry import main; sys.exit(main())"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code, "tracks", "list"], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 1 and done.stdout == ""
+    assert done.stderr.startswith("symnav: cannot import the package 'yaml', which symnav needs")
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+
+
 def test_a_temporary_file_a_stop_cut_short_is_gone_when_the_command_ends(tmp_path, monkeypatch):
     """Ctrl-C between making a temporary file and the block that deletes it on failure: the
     command's end removes it (the stop itself is reported as ever, 130)."""
