@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
+from symnav.physics.sensors import BeamNoise, PymunkRangefinder, SensorSpec
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World
 from symnav.tracks import track_file
@@ -41,7 +41,8 @@ def read_pose(
     spec = SensorSpec.from_model(model, track.lane_width, beams=beams)
     state = np.array([[x, y, heading, 0.0]])
     origin = front_centres(state, vehicle)
-    ideal = make_rangefinder(world, spec, "pymunk").measure(origin, state[:, 2])
+    # one reading: the cffi loop, so this command never loads numba (0.3 s of start-up)
+    ideal = PymunkRangefinder(world, spec, compiled=False).measure(origin, state[:, 2])
     noise = BeamNoise(spec, [np.random.default_rng(np.random.SeedSequence(seed))])
     ranges = noise.apply(ideal, np.array([0]))
     return {

@@ -257,7 +257,7 @@ class World:
             self.spaces[self._shard[i]].add(self._bodies[i], *self._bodies[i].shapes)
         self._active[:n] = True
         self._index_bodies(np.union1d(self._shard[was_active], self._shard[:n]))
-        self._advance()
+        self._advance(compiled=False)
 
     def step(self, new_states: np.ndarray, cars: np.ndarray, *, checked: bool = True) -> np.ndarray:
         """Move active `cars` (k,) to `new_states` (k, 3 or 4) and advance one tick.
@@ -388,10 +388,16 @@ class World:
     # post-step callbacks, none of which World uses. So the same two Chipmunk calls are
     # made directly, with arguments made once per shard.
 
-    def _advance(self) -> None:
+    def _advance(self, compiled: bool = True) -> None:
         """Write every active car's pose into pymunk and step every shard holding an active
-        car once (what `set_space_bodies` and `Space.step` do, minus their Python)."""
-        _kernels().write_records(self._poses, self._row_cars, self._rows, self._records)
+        car once (what `set_space_bodies` and `Space.step` do, minus their Python); `compiled`
+        copies the poses with World's compiled loop (`step`), else with numpy (`reset`)."""
+        if compiled:
+            _kernels().write_records(self._poses, self._row_cars, self._rows, self._records)
+        else:  # the same copies in numpy: a process that never steps never loads numba
+            poses = self._poses[self._row_cars]
+            self._records[self._rows, 0] = poses[:, 2]
+            self._records[self._rows, 1:] = poses[:, :2]
         if self.plain_pymunk:
             self._advance_plain()
             return

@@ -28,12 +28,7 @@ TEMPORARY_SUFFIXES = (".tmp", ".partial")
 _NAME_TRIES = 100  # random names tried before giving up (each of 2**48)
 # what tempfile.mkstemp opens with: a new file only, never through a symbolic link
 _CREATE_FLAGS = (
-    os.O_RDWR
-    | os.O_CREAT
-    | os.O_EXCL
-    | getattr(os, "O_NOFOLLOW", 0)
-    | getattr(os, "O_BINARY", 0)
-    | getattr(os, "O_NOINHERIT", 0)
+    os.O_RDWR | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_BINARY", 0)
 )
 
 
@@ -126,6 +121,11 @@ def open_temporary(path: str | os.PathLike, suffix: str = ".tmp") -> tuple[int, 
         except FileExistsError:
             _pending.discard(tmp)
             continue
+        except PermissionError as exc:  # Windows says so of a folder by that name: as mkstemp
+            _pending.discard(tmp)
+            if os.name == "nt" and os.path.isdir(tmp):
+                continue
+            raise WriteError(exc.errno, exc.strerror, str(path)) from None
         except OSError as exc:
             _pending.discard(tmp)
             raise WriteError(exc.errno, exc.strerror, str(path)) from None

@@ -419,8 +419,13 @@ def test_a_move_too_long_for_its_collision_checks_is_refused_not_skipped(corrido
     far = world.max_substep * (MAX_TRAVEL_SUBSTEPS + 1)
     start = world.step(np.array([[40.0, 60.0, 0.0]]), [0])
     assert not start[0]
+    tick, poses = world.tick, world.poses
     with pytest.raises(ValueError, match=r"^a car would move .* px in one tick, more than 1000"):
         world.step(np.array([[40.0 + far, 60.0, 0.0]]), [0])
+    assert world.tick == tick  # a refused move is no tick: the world is as it was
+    np.testing.assert_array_equal(world.poses, poses)
+    world.step(np.array([[41.0, 60.0, 0.0]]), [0])
+    assert world.tick == tick + 1
 
 
 @pytest.mark.parametrize("column", [0, 1, 2])

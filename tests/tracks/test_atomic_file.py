@@ -427,25 +427,30 @@ def test_a_stop_at_any_line_of_a_write_leaves_nothing_after_remove_pending(tmp_p
     """A signal's exception can come between any two lines, the standard library's included:
     whatever a write left behind, the pending list knows (the CLI removes it when a command
     ends), and the target holds the old content or the new, never a half."""
+    import faulthandler
     import sys
 
-    target = tmp_path / "history.csv"
-    target.write_text("old\n", encoding="utf-8")
-    k, stops = 0, 0
-    while True:
-        k += 1
-        trace, seen = _stopping_at(k)
-        sys.settrace(trace)
-        try:
-            write_text_atomic(target, "new\n")
-        except _Stop:
-            stops += 1
-        finally:
-            sys.settrace(None)
-        atomic_file.remove_pending()
-        assert sorted(p.name for p in tmp_path.iterdir()) == ["history.csv"], k
-        assert target.read_text(encoding="utf-8") in ("old\n", "new\n")
-        if seen[0] < k:  # the write ran to its end without reaching line k
-            break
+    faulthandler.dump_traceback_later(120, exit=True)  # a write that deadlocks fails, not hangs
+    try:
+        target = tmp_path / "history.csv"
         target.write_text("old\n", encoding="utf-8")
+        k, stops = 0, 0
+        while True:
+            k += 1
+            trace, seen = _stopping_at(k)
+            sys.settrace(trace)
+            try:
+                write_text_atomic(target, "new\n")
+            except _Stop:
+                stops += 1
+            finally:
+                sys.settrace(None)
+            atomic_file.remove_pending()
+            assert sorted(p.name for p in tmp_path.iterdir()) == ["history.csv"], k
+            assert target.read_text(encoding="utf-8") in ("old\n", "new\n")
+            if seen[0] < k:  # the write ran to its end without reaching line k
+                break
+            target.write_text("old\n", encoding="utf-8")
+    finally:
+        faulthandler.cancel_dump_traceback_later()
     assert stops == k - 1 and stops > 30  # every line of the write was a stopping point
