@@ -19,6 +19,7 @@ from symnav.agents.network import NetworkSpec, Weights, forward, subset
 from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
 from symnav.physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
 from symnav.physics.world import World
+from symnav.tracks.jit import kernel
 from symnav.tracks.model import ParamError, Track
 from symnav.tracks.progress import (
     DEFAULT_CELL,
@@ -230,9 +231,7 @@ def _account(
 @functools.cache
 def _account_kernel():
     """:func:`_account` compiled by numba on first use (numba is imported only then)."""
-    from numba import njit
-
-    return njit(cache=True, error_model="numpy")(_account)
+    return kernel(_account, error_model="numpy")
 
 
 @dataclass

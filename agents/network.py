@@ -39,6 +39,7 @@ from typing import Literal
 
 import numpy as np
 
+from symnav.tracks.jit import kernel
 from symnav.tracks.model import ParamError
 
 MAX_LAYER = 1024  # [neurons] bound of one layer's size
@@ -333,9 +334,7 @@ def _layer(
 def _layer_kernel():
     """:func:`_layer` compiled by numba (``cache=True``, no fastmath), on first use: numba is
     imported only by processes that run a network, not by every command that reads a spec."""
-    from numba import njit
-
-    return njit(cache=True, error_model="numpy")(_layer)
+    return kernel(_layer, error_model="numpy")
 
 
 _NO_BIAS = np.zeros((0, 0))

@@ -14,8 +14,9 @@ nothing.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from symnav.tracks.jit import kernel
 
 LAYOUTS: dict[str, tuple[int, int, int, int]] = {
     "BGRX": (4, 2, 1, 0),  # a 32-bit pygame surface's own memory: B, G, R, unused
@@ -25,7 +26,7 @@ LAYOUTS: dict[str, tuple[int, int, int, int]] = {
 """Pixel layouts: (bytes a pixel, offset of R, of G, of B)."""
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _convert(rows, bpp, ro, go, bo, y, u, v):  # pragma: no cover  (compiled)
     height, width = y.shape
     for j in range(0, height, 2):

@@ -28,9 +28,11 @@ import sys
 import numpy as np
 import pymunk
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic
 from pymunk._chipmunk_cffi import ffi, lib
+
+from symnav.tracks.jit import kernel
 
 # (struct, member) -> byte offset the flattened call and the kernel's reading assume.
 _LAYOUT = {
@@ -74,7 +76,7 @@ def _segment_query_first(typingctx, fn, space, sx, sy, ex, ey, group, bits, info
     return sig, codegen
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _measure(fn, space, group, bits, origins, ends, infos, max_range, out):
     """out[i, j] = alpha * max_range of beam j of car i, from origins[i] to ends[i, j]."""
     n_cars, n_beams = out.shape

@@ -45,20 +45,8 @@ import time
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
-from numba import njit
 
-
-def _jit(fn):
-    """`njit(cache=True)`, or without the on-disk cache when numba finds no folder it may
-    write (a read-only install and no writable home): then every process compiles afresh
-    (a few seconds), instead of failing; NUMBA_CACHE_DIR names a folder to cache in."""
-    try:
-        return njit(cache=True, error_model="numpy")(fn)
-    except RuntimeError as exc:
-        if "no locator available" not in str(exc):
-            raise
-        return njit(cache=False, error_model="numpy")(fn)
-
+from symnav.tracks.jit import kernel
 
 _DBL_MIN = 2.2250738585072014e-308  # CPFLOAT_MIN, the div-by-zero guard in cpvnormalize
 _PAD_REL = 1e-7  # slack of every conservative cull, relative to the world size + 1 [px]
@@ -228,22 +216,22 @@ class _Scratch(NamedTuple):
     win: np.ndarray
 
 
-@_jit
+@kernel(error_model="numpy")
 def _cp_min(a: float, b: float) -> float:
     return a if a < b else b
 
 
-@_jit
+@kernel(error_model="numpy")
 def _cp_max(a: float, b: float) -> float:
     return a if a > b else b
 
 
-@_jit
+@kernel(error_model="numpy")
 def _clamp(v: float, lo: float, hi: float) -> float:
     return min(max(v, lo), hi)
 
 
-@_jit
+@kernel(error_model="numpy")
 def _bb_hit(seg: np.ndarray, s: int, ox: float, oy: float, dx: float, dy: float) -> bool:
     """cpBBSegmentQuery of segment s's bounding box is finite (the beam meets the box)."""
     ax, ay, bx, by = seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3]
@@ -267,7 +255,7 @@ def _bb_hit(seg: np.ndarray, s: int, ox: float, oy: float, dx: float, dy: float)
     return tmin <= tmax and 0.0 <= tmax and tmin <= 1.0
 
 
-@_jit
+@kernel(error_model="numpy")
 def _alpha(cand: np.ndarray, k: int, dx: float, dy: float) -> float:
     """cpSegmentShapeSegmentQuery (radius 0) of candidate k along (dx, dy): alpha, or 2 if none."""
     sax, say, sbx, sby, d = cand[0, k], cand[1, k], cand[2, k], cand[3, k], cand[6, k]
@@ -279,7 +267,7 @@ def _alpha(cand: np.ndarray, k: int, dx: float, dy: float) -> float:
     return 2.0
 
 
-@_jit
+@kernel(error_model="numpy")
 def _gather(
     ox: float, oy: float, ux: float, uy: float, reach: float, max_range: float,
     seg: np.ndarray, normals: np.ndarray, x0: float, y0: float, cell: float, nx: int, ny: int,
@@ -338,7 +326,7 @@ def _gather(
     return k_near, k_far, on_wall
 
 
-@_jit
+@kernel(error_model="numpy")
 def _sweep(
     cand: np.ndarray, k0: int, k1: int, n_beams: int, bdx: np.ndarray, bdy: np.ndarray,
     best: np.ndarray, win: np.ndarray,
@@ -358,7 +346,7 @@ def _sweep(
             win[b] = k if hit else win[b]
 
 
-@_jit
+@kernel(error_model="numpy")
 def _exact(
     cand: np.ndarray, k_near: int, k_far: int, seg: np.ndarray, ox: float, oy: float, dx: float,
     dy: float, check_bb: bool,
@@ -374,7 +362,7 @@ def _exact(
     return best
 
 
-@_jit
+@kernel(error_model="numpy")
 def _measure(
     origins: np.ndarray, headings: np.ndarray, offsets: np.ndarray, max_range: float,
     fan: np.ndarray, seg: np.ndarray, normals: np.ndarray, x0: float, y0: float, cell: float,

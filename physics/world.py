@@ -40,6 +40,7 @@ from pymunk._chipmunk_cffi import ffi, lib
 
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.geometry import box_corners, box_leaves_rect, box_overlaps_rects, obstacle_rects
+from symnav.tracks.jit import kernel
 from symnav.tracks.model import Track
 
 WALL = 1  # collision_type of wall segments
@@ -447,9 +448,7 @@ class _Kernels(NamedTuple):
 def _kernels() -> _Kernels:
     """World's two per-tick loops compiled by numba on first use (numba is imported only then).
     They copy and compare; no arithmetic, so no result depends on them being compiled."""
-    from numba import njit
-
-    return _Kernels(njit(cache=True)(_write_records), njit(cache=True)(_hits))
+    return _Kernels(kernel(_write_records), kernel(_hits))
 
 
 class _Batch:

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from symnav.tracks.jit import kernel
 from symnav.tracks.model import CarFootprint, ParamError, Track
 
 DEFAULT_CELL = 5.0  # [px]
@@ -424,9 +425,7 @@ def _lookup(
 @functools.cache
 def _lookup_kernel():
     """:func:`_lookup` compiled by numba on first use (numba is imported only when needed)."""
-    from numba import njit
-
-    return njit(cache=True, error_model="numpy")(_lookup)
+    return kernel(_lookup, error_model="numpy")
 
 
 def _wrap_angle(a: np.ndarray) -> np.ndarray:
