@@ -135,6 +135,14 @@ def run_folder_name(optimizer: str, kind: str, seed: int) -> str:
     return f"{kind}-seed{seed}" if optimizer == "ga" else f"{optimizer}-{kind}-seed{seed}"
 
 
+def _without_ignored(config: Config, saved: Config) -> Config:
+    """`config` with `saved`'s optimizer settings when both train with the GA, which reads
+    none of them (optimizer.sigma0 is CMA-ES's): the folder's run is the same experiment."""
+    if config.optimizer.kind == saved.optimizer.kind == "ga":
+        return dataclasses.replace(config, optimizer=saved.optimizer)
+    return config
+
+
 def _same_experiment(a: Config, b: Config) -> bool:
     """Equal but for what may change on --resume (generations, workers, recording)."""
     return (
@@ -172,7 +180,9 @@ def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
             leftover.unlink(missing_ok=True)
         if trainer is not None:
             return start_run(trainer, folder)
-        if not _same_experiment(load_config(folder / "config.yaml"), config):
+        saved = load_config(folder / "config.yaml")
+        config = _without_ignored(config, saved)
+        if not _same_experiment(saved, config):
             raise TrainingError(
                 f"{folder} holds a run of another configuration; remove it or choose another --out"
             )

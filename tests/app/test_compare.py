@@ -53,6 +53,21 @@ def test_another_configuration_in_the_folder_is_refused(tmp_path, capsys):
     assert "holds a run of another configuration" in capsys.readouterr().err
 
 
+def test_a_ga_run_is_reused_whatever_the_cma_es_step_size(tmp_path, capsys):
+    """optimizer.sigma0 is CMA-ES's alone: a GA folder trained with another one is the same run."""
+    out = tmp_path / "cmp"
+    assert main(["compare", *COMMON, "--generations", "1", "--out", str(out)]) == 0
+    stamp = (out / "symmetric-seed0" / "checkpoint.npz").stat().st_mtime_ns
+    changed = [*COMMON, "--set", "optimizer.sigma0=0.3"]
+    assert main(["compare", *changed, "--generations", "1", "--out", str(out)]) == 0
+    assert (out / "symmetric-seed0" / "checkpoint.npz").stat().st_mtime_ns == stamp  # reused
+    capsys.readouterr()
+    cmaes = ["compare", *COMMON, "--optimizers", "cmaes", "--generations", "1", "--out", str(out)]
+    assert main(cmaes) == 0
+    assert main([*cmaes, "--set", "optimizer.sigma0=0.3"]) == 2  # CMA-ES's own: another run
+    assert "holds a run of another configuration" in capsys.readouterr().err
+
+
 def test_every_seed_gets_the_generations_asked_for(tmp_path, capsys):
     """A finished seed's length never becomes the next seed's budget."""
     from symnav.app.config import load_config
