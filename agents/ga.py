@@ -13,8 +13,9 @@ per-gene replacement mutation, and four selection schemes that each build the ne
   individuals; parents are paired consecutively and their children replace everyone.
 * ``top_random``: the ``elite_count`` fittest are paired at random, crossed and mutated; the next
   population is their ``elite_count`` children, then fresh random chromosomes.
-* ``elitism``: the ``elite_count`` fittest unchanged (best first), then as many of their children
-  as fit (at most ``elite_count``), then fresh random chromosomes.
+* ``elitism``: the ``elite_count`` fittest unchanged (best first), then ``elite_children`` of
+  their children (None: as many as ``elite_count``, and fewer when the population has no room),
+  then fresh random chromosomes to fill the population.
 * ``roulette``: parents drawn with probability proportional to fitness (non-positive and
   non-finite fitness weigh 0; uniform when no fitness is positive); all children, no newcomers.
 
@@ -66,6 +67,7 @@ class GAParams:
     selection: Selection = "tournament"
     tournament_size: int = 10  # candidates per tournament
     elite_count: int = 10  # the fittest bred by top_random and kept by elitism
+    elite_children: int | None = None  # elitism's children; None: elite_count (of room left)
     crossover_cut_mean: float = 0.95  # mean cut position, fraction of the chromosome length
     crossover_cut_std: float = 0.05  # standard deviation of the cut position, same unit
     gene_low: float = -1.0  # bounds of initial and mutated genes
@@ -108,6 +110,18 @@ class GAParams:
         )
         if used is not None and getattr(self, used) > self.population:
             raise fail(used, f"<= population = {self.population}", ("population", "selection"))
+        if self.elite_children is not None:
+            if not is_int(self.elite_children):
+                raise fail("elite_children", "an integer or null")
+            if self.elite_children < 0:
+                raise fail("elite_children", ">= 0")
+            room = self.population - self.elite_count
+            if self.selection == "elitism" and self.elite_children > room:
+                raise fail(
+                    "elite_children",
+                    f"<= population - elite_count = {room}",
+                    ("population", "elite_count", "selection"),
+                )
         for name in ("gene_low", "gene_high"):
             if abs(getattr(self, name)) > MAX_GENE_BOUND:
                 raise fail(name, f"between {-MAX_GENE_BOUND:g} and {MAX_GENE_BOUND:g}")
@@ -258,8 +272,12 @@ def elitism(
     """Next population: the fittest unchanged (best first), their children, then fresh random."""
     size, n_genes = population.shape
     elite = rank_order(fitness)[: params.elite_count]
-    n_children = min(len(elite), size - len(elite))
-    children = _elite_offspring(rng, population, elite, n_children, params)
+    wanted = len(elite) if params.elite_children is None else params.elite_children
+    n_children = min(wanted, size - len(elite))
+    if n_children:
+        children = _elite_offspring(rng, population, elite, n_children, params)
+    else:
+        children = np.empty((0, n_genes))
     n_fresh = size - len(elite) - n_children
     fresh = random_chromosomes(rng, n_fresh, n_genes, params.gene_low, params.gene_high)
     return np.concatenate([population[elite], children, fresh])

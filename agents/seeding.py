@@ -4,7 +4,10 @@ A run has one root `SeedSequence(seed)`. Generation g's GA draws use the child w
 (0, g); individual i of generation g senses with noise from (1, g, i) on a run's first track
 and from (1, g, i, t) on track t >= 1 of a training set; the generated tracks of epoch e (a
 set drawn afresh every K generations) take their generator seeds from (2, e, s) for the set's
-entry s. Any stream is rebuilt
+entry s; the fresh draws that confirm generation g's success with a noisy sensor
+(agents/success.py) use (3, g, k) for draw k, (3, g, k, t) on track t >= 1. `symnav evaluate
+--noise-seeds K` drives draw k with spawn key (k,) of its seed, which none of these has. Any
+stream is rebuilt
 from (seed, generation, individual) alone, so results do not depend on worker count or order,
 and a resumed run needs no saved generator state.
 """
@@ -19,6 +22,7 @@ MAX_SEED = 2**64 - 1
 GA_STREAM = 0
 NOISE_STREAM = 1
 TRACK_STREAM = 2
+CONFIRMATION_STREAM = 3
 
 TRAINING_TRACK_SEEDS = 2**32
 """Generated training tracks draw generator seeds below this (32 bits); held-out sets start
@@ -38,6 +42,21 @@ def noise_seed(seed: int, generation: int, individual: int) -> np.random.SeedSeq
 def individual_seeds(seed: int, generation: int, n: int) -> list[np.random.SeedSequence]:
     """The noise seeds of a whole generation of `n` individuals."""
     return [noise_seed(seed, generation, i) for i in range(n)]
+
+
+def confirmation_seeds(seed: int, generation: int, n: int) -> list[np.random.SeedSequence]:
+    """The `n` fresh noise seeds that confirm generation `generation`'s success (its fittest
+    chromosome driven again), apart from every training draw."""
+    return [
+        np.random.SeedSequence(seed, spawn_key=(CONFIRMATION_STREAM, generation, k))
+        for k in range(n)
+    ]
+
+
+def evaluation_seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
+    """The `n` noise seeds of an evaluation on K draws (`symnav evaluate --noise-seeds`):
+    spawn keys (k,), which no training or confirmation draw of a run of `seed` has."""
+    return [np.random.SeedSequence(seed, spawn_key=(k,)) for k in range(n)]
 
 
 def on_track(seed: np.random.SeedSequence, track: int) -> np.random.SeedSequence:

@@ -325,9 +325,16 @@ def _evaluate_set(args: argparse.Namespace) -> int:
         ok = "goal" if row["success"] else "    "
         print(f"{row['track']}{draw}: {ok} {100 * row['progress_fraction']:5.1f} % in "
               f"{row['ticks']} ticks")  # fmt: skip
+    rule = result.get("success_rule")
+    driven = (
+        f" (a track counts when the goal holds on >= {100 * rule['rate']:g} % of its "
+        f"{rule['noise_seeds']} draws; {100 * result['drive_success_rate']:.1f} % of all drives)"
+        if rule
+        else ""
+    )
     print(
-        f"{result['tracks']} tracks: success rate {100 * result['success_rate']:.1f} %, mean "
-        f"progress {100 * result['mean_progress_fraction']:.1f} %"
+        f"{result['tracks']} tracks: success rate {100 * result['success_rate']:.1f} %{driven}, "
+        f"mean progress {100 * result['mean_progress_fraction']:.1f} %"
     )
     return 0
 

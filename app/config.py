@@ -30,8 +30,9 @@ from symnav.agents.network import DEFAULT_HIDDEN, KINDS, NetworkSpec
 from symnav.agents.optimizer import OPTIMIZERS, Optimizer, make_optimizer
 from symnav.agents.seeding import MAX_SEED
 from symnav.agents.set_fitness import AGGREGATES
+from symnav.agents.success import SuccessRule
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
-from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, MODELS, SensorSpec
+from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, MODELS, NOISE_FORMS, SensorSpec
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse, shown
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
@@ -127,6 +128,20 @@ class SensorSection:
     noise_std: float | None = num(
         None, "1", "noise standard deviation; null = the model's", optional=True
     )
+    noise_form: str | None = _field(
+        None,
+        "choice",
+        "noise on a beam's reading r: factor, r * N(mean, std); additive, "
+        "r + std * max_range * N(mean, 1); null = the model's (docs/method.md, Sensors)",
+        choices=NOISE_FORMS,
+        optional=True,
+    )
+    noise_mean: float | None = num(
+        None,
+        "1",
+        "noise mean: of the factor, or of the additive variate; null = the model's",
+        optional=True,
+    )
     backend: str = choice("pymunk", SENSOR_BACKENDS, "ray casting implementation")
     goal_bearing: bool = flag(
         False,
@@ -174,6 +189,13 @@ class GASection:
     elite_count: int = integer(
         GAParams.elite_count, "chromosomes", "fittest kept or bred by top_random and elitism"
     )
+    elite_children: int | None = integer(
+        GAParams.elite_children,
+        "chromosomes",
+        "children elitism breeds of its elite, the rest of the population random newcomers; "
+        "null = elite_count",
+        optional=True,
+    )
     crossover_cut_mean: float = num(
         GAParams.crossover_cut_mean, "1", "mean cut position, fraction of the chromosome"
     )
@@ -215,6 +237,16 @@ class RunSection:
     stop_on_success: bool = flag(True, "stop at the first generation whose best reaches the goal")
     workers: int = integer(
         0, "processes", "evaluation processes; 0 = all cores", min=0, max=MAX_WORKERS
+    )
+    success_noise_seeds: int = integer(
+        SuccessRule.noise_seeds,
+        "draws",
+        "with a noisy sensor, a generation succeeds only when its fittest chromosome, driven "
+        "again on this many fresh noise draws, reaches the goal on success_rate of them (on "
+        "every track); 0 = the one training draw decides",
+    )
+    success_rate: float = num(
+        SuccessRule.rate, "1", "share of the success_noise_seeds drives that must reach the goal"
     )
     record: bool = flag(True, "record best.mp4 and plots when the run ends")
     record_every: int = integer(
@@ -353,11 +385,24 @@ def parse_override(text_: str) -> tuple[str, str, Any]:
     return section, key, value
 
 
+def check_item(item: str) -> None:
+    """ConfigError for a `--set` item whose key is unknown or whose value is not of its
+    field's kind; the rules between fields (checked when a whole config is built) are not."""
+    section, key, value = parse_override(item)
+
+    def fail(message: str, field_path: tuple, at_key: bool = False) -> ConfigError:
+        return ConfigError(set_source(item), 0, 0, field_path, message)
+
+    _apply({}, section, key, value, fail)
+
+
 REPLAY_KEYS = (
     "sensor.model",
     "sensor.fov_deg",
     "sensor.max_range",
     "sensor.noise_std",
+    "sensor.noise_form",
+    "sensor.noise_mean",
     "sensor.backend",
     "episode.max_ticks",
     "episode.tick_cap_factor",
@@ -406,6 +451,8 @@ def sensor_spec(config: Config, lane_width: float) -> SensorSpec:
         max_range=s.max_range,
         noise_std=s.noise_std,
         goal_bearing=s.goal_bearing,
+        noise_form=s.noise_form,
+        noise_mean=s.noise_mean,
     )
 
 
@@ -435,6 +482,11 @@ def optimizer_of(config: Config) -> Optimizer:
     kind = config.optimizer.kind
     cmaes = cmaes_params(config) if kind == "cmaes" else CMAESParams()
     return make_optimizer(kind, ga_params(config), cmaes)
+
+
+def success_rule(config: Config) -> SuccessRule:
+    """When a generation of a config succeeds (agents/success.py)."""
+    return SuccessRule(config.run.success_noise_seeds, config.run.success_rate)
 
 
 def episode_params(config: Config) -> EpisodeParams:
@@ -477,6 +529,11 @@ _DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]
         {"n_genes": ("network", "hidden"), "population": ("ga", "population")},
     ),
     ("episode", episode_params, {"progress_cell": ("track", "progress_cell")}),
+    (
+        "run",
+        success_rule,
+        {"noise_seeds": ("run", "success_noise_seeds"), "rate": ("run", "success_rate")},
+    ),
     ("track", lambda c: training_set_of(c), {"tracks": ("track", "names")}),
 )
 

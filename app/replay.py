@@ -93,6 +93,10 @@ def load_controller(
     return Controller(setup, saved.genes, saved.generation, best, saved.noise_seed(seed))
 
 
+NOISE_KEYS = ("noise_std", "noise_form", "noise_mean")
+"""The sensor's noise fields, which a noise-free model refuses."""
+
+
 def _changed(setup: Setup, changes: dict[str, object], overrides: tuple | list) -> Setup:
     """`setup` with the checked `--set` changes; a rule they break is a ConfigError naming
     the last item that set one of its fields."""
@@ -119,8 +123,11 @@ def _changed(setup: Setup, changes: dict[str, object], overrides: tuple | list) 
                 **sensor,
             )
         elif sensor:
-            if "noise_std" in sensor and spec.noise == "none":
-                raise ParamError("noise_std", f"the {spec.model} sensor is noise-free")
+            for name in NOISE_KEYS:
+                if name in sensor and spec.noise == "none":
+                    raise ParamError(name, f"the {spec.model} sensor is noise-free")
+            if "noise_form" in sensor:
+                sensor["noise"] = sensor.pop("noise_form")
             spec = dataclasses.replace(spec, **sensor)
     except ParamError as exc:
         raise fail(exc, "sensor") from None

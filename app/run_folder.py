@@ -48,11 +48,16 @@ HISTORY_HEADER = (
     "median_fitness",
     "best_progress",
     "success",
+    "success_rate",
     "car_ticks",
     "seconds",
 )
-OLD_HISTORY_HEADER = tuple(c for c in HISTORY_HEADER if c != "car_ticks")
-"""history.csv as symnav wrote it before car_ticks: still read (car_ticks None)."""
+OLDER_HEADERS = (
+    tuple(c for c in HISTORY_HEADER if c != "success_rate"),
+    tuple(c for c in HISTORY_HEADER if c not in ("success_rate", "car_ticks")),
+)
+"""history.csv as symnav wrote it before success_rate, and before car_ticks: still read, the
+missing columns None."""
 ACTIVATION = "sigmoid(x) - 0.5"
 BEST_FORMAT = 1  # best.yaml's `format`
 
@@ -78,11 +83,15 @@ class HistoryRow:
     mean_fitness: float  # [px^2/tick]
     median_fitness: float  # [px^2/tick]
     best_progress: float  # [1] fraction of the track reached by the generation's best car
-    success: bool
+    success: bool  # by agents/success.py's rule: confirmed on fresh draws with a noisy sensor
     seconds: float  # [s] wall time of the generation
     car_ticks: int | None = None
     """[ticks] simulated in the generation, summed over its cars and tracks (its compute
     budget); None for a generation an older symnav wrote, empty in the file."""
+    success_rate: float | None = None
+    """[1] the share of the confirming drives of the generation's best that reached the goal
+    (the lowest over the tracks), 1 or 0 with an exact sensor or without confirmation; None
+    for a generation an older symnav wrote, empty in the file."""
 
     def as_csv(self) -> list[str]:
         return [
@@ -92,6 +101,7 @@ class HistoryRow:
             repr(self.median_fitness),
             repr(self.best_progress),
             str(int(self.success)),
+            "" if self.success_rate is None else repr(self.success_rate),
             "" if self.car_ticks is None else str(self.car_ticks),
             f"{self.seconds:.3f}",
         ]
@@ -116,10 +126,11 @@ _WHOLE_TEXT = re.compile(r"[0-9]{1,18}")
 def read_history(path: str | os.PathLike) -> list[HistoryRow]:
     """Read history.csv: the header HISTORY_HEADER, then one row a generation, 1, 2, 3, ...
 
-    A row holds 8 comma-separated values: a whole generation, finite numbers, success 0 or 1,
-    car_ticks (a whole number, or empty when unknown) and seconds >= 0. Anything else raises
-    `RunFileError` at its line and column; a file with only the header holds no rows. A file
-    with OLD_HISTORY_HEADER (no car_ticks) reads with car_ticks None.
+    A row holds 9 comma-separated values: a whole generation, finite numbers, success 0 or 1,
+    success_rate (a number from 0 to 1, or empty when unknown), car_ticks (a whole number, or
+    empty when unknown) and seconds >= 0. Anything else raises `RunFileError` at its line and
+    column; a file with only the header holds no rows. A file with one of OLDER_HEADERS reads
+    with the missing columns None.
     """
     source = str(path)
     text = read_text(path, MAX_HISTORY_BYTES, RunFileError)
@@ -129,7 +140,7 @@ def read_history(path: str | os.PathLike) -> list[HistoryRow]:
     lines = text.split("\n")
     if lines[-1] == "":
         lines.pop()
-    columns = {",".join(h): h for h in (HISTORY_HEADER, OLD_HISTORY_HEADER)}
+    columns = {",".join(h): h for h in (HISTORY_HEADER, *OLDER_HEADERS)}
     names = columns.get(lines[0].removesuffix("\r"))
     if names is None:
         raise RunFileError(
@@ -147,8 +158,9 @@ def read_history(path: str | os.PathLike) -> list[HistoryRow]:
                 f"expected {len(names)} comma-separated values, {','.join(names)} "
                 f"(got {len(values)}: {shown(line)})",
             )
-        if names is OLD_HISTORY_HEADER:
-            values.insert(HISTORY_HEADER.index("car_ticks"), "")
+        for k, column in enumerate(HISTORY_HEADER):
+            if column not in names:
+                values.insert(k, "")
         row = _history_row(source, number, values)
         expected = len(rows) + 1
         if row.generation != expected:
@@ -171,7 +183,7 @@ def _history_row(source: str, number: int, values: list[str]) -> HistoryRow:
     if not _WHOLE_TEXT.fullmatch(values[0]):
         raise fail(0, f"expected a whole number (got {shown(values[0])})")
     numbers = []
-    for i in (1, 2, 3, 4, 7):
+    for i in (1, 2, 3, 4, 8):
         try:
             value = float(values[i])
         except ValueError:
@@ -180,13 +192,23 @@ def _history_row(source: str, number: int, values: list[str]) -> HistoryRow:
             raise fail(i, f"expected a finite number (got {shown(values[i])})")
         numbers.append(value)
     if numbers[4] < 0:
-        raise fail(7, f"must be >= 0 [s] (got {shown(values[7])})")
+        raise fail(8, f"must be >= 0 [s] (got {shown(values[8])})")
     if values[5] not in ("0", "1"):
         raise fail(5, f"expected 0 or 1 (got {shown(values[5])})")
-    if values[6] and not _WHOLE_TEXT.fullmatch(values[6]):
-        raise fail(6, f"expected a whole number of ticks or nothing (got {shown(values[6])})")
-    car_ticks = int(values[6]) if values[6] else None
-    return HistoryRow(int(values[0]), *numbers[:4], values[5] == "1", numbers[4], car_ticks)
+    rate = None
+    if values[6]:
+        try:
+            rate = float(values[6])
+        except ValueError:
+            rate = math.nan
+        if not 0 <= rate <= 1:  # (NaN too)
+            raise fail(6, f"expected a number from 0 to 1 or nothing (got {shown(values[6])})")
+    if values[7] and not _WHOLE_TEXT.fullmatch(values[7]):
+        raise fail(7, f"expected a whole number of ticks or nothing (got {shown(values[7])})")
+    car_ticks = int(values[7]) if values[7] else None
+    return HistoryRow(
+        int(values[0]), *numbers[:4], values[5] == "1", numbers[4], car_ticks, rate
+    )
 
 
 # ---------------------------------------------------------------- per_track.csv
@@ -341,13 +363,14 @@ _BEST_OPTIONAL = (
     "progress_fraction",
     "ticks",
     "success",
+    "success_rate",
     "tracks",
     "weights",
     "biases",
 )
 
 
-ADDED_FIELDS = frozenset({"tick_cap_factor", "goal_bearing", "odd_inputs"})
+ADDED_FIELDS = frozenset({"tick_cap_factor", "goal_bearing", "odd_inputs", "noise_mean"})
 """Fields of best.yaml's sections added after its format 1: optional, with their defaults, so
 an older best.yaml still reads (and replays as it trained: its max_ticks is a number)."""
 

@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Setup, Simulation
-from symnav.agents.seeding import TRAINING_TRACK_SEEDS, training_track_seeds
+from symnav.agents.seeding import TRAINING_TRACK_SEEDS, evaluation_seeds, training_track_seeds
+from symnav.agents.success import SuccessRule
 from symnav.app.replay import Controller, load_controller
 from symnav.tracks import track_file
 from symnav.tracks.model import CarFootprint, ParamError, Track
@@ -183,6 +184,12 @@ def evaluate_on(
     each: {"tracks", "success_rate", "mean_progress_fraction", "per_track": [{"track",
     "noise_seed", "success", "progress_fraction", "ticks"}, ...]}.
 
+    With one draw, success_rate is the share of the tracks whose goal it reached. With K
+    draws a track counts as driven, as in training (agents/success.py), when the goal is
+    reached on at least SuccessRule.rate of its draws: success_rate is the share of tracks so
+    driven, and the result adds "drive_success_rate" (the share of all drives that reached the
+    goal), "goal_rates" (per track, in order) and "success_rule".
+
     With one draw, every track is driven with the noise seed of the training episode on its
     first track (or `seed`'s); with K draws, draw k uses SeedSequence(seed or 0, spawn_key=(k,)).
     (A driver trained on a set drove its track t >= 1 with `seeding.on_track(seed, t)`: with a
@@ -197,7 +204,7 @@ def evaluate_on(
     if noise_seeds == 1:
         draws = [controller.noise]
     else:
-        draws = [np.random.SeedSequence(seed or 0, spawn_key=(k,)) for k in range(noise_seeds)]
+        draws = evaluation_seeds(seed or 0, noise_seeds)
     genes = np.repeat(controller.genes[None, :], noise_seeds, axis=0)
     rows = []
     for i, (name, setup) in enumerate(setups_on(controller, spec)):
@@ -217,12 +224,25 @@ def evaluate_on(
                     "ticks": int(outcome.ticks[k]),
                 }
             )
-    return {
+    result = {
         "tracks": count,
         "success_rate": float(np.mean([r["success"] for r in rows])),
         "mean_progress_fraction": float(np.mean([r["progress_fraction"] for r in rows])),
         "per_track": rows,
     }
+    if noise_seeds > 1:  # a track is driven when the goal holds on the rule's share of draws
+        rule = SuccessRule()
+        rates = [
+            float(np.mean([r["success"] for r in rows[t * noise_seeds : (t + 1) * noise_seeds]]))
+            for t in range(len(rows) // noise_seeds)
+        ]
+        result |= {
+            "success_rate": float(np.mean([rule.confirms(rate) for rate in rates])),
+            "drive_success_rate": result["success_rate"],
+            "success_rule": {"noise_seeds": noise_seeds, "rate": rule.rate},
+            "goal_rates": rates,
+        }
+    return result
 
 
 def say_progress(i: int, n: int, name: str) -> None:

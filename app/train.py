@@ -27,8 +27,9 @@ import numpy as np
 from symnav.agents.episode import Setup, progress_measure
 from symnav.agents.evaluate import EvaluationError, make_evaluator
 from symnav.agents.ga import best_index, sanitize_fitness
-from symnav.agents.seeding import ga_rng, individual_seeds, noise_seed
+from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine
+from symnav.agents.success import Confirmation
 from symnav.app import crash_report, signals
 from symnav.app.config import (
     MAX_CONFIG_BYTES,
@@ -42,6 +43,7 @@ from symnav.app.config import (
     network_spec,
     optimizer_of,
     sensor_spec,
+    success_rule,
     training_set_of,
     vehicle_params,
 )
@@ -131,19 +133,30 @@ def build_setup(config: Config, track: Track) -> Setup:
     )
 
 
-def summarise(generation: int, outcome: SetOutcome, seconds: float) -> HistoryRow:
+def summarise(
+    generation: int,
+    outcome: SetOutcome,
+    seconds: float,
+    success: bool | None = None,
+    rate: float | None = None,
+) -> HistoryRow:
     """history.csv's row: the fitness is the set's, best_progress the best chromosome's mean
-    progress fraction over the tracks, success whether it reached every goal."""
+    progress fraction over the tracks; `success` and its `rate` as agents/success.py's rule
+    found them (None: whether the best reached every goal in training, 1 or 0)."""
     best = best_index(outcome.fitness)
+    if success is None:
+        success = bool(outcome.success[best])
+        rate = float(success)
     return HistoryRow(
         generation=generation,
         best_fitness=float(sanitize_fitness(outcome.fitness)[best]),
         mean_fitness=float(np.mean(outcome.fitness)),
         median_fitness=float(np.median(outcome.fitness)),
         best_progress=float(outcome.mean_fraction[best]),
-        success=bool(outcome.success[best]),
+        success=success,
         seconds=seconds,
         car_ticks=sum(int(np.sum(track.ticks)) for track in outcome.tracks),
+        success_rate=rate,
     )
 
 
@@ -304,6 +317,8 @@ class Trainer:
         else:
             tracks = [track if track is not None else load_track(config.track.name, vehicle)]
         self.epoch = 0
+        self.rule = success_rule(config)
+        self.confirmation: Confirmation | None = None
         self._use(tracks)
         self.optimizer = optimizer_of(config)
         if self.optimizer.kind == "cmaes":
@@ -338,6 +353,17 @@ class Trainer:
             setups.append(setup)
         self.tracks, self.setups, self.totals = tracks, setups, totals
         self.track, self.setup, self.total = tracks[0], setups[0], totals[0]
+        if not self.setup.sensor.noise_free and self.rule.noise_seeds:
+            self.confirmation = Confirmation(setups, self.rule)
+
+    def _success(self, generation: int, genes: np.ndarray, trained: bool) -> tuple[bool, float]:
+        """(success, rate) of generation `generation` whose fittest chromosome is `genes` and
+        reached every goal in training or not (`trained`): agents/success.py's rule."""
+        if self.confirmation is None:
+            return trained, float(trained)
+        seeds = confirmation_seeds(self.config.run.seed, generation, self.rule.noise_seeds)
+        rate = self.confirmation.rate(genes, seeds)
+        return self.rule.confirms(rate), rate
 
     def _resample(self, generation: int, evaluator) -> None:
         """Draw the training set of `generation`'s epoch when it is a new one."""
@@ -401,14 +427,15 @@ class Trainer:
                     population, individual_seeds(cfg.seed, g, len(population))
                 )
                 outcome = combine(outcomes, self.totals, step, self.config.episode.aggregate)
-                row = summarise(g, outcome, time.perf_counter() - started)
+                i = best_index(outcome.fitness)
+                success, rate = self._success(g, population[i], bool(outcome.success[i]))
+                row = summarise(g, outcome, time.perf_counter() - started, success, rate)
                 history.append(row)
                 per_track += per_track_rows(g, outcome, [t.name for t in self.tracks])
-                i = best_index(outcome.fitness)
-                improved = self._best_to_beat(leaders, g) < outcome.fitness[i]
+                improved = self._replaces_best(leaders, history, g, outcome.fitness[i])
                 leaders = leaders.append(population[i], outcome.fitness[i], i)
                 if improved:
-                    self._write_best(g, i, population[i], outcome)
+                    self._write_best(g, i, population[i], outcome, row)
                 write_history(self.folder / "history.csv", history)
                 write_per_track(self.folder / PER_TRACK, per_track)
                 write_checkpoint(
@@ -469,15 +496,27 @@ class Trainer:
             return self._record(leaders)
         return 0
 
-    def _best_to_beat(self, leaders: Leaders, generation: int) -> float:
-        """The fitness generation `generation`'s best must exceed to become best.yaml: the
-        run's best so far, or, on a set drawn afresh every K generations (fitness on another
-        draw is another scale), the best since the current draw began."""
-        first = 1
+    def _draw_start(self, generation: int) -> int:
+        """The first generation of the draw `generation` trains on: 1, or on a set drawn
+        afresh every K generations (fitness on another draw is another scale), the draw's."""
         if self.training_set is not None and self.training_set.resample_every:
-            first = self.training_set.epoch(generation) * self.training_set.resample_every + 1
+            return self.training_set.epoch(generation) * self.training_set.resample_every + 1
+        return 1
+
+    def _replaces_best(
+        self, leaders: Leaders, history: list[HistoryRow], generation: int, fitness: float
+    ) -> bool:
+        """Whether generation `generation`'s best (`fitness`, its row last in `history`)
+        becomes best.yaml: a success replaces any best that did not succeed, and among
+        successes, or while none has, the fitter wins (since the current draw began)."""
+        first = self._draw_start(generation)
+        row = history[generation - 1]
         earlier = leaders.fitness[first - 1 : generation - 1]
-        return float(sanitize_fitness(earlier).max()) if len(earlier) else -np.inf
+        succeeded = [r.best_fitness for r in history[first - 1 : generation - 1] if r.success]
+        if succeeded:
+            return row.success and max(succeeded) < fitness
+        beats = not len(earlier) or float(sanitize_fitness(earlier).max()) < fitness
+        return row.success or beats
 
     def _per_track_kept(self, generation: int) -> list[PerTrackRow]:
         """per_track.csv's rows up to `generation` (the checkpoint's), to continue; none in a
@@ -487,9 +526,13 @@ class Trainer:
             return []
         return [r for r in read_per_track(path) if r.generation <= generation]
 
-    def _write_best(self, g: int, i: int, genes: np.ndarray, outcome: SetOutcome) -> None:
-        """best.yaml: the chromosome and how it drove. Its track is the set's first; on a set
-        it also lists every track's result. The run's track.yaml is that track."""
+    def _write_best(
+        self, g: int, i: int, genes: np.ndarray, outcome: SetOutcome, row: HistoryRow
+    ) -> None:
+        """best.yaml: the chromosome and how it drove (its training episode), with its
+        generation's success and success rate (`row`'s, agents/success.py's rule). Its track is
+        the set's first; on a set it also lists every track's result. The run's track.yaml is
+        that track."""
         first = outcome.tracks[0]
         facts: dict = {"generation": g, "individual": i, "fitness": float(outcome.fitness[i])}
         if len(outcome.tracks) == 1:
@@ -497,12 +540,14 @@ class Trainer:
                 "progress": float(first.progress[i]),
                 "progress_fraction": float(first.progress[i] / self.total),
                 "ticks": int(first.ticks[i]),
-                "success": bool(first.success[i]),
+                "success": row.success,
+                "success_rate": row.success_rate,
             }
         else:
             facts |= {
                 "progress_fraction": float(outcome.mean_fraction[i]),
-                "success": bool(outcome.success[i]),
+                "success": row.success,
+                "success_rate": row.success_rate,
                 "tracks": [
                     {
                         "track": track.name,

@@ -21,15 +21,22 @@ from symnav.tracks.model import ParamError
 if TYPE_CHECKING:
     from symnav.physics.raycast import BatchedRaycaster
 
-# model: (field of view [deg], max range [lane widths], noise kind, noise std)
-MODELS: dict[str, tuple[float, float, str, float]] = {
-    "basic": (180.0, 3.0, "none", 0.0),
-    "camera": (100.0, 1.5, "none", 0.0),
-    "lidar": (145.0, 3.0, "multiplicative", 0.05),
-    "radar_long": (110.0, 5.0, "multiplicative", 0.10),
-    "radar_medium": (160.0, 2.5, "additive", 0.15),
+# model: (field of view [deg], max range [lane widths], noise form, noise mean, noise std)
+MODELS: dict[str, tuple[float, float, str, float, float]] = {
+    "basic": (180.0, 3.0, "none", 0.0, 0.0),
+    "camera": (100.0, 1.5, "none", 0.0, 0.0),
+    "lidar": (145.0, 3.0, "factor", 1.0, 0.05),
+    "radar_long": (110.0, 5.0, "factor", 1.0, 0.10),
+    "radar_medium": (160.0, 2.5, "additive", 0.0, 0.15),
 }
-NOISE_KINDS = ("none", "multiplicative", "additive")
+NOISE_FORMS = ("factor", "additive")
+"""How a noisy beam's reading r is drawn: `factor`, r * N(mean, std); `additive`,
+r + std * max_range * N(mean, 1). (docs/method.md: the medium radar's N(0, 0.15) read both
+ways is the reading radar_zero_mean.)"""
+NOISE_KINDS = ("none", *NOISE_FORMS)
+LEGACY_NOISE_KINDS = {"multiplicative": "factor"}
+"""A noise kind's earlier name, as best.yaml files of older versions write it."""
+MAX_NOISE_MEAN = 10.0  # [1] bound of |noise_mean| (a factor, or a multiple of std * max_range)
 BACKENDS = ("pymunk", "batched")
 DEFAULT_MODEL = "basic"  # the paper's sensor
 DEFAULT_BEAMS = 25
@@ -47,10 +54,13 @@ class SensorSpec:
         beams: number of beams, 1 to MAX_BEAMS.
         fov_deg: field of view [deg], centred on the heading.
         max_range: maximum range [px]; readings lie in [0, max_range].
-        noise: 'none'; 'multiplicative', r * N(1, noise_std); or 'additive',
-            r + N(0, noise_std) * max_range.
-        noise_std: standard deviation of the noise: relative to the reading when
-            multiplicative, in units of max_range when additive.
+        noise: 'none'; 'factor', r * N(noise_mean, noise_std); or 'additive',
+            r + noise_std * max_range * N(noise_mean, 1).
+        noise_std: standard deviation of the noise: of the factor, or in units of max_range
+            when additive.
+        noise_mean: mean of the factor (1 for the lidar and the long radar), or of the
+            additive variate in units of noise_std * max_range (0 for the medium radar);
+            None: that identity mean of the form.
 
     Invalid values raise ParamError (a ValueError) naming the field.
     """
@@ -62,6 +72,7 @@ class SensorSpec:
     noise: str
     noise_std: float
     goal_bearing: bool = False  # one more input: the bearing to the goal along the geodesic path
+    noise_mean: float | None = None  # [1] see `noise`; None: 1 for a factor, 0 otherwise
 
     def __post_init__(self) -> None:
         _one_of("model", self.model, tuple(MODELS))
@@ -75,7 +86,12 @@ class SensorSpec:
             raise ParamError("beams", f"must be >= 1 (got {beams!r})")
         if beams > MAX_BEAMS:
             raise ParamError("beams", f"must be <= {MAX_BEAMS} (got {beams!r})")
-        for name in ("fov_deg", "max_range", "noise_std"):
+        object.__setattr__(self, "noise", LEGACY_NOISE_KINDS.get(self.noise, self.noise))
+        if self.noise_mean is None:  # the identity: no bias, as every model's default
+            object.__setattr__(self, "noise_mean", 1.0 if self.noise == "factor" else 0.0)
+        if isinstance(self.noise_mean, bool) or not isinstance(self.noise_mean, (int, float)):
+            raise ParamError("noise_mean", f"must be a number (got {self.noise_mean!r})")
+        for name in ("fov_deg", "max_range", "noise_std", "noise_mean"):
             if not math.isfinite(getattr(self, name)):
                 raise ParamError(name, f"must be a finite number (got {getattr(self, name)!r})")
         if not 0 < self.fov_deg <= 360:
@@ -90,6 +106,12 @@ class SensorSpec:
             raise ParamError(
                 "noise_std", f"must be between 0 and {MAX_NOISE_STD:g} (got {self.noise_std!r})"
             )
+        if not -MAX_NOISE_MEAN <= self.noise_mean <= MAX_NOISE_MEAN:
+            raise ParamError(
+                "noise_mean",
+                f"must be between {-MAX_NOISE_MEAN:g} and {MAX_NOISE_MEAN:g} "
+                f"(got {self.noise_mean!r})",
+            )
 
     @classmethod
     def from_model(
@@ -101,28 +123,35 @@ class SensorSpec:
         max_range: float | None = None,
         noise_std: float | None = None,
         goal_bearing: bool = False,
+        noise_form: str | None = None,
+        noise_mean: float | None = None,
     ) -> SensorSpec:
         """The docs/method.md defaults of `model` on a track of `lane_width` [px], with overrides.
 
-        A noise-free model takes no `noise_std` override (ParamError naming noise_std).
+        A noise-free model takes no noise override (ParamError naming the first given).
         """
         _one_of("model", model, tuple(MODELS))
-        fov, lanes, noise, std = MODELS[model]
-        if noise_std is not None and noise == "none":
-            noisy = ", ".join(m for m, row in MODELS.items() if row[2] != "none")
-            raise ParamError(
-                "noise_std",
-                f"the {model} sensor is noise-free; noisy models: {noisy} (got {noise_std!r})",
-                related=("model",),
-            )
+        fov, lanes, noise, mean, std = MODELS[model]
+        given = {"noise_std": noise_std, "noise_form": noise_form, "noise_mean": noise_mean}
+        for name, value in given.items():
+            if value is not None and noise == "none":
+                noisy = ", ".join(m for m, row in MODELS.items() if row[2] != "none")
+                raise ParamError(
+                    name,
+                    f"the {model} sensor is noise-free; noisy models: {noisy} (got {value!r})",
+                    related=("model",),
+                )
+        if noise_form is not None:
+            _one_of("noise_form", noise_form, NOISE_FORMS)
         return cls(
             model=model,
             beams=beams,
             fov_deg=fov if fov_deg is None else float(fov_deg),
             max_range=lanes * lane_width if max_range is None else float(max_range),
-            noise=noise,
+            noise=noise if noise_form is None else noise_form,
             noise_std=std if noise_std is None else float(noise_std),
             goal_bearing=goal_bearing,
+            noise_mean=mean if noise_mean is None else float(noise_mean),
         )
 
     @property
@@ -132,8 +161,10 @@ class SensorSpec:
 
     @property
     def noise_free(self) -> bool:
-        """True when readings carry no noise (no generator is ever drawn from)."""
-        return self.noise == "none" or self.noise_std == 0
+        """True when readings are exact (no generator is ever drawn from): no noise, or a zero
+        std around the identity (a factor of mean 1, an additive term of mean 0)."""
+        identity = 1.0 if self.noise == "factor" else 0.0
+        return self.noise == "none" or (self.noise_std == 0 and self.noise_mean == identity)
 
     def offsets(self) -> np.ndarray:
         """(beams,) beam angles [rad] relative to the heading, from -fov/2 to +fov/2.
@@ -288,10 +319,11 @@ class BeamNoise:
         if spec.noise_free:
             return np.clip(ranges, 0.0, spec.max_range)
         z = self._draw(cars)
-        if spec.noise == "multiplicative":
-            noisy = ranges * (1.0 + spec.noise_std * z)
-        else:
-            noisy = ranges + (spec.noise_std * spec.max_range) * z
+        if spec.noise == "factor":  # r * N(mean, std)
+            noisy = ranges * (spec.noise_mean + spec.noise_std * z)
+        else:  # r + std * max_range * N(mean, 1); a zero mean adds nothing (not even a -0.0)
+            shifted = z + spec.noise_mean if spec.noise_mean else z
+            noisy = ranges + (spec.noise_std * spec.max_range) * shifted
         return np.clip(noisy, 0.0, spec.max_range, out=noisy)
 
     def replace(self, cars: np.ndarray, rngs: list[np.random.Generator]) -> None:

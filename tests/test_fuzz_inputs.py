@@ -776,7 +776,7 @@ def _between(low: float, high: float) -> st.SearchStrategy:
 
 PLAUSIBLE = {
     ("sensor", "model"): st.sampled_from(["basic", "camera", "lidar", "radar_long", "x"]),
-    ("sensor", "noise"): st.sampled_from(["none", "multiplicative", "additive", ""]),
+    ("sensor", "noise"): st.sampled_from(["none", "factor", "additive", "multiplicative", ""]),
     ("sensor", "beams"): st.integers(1, 40) | st.sampled_from([0, -1, 1000, 1001, 7, 7, 7]),
     ("sensor", "fov_deg"): _between(1e-3, 360.0),
     ("sensor", "max_range"): _between(1.0, 1e6),

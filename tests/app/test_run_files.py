@@ -400,20 +400,31 @@ def _write_history_text(tmp_path: Path, text: str | bytes) -> Path:
 
 
 ROWS = [
-    "1,10.5,5.0,4.0,0.25,0,4000,0.507",
-    "2,12.0,6.5,5.0,0.5,1,5210,0.036",
-    "3,12.0,7.0,5.5,0.5,1,,0.040",
+    "1,10.5,5.0,4.0,0.25,0,0.0,4000,0.507",
+    "2,12.0,6.5,5.0,0.5,1,0.9,5210,0.036",
+    "3,12.0,7.0,5.5,0.5,1,,,0.040",
 ]
 
 
 def test_history_round_trip(tmp_path):
     rows = [
-        HistoryRow(g, 10.0 * g, 5.0 * g, 4.0, 0.25 * g, g == 2, 0.5, None if g == 2 else 99 * g)
+        HistoryRow(
+            g, 10.0 * g, 5.0 * g, 4.0, 0.25 * g, g == 2, 0.5, None if g == 2 else 99 * g,
+            {1: 0.0, 2: 0.9, 3: None}[g],
+        )
         for g in (1, 2, 3)
-    ]
+    ]  # fmt: skip
     write_history(tmp_path / "history.csv", rows)
     assert read_history(tmp_path / "history.csv") == rows
-    assert (tmp_path / "history.csv").read_text().splitlines()[2] == "2,20.0,10.0,4.0,0.5,1,,0.500"
+    lines = (tmp_path / "history.csv").read_text().splitlines()
+    assert lines[2] == "2,20.0,10.0,4.0,0.5,1,0.9,,0.500"
+    assert lines[3] == "3,30.0,15.0,4.0,0.75,0,,297,0.500"
+
+
+def test_a_history_without_success_rate_reads_with_none(tmp_path):
+    older = HEADER.replace(",success_rate", "")
+    path = _write_history_text(tmp_path, older + "\n1,10.5,5.0,4.0,0.25,1,4000,0.507\n")
+    assert read_history(path) == [HistoryRow(1, 10.5, 5.0, 4.0, 0.25, True, 0.507, 4000, None)]
 
 
 def test_a_history_without_car_ticks_reads_with_none(tmp_path):
@@ -422,7 +433,7 @@ def test_a_history_without_car_ticks_reads_with_none(tmp_path):
     assert read_history(path) == [HistoryRow(1, 10.5, 5.0, 4.0, 0.25, False, 0.507, None)]
     path = _write_history_text(tmp_path, old + "\n" + ROWS[0] + "\n")
     assert _raises(read_history, path) == (
-        f"{path}:2:1: expected 7 comma-separated values, {old} (got 8: '{ROWS[0]}')"
+        f"{path}:2:1: expected 7 comma-separated values, {old} (got 9: '{ROWS[0]}')"
     )
 
 
@@ -496,17 +507,25 @@ def test_a_non_number(tmp_path):
 @pytest.mark.parametrize(
     ("row", "message"),
     [
-        ("1,10.5,nan,4.0,0.25,0,9,0.5", "2:8: mean_fitness: expected a finite number (got 'nan')"),
-        ("1,10.5,5.0,4.0,0.25,0,9,-1.000", "2:25: seconds: must be >= 0 [s] (got '-1.000')"),
-        ("1,10.5,5.0,4.0,0.25,yes,9,0.5", "2:21: success: expected 0 or 1 (got 'yes')"),
-        ("1.0,10.5,5.0,4.0,0.25,0,9,0.5", "2:1: generation: expected a whole number (got '1.0')"),
+        ("1,10.5,nan,4.0,0.25,0,0,9,0.5", "2:8: mean_fitness: expected a finite number (got 'nan')"),
+        ("1,10.5,5.0,4.0,0.25,0,0,9,-1.000", "2:27: seconds: must be >= 0 [s] (got '-1.000')"),
+        ("1,10.5,5.0,4.0,0.25,yes,0,9,0.5", "2:21: success: expected 0 or 1 (got 'yes')"),
+        ("1.0,10.5,5.0,4.0,0.25,0,0,9,0.5", "2:1: generation: expected a whole number (got '1.0')"),
         (
-            "1,10.5,5.0,4.0,0.25,0,-9,0.5",
-            "2:23: car_ticks: expected a whole number of ticks or nothing (got '-9')",
+            "1,10.5,5.0,4.0,0.25,0,0,-9,0.5",
+            "2:25: car_ticks: expected a whole number of ticks or nothing (got '-9')",
+        ),
+        (
+            "1,10.5,5.0,4.0,0.25,0,1.5,9,0.5",
+            "2:23: success_rate: expected a number from 0 to 1 or nothing (got '1.5')",
+        ),
+        (
+            "1,10.5,5.0,4.0,0.25,0,nan,9,0.5",
+            "2:23: success_rate: expected a number from 0 to 1 or nothing (got 'nan')",
         ),
         (
             "1,10.5,5.0,4.0,0.25,0,0.5",
-            f"2:1: expected 8 comma-separated values, {HEADER} "
+            f"2:1: expected 9 comma-separated values, {HEADER} "
             "(got 7: '1,10.5,5.0,4.0,0.25,0,0.5')",
         ),
     ],

@@ -75,8 +75,8 @@ def random_poses(track: Track, rng: np.random.Generator, n: int):
     [
         ("basic", 180, 3.0, "none", 0.0),
         ("camera", 100, 1.5, "none", 0.0),
-        ("lidar", 145, 3.0, "multiplicative", 0.05),
-        ("radar_long", 110, 5.0, "multiplicative", 0.10),
+        ("lidar", 145, 3.0, "factor", 0.05),
+        ("radar_long", 110, 5.0, "factor", 0.10),
         ("radar_medium", 160, 2.5, "additive", 0.15),
     ],
 )
@@ -342,7 +342,7 @@ def test_noise_statistics(model: str, level: float) -> None:
     """
     spec = SensorSpec.from_model(model, 80.0)
     true = level * spec.max_range
-    sigma = spec.noise_std * (true if spec.noise == "multiplicative" else spec.max_range)
+    sigma = spec.noise_std * (true if spec.noise == "factor" else spec.max_range)
     mean, std = censored_normal_moments(true, sigma, 0.0, spec.max_range)
     cars = 40
     noise = BeamNoise(
@@ -416,7 +416,7 @@ def test_noise_std_of_a_noise_free_model_is_refused() -> None:
         ({"fov_deg": 361.0}, "fov_deg", "must be in (0, 360] (got 361.0)"),
         ({"max_range": 0.0}, "max_range", "must be between 1 and 1e+06 px (got 0.0)"),
         ({"max_range": math.inf}, "max_range", "must be a finite number (got inf)"),
-        ({"noise": "pink"}, "noise", "must be one of none, multiplicative, additive"),
+        ({"noise": "pink"}, "noise", "must be one of none, factor, additive"),
         ({"noise_std": -0.5}, "noise_std", "must be between 0 and 10 (got -0.5)"),
     ],
 )

@@ -80,7 +80,7 @@ def test_vehicle_speed_at_the_bound_is_accepted():
 # --- SensorSpec ----------------------------------------------------------------------------------
 
 SENSOR = dict(
-    model="lidar", beams=25, fov_deg=145.0, max_range=240.0, noise="multiplicative", noise_std=0.05
+    model="lidar", beams=25, fov_deg=145.0, max_range=240.0, noise="factor", noise_std=0.05
 )
 
 
