@@ -74,8 +74,8 @@ def load_config(
 
 
 def load_track(name_or_path: str | os.PathLike, vehicle: VehicleParams | None = None) -> Track:
-    """A built-in track (`map1` … `map10`) or a track file, checked for a car of `vehicle`
-    (default: the default car)."""
+    """A built-in track (the test tracks `map1` … `map10`, the stress track `map10-tight`) or a
+    track file, checked for a car of `vehicle` (default: the default car)."""
     return _load_track(str(name_or_path), vehicle or VehicleParams())
 
 

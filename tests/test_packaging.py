@@ -67,4 +67,4 @@ def test_python_dash_m_works_like_the_command():
         [sys.executable, "-m", "symnav.app", "tracks", "list"], capture_output=True, text=True
     )
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == [f"map{i}" for i in range(1, 11)]
+    assert done.stdout.split() == [*(f"map{i}" for i in range(1, 11)), "map10-tight"]

@@ -12,7 +12,8 @@ def _folder() -> Path:
 
 
 def names() -> list[str]:
-    """Names of the built-in tracks, in natural order (map1, map2, ..., map10)."""
+    """Names of the built-in tracks, in natural order: the ten test tracks map1, map2, ...,
+    map10, then the stress track map10-tight."""
     stems = [p.stem for p in _folder().glob("*.yaml")]
     return sorted(
         stems, key=lambda s: (s.rstrip("0123456789"), int(s[len(s.rstrip("0123456789")) :] or 0))

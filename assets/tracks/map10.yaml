@@ -1,35 +1,31 @@
 format: 1
 name: map10
-description: 'Narrow passages: slaloms between obstacles and two gates 40 px wide.'
+description: Slaloms and gates between turns both ways, obstacles placed by the generator's rules.
 size: [1160, 760]
 lane_width: 80
 start: {position: [60, 620], heading: 0}
-goal: {position: [300, 300], radius: 30}
+goal: {position: [780, 140], radius: 30}
 walls:
-- [[260, 100], [980, 100]]
-- [[340, 180], [900, 180]]
-- [[260, 340], [340, 340]]
-- [[500, 340], [900, 340]]
-- [[580, 420], [980, 420]]
-- [[20, 580], [500, 580]]
-- [[20, 660], [580, 660]]
+- [[260, 100], [820, 100]]
+- [[340, 180], [820, 180]]
+- [[340, 340], [900, 340]]
+- [[260, 420], [820, 420]]
+- [[20, 580], [820, 580]]
+- [[20, 660], [900, 660]]
 - [[20, 580], [20, 660]]
-- [[260, 100], [260, 340]]
+- [[260, 100], [260, 420]]
 - [[340, 180], [340, 340]]
-- [[500, 340], [500, 580]]
-- [[580, 420], [580, 660]]
-- [[900, 180], [900, 340]]
-- [[980, 100], [980, 420]]
+- [[820, 100], [820, 180]]
+- [[820, 420], [820, 580]]
+- [[900, 340], [900, 660]]
 obstacles:
-- {x: 205, y: 580, width: 30, height: 35}
-- {x: 365, y: 625, width: 30, height: 35}
-- {x: 500, y: 445, width: 20, height: 30}
-- {x: 560, y: 445, width: 20, height: 30}
-- {x: 685, y: 340, width: 30, height: 35}
-- {x: 845, y: 385, width: 30, height: 35}
-- {x: 900, y: 205, width: 35, height: 30}
-- {x: 765, y: 145, width: 30, height: 35}
-- {x: 605, y: 100, width: 30, height: 35}
-- {x: 445, y: 145, width: 30, height: 35}
-- {x: 260, y: 205, width: 20, height: 30}
-- {x: 320, y: 205, width: 20, height: 30}
+- {x: 205, y: 580, width: 30, height: 25}
+- {x: 365, y: 635, width: 30, height: 25}
+- {x: 525, y: 580, width: 30, height: 25}
+- {x: 685, y: 635, width: 30, height: 25}
+- {x: 685, y: 340, width: 30, height: 12}
+- {x: 685, y: 407, width: 30, height: 13}
+- {x: 525, y: 340, width: 30, height: 25}
+- {x: 445, y: 155, width: 30, height: 25}
+- {x: 605, y: 100, width: 30, height: 12}
+- {x: 605, y: 167, width: 30, height: 13}

@@ -13,7 +13,8 @@ from symnav.tracks import track_file
 
 def test_tracks_list(capsys):
     assert main(["tracks", "list"]) == 0
-    assert capsys.readouterr().out.split() == [f"map{i}" for i in range(1, 11)]
+    names = [*(f"map{i}" for i in range(1, 11)), "map10-tight"]  # natural order
+    assert capsys.readouterr().out.split() == names
 
 
 def test_validate_ok_and_bad(tmp_path, capsys):

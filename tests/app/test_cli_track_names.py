@@ -16,7 +16,7 @@ def test_validate_misspelt_name(capsys):
     assert main(["tracks", "validate", "nope"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("no built-in track or file named 'nope' (built-ins: map1, ")
-    assert err.endswith("map10)") and "\n" not in err
+    assert err.endswith("map9, map10, map10-tight)") and "\n" not in err
 
 
 def test_validate_missing_file(capsys):

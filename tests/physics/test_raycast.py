@@ -137,11 +137,12 @@ def test_a_track_of_split_walls_matches_pymunk() -> None:
     _check(segments, origins, headings, max_range=3 * track.lane_width)
 
 
-def test_builtin_track_matches_the_project_rangefinder() -> None:
+@pytest.mark.parametrize("name", ["map10", "map10-tight"])  # the built-ins with most obstacles
+def test_builtin_track_matches_the_project_rangefinder(name: str) -> None:
     from symnav.physics.sensors import PymunkRangefinder, SensorSpec
     from symnav.physics.world import World
 
-    track = track_file.load(builtin.names()[-1])
+    track = track_file.load(name)
     world = World(track, 0)
     spec = SensorSpec.from_model("basic", track.lane_width)
     rng = np.random.default_rng(7)

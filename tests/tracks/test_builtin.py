@@ -1,4 +1,4 @@
-"""The ten built-in tracks and the JSON Schema of the format."""
+"""The built-in tracks (the ten test tracks and map10-tight) and the JSON Schema of the format."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from symnav.tracks.geometry import box_corners, box_touches_segments
 from symnav.tracks.model import CarFootprint
 from symnav.tracks.progress import is_reachable
 
-NAMES = [f"map{i}" for i in range(1, 11)]
+NAMES = [*(f"map{i}" for i in range(1, 11)), "map10-tight"]  # natural order
 
 
 def _schema() -> dict:
@@ -96,5 +96,5 @@ def test_resolve_and_is_builtin_agree():
 def test_missing_names_every_builtin():
     message = builtin.missing("nope")
     assert message.startswith("no built-in track or file named 'nope' (built-ins: map1, map2")
-    assert message.endswith("map10)")
+    assert message.endswith("map10, map10-tight)")
     assert builtin.missing("nope.yaml") == "cannot read: the file does not exist"

@@ -255,7 +255,7 @@ def test_misspelt_name_lists_the_builtins(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # no file called 'nope' here
     with pytest.raises(TrackNotFoundError) as info:
         load("nope")
-    listed = ", ".join(f"map{i}" for i in range(1, 11))
+    listed = ", ".join([*(f"map{i}" for i in range(1, 11)), "map10-tight"])
     assert str(info.value) == f"no built-in track or file named 'nope' (built-ins: {listed})"
     assert isinstance(info.value, TrackFormatError)
 
