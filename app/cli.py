@@ -351,6 +351,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         chosen = chosen.only(args.only)
     if args.seeds is not None:
         chosen = chosen.with_seeds(args.seeds)
+    chosen.with_readings(args.readings)  # an unknown reading is refused before anything runs
     copy = args.out / "suite.yaml"
     if copy.is_file():
         before = suite.load_suite(copy)
@@ -373,6 +374,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             quiet=args.quiet,
             source_text=_suite_text(chosen, args),
             command=_reproduce_command(args),
+            readings=args.readings,
         )
     except RuntimeError as exc:  # the ray backend could not start
         raise UserError(f"reproduce: {exc}") from None
@@ -409,6 +411,8 @@ def _reproduce_command(args: argparse.Namespace) -> str:
         words += ["--only", *args.only]
     if args.seeds is not None:
         words += ["--seeds", str(args.seeds)]
+    if args.readings != "all":
+        words += ["--readings", args.readings]
     words += ["--jobs", str(args.jobs), "--backend", args.backend]
     if args.address:
         words += ["--address", args.address]
@@ -771,6 +775,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--only", nargs="+", metavar="EXP", help="only these experiments (exp1 ...)")
     p.add_argument("--seeds", type=_int_between(1, 100), help="seeds 0..N-1 (default: the suite's)")
+    p.add_argument(
+        "--readings",
+        default="all",
+        metavar="WHICH",
+        help="the readings of the paper to run besides its own settings: all (default), "
+        "default (the suite's own settings alone) or ID[,ID...] (docs/method.md, Readings)",
+    )
     p.add_argument(
         "--jobs", type=_non_negative_int, default=0, help="runs at once; 0 = all cores (default)"
     )

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.app.reproduce import EVALUATION
+from symnav.app.reproduce import EVALUATION, NOISE_CHECK
 from symnav.app.run_folder import RunFileError, read_best, read_history
-from symnav.app.suite import Experiment, Suite, load_suite
+from symnav.app.suite import DEFAULT, Experiment, Reading, Suite, load_suite, run_folder
 from symnav.app.suite_stats import Summary, summarise, to_json
-from symnav.app.verdicts import VERDICTS, Judgement, describe, judge, judge_rate
+from symnav.app.verdicts import HOLDS, Judgement, describe, judge, judge_rate, overall
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
 from symnav.tracks.located_yaml import SourceError
 
@@ -52,63 +52,89 @@ def _provenance(folder: Path) -> dict:
     return {k: v for k, v in (read_best(path).provenance or {}).items() if k in keep}
 
 
-def _results(suite: Suite, out: Path) -> tuple[list[dict], list[dict], dict]:
-    """Per (experiment, setting, kind): the results' rows; the failures; the summaries."""
-    rows, failures, tables = [], [], {}
+def _run_row(
+    suite: Suite,
+    exp: Experiment,
+    reading: Reading,
+    setting: str,
+    kind: str,
+    out: Path,
+    failures: list[dict],
+) -> tuple[dict, Summary]:
+    """The results' row of one (reading, setting, kind) over the suite's seeds, and its
+    summary; a run that cannot be counted is listed in `failures`."""
+    found, runs, prov = [], [], []
+    for seed in suite.seeds:
+        rel = run_folder(exp.id, reading.id, setting, kind, seed)
+        folder = out / rel
+        try:
+            success, ran = _first_success(folder)
+            made = _provenance(folder)
+        except RunFileError as exc:  # a damaged history.csv or best.yaml
+            failures.append({"run": rel, "message": str(exc)})
+            continue
+        if ran == 0:
+            failures.append({"run": rel, "message": "never trained (no history.csv)"})
+            continue
+        if success is None and ran < suite.generations:
+            failures.append(
+                {"run": rel, "message": f"stopped at generation {ran} of "
+                 f"{suite.generations} without a success (unfinished)"}
+            )  # fmt: skip
+            continue
+        found.append(success)
+        runs.append(rel)
+        prov.append(made)
+    summary = summarise(found, suite.generations)
+    stats = to_json(summary)
+    row = {
+        "experiment": exp.id,
+        "reading": reading.id,
+        "setting": setting,
+        "kind": kind,
+        "seeds": [int(r.rsplit("seed-", 1)[1]) for r in runs],
+        "generations_to_success": found,
+        "limit": suite.generations,
+        "median": stats["median"],
+        "iqr": stats["iqr"],
+        "ci95": stats["ci95"],
+        "runs": runs,
+        "provenance": prov,
+    }
+    return row, summary
+
+
+def _results(suite: Suite, out: Path) -> tuple[list[dict], list[dict], dict, dict]:
+    """Per (experiment, reading, setting, kind) the reading trained: the results' rows; the
+    failures; per experiment and reading the table of summaries and the rows it is made of
+    (the default's, where a reading leaves a setting and kind alone)."""
+    rows, failures, tables, used = [], [], {}, {}
     for exp in suite.experiments:
-        table: dict[tuple[str, str], Summary] = {}
-        for setting in exp.settings:
-            for kind in exp.kinds:
-                found, runs, prov = [], [], []
-                for seed in suite.seeds:
-                    rel = f"runs/{exp.id}/{setting.name}/{kind}/seed-{seed}"
-                    folder = out / rel
-                    try:
-                        success, ran = _first_success(folder)
-                        made = _provenance(folder)
-                    except RunFileError as exc:  # a damaged history.csv or best.yaml
-                        failures.append({"run": rel, "message": str(exc)})
+        tables[exp.id], used[exp.id] = {}, {}
+        for reading in suite.readings_of(exp):
+            table: dict[tuple[str, str], Summary] = {}
+            mine: list[dict] = []
+            for setting in exp.settings:
+                for kind in exp.kinds:
+                    key = (setting.name, kind)
+                    if reading.id != DEFAULT and not reading.changes(*key):
+                        table[key] = tables[exp.id][DEFAULT][key]
+                        mine += [r for r in used[exp.id][DEFAULT]
+                                 if (r["setting"], r["kind"]) == key]  # fmt: skip
                         continue
-                    if ran == 0:
-                        failures.append({"run": rel, "message": "never trained (no history.csv)"})
-                        continue
-                    if success is None and ran < suite.generations:
-                        failures.append(
-                            {"run": rel, "message": f"stopped at generation {ran} of "
-                             f"{suite.generations} without a success (unfinished)"}
-                        )  # fmt: skip
-                        continue
-                    found.append(success)
-                    runs.append(rel)
-                    prov.append(made)
-                summary = summarise(found, suite.generations)
-                table[(setting.name, kind)] = summary
-                stats = to_json(summary)
-                rows.append(
-                    {
-                        "experiment": exp.id,
-                        "setting": setting.name,
-                        "kind": kind,
-                        "seeds": [int(r.rsplit("seed-", 1)[1]) for r in runs],
-                        "generations_to_success": found,
-                        "limit": suite.generations,
-                        "median": stats["median"],
-                        "iqr": stats["iqr"],
-                        "ci95": stats["ci95"],
-                        "runs": runs,
-                        "provenance": prov,
-                    }
-                )
-        tables[exp.id] = table
-    return rows, failures, tables
+                    row, table[key] = _run_row(suite, exp, reading, *key, out, failures)
+                    rows.append(row)
+                    mine.append(row)
+            tables[exp.id][reading.id] = table
+            used[exp.id][reading.id] = mine
+    return rows, failures, tables, used
 
 
 def _evaluations(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
-    """Every evaluation of the experiment's runs: (run, track entry, success rate, ...)."""
+    """Every evaluation of the runs of `rows` (an experiment's, for one reading): (run,
+    track entry, success rate, ...)."""
     found = []
     for row in rows:
-        if row["experiment"] != exp.id:
-            continue
         for rel in row["runs"]:
             path = out / rel / EVALUATION
             if not path.is_file():
@@ -117,6 +143,7 @@ def _evaluations(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
                 found.append(
                     {
                         "experiment": exp.id,
+                        "reading": row["reading"],
                         "run": rel,
                         "track": entry,
                         "tracks": result["tracks"],
@@ -136,14 +163,6 @@ def _judge(claim_rule: dict, table: dict, evaluations: list[dict]) -> Judgement:
         rate = drives / count if count else 0.0
         return judge_rate(claim_rule, rate, count)
     return judge(claim_rule, table)
-
-
-def _overall(verdicts: list[str]) -> str:
-    if verdicts and all(v == VERDICTS[0] for v in verdicts):
-        return VERDICTS[0]
-    if verdicts and all(v == VERDICTS[2] for v in verdicts):
-        return VERDICTS[2]
-    return VERDICTS[1]
 
 
 # ---------------------------------------------------------------- figures
@@ -290,29 +309,42 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
     if (out / "reproduce.json").is_file():
         timings = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))
     seconds_of = {r["folder"]: r["seconds"] for r in timings.get("runs", [])}
-    rows, failures, tables = _results(suite, out)
+    suite = suite.with_readings(str(timings.get("readings") or "all"))
+    rows, failures, tables, used = _results(suite, out)
     total = sum(seconds_of.values()) or 1.0
     experiments, evaluations = [], []
     for exp in suite.experiments:
-        mine = [r for r in rows if r["experiment"] == exp.id]
-        found = _evaluations(exp, mine, out)
-        evaluations += found
+        readings = suite.readings_of(exp)
+        found = {r.id: _evaluations(exp, used[exp.id][r.id], out) for r in readings}
+        evaluations += [e for r in readings for e in found[r.id]
+                        if r.id == DEFAULT or e["reading"] == r.id]  # fmt: skip
         claims = []
         for claim in exp.claims:
-            judged = _judge(claim.rule, tables[exp.id], found)
+            judged = {r.id: _judge(claim.rule, tables[exp.id][r.id], found[r.id]) for r in readings}
             claims.append(
                 {
                     "section": claim.section,
                     "quote": claim.quote,
                     "paper": claim.paper,
-                    "measured": judged.measured,
-                    "verdict": judged.verdict,
+                    "measured": judged[DEFAULT].measured,
+                    "verdict": judged[DEFAULT].verdict,
                     "rule": describe(claim.rule),
+                    "readings": [
+                        {
+                            "reading": r.id,
+                            "verdict": judged[r.id].verdict,
+                            "measured": judged[r.id].measured,
+                        }
+                        for r in readings
+                    ],  # fmt: skip
                 }
             )
-        verdict = _overall([c["verdict"] for c in claims])
+        mine = [r for r in rows if r["experiment"] == exp.id]
+        verdicts = {r.id: overall([c["readings"][k]["verdict"] for c in claims])
+                    for k, r in enumerate(readings)}  # fmt: skip
         for row in mine:
-            row["verdict"] = verdict
+            row["verdict"] = verdicts[row["reading"]]
+        mine = used[exp.id][DEFAULT]  # the figures below show the suite's own settings
         drawn = [
             ("generations", _generations_figure(exp, mine, suite.generations),
              "Generations to success per setting and network, one point a seed"),
@@ -337,6 +369,7 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
                 "id": exp.id,
                 "title": exp.title,
                 "section": exp.section,
+                "readings": [r.id for r in readings],
                 "seconds": spent,
                 "share": spent / total,
                 "claims": claims,
@@ -353,11 +386,69 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
         or f"symnav reproduce --suite {suite.name} --jobs {jobs} --backend {backend} --out {out}",
         "wall_seconds": float(timings.get("wall_seconds", 0.0)),
         "machine": timings.get("machine", {}),
+        "readings": [
+            {"id": r.id, "title": r.title, "quote": r.quote, "literal": r.literal}
+            for r in (suite.reading(DEFAULT), *suite.readings)
+            if r.id == DEFAULT or suite.chosen is None or r.id in suite.chosen
+        ],
+        "findings": findings(suite, experiments),
         "experiments": experiments,
         "results": rows,
         "evaluations": evaluations,
+        "noise_check": _noise_checks(rows, out),
         "failures": failures,
     }
+
+
+def claim_label(experiment: dict, claim: dict) -> str:
+    """`exp1 §5.1: the symmetric network ...`: a claim named in the report's words."""
+    return f"{experiment['id']} {claim['section']}: {claim['quote']}"
+
+
+def findings(suite: Suite, experiments: list[dict]) -> dict:
+    """Which claims hold under the paper's most literal readings (each literal reading the
+    claim's experiment ran, or its default where it ran none), which under none of those,
+    which under no reading at all, and which under some readings only."""
+    found: dict = {"claims": 0, "literal_holds": [], "literal_fails": [],
+                   "holds_under_none": [], "holds_under_some": []}  # fmt: skip
+    for experiment in experiments:
+        literal = [i for i in experiment["readings"] if suite.reading(i).literal] or [DEFAULT]
+        for claim in experiment["claims"]:
+            label = claim_label(experiment, claim)
+            verdicts = {r["reading"]: r["verdict"] for r in claim["readings"]}
+            found["claims"] += 1
+            literal_holds = [verdicts[i] == HOLDS for i in literal]
+            if all(literal_holds):
+                found["literal_holds"].append(label)
+            elif not any(literal_holds):
+                found["literal_fails"].append(label)
+            holding = [v == HOLDS for v in verdicts.values()]
+            if not any(holding):
+                found["holds_under_none"].append(label)
+            elif not all(holding):
+                found["holds_under_some"].append(label)
+    return found
+
+
+def _noise_checks(rows: list[dict], out: Path) -> dict:
+    """Every noisy success of the suite driven again on fresh noise seeds (NOISE_CHECK)."""
+    from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE
+
+    runs = []
+    for row in rows:
+        for rel in row["runs"]:
+            path = out / rel / NOISE_CHECK
+            if not path.is_file():
+                continue
+            check = json.loads(path.read_text(encoding="utf-8"))
+            runs.append(
+                {"run": rel, "experiment": row["experiment"], "reading": row["reading"],
+                 "setting": row["setting"], "kind": row["kind"], "rate": float(check["rate"]),
+                 "holds": bool(check["holds"])}
+            )  # fmt: skip
+    passed = sum(r["holds"] for r in runs)
+    return {"draws": CHECK_DRAWS, "needed": CHECK_RATE, "runs": runs, "passed": passed,
+            "total": len(runs)}  # fmt: skip
 
 
 def _now() -> str:

@@ -2,11 +2,15 @@
 
 The model is the plain dict `symnav reproduce` also writes as results.json (suite, title,
 created, command, wall_seconds, machine, experiments, results, evaluations, failures). Both
-renderings show the same content: per experiment its claims against the paper (with a
-verdict), its results over seeds and its figures; then the evaluations, the failures and the
-provenance of every result. A null generation count, median, IQR or CI bound is a censored
-run (it never succeeded within the result's `limit`) and is shown as `>limit`, never as a
-number.
+renderings show the same content: where the suite ran several readings of the paper (each
+plausible interpretation of an ambiguous passage, `default` being the suite's own settings),
+first every claim's verdict under each reading, the findings in words and the readings'
+legend; then per experiment its claims against the paper (with a verdict, and per reading),
+its results over seeds (per reading) and its figures; then the noise check of the noisy
+successes, the evaluations, the failures and the provenance of every result. A model without
+readings (an older results.json) renders as it always did. A null generation count, median,
+IQR or CI bound is a censored run (it never succeeded within the result's `limit`) and is
+shown as `>limit`, never as a number.
 
 report.html opens from the file system with no server and nothing fetched: the style is
 inline, the figures are embedded as base64 `data:` URLs read from the report's folder, and
@@ -35,8 +39,16 @@ HEADER_BLUE = "#1f4e79"
 FIGURE_RED = "#d62728"
 """The 4 px border of every embedded figure: rgb(214, 39, 40)."""
 
-VERDICT_COLOURS = {"holds": "#c9e8c4", "partly": "#ffdf9e", "does not hold": "#f5bdb8"}
-"""Background of a verdict cell, per verdict (green-ish, amber, red-ish)."""
+VERDICT_COLOURS = {
+    "holds": "#c9e8c4",
+    "partly": "#ffdf9e",
+    "inconclusive": "#d5dfea",
+    "does not hold": "#f5bdb8",
+}
+"""Background of a verdict cell, per verdict (green-ish, amber, light grey-blue, red-ish)."""
+
+DEFAULT_READING = "default"
+"""The reading of the suite's own settings; a result or claim that names none is of it."""
 
 _IMAGE_TYPES = {
     ".png": "image/png",
@@ -66,6 +78,7 @@ td.num {{ text-align: right; white-space: nowrap; }}
 td.verdict {{ font-weight: 600; white-space: nowrap; }}
 td.verdict-holds {{ background: {VERDICT_COLOURS["holds"]}; }}
 td.verdict-partly {{ background: {VERDICT_COLOURS["partly"]}; }}
+td.verdict-inconclusive {{ background: {VERDICT_COLOURS["inconclusive"]}; }}
 td.verdict-does-not-hold {{ background: {VERDICT_COLOURS["does not hold"]}; }}
 .figures {{ display: flex; flex-wrap: wrap; gap: 16px; align-items: flex-start; }}
 figure {{ margin: 4px 0; }}
@@ -212,7 +225,32 @@ def _per_seed(result: Mapping[str, Any]) -> str:
     return ", ".join(f"{seed}: {_censored(count, limit)}" for seed, count in zip(seeds, counts))
 
 
-def _results_table(results: Iterable[Mapping[str, Any]]) -> Table:
+def _reading_of(item: Mapping[str, Any]) -> str:
+    """The reading a result row (or a claim's per-reading entry) belongs to."""
+    return str(item.get("reading") or DEFAULT_READING)
+
+
+def _results_table(results: Iterable[Mapping[str, Any]], readings: Sequence[str] = ()) -> Table:
+    """The results over seeds; when any row is of a reading other than the default, the rows
+    grouped by reading (in `readings`' order, then any other) under a first "Reading"
+    column."""
+    results = list(results)
+    if all(_reading_of(result) == DEFAULT_READING for result in results):
+        return _plain_results_table(results)
+    order = {reading: index for index, reading in enumerate(readings)}
+    for result in results:
+        order.setdefault(_reading_of(result), len(order))
+    grouped = sorted(results, key=lambda result: order[_reading_of(result)])
+    table = _plain_results_table(grouped)
+    return Table(
+        ["Reading", *table.headers],
+        [[_reading_of(result), *row] for result, row in zip(grouped, table.rows)],
+        verdict_columns=frozenset(column + 1 for column in table.verdict_columns),
+        number_columns=frozenset(column + 1 for column in table.number_columns),
+    )
+
+
+def _plain_results_table(results: Iterable[Mapping[str, Any]]) -> Table:
     rows = [
         [
             _text(result.get("setting")),
@@ -259,6 +297,191 @@ def _evaluations_table(evaluations: Iterable[Mapping[str, Any]]) -> Table:
     )
 
 
+def _claim_readings(claim: Mapping[str, Any]) -> list[Mapping[str, Any]]:
+    """A claim's verdict per reading; a claim without them has its own (the default's)."""
+    given = claim.get("readings")
+    if given:
+        return list(given)
+    return [
+        {
+            "reading": DEFAULT_READING,
+            "verdict": claim.get("verdict"),
+            "measured": claim.get("measured"),
+        }
+    ]
+
+
+def _has_readings(claim: Mapping[str, Any]) -> bool:
+    """Whether a claim was judged under a reading other than the default."""
+    return any(_reading_of(entry) != DEFAULT_READING for entry in claim.get("readings") or [])
+
+
+def _reading_ids(model: Mapping[str, Any]) -> list[str]:
+    """Every reading: the model's, in its order (default first), then any other an experiment,
+    a claim or a result names; [] for a model without readings."""
+    ids = [str(reading.get("id")) for reading in model.get("readings") or []]
+    named = []
+    for experiment in model.get("experiments", []):
+        named += [str(reading) for reading in experiment.get("readings") or []]
+        for claim in experiment.get("claims") or []:
+            named += [_reading_of(entry) for entry in claim.get("readings") or []]
+    named += [str(r["reading"]) for r in model.get("results", []) if r.get("reading")]
+    if not ids and all(reading == DEFAULT_READING for reading in named):
+        return []
+    for reading in named:
+        if reading not in ids:
+            ids.append(reading)
+    return ids
+
+
+def _matrix_table(model: Mapping[str, Any]) -> Table:
+    """One row a claim (experiment, section, quote), one column a reading: the claim's verdict
+    under it, '–' where the experiment did not run it."""
+    readings = _reading_ids(model)
+    rows = []
+    for experiment in model.get("experiments", []):
+        for claim in experiment.get("claims") or []:
+            verdicts = {
+                _reading_of(entry): entry.get("verdict") for entry in _claim_readings(claim)
+            }
+            rows.append(
+                [
+                    _text(experiment.get("id")),
+                    _text(claim.get("section") or experiment.get("section")),
+                    _text(claim.get("quote")),
+                    *(_text(verdicts.get(reading)) for reading in readings),
+                ]
+            )
+    return Table(
+        ["Experiment", "Section", "The paper's claim", *readings],
+        rows,
+        verdict_columns=frozenset(range(3, 3 + len(readings))),
+    )
+
+
+def _claims_hold(number: int) -> str:
+    """'1 claim holds', '3 claims hold'."""
+    return "1 claim holds" if number == 1 else f"{number} claims hold"
+
+
+def _findings_sentences(model: Mapping[str, Any]) -> list[str]:
+    """The findings in words, one sentence each: the claims that hold under the paper's most
+    literal readings (always said, 'none' too), then those that hold under none of them, under
+    no reading, under some readings only (each left out when there is none)."""
+    findings = model.get("findings")
+    if not findings:
+        return []
+    total = findings.get("claims")
+    if total is None:
+        total = sum(len(e.get("claims") or []) for e in model.get("experiments", []))
+    claims = "claim" if total == 1 else "claims"
+
+    def listed(key: str) -> list[str]:
+        return [_text(item) for item in findings.get(key) or []]
+
+    literal = listed("literal_holds")
+    if literal:
+        verb = "holds" if len(literal) == 1 else "hold"
+        sentences = [
+            f"Under the paper's most literal readings, {len(literal)} of {total} {claims} "
+            f"{verb}: {'; '.join(literal)}."
+        ]
+    else:
+        sentences = [f"Under the paper's most literal readings, none of the {total} {claims} hold."]
+    phrases = (
+        ("literal_fails", "under none of {its} literal readings"),
+        ("holds_under_none", "under no reading"),
+        ("holds_under_some", "under some readings only"),
+    )
+    for key, phrase in phrases:
+        items = listed(key)
+        if items:
+            its = "its" if len(items) == 1 else "their"
+            sentences.append(
+                f"{_claims_hold(len(items))} {phrase.format(its=its)}: {'; '.join(items)}."
+            )
+    return sentences
+
+
+def _readings_table(model: Mapping[str, Any]) -> Table:
+    """The legend of the readings: id, title, the paper's words it rests on, literal or not."""
+    rows = [
+        [
+            _text(reading.get("id")),
+            _text(reading.get("title") or None),
+            _text(reading.get("quote") or None),
+            _text(bool(reading.get("literal"))),
+        ]
+        for reading in model.get("readings") or []
+    ]
+    return Table(["Reading", "Title", "The paper's words", "Literal"], rows)
+
+
+def _claims_by_reading_table(claims: Iterable[Mapping[str, Any]]) -> Table:
+    """One row a (claim, reading): the claim's section and quote on its first row only, then
+    the reading, its verdict and what was measured under it."""
+    rows = []
+    for claim in claims:
+        for index, entry in enumerate(_claim_readings(claim)):
+            first = index == 0
+            rows.append(
+                [
+                    _text(claim.get("section")) if first else "",
+                    _text(claim.get("quote")) if first else "",
+                    _reading_of(entry),
+                    _text(entry.get("verdict")),
+                    _text(entry.get("measured")),
+                ]
+            )
+    return Table(
+        ["Section", "The paper's claim", "Reading", "Verdict", "Measured"],
+        rows,
+        verdict_columns=frozenset({3}),
+    )
+
+
+def _noise_runs(model: Mapping[str, Any]) -> list[Mapping[str, Any]]:
+    return list((model.get("noise_check") or {}).get("runs") or [])
+
+
+def _noise_intro(check: Mapping[str, Any]) -> str:
+    text = f"Noisy successes driven again on {_text(check.get('draws'))} fresh noise seeds"
+    needed = check.get("needed")
+    if needed is not None:
+        text += f" (needed: ≥ {float(needed):.0%} reach the goal)"
+    return text + "."
+
+
+def _noise_table(check: Mapping[str, Any]) -> Table:
+    rows = [
+        [
+            _text(run.get("run")),
+            _reading_of(run),
+            _text(run.get("setting")),
+            _text(run.get("kind")),
+            _percent(run.get("rate")),
+            _text(run.get("holds")),
+        ]
+        for run in check.get("runs") or []
+    ]
+    return Table(
+        ["Run", "Reading", "Setting", "Kind", "Success rate", "Holds"],
+        rows,
+        number_columns=frozenset({4}),
+    )
+
+
+def _noise_line(check: Mapping[str, Any]) -> str:
+    runs = check.get("runs") or []
+    passed = check.get("passed")
+    if passed is None:
+        passed = sum(1 for run in runs if run.get("holds"))
+    total = check.get("total")
+    if total is None:
+        total = len(runs)
+    return f"{passed} of {total} {'holds' if passed == 1 else 'hold'}."
+
+
 def _results_of(model: Mapping[str, Any], experiment_id: str) -> list[Mapping[str, Any]]:
     return [r for r in model.get("results", []) if str(r.get("experiment")) == experiment_id]
 
@@ -274,6 +497,8 @@ def _provenance_line(result: Mapping[str, Any]) -> tuple[str, str, str]:
     what = " ".join(
         _text(result.get(key)) for key in ("experiment", "setting", "kind") if result.get(key)
     )
+    if _reading_of(result) != DEFAULT_READING:
+        what += f" ({_reading_of(result)})"
     runs = ", ".join(str(run) for run in result.get("runs") or []) or "no run folders"
     given = result.get("provenance") or {}
     each = given if isinstance(given, list) else [given]  # one a run, or one for all
@@ -342,19 +567,44 @@ def _md_table(table: Table) -> list[str]:
     return [*lines, ""]
 
 
+def _md_readings(model: Mapping[str, Any], level: str) -> list[str]:
+    """The claims under each reading (`level` the heading's #s), the findings in words and
+    the readings' legend; [] for a model without readings."""
+    if not _reading_ids(model):
+        return []
+    out = [f"{level} Claims under each reading", "", *_md_table(_matrix_table(model))]
+    for sentence in _findings_sentences(model):
+        out += [_md(sentence), ""]
+    if model.get("readings"):
+        out += [f"{level}# Readings", "", *_md_table(_readings_table(model))]
+    return out
+
+
+def _md_claims(claims: Sequence[Mapping[str, Any]], heading: str) -> list[str]:
+    """The claims table, and the claims by reading when any claim has another reading."""
+    out = [*_md_table(_claims_table(claims))]
+    if any(_has_readings(claim) for claim in claims):
+        out += [f"{heading} Claims by reading", ""] if heading else []
+        out += [*_md_table(_claims_by_reading_table(claims))]
+    return out
+
+
 def render_tables(model: Mapping[str, Any]) -> str:
-    """The report's tables alone, in markdown: the experiments' summary, then each one's claims
-    and results (what docs/results.md copies between its markers, and `symnav report DIR
-    --tables` prints)."""
-    out = [*_md_table(_summary_table(model))]
+    """The report's tables alone, in markdown: where the suite ran readings, the claims under
+    each reading, the findings and the readings' legend; the experiments' summary; then each
+    experiment's claims (and by reading) and results (what docs/results.md copies between its
+    markers, and `symnav report DIR --tables` prints)."""
+    readings = _md_readings(model, "###")
+    out = [*readings, *(["### Experiments", ""] if readings else [])]
+    out += [*_md_table(_summary_table(model))]
     for experiment in model.get("experiments", []):
         out += [f"### {_md(_heading(experiment))}", ""]
         claims = experiment.get("claims") or []
         if claims:
-            out += [*_md_table(_claims_table(claims))]
+            out += _md_claims(claims, "")
         results = _results_of(model, str(experiment.get("id")))
         if results:
-            out += [*_md_table(_results_table(results)), CENSORED_NOTE, ""]
+            out += [*_md_table(_results_table(results, _reading_ids(model))), CENSORED_NOTE, ""]
     evaluations = model.get("evaluations") or []
     if evaluations:
         out += ["### Evaluations", "", *_md_table(_evaluations_table(evaluations))]
@@ -373,16 +623,19 @@ def render_markdown(model: Mapping[str, Any]) -> str:
     machine = _machine_items(model)
     if machine:
         out.append("- Machine: " + ", ".join(f"{_md(k)} {_md(v)}" for k, v in machine))
-    out += ["", "## Experiments", "", *_md_table(_summary_table(model))]
+    out += ["", *_md_readings(model, "##")]
+    out += ["## Experiments", "", *_md_table(_summary_table(model))]
+    readings = _reading_ids(model)
 
     for experiment in model.get("experiments", []):
         out += [f"## {_md(_heading(experiment))}", "", _md(_timing(experiment)), ""]
         claims = experiment.get("claims") or []
         if claims:
-            out += ["### Claims", "", *_md_table(_claims_table(claims))]
+            out += ["### Claims", "", *_md_claims(claims, "###")]
         results = _results_of(model, str(experiment.get("id")))
         if results:
-            out += ["### Results", "", *_md_table(_results_table(results)), CENSORED_NOTE, ""]
+            table = _results_table(results, readings)
+            out += ["### Results", "", *_md_table(table), CENSORED_NOTE, ""]
         figures = experiment.get("figures") or []
         if figures:
             out += ["### Figures", ""]
@@ -395,7 +648,12 @@ def render_markdown(model: Mapping[str, Any]) -> str:
 
     orphans = _orphan_results(model)
     if orphans:
-        out += ["## Other results", "", *_md_table(_results_table(orphans)), CENSORED_NOTE, ""]
+        table = _results_table(orphans, readings)
+        out += ["## Other results", "", *_md_table(table), CENSORED_NOTE, ""]
+    if _noise_runs(model):
+        check = model["noise_check"]
+        out += ["## Noise check", "", _md(_noise_intro(check)), ""]
+        out += [*_md_table(_noise_table(check)), _md(_noise_line(check)), ""]
     evaluations = model.get("evaluations") or []
     if evaluations:
         out += ["## Evaluations", "", *_md_table(_evaluations_table(evaluations))]
@@ -475,6 +733,18 @@ def _html_video(video: str, folder: Path) -> str:
     )
 
 
+def _html_readings(model: Mapping[str, Any]) -> list[str]:
+    """The claims under each reading, the findings in words and the readings' legend; [] for
+    a model without readings."""
+    if not _reading_ids(model):
+        return []
+    out = ["<h2>Claims under each reading</h2>", _html_table(_matrix_table(model))]
+    out += [f"<p>{_e(sentence)}</p>" for sentence in _findings_sentences(model)]
+    if model.get("readings"):
+        out += ["<h3>Readings</h3>", _html_table(_readings_table(model), "summary")]
+    return out
+
+
 def render_html(model: Mapping[str, Any], folder: Path) -> str:
     """report.html of the report model: one self-contained page (inline style, figures read
     from `folder` and embedded as base64, videos referenced relative to `folder`)."""
@@ -498,7 +768,9 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
     if machine:
         text = ", ".join(f"{key} {value}" for key, value in machine)
         out.append(f"<dt>Machine</dt><dd>{_e(text)}</dd>")
-    out += ["</dl>", "<h2>Experiments</h2>", _html_table(_summary_table(model), "summary")]
+    out += ["</dl>", *_html_readings(model)]
+    out += ["<h2>Experiments</h2>", _html_table(_summary_table(model), "summary")]
+    readings = _reading_ids(model)
 
     for experiment in model.get("experiments", []):
         anchor = _e(re.sub(r"[^A-Za-z0-9_-]+", "-", _text(experiment.get("id"))))
@@ -509,11 +781,13 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
         claims = experiment.get("claims") or []
         if claims:
             out += ["<h3>Claims</h3>", _html_table(_claims_table(claims))]
+            if any(_has_readings(claim) for claim in claims):
+                out += ["<h3>Claims by reading</h3>", _html_table(_claims_by_reading_table(claims))]
         results = _results_of(model, str(experiment.get("id")))
         if results:
             out += [
                 "<h3>Results</h3>",
-                _html_table(_results_table(results)),
+                _html_table(_results_table(results, readings)),
                 f'<p class="note">{_e(CENSORED_NOTE.replace("`", ""))}</p>',
             ]
         figures = experiment.get("figures") or []
@@ -526,7 +800,15 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
 
     orphans = _orphan_results(model)
     if orphans:
-        out += ["<h2>Other results</h2>", _html_table(_results_table(orphans))]
+        out += ["<h2>Other results</h2>", _html_table(_results_table(orphans, readings))]
+    if _noise_runs(model):
+        check = model["noise_check"]
+        out += [
+            "<h2>Noise check</h2>",
+            f"<p>{_e(_noise_intro(check))}</p>",
+            _html_table(_noise_table(check)),
+            f"<p>{_e(_noise_line(check))}</p>",
+        ]
     evaluations = model.get("evaluations") or []
     if evaluations:
         out += ["<h2>Evaluations</h2>", _html_table(_evaluations_table(evaluations))]

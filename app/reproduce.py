@@ -32,6 +32,10 @@ from symnav.tracks.located_yaml import SourceError
 
 EVALUATION = "evaluation.json"
 """A run folder's evaluation of its best on the experiment's `evaluate` tracks."""
+NOISE_CHECK = "noise_check.json"
+"""A noisy run's success driven again on CHECK_DRAWS noise seeds it never saw."""
+CHECK_DRAWS = 20  # [draws] the noise check's: evaluation seeds (k,), apart from training's
+CHECK_RATE = 0.7  # [1] the share of them a noisy success must bring to the goal
 BACKENDS = ("local", "ray")
 
 
@@ -53,10 +57,25 @@ def _evaluate(folder: Path, tracks: tuple[str, ...]) -> None:
     write_text_atomic(folder / EVALUATION, json.dumps(result, indent=1) + "\n")
 
 
+def noise_check(folder: Path, tracks: tuple[str, ...], seed: int) -> dict:
+    """A noisy success driven again: the best of `folder` on each of its training `tracks`
+    with CHECK_DRAWS evaluation noise seeds of the run's `seed` (spawn keys (k,), which no
+    training or confirmation draw has); {"draws", "rate" (the share of drives that reached
+    the goal), "needed", "holds"}."""
+    from symnav.app.track_sets import evaluate_on
+
+    drives = [evaluate_on(folder, entry, noise_seeds=CHECK_DRAWS, seed=seed) for entry in tracks]
+    goals = sum(sum(row["success"] for row in d["per_track"]) for d in drives)
+    count = sum(len(d["per_track"]) for d in drives)
+    rate = goals / count
+    return {"draws": CHECK_DRAWS, "rate": rate, "needed": CHECK_RATE, "holds": rate >= CHECK_RATE}
+
+
 def train_one(out: str, spec: RunSpec, evaluate: tuple[str, ...] = ()) -> RunResult:
-    """Train (or continue) one run of a suite in `out / spec.folder`, then evaluate its best."""
-    from symnav.app.compare import run_or_continue
-    from symnav.app.config import load_config
+    """Train (or continue) one run of a suite in `out / spec.folder`, then evaluate its best
+    (and check a noisy success on fresh noise seeds)."""
+    from symnav.app.compare import first_success, run_or_continue
+    from symnav.app.config import load_config, sensor_spec
     from symnav.app.train import Reporter, TrainingError, with_absolute_track
 
     started = time.perf_counter()
@@ -67,6 +86,12 @@ def train_one(out: str, spec: RunSpec, evaluate: tuple[str, ...] = ()) -> RunRes
         if status == 0 and evaluate and (folder / "best.yaml").is_file():
             if not (folder / EVALUATION).is_file():
                 _evaluate(folder, evaluate)
+        noisy = not sensor_spec(config, 1.0).noise_free  # (noise does not depend on the lane)
+        if status == 0 and noisy and not (folder / NOISE_CHECK).is_file():
+            if first_success(folder) is not None:
+                tracks = config.track.names or (config.track.name,)
+                check = noise_check(folder, tracks, config.run.seed)
+                write_text_atomic(folder / NOISE_CHECK, json.dumps(check, indent=1) + "\n")
     except (TrainingError, SourceError, ValueError) as exc:  # ParamError and TrackSetError too
         return RunResult(spec.folder, 2, time.perf_counter() - started, _one_line(exc))
     except OSError as exc:
@@ -151,6 +176,7 @@ def reproduce(
     quiet: bool = False,
     source_text: str | None = None,
     command: str | None = None,
+    readings: str = "all",
 ) -> tuple[int, list[RunResult]]:
     """Run every run of `suite` into `out` (reusing finished ones); returns (exit status,
     results). `source_text`: the suite's YAML as run (default: its file), kept as
@@ -161,6 +187,7 @@ def reproduce(
     if source_text is None:
         source_text = Path(suite.source).read_text(encoding="utf-8")
     write_text_atomic(out / "suite.yaml", source_text)
+    suite = suite.with_readings(readings)
     specs = suite.runs()
     evaluate = {e.id: e.evaluate for e in suite.experiments}
     jobs = max(1, min(jobs or default_workers(), len(specs)))
@@ -180,7 +207,8 @@ def reproduce(
         status = signals.exit_status(exc)
     finally:
         progress.close()
-    _write_timings(out, suite, results, time.perf_counter() - started, jobs, backend, command)
+    wall = time.perf_counter() - started
+    _write_timings(out, suite, results, wall, jobs, backend, command, readings)
     if status:
         done = sum(r.status == 0 for r in results)
         print(
@@ -257,8 +285,10 @@ def _write_timings(
     jobs: int,
     backend: str,
     command: str | None,
+    readings: str = "all",
 ) -> None:
-    """reproduce.json: the suite's wall time, each run's, and the machine (for the report)."""
+    """reproduce.json: the suite's wall time, each run's, the readings run (those of every
+    call so far: their runs are on disk) and the machine (for the report)."""
     from symnav.app.provenance import _version
 
     try:
@@ -268,6 +298,7 @@ def _write_timings(
     document = {
         "suite": suite.name,
         "command": command or earlier.get("command"),
+        "readings": _readings_run(earlier.get("readings"), readings),
         "wall_seconds": wall + float(earlier.get("wall_seconds", 0.0)),
         "jobs": jobs,
         "backend": backend,
@@ -285,6 +316,14 @@ def _write_timings(
         "runs": [asdict(r) for r in _merged(out, results)],
     }
     write_text_atomic(out / "reproduce.json", json.dumps(document, indent=1) + "\n")
+
+
+def _readings_run(earlier: object, now: str) -> str:
+    """`all`, or the comma-separated readings of this call and the earlier ones."""
+    if now == "all" or earlier == "all":
+        return "all"
+    before = earlier.split(",") if isinstance(earlier, str) and earlier else []
+    return ",".join(dict.fromkeys([*before, *(r.strip() for r in now.split(","))]))
 
 
 def _merged(out: Path, results: list[RunResult]) -> list[RunResult]:

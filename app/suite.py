@@ -23,14 +23,34 @@ the paper's claims it tests, each with the rule (app/verdicts.py) that gives its
             paper: "<= 8 everywhere, usually < 5"
             rule: {test: median_at_most, kind: symmetric, value: 8}
 
-Every run is one folder, `runs/EXPERIMENT/SETTING/KIND/seed-S`, trained with the suite's
-`set`, then the setting's, then `network.kind`, `run.seed`, `run.generations`, one worker and
-no recording. A suite is checked whole before any run starts: every key, every `--set` item
-(each setting's config is built), every rule.
+Where the paper is ambiguous, a suite names each plausible reading of it, and an experiment
+lists the readings it also runs (docs/method.md, "Readings")::
+
+    readings:
+      - id: straight_distance
+        title: distance from the start in a straight line
+        quote: "distance is measured from the track's starting point"   # the paper's words
+        literal: true            # closer to the paper's words than the suite's own settings
+        set: [episode.progress=straight]
+        kinds: [unconstrained]   # optional: only these kinds change (others: default's runs)
+        settings: [map6]         # optional: only these settings change
+    experiments:
+      - id: exp1
+        readings: [straight_distance]
+
+An experiment always runs the suite's own settings too: the reading `default`.
+
+Every run is one folder, `runs/EXPERIMENT/READING/SETTING/KIND/seed-S`, trained with the
+suite's `set`, then the experiment's, the setting's and the reading's, then `network.kind`,
+`run.seed`, `run.generations`, one worker and no recording. A setting or kind a reading
+leaves alone (outside its `settings` and `kinds`) is not trained again: the reading's verdicts
+use the default's runs there. A suite is checked whole before any run starts: every key,
+every `--set` item (each run's config is built), every rule, every reading.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass
 from importlib import resources
@@ -38,7 +58,7 @@ from pathlib import Path
 from typing import Any
 
 from symnav.agents.network import KINDS
-from symnav.app.config import ConfigError, config_from_text
+from symnav.app.config import ConfigError, check_item, config_from_text
 from symnav.app.verdicts import RuleError, check_rule
 from symnav.tracks import located_yaml
 from symnav.tracks.located_yaml import LocatedDocument, SourceError, shown
@@ -74,6 +94,33 @@ class Setting:
     overrides: tuple[str, ...]
 
 
+DEFAULT = "default"
+"""The reading of a suite's own settings, which every experiment runs."""
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One plausible reading of the paper where it is ambiguous: the `--set` items that make
+    it, and which settings and kinds it changes (empty: all)."""
+
+    id: str
+    title: str
+    quote: str  # the paper's ambiguous words
+    overrides: tuple[str, ...]
+    literal: bool = False  # closer to the paper's words than the suite's own settings
+    settings: tuple[str, ...] = ()
+    kinds: tuple[str, ...] = ()
+
+    def changes(self, setting: str, kind: str) -> bool:
+        """True when this reading trains (setting, kind) anew; else its default's runs count."""
+        return (not self.settings or setting in self.settings) and (
+            not self.kinds or kind in self.kinds
+        )
+
+
+DEFAULT_READING = Reading(DEFAULT, "the suite's own settings", "", ())
+
+
 @dataclass(frozen=True)
 class Experiment:
     id: str
@@ -83,6 +130,8 @@ class Experiment:
     settings: tuple[Setting, ...]
     claims: tuple[Claim, ...]
     evaluate: tuple[str, ...] = ()  # tracks (or sets) each run's best drives after training
+    overrides: tuple[str, ...] = ()  # every run of the experiment, after the suite's
+    readings: tuple[str, ...] = ()  # the readings it runs besides `default`
 
 
 @dataclass(frozen=True)
@@ -95,6 +144,12 @@ class RunSpec:
     seed: int
     folder: str  # relative to the suite's output folder
     overrides: tuple[str, ...]
+    reading: str = DEFAULT
+
+
+def run_folder(experiment: str, reading: str, setting: str, kind: str, seed: int) -> str:
+    """A run's folder, relative to the suite's output folder."""
+    return f"runs/{experiment}/{reading}/{setting}/{kind}/seed-{seed}"
 
 
 @dataclass(frozen=True)
@@ -106,28 +161,67 @@ class Suite:
     overrides: tuple[str, ...]
     experiments: tuple[Experiment, ...]
     source: str
+    readings: tuple[Reading, ...] = ()  # every reading the suite defines (not `default`)
+    chosen: tuple[str, ...] | None = None  # the readings to run; None: all
+
+    def reading(self, id_: str) -> Reading:
+        if id_ == DEFAULT:
+            return DEFAULT_READING
+        return next(r for r in self.readings if r.id == id_)
+
+    def readings_of(self, exp: Experiment) -> list[Reading]:
+        """The readings `exp` runs, `default` first, as chosen (`with_readings`)."""
+        ids = [i for i in exp.readings if self.chosen is None or i in self.chosen]
+        return [DEFAULT_READING, *(self.reading(i) for i in ids)]
+
+    def folder(self, exp: Experiment, reading: Reading, setting: str, kind: str, seed: int) -> str:
+        """The folder whose run counts for (reading, setting, kind, seed): the reading's own
+        where it changes that setting and kind, else the default's."""
+        used = reading.id if reading.changes(setting, kind) else DEFAULT
+        return run_folder(exp.id, used, setting, kind, seed)
 
     def runs(self) -> list[RunSpec]:
-        """Every run, experiment by experiment, setting by setting, kind by kind, seed by seed."""
+        """Every run, experiment by experiment, reading by reading (`default` first), setting
+        by setting, kind by kind, seed by seed."""
         specs = []
         for exp in self.experiments:
-            for setting in exp.settings:
-                for kind in exp.kinds:
-                    for seed in self.seeds:
-                        specs.append(
-                            RunSpec(
-                                exp.id,
-                                setting.name,
-                                kind,
-                                seed,
-                                f"runs/{exp.id}/{setting.name}/{kind}/seed-{seed}",
-                                run_overrides(self, setting, kind, seed),
+            for reading in self.readings_of(exp):
+                for setting in exp.settings:
+                    for kind in exp.kinds:
+                        if not reading.changes(setting.name, kind):
+                            continue
+                        for seed in self.seeds:
+                            specs.append(
+                                RunSpec(
+                                    exp.id,
+                                    setting.name,
+                                    kind,
+                                    seed,
+                                    run_folder(exp.id, reading.id, setting.name, kind, seed),
+                                    run_overrides(self, exp, setting, kind, seed, reading),
+                                    reading.id,
+                                )
                             )
-                        )
         return specs
 
     def experiment(self, id_: str) -> Experiment:
         return next(e for e in self.experiments if e.id == id_)
+
+    def with_readings(self, choice: str) -> Suite:
+        """The suite running the readings `choice` names: `default` (the suite's own settings
+        alone), `all`, or a comma-separated list of reading ids (with `default`, always run);
+        SuiteError naming an unknown id."""
+        if choice == "all":
+            return dataclasses.replace(self, chosen=None)
+        ids = [i.strip() for i in choice.split(",")]
+        known = [DEFAULT, *(r.id for r in self.readings)]
+        for id_ in ids:
+            if id_ not in known:
+                raise SuiteError(
+                    self.source, 0, 0, ("readings",),
+                    f"no reading {id_!r} (the suite has {', '.join(known)}, or all)",
+                )  # fmt: skip
+        return dataclasses.replace(self, chosen=tuple(i for i in ids if i != DEFAULT))
 
     def only(self, ids: list[str]) -> Suite:
         """The suite with only the experiments `ids` (SuiteError naming an unknown one)."""
@@ -139,27 +233,27 @@ class Suite:
                     f"no experiment {id_!r} (the suite has {', '.join(known)})",
                 )  # fmt: skip
         kept = tuple(e for e in self.experiments if e.id in ids)
-        return Suite(
-            self.name, self.title, self.seeds, self.generations, self.overrides, kept, self.source
-        )
+        return dataclasses.replace(self, experiments=kept)
 
     def with_seeds(self, n: int) -> Suite:
-        return Suite(
-            self.name,
-            self.title,
-            tuple(range(n)),
-            self.generations,
-            self.overrides,
-            self.experiments,
-            self.source,
-        )
+        return dataclasses.replace(self, seeds=tuple(range(n)))
 
 
-def run_overrides(suite: Suite, setting: Setting, kind: str, seed: int) -> tuple[str, ...]:
-    """The `--set` items of one run: the suite's, the setting's, then what the run is."""
+def run_overrides(
+    suite: Suite,
+    exp: Experiment,
+    setting: Setting,
+    kind: str,
+    seed: int,
+    reading: Reading = DEFAULT_READING,
+) -> tuple[str, ...]:
+    """The `--set` items of one run: the suite's, the experiment's, the setting's, the
+    reading's, then what the run is."""
     return (
         *suite.overrides,
+        *exp.overrides,
         *setting.overrides,
+        *reading.overrides,
         f"network.kind={kind}",
         f"run.seed={seed}",
         f"run.generations={suite.generations}",
@@ -228,35 +322,116 @@ def parse_suite(text: str, source: str) -> Suite:
     doc = located_yaml.parse(text, source, error=SuiteError)
     r = _Reader(doc)
     top = r.mapping((), doc.value, ("suite", "seeds", "generations", "experiments"),
-                    ("title", "set"))  # fmt: skip
+                    ("title", "set", "readings"))  # fmt: skip
     name = r.name(("suite",), top["suite"])
+    title = r.text(("title",), top.get("title", name))
     seeds = r.whole(("seeds",), top["seeds"], 1, MAX_SEEDS)
     generations = r.whole(("generations",), top["generations"], 1, 1_000_000)
     shared = r.strings(("set",), top.get("set", []))
     _check_items(r, ("set",), shared, ())
+    readings = _readings(r, top.get("readings", []), shared)
     items = top["experiments"]
     if not isinstance(items, list) or not items:
         raise r.fail(("experiments",), f"expected a non-empty list (got {shown(items)})")
     experiments = []
     for i, item in enumerate(items):
-        experiments.append(_experiment(r, ("experiments", i), item, shared))
+        experiments.append(_experiment(r, ("experiments", i), item, shared, readings))
     ids = [e.id for e in experiments]
     for i, id_ in enumerate(ids):
         if id_ in ids[:i]:
             raise r.fail(("experiments", i, "id"), f"a second experiment {id_!r}")
+    _check_scopes(r, readings, experiments)
     suite = Suite(
-        name, top.get("title", name), tuple(range(seeds)), generations, shared,
-        tuple(experiments), source,
+        name, title, tuple(range(seeds)), generations, shared, tuple(experiments), source,
+        tuple(readings.values()),
     )  # fmt: skip
     if len(suite.runs()) > MAX_RUNS:
         raise r.fail(("experiments",), f"at most {MAX_RUNS} runs (got {len(suite.runs())})")
     return suite
 
 
-def _experiment(r: _Reader, path: tuple, value: Any, shared: tuple[str, ...]) -> Experiment:
+def _readings(r: _Reader, value: Any, shared: tuple[str, ...]) -> dict[str, Reading]:
+    """The suite's `readings`, by id, each `set` item checked after the suite's."""
+    found: dict[str, Reading] = {}
+    for i, item in enumerate(_list(r, ("readings",), value)):
+        where = ("readings", i)
+        body = r.mapping(where, item, ("id", "title", "quote", "set"),
+                         ("literal", "settings", "kinds"))  # fmt: skip
+        id_ = r.name((*where, "id"), body["id"])
+        if id_ == DEFAULT or id_ == "all":
+            raise r.fail((*where, "id"), f"{id_!r} is reserved (the suite's own settings, or all)")
+        if id_ in found:
+            raise r.fail((*where, "id"), f"a second reading {id_!r}")
+        literal = body.get("literal", False)
+        if not isinstance(literal, bool):
+            raise r.fail((*where, "literal"), f"expected true or false (got {shown(literal)})")
+        overrides = r.strings((*where, "set"), body["set"])
+        if not overrides:
+            raise r.fail((*where, "set"), "expected at least one --set item (got none)")
+        for k, item in enumerate(overrides):  # alone; with each run's settings in _experiment
+            try:
+                check_item(item)
+            except ConfigError as exc:
+                field_ = ".".join(str(p) for p in exc.path)
+                message = f"{field_}: {exc.message}" if field_ else f"{exc.message} (got {item!r})"
+                raise r.fail((*where, "set", k), message) from None
+        kinds = r.strings((*where, "kinds"), body.get("kinds", []))
+        for k, kind in enumerate(kinds):
+            if kind not in KINDS:
+                raise r.fail(
+                    (*where, "kinds", k), f"must be one of {', '.join(KINDS)} (got {kind!r})"
+                )
+        found[id_] = Reading(
+            id_,
+            r.text((*where, "title"), body["title"]),
+            r.text((*where, "quote"), body["quote"]),
+            overrides,
+            literal,
+            tuple(r.name((*where, "settings", k), v)
+                  for k, v in enumerate(r.strings((*where, "settings"), body.get("settings", [])))),
+            kinds,
+        )  # fmt: skip
+    return found
+
+
+def _check_scopes(r: _Reader, readings: dict[str, Reading], experiments: list[Experiment]) -> None:
+    """Every setting and kind a reading names is one of an experiment that runs it (a reading
+    no experiment runs, as in a suite cut down with --only, names nothing to check)."""
+    ids = list(readings)
+    for id_, reading in readings.items():
+        users = [e for e in experiments if id_ in e.readings]
+        where = ("readings", ids.index(id_))
+        if not users:
+            continue
+        names = {s.name for e in users for s in e.settings}
+        for k, setting in enumerate(reading.settings):
+            if setting not in names:
+                have = ", ".join(sorted(names))
+                raise r.fail((*where, "settings", k), f"no experiment that runs {id_!r} has a "
+                             f"setting {setting!r} (they have {have})")  # fmt: skip
+        kinds = {k for e in users for k in e.kinds}
+        for k, kind in enumerate(reading.kinds):
+            if kind not in kinds:
+                raise r.fail((*where, "kinds", k), f"no experiment that runs {id_!r} trains the "
+                             f"kind {kind!r}")  # fmt: skip
+
+
+def _experiment(
+    r: _Reader, path: tuple, value: Any, shared: tuple[str, ...], readings: dict[str, Reading]
+) -> Experiment:
     body = r.mapping(path, value, ("id", "title", "kinds", "settings", "claims"),
-                     ("section", "evaluate"))  # fmt: skip
+                     ("section", "evaluate", "set", "readings"))  # fmt: skip
     id_ = r.name((*path, "id"), body["id"])
+    own = r.strings((*path, "set"), body.get("set", []))
+    _check_items(r, (*path, "set"), own, shared)
+    shared = (*shared, *own)
+    listed = r.strings((*path, "readings"), body.get("readings", []))
+    for k, reading in enumerate(listed):
+        if reading not in readings:
+            known = ", ".join(readings) or "none"
+            raise r.fail((*path, "readings", k), f"no reading {reading!r} (the suite's: {known})")
+        if reading in listed[:k]:
+            raise r.fail((*path, "readings", k), f"{reading!r} is listed twice")
     kinds = r.strings((*path, "kinds"), body["kinds"])
     for k, kind in enumerate(kinds):
         if kind not in KINDS:
@@ -273,6 +448,16 @@ def _experiment(r: _Reader, path: tuple, value: Any, shared: tuple[str, ...]) ->
         if setting.name in [x.name for x in settings]:
             raise r.fail((*where, "name"), f"a second setting {setting.name!r}")
         _check_items(r, (*where, "set"), setting.overrides, shared)
+        for reading in listed:  # each run of the reading is a valid config
+            for kind in kinds:
+                if readings[reading].changes(setting.name, kind):
+                    items = (
+                        *setting.overrides,
+                        *readings[reading].overrides,
+                        f"network.kind={kind}",
+                    )
+                    _check_items(r, (*where, "set"), items, shared,
+                                 f"with the reading {reading!r}, {kind}")  # fmt: skip
         settings.append(setting)
     claims = []
     names = [s.name for s in settings]
@@ -308,13 +493,19 @@ def _experiment(r: _Reader, path: tuple, value: Any, shared: tuple[str, ...]) ->
         tuple(settings),
         tuple(claims),
         r.strings((*path, "evaluate"), body.get("evaluate", [])),
+        own,
+        listed,
     )
 
 
-def _check_items(r: _Reader, path: tuple, items: tuple[str, ...], shared: tuple[str, ...]) -> None:
+def _check_items(
+    r: _Reader, path: tuple, items: tuple[str, ...], shared: tuple[str, ...], context: str = ""
+) -> None:
     """Each item at `path` is a valid `--set` on its own, and after `shared` they make a valid
-    config; the error names the item's place (or the list's, for a rule two items break)."""
-    for i, item in enumerate(items):
+    config; the error names the item's place (or the list's, for a rule two items break).
+    With a `context` (a reading's items added to a setting's) only the whole is checked."""
+    after = f" ({context})" if context else ""
+    for i, item in enumerate(() if context else items):
         try:
             config_from_text(None, None, (*shared, item))
         except ConfigError as exc:
@@ -325,7 +516,7 @@ def _check_items(r: _Reader, path: tuple, items: tuple[str, ...], shared: tuple[
         config_from_text(None, None, (*shared, *items))
     except ConfigError as exc:
         field_ = ".".join(str(p) for p in exc.path)
-        raise r.fail(path, f"{field_}: {exc.message}") from None
+        raise r.fail(path, f"{field_}: {exc.message}{after}") from None
 
 
 def _list(r: _Reader, path: tuple, value: Any) -> list:

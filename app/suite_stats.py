@@ -36,6 +36,7 @@ class Summary:
     iqr: tuple[float | None, float | None]
     ci95: tuple[float | None, float | None]
     limit: int
+    values: tuple[int | None, ...] = ()  # the generations summarised, seed by seed
 
     def text(self) -> str:
         """`6 (IQR 6-7, 95 % CI 6-8)`, `>G` for a censored part, `no runs` when n == 0."""
@@ -67,6 +68,7 @@ def summarise(
     resamples = _whole("resamples", resamples, 1, MAX_RESAMPLES)
     seed = _whole("seed", seed, 0)
     runs = _generations(values, limit)
+    kept = tuple(None if math.isinf(v) else int(v) for v in runs.tolist())
     if runs.size == 0:
         return Summary(0, 0, None, (None, None), (None, None), limit)
     median, q1, q3 = _percentile(runs, [50, 25, 75])
@@ -78,6 +80,7 @@ def summarise(
         iqr=(_reported(q1), _reported(q3)),
         ci95=(_reported(lo), _reported(hi)),
         limit=limit,
+        values=kept,
     )
 
 

@@ -4,22 +4,31 @@ A rule is a mapping with a `test` (see TESTS) and that test's keys. It is judged
 (setting, kind) -> Summary of generations to success over seeds, except
 `success_rate_at_least`, judged on evaluations by `judge_rate`. A censored median (None,
 "> limit") counts as +inf: above every number, never below another censored one.
+
+Thresholds (`median_at_most`, `median_above`, `never_succeeds`) are judged on the medians and
+counts. Comparisons (`faster_than`, `fewest`, `slower_group`, `decreasing`) are judged by the
+log-rank test of app/survival.py, fit for censored counts, two-sided at ALPHA: a comparison
+holds when every pair it names differs significantly in the claimed direction (an
+intersection-union test: no correction is needed), does not hold when some pair differs
+significantly the other way (Holm-adjusted over the pairs), and is inconclusive otherwise.
+The verdicts are VERDICTS: `partly` where some of the settings a rule names pass and none
+contradicts it (or a threshold the comparison also states is missed).
 """
 
 from __future__ import annotations
 
 import math
-import statistics
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from symnav.app.suite_stats import Summary, format_value
+from symnav.app.survival import ALPHA, Comparison, holm, logrank
 from symnav.tracks.located_yaml import shown
 
 Table = Mapping[tuple[str, str], Summary]
-VERDICTS = ("holds", "partly", "does not hold")
-HOLDS, PARTLY, FAILS = VERDICTS
+VERDICTS = ("holds", "partly", "inconclusive", "does not hold")
+HOLDS, PARTLY, INCONCLUSIVE, FAILS = VERDICTS
 RATE_TEST = "success_rate_at_least"
 _Names = Sequence[str]  # the experiment's settings or kinds
 
@@ -44,11 +53,11 @@ class _Test:
 
 
 TESTS: dict[str, _Test] = {
-    "median_at_most": _Test(("kind", "value"), ("settings",)),
+    "median_at_most": _Test(("kind", "value"), ("settings", "at_least")),
     "median_above": _Test(("kind", "value"), ("settings",)),
     "never_succeeds": _Test(("kind",), ("settings",)),
     "faster_than": _Test(("kind", "than"), ("settings",)),
-    "fewest": _Test(("setting", "kind")),
+    "fewest": _Test(("setting", "kind"), ("among",)),
     "decreasing": _Test(("kind", "settings")),
     "slower_group": _Test(("kind", "slow", "fast"), ("factor",)),
     "all_of": _Test(("rules",)),
@@ -130,6 +139,11 @@ def _factor(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
         raise RuleError(f"{key}: must be > 0 (got {shown(value)})")
 
 
+def _count(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise RuleError(f"{key}: expected a whole number >= 1 (got {shown(value)})")
+
+
 def _rules(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
     if not isinstance(value, list) or not value:
         raise RuleError(f"{key}: expected a non-empty list of rules (got {shown(value)})")
@@ -147,6 +161,8 @@ _KEY_CHECKS: dict[str, Callable[[str, Any, _Names, _Names], None]] = {
     "than": _kind,
     "setting": _setting,
     "settings": _settings,
+    "among": _settings,
+    "at_least": _count,
     "slow": _settings,
     "fast": _settings,
     "value": _number,
@@ -162,6 +178,18 @@ def _check_test(test: str, rule: Mapping) -> None:
         raise RuleError(f"than: must differ from kind (got {shown(rule['than'])})")
     if test == "decreasing" and len(rule["settings"]) < 2:
         raise RuleError(f"settings: expected at least 2 settings (got {len(rule['settings'])})")
+    if test == "fewest":
+        among = rule.get("among")
+        if among is not None and rule["setting"] not in among:
+            raise RuleError(f"among: must include the setting {rule['setting']!r}")
+        if among is not None and len(among) < 2:
+            raise RuleError(f"among: expected at least 2 settings (got {len(among)})")
+    if test == "median_at_most" and "at_least" in rule and "settings" in rule:
+        if rule["at_least"] > len(rule["settings"]):
+            raise RuleError(
+                f"at_least: must be at most the {len(rule['settings'])} settings listed "
+                f"(got {rule['at_least']})"
+            )
     if test == RATE_TEST and not 0 <= rule["value"] <= 1:
         raise RuleError(f"value: must be from 0 to 1 (got {shown(rule['value'])})")
 
@@ -181,6 +209,11 @@ def _where(rule: Mapping) -> str:
 
 
 def _words_at_most(rule: Mapping) -> str:
+    if "at_least" in rule:
+        where = f"of {', '.join(rule['settings'])}" if rule.get("settings") else "of the settings"
+        return (
+            f"{rule['kind']} median <= {_num(rule['value'])} on at least {rule['at_least']} {where}"
+        )
     return f"{rule['kind']} median <= {_num(rule['value'])} {_where(rule)}"
 
 
@@ -192,22 +225,41 @@ def _words_never(rule: Mapping) -> str:
     return f"{rule['kind']} never succeeds {_where(rule)}"
 
 
+_TESTED = f"(log-rank, two-sided, alpha {ALPHA:g})"
+
+
 def _words_faster(rule: Mapping) -> str:
-    return f"{rule['kind']} median < {rule['than']} median {_where(rule)}"
+    return (
+        f"{rule['kind']} succeeds in significantly fewer generations than {rule['than']} "
+        f"{_where(rule)} {_TESTED}"
+    )
 
 
 def _words_fewest(rule: Mapping) -> str:
-    return f"{rule['setting']} has the lowest {rule['kind']} median of all settings"
+    among = rule.get("among")
+    others = [s for s in among if s != rule["setting"]] if among else None
+    than = f"each of {', '.join(others)}" if others else "every other setting"
+    return (
+        f"{rule['setting']} needs significantly fewer {rule['kind']} generations than {than} "
+        f"{_TESTED}"
+    )
 
 
 def _words_decreasing(rule: Mapping) -> str:
-    return f"{rule['kind']} median non-increasing along {', '.join(rule['settings'])}"
+    first, last = rule["settings"][0], rule["settings"][-1]
+    return (
+        f"{rule['kind']} median non-increasing along {', '.join(rule['settings'])}, and {last} "
+        f"significantly sooner than {first} {_TESTED}"
+    )
 
 
 def _words_slower(rule: Mapping) -> str:
     factor = _num(rule.get("factor", 2))
     slow, fast = ", ".join(rule["slow"]), ", ".join(rule["fast"])
-    return f"{rule['kind']} medians on {slow} all >= {factor} x those on {fast}"
+    return (
+        f"{rule['kind']} on each of {slow} significantly slower than on each of {fast} "
+        f"{_TESTED}, medians >= {factor} x"
+    )
 
 
 def _words_all(rule: Mapping) -> str:
@@ -304,10 +356,14 @@ def _judge_at_most(rule: Mapping, table: Table) -> Judgement:
     settings = _listed(rule, table, rule["kind"])
     summaries = _medians(rule, table, settings)
     passed = sum(_median(x) <= rule["value"] for x in summaries)
+    needed = rule.get("at_least")
     measured = (
         f"{rule['kind']} medians: {_shown_medians(settings, summaries)}; "
         f"{passed} of {len(settings)} at most {_num(rule['value'])}"
+        + (f" (needed {needed})" if needed is not None else "")
     )
+    if needed is not None:
+        return Judgement(HOLDS if passed >= needed else FAILS, measured)
     return Judgement(_by_count(passed, len(settings)), measured)
 
 
@@ -332,83 +388,146 @@ def _judge_never(rule: Mapping, table: Table) -> Judgement:
     return Judgement(verdict, measured)
 
 
+@dataclass(frozen=True)
+class _Pairs:
+    """A family of log-rank comparisons, each of a claimed-sooner sample against another."""
+
+    names: list[str]  # "a vs b", one a pair
+    tests: list[Comparison]
+    limit: int  # the generation limit the samples are censored at
+
+    @property
+    def shown(self) -> int:
+        """Pairs significantly sooner as claimed (each at ALPHA: an intersection-union test)."""
+        return sum(t.direction == "sooner" for t in self.tests)
+
+    @property
+    def contradicted(self) -> int:
+        """Pairs significantly later than claimed, Holm-adjusted over the family."""
+        later = [t.p_value if t.direction == "later" else 1.0 for t in self.tests]
+        return sum(p < ALPHA for p in holm(later))
+
+    def text(self) -> str:
+        """Each pair's medians and test: `map2 2 vs 4, HR 4.1 (95 % CI 1.6-10.5), p = 0.003`."""
+        return "; ".join(
+            f"{n} {format_value(t.median_a, self.limit)} vs {format_value(t.median_b, self.limit)}"
+            f", {t.text()}"
+            for n, t in zip(self.names, self.tests)
+        )
+
+    def verdict(self) -> str:
+        if self.contradicted:
+            return FAILS
+        if self.shown == len(self.tests):
+            return HOLDS
+        return PARTLY if self.shown else INCONCLUSIVE
+
+    def tally(self) -> str:
+        return f"shown on {self.shown} of {len(self.tests)}, the opposite on {self.contradicted}"
+
+
+def _pairs(
+    table: Table, pairs: Sequence[tuple[tuple[str, str], tuple[str, str]]], names: Sequence[str]
+) -> _Pairs:
+    """The log-rank test of each (claimed sooner, other) pair of (setting, kind) keys."""
+    tests, limit = [], 1
+    for a, b in pairs:
+        x, y = _summary(table, *a), _summary(table, *b)
+        limit = max(limit, x.limit, y.limit)
+        tests.append(logrank(x.values, y.values, max(x.limit, y.limit)))
+    return _Pairs(list(names), tests, limit)
+
+
 def _judge_faster(rule: Mapping, table: Table) -> Judgement:
     kind, than = rule["kind"], rule["than"]
     settings = _listed(rule, table, kind)
-    pairs = [(_summary(table, s, kind), _summary(table, s, than)) for s in settings]
-    passed = sum(_median(a) < _median(b) for a, b in pairs)
-    shown_pairs = ", ".join(
-        f"{s} {format_value(a.median, a.limit)} vs {format_value(b.median, b.limit)}"
-        for s, (a, b) in zip(settings, pairs)
-    )
-    measured = f"medians {kind} vs {than}: {shown_pairs}; faster on {passed} of {len(settings)}"
-    return Judgement(_by_count(passed, len(settings)), measured)
+    family = _pairs(table, [((s, kind), (s, than)) for s in settings], settings)
+    measured = f"{kind} vs {than}: {family.text()}; faster {family.tally()}"
+    return Judgement(family.verdict(), measured)
 
 
 def _judge_fewest(rule: Mapping, table: Table) -> Judgement:
-    """A censored median of the named setting is never lowest: nothing shows it fewest."""
-    settings = _listed({}, table, rule["kind"])
-    summaries = _medians(rule, table, settings)
-    medians = [_median(x) for x in summaries]
-    named = medians[settings.index(rule["setting"])]
-    lowest, middle = min(medians), statistics.median(medians)
-    bound = min(x.limit for x in summaries)  # an infinite median of medians is > this
-    if math.isinf(named):
-        verdict = FAILS
-    else:
-        verdict = HOLDS if named <= lowest else PARTLY if named <= middle else FAILS
+    kind, named = rule["kind"], rule["setting"]
+    among = list(rule.get("among") or _listed({}, table, kind))
+    others = [s for s in among if s != named]
+    family = _pairs(table, [((named, kind), (o, kind)) for o in others],
+                    [f"{named} vs {o}" for o in others])  # fmt: skip
+    summaries = _medians(rule, table, among)
+    verdict = family.verdict()
+    if verdict == PARTLY:  # fewer than some, not shown against the others: not the fewest
+        verdict = INCONCLUSIVE
     measured = (
-        f"{rule['kind']} medians: {_shown_medians(settings, summaries)}; "
-        f"{rule['setting']} {_finite(named, bound)}, lowest {_finite(lowest, bound)}, "
-        f"median of medians {_finite(middle, bound)}"
+        f"{kind} medians: {_shown_medians(among, summaries)}; {family.text()}; "
+        f"fewer {family.tally()}"
     )
     return Judgement(verdict, measured)
 
 
 def _judge_decreasing(rule: Mapping, table: Table) -> Judgement:
-    """A censored last median shows no fall: the rule does not hold (even when every median
-    is censored, which read literally would be non-increasing)."""
-    settings = rule["settings"]
+    """Holds when the medians never rise along the settings and the last is significantly
+    sooner than the first; does not hold when the last is significantly later."""
+    settings, kind = rule["settings"], rule["kind"]
     summaries = _medians(rule, table, settings)
     medians = [_median(x) for x in summaries]
-    if summaries[-1].median is None:
-        verdict, how = FAILS, "the last never reached the goal"
-    elif all(a >= b for a, b in zip(medians, medians[1:])):
-        verdict, how = HOLDS, "non-increasing"
-    elif medians[-1] < medians[0]:
-        verdict, how = PARTLY, "not monotone, but the last below the first"
-    else:
-        verdict, how = FAILS, "the last not below the first"
-    measured = f"{rule['kind']} medians in order: {_shown_medians(settings, summaries)}; {how}"
+    monotone = all(a >= b for a, b in zip(medians, medians[1:]))
+    family = _pairs(table, [((settings[-1], kind), (settings[0], kind))],
+                    [f"{settings[-1]} vs {settings[0]}"])  # fmt: skip
+    verdict = family.verdict()
+    if verdict == HOLDS and not monotone:
+        verdict = PARTLY
+    measured = (
+        f"{kind} medians in order: {_shown_medians(settings, summaries)} "
+        f"({'non-increasing' if monotone else 'not monotone'}); {family.text()}"
+    )
     return Judgement(verdict, measured)
 
 
 def _judge_slower(rule: Mapping, table: Table) -> Judgement:
-    """A censored fast median leaves nothing shown slower: the rule does not hold."""
-    factor = rule.get("factor", 2)
+    """Every slow setting significantly later than every fast one, and the medians apart by
+    `factor`; a significant opposite does not hold, a missed factor is partly."""
+    factor, kind = rule.get("factor", 2), rule["kind"]
+    pairs = [((f, kind), (s, kind)) for s in rule["slow"] for f in rule["fast"]]
+    family = _pairs(table, pairs, [f"{f} vs {s}" for s in rule["slow"] for f in rule["fast"]])
     slow = _medians(rule, table, rule["slow"])
     fast = _medians(rule, table, rule["fast"])
     low = min(_median(x) for x in slow)
     high = max(_median(x) for x in fast)
     bound = min(x.limit for x in (*slow, *fast))
-    if math.isinf(high):
-        verdict = FAILS
-    else:
-        verdict = HOLDS if low >= factor * high else PARTLY if low > high else FAILS
+    apart = not math.isinf(high) and low >= factor * high
+    verdict = family.verdict()
+    if verdict == HOLDS and not apart:
+        verdict = PARTLY
     measured = (
-        f"{rule['kind']} medians: slow {_shown_medians(rule['slow'], slow)}; "
+        f"{kind} medians: slow {_shown_medians(rule['slow'], slow)}; "
         f"fast {_shown_medians(rule['fast'], fast)}; min slow {_finite(low, bound)} vs "
-        f"{_num(factor)} x max fast {_finite(high, bound)} = {_finite(factor * high, bound)}"
+        f"{_num(factor)} x max fast {_finite(high, bound)} = {_finite(factor * high, bound)}; "
+        f"fast sooner: {family.text()}; {family.tally()}"
     )
     return Judgement(verdict, measured)
 
 
 def _judge_all(rule: Mapping, table: Table) -> Judgement:
+    """Holds when every part holds; a part that does not hold makes the whole not hold, or
+    partly when another part holds; else inconclusive when a part is."""
     parts = [judge(r, table) for r in rule["rules"]]
     verdicts = {p.verdict for p in parts}
-    verdict = HOLDS if verdicts == {HOLDS} else FAILS if verdicts == {FAILS} else PARTLY
+    if verdicts == {HOLDS}:
+        verdict = HOLDS
+    elif FAILS in verdicts:
+        verdict = PARTLY if verdicts & {HOLDS, PARTLY} else FAILS
+    elif INCONCLUSIVE in verdicts:
+        verdict = INCONCLUSIVE
+    else:
+        verdict = PARTLY
     measured = "; ".join(f"{p.measured} ({p.verdict})" for p in parts)
     return Judgement(verdict, measured)
+
+
+def overall(verdicts: Sequence[str]) -> str:
+    """An experiment's verdict from its claims': the one they share, else partly."""
+    if verdicts and len(set(verdicts)) == 1:
+        return verdicts[0]
+    return PARTLY
 
 
 _JUDGES: dict[str, Callable[[Mapping, Table], Judgement]] = {

@@ -1,15 +1,51 @@
-# The paper's six experiment families (docs/method.md, "The paper's experiments"), five seeds,
+# The paper's six experiment families (docs/method.md, "The paper's experiments"), ten seeds,
 # the paper's settings, at most 100 generations a run. `symnav reproduce --suite paper`.
+# Where the paper is ambiguous, each plausible reading is named below and run by the
+# experiments it bears on (docs/method.md, "Readings"); `--readings default` runs the suite's
+# own settings alone.
 suite: paper
 title: symnav reproduction of the paper's experiments
-seeds: 5
+seeds: 10
 generations: 100
 set: [sensor.backend=batched]
+readings:
+  - id: straight_distance
+    title: the fitness distance measured from the start in a straight line
+    quote: "distance is measured from the track's starting point"
+    literal: true
+    set: [episode.progress=straight]
+  - id: biased_baseline
+    title: the unconstrained baseline with a bias on every neuron (the predecessor's network)
+    quote: "the conventional unconstrained network model (ANN)"
+    literal: true
+    set: [network.bias=true]
+    kinds: [unconstrained]
+  - id: radar_zero_mean
+    title: the medium radar's noise as a factor, r * N(0, 0.15), like the other two noisy sensors
+    quote: "N(0, 0.15), which means that for this sensor, the noise can result in range points wrongly sensed at zero distance"
+    literal: true
+    set: [sensor.noise_form=factor, sensor.noise_mean=0]
+    settings: [radar_medium]
+  - id: one_draw_success
+    title: a noisy sensor's success decided by the best car's one training draw
+    quote: "a winning chromosome that can be used for map navigation"
+    set: [run.success_noise_seeds=0]
+    settings: [lidar, radar_long, radar_medium, lidar10, lidar15, lidar25, lidar40]
+  - id: elitism_fill
+    title: elitism's children fill the population (190 children, no random newcomers)
+    quote: "the selected parents + the offspring + the newly populated chromosomes"
+    set: [ga.elite_children=190]
+    settings: [elitism]
+  - id: basic_sensor_selection
+    title: the selection schemes compared with the basic sensor, 25 beams
+    quote: "using the pseudo camera range sensor"
+    set: [sensor.model=basic, sensor.beams=25]
 experiments:
   - id: exp1
     title: Symmetric against unconstrained on the ten built-in tracks
     section: "§5.1"
     kinds: [symmetric, unconstrained]
+    readings: [straight_distance, biased_baseline]
     settings:
       - {name: map1, set: [track.name=map1]}
       - {name: map2, set: [track.name=map2]}
@@ -27,7 +63,7 @@ experiments:
         rule: {test: median_at_most, kind: symmetric, value: 8}
       - quote: the symmetric network usually succeeds in under 5 generations
         paper: "< 5 on most maps"
-        rule: {test: median_at_most, kind: symmetric, value: 4}
+        rule: {test: median_at_most, kind: symmetric, value: 4, at_least: 6}
       - quote: the unconstrained network needs over 40 generations
         paper: "> 40 generations"
         rule: {test: median_above, kind: unconstrained, value: 40}
@@ -69,6 +105,7 @@ experiments:
     title: Sensor models with 15 beams on map6
     section: "§5.4"
     kinds: [symmetric, unconstrained]
+    readings: [biased_baseline, radar_zero_mean, one_draw_success]
     settings:
       - {name: basic, set: [sensor.model=basic, sensor.beams=15]}
       - {name: camera, set: [sensor.model=camera, sensor.beams=15]}
@@ -90,6 +127,7 @@ experiments:
     title: LIDAR point-cloud size on map6
     section: "§5.4"
     kinds: [symmetric]
+    readings: [one_draw_success]
     settings:
       - {name: lidar10, set: [sensor.model=lidar, sensor.beams=10]}
       - {name: lidar15, set: [sensor.model=lidar, sensor.beams=15]}
@@ -100,15 +138,17 @@ experiments:
         paper: "fewer generations with more points"
         rule: {test: decreasing, kind: symmetric, settings: [lidar10, lidar15, lidar25, lidar40]}
   - id: exp6
-    title: Selection schemes on map6
+    title: Selection schemes on map6, camera sensor with 25 beams
     section: "§5.5"
     kinds: [symmetric]
+    set: [sensor.model=camera, sensor.beams=25]
+    readings: [elitism_fill, basic_sensor_selection]
     settings:
       - {name: tournament, set: [ga.selection=tournament]}
       - {name: top_random, set: [ga.selection=top_random]}
       - {name: elitism, set: [ga.selection=elitism]}
       - {name: roulette, set: [ga.selection=roulette]}
     claims:
-      - quote: elitism needs the fewest generations of the four schemes
-        paper: "elitism fewest"
-        rule: {test: fewest, kind: symmetric, setting: elitism}
+      - quote: elitism needs the fewest generations of the three schemes compared (§5's tournament is shown beside them, not judged)
+        paper: "elitism fewest of tournament approach, elitism, roulette"
+        rule: {test: fewest, kind: symmetric, setting: elitism, among: [top_random, elitism, roulette]}

@@ -5,6 +5,12 @@ title: symnav reproduction, quick suite
 seeds: 2
 generations: 20
 set: [sensor.backend=batched, ga.population=100]
+readings:
+  - id: elitism_fill
+    title: elitism's children fill the population (no random newcomers)
+    quote: "the selected parents + the offspring + the newly populated chromosomes"
+    set: [ga.elite_children=90]
+    settings: [elitism]
 experiments:
   - id: exp1
     title: Symmetric against unconstrained on two tracks
@@ -46,10 +52,11 @@ experiments:
     title: Selection schemes on map6
     section: "§5.5"
     kinds: [symmetric]
+    readings: [elitism_fill]
     settings:
       - {name: elitism, set: [ga.selection=elitism]}
       - {name: roulette, set: [ga.selection=roulette]}
     claims:
-      - quote: elitism needs the fewest generations of the four schemes
+      - quote: elitism needs the fewest generations of the schemes compared
         paper: "elitism fewest"
         rule: {test: fewest, kind: symmetric, setting: elitism}

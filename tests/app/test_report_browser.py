@@ -116,7 +116,7 @@ def _model() -> dict[str, Any]:
                 "section": "§5.2",
                 "seconds": 48.9,
                 "share": 0.8,
-                "claims": [_claim("§5.2", "does not hold")],
+                "claims": [_claim("§5.2", "does not hold"), _claim("§5.2", "inconclusive")],
                 "figures": [{"path": paths[1], "caption": "Progress on unseen maps"}],
                 "video": None,
             },

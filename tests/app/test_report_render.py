@@ -9,7 +9,14 @@ from typing import Any
 
 import pytest
 
-from symnav.app.report_render import render_html, render_markdown, write_report
+from symnav.app.report_render import (
+    VERDICT_COLOURS,
+    render_html,
+    render_markdown,
+    render_tables,
+    write_report,
+)
+from symnav.app.verdicts import VERDICTS
 
 QUOTE = "the symmetric network succeeds within 8 generations on all ten maps, usually under 5"
 HOSTILE = "a <script>alert(1)</script> | & friends"
@@ -200,3 +207,341 @@ def test_write_report(folder):
     assert markdown.read_text(encoding="utf-8") == render_markdown(_model())
     assert page.read_text(encoding="utf-8") == render_html(_model(), folder)
     assert not [p for p in folder.iterdir() if p.name.endswith(".tmp")]
+
+
+# -- readings ---------------------------------------------------------------------------------
+
+LITERAL = "the fitness distance measured from the start in a straight line"
+PAPER_WORDS = "distance is measured from the track's starting point"
+HOSTILE_MD = r"a \<script>alert(1)\</script> \| & friends"
+
+
+def _readings_model() -> dict[str, Any]:
+    """_model() with three readings: exp1 ran default and straight_distance (literal), exp2
+    default and biased_baseline; a straight_distance result listed first; the findings; the
+    noise check."""
+    model = _model()
+    model["readings"] = [
+        {"id": "default", "title": "the suite's own settings", "quote": "", "literal": False},
+        {"id": "straight_distance", "title": LITERAL, "quote": PAPER_WORDS, "literal": True},
+        {
+            "id": "biased_baseline",
+            "title": "the baseline's output bias | kept",
+            "quote": "a bias term on each output",
+            "literal": False,
+        },
+    ]
+    exp1, exp2 = model["experiments"]
+    exp1["readings"] = ["default", "straight_distance"]
+    exp1["claims"][0]["readings"] = [
+        {
+            "reading": "default",
+            "verdict": "partly",
+            "measured": "symmetric medians: map1 3, map6 >20",
+        },
+        {"reading": "straight_distance", "verdict": "holds", "measured": "medians: map1 2, map6 7"},
+    ]
+    exp2["readings"] = ["default", "biased_baseline"]
+    exp2["claims"][0]["readings"] = [
+        {"reading": "default", "verdict": "does not hold", "measured": "1 of 1"},
+        {"reading": "biased_baseline", "verdict": "inconclusive", "measured": "0 of 0 <seen>"},
+    ]
+    straight = {
+        **model["results"][0],
+        "reading": "straight_distance",
+        "generations_to_success": [2, 2, 3],
+        "median": 2.0,
+        "iqr": [2.0, 2.5],
+        "ci95": [2.0, 3.0],
+        "runs": [f"runs/exp1/straight_distance/map1/symmetric/seed-{s}" for s in range(3)],
+    }
+    for result in model["results"]:
+        result["reading"] = "default"
+    model["results"].insert(0, straight)
+    model["findings"] = {
+        "claims": 2,
+        "literal_holds": ["exp1 §5.1: within 8 generations"],
+        "literal_fails": ["exp2 §5.2: most maps | all"],
+        "holds_under_none": ["exp2 §5.2: most maps | all"],
+        "holds_under_some": ["exp1 §5.1: within 8 generations"],
+    }
+    model["noise_check"] = {
+        "draws": 20,
+        "needed": 0.7,
+        "runs": [
+            {
+                "run": "runs/exp1/default/map1/symmetric/seed-0",
+                "experiment": "exp1",
+                "reading": "default",
+                "setting": "map1",
+                "kind": "symmetric",
+                "rate": 0.85,
+                "holds": True,
+            },
+            {
+                "run": "runs/exp1/straight_distance/map1/symmetric/seed-1",
+                "experiment": "exp1",
+                "reading": "straight_distance",
+                "setting": "map1",
+                "kind": "symmetric",
+                "rate": 0.5,
+                "holds": False,
+            },
+        ],
+        "passed": 1,
+        "total": 2,
+    }
+    return model
+
+
+MATRIX_MD = [
+    "| Experiment | Section | The paper's claim | default | straight_distance | biased_baseline |",
+    "|---|---|---|---|---|---|",
+    f"| exp1 | §5.1 | {QUOTE} | partly | holds | – |",
+    f"| exp2 | §5.2 | {HOSTILE_MD} | does not hold | – | inconclusive |",
+    "",
+]
+FINDINGS_MD = [
+    "Under the paper's most literal readings, 1 of 2 claims holds: "
+    "exp1 §5.1: within 8 generations.",
+    "",
+    r"1 claim holds under none of its literal readings: exp2 §5.2: most maps \| all.",
+    "",
+    r"1 claim holds under no reading: exp2 §5.2: most maps \| all.",
+    "",
+    "1 claim holds under some readings only: exp1 §5.1: within 8 generations.",
+    "",
+]
+LEGEND_MD = [
+    "| Reading | Title | The paper's words | Literal |",
+    "|---|---|---|---|",
+    "| default | the suite's own settings | – | no |",
+    f"| straight_distance | {LITERAL} | {PAPER_WORDS} | yes |",
+    r"| biased_baseline | the baseline's output bias \| kept | a bias term on each output | no |",
+    "",
+]
+SUMMARY_MD = [
+    "| Experiment | Section | Title | Time | Share | Claims' verdicts |",
+    "|---|---|---|---:|---:|---|",
+    "| exp1 | §5.1 | Symmetric against unconstrained | 12.3 s | 20 % | partly |",
+    "| exp2 | §5.2 | Generalisation to unseen maps | 48.9 s | 80 % | does not hold |",
+    "",
+]
+BY_READING_EXP1_MD = [
+    "| Section | The paper's claim | Reading | Verdict | Measured |",
+    "|---|---|---|---|---|",
+    f"| §5.1 | {QUOTE} | default | partly | symmetric medians: map1 3, map6 >20 |",
+    "|  |  | straight_distance | holds | medians: map1 2, map6 7 |",
+    "",
+]
+BY_READING_EXP2_MD = [
+    "| Section | The paper's claim | Reading | Verdict | Measured |",
+    "|---|---|---|---|---|",
+    f"| §5.2 | {HOSTILE_MD} | default | does not hold | 1 of 1 |",
+    r"|  |  | biased_baseline | inconclusive | 0 of 0 \<seen> |",
+    "",
+]
+RESULTS_EXP1_MD = [
+    "| Reading | Setting | Kind | Generations to success (seed: generation) | Median | IQR "
+    "| 95 % CI | Experiment's verdict |",
+    "|---|---|---|---|---:|---:|---:|---|",
+    "| default | map1 | symmetric | 0: 3, 1: 4, 2: 2 | 3 | [2.5, 3.5] | [2, 4] | holds |",
+    "| default | map6 | symmetric | 0: >20, 1: >20 | >20 | [>20, >20] | [>20, >20] "
+    "| does not hold |",
+    "| straight_distance | map1 | symmetric | 0: 2, 1: 2, 2: 3 | 2 | [2, 2.5] | [2, 3] | holds |",
+    "",
+]
+NOISE_MD = [
+    "## Noise check",
+    "",
+    "Noisy successes driven again on 20 fresh noise seeds (needed: ≥ 70% reach the goal).",
+    "",
+    "| Run | Reading | Setting | Kind | Success rate | Holds |",
+    "|---|---|---|---|---:|---|",
+    "| runs/exp1/default/map1/symmetric/seed-0 | default | map1 | symmetric | 85 % | yes |",
+    "| runs/exp1/straight_distance/map1/symmetric/seed-1 | straight_distance | map1 | symmetric "
+    "| 50 % | no |",
+    "",
+    "1 of 2 holds.",
+    "",
+]
+
+
+def _block(text: str, lines: list[str]) -> int:
+    """Where `lines` stand in `text`, one after the other; asserted to be there."""
+    block = "\n".join(lines)
+    assert block in text, f"missing:\n{block}"
+    return text.index(block)
+
+
+def test_markdown_readings_matrix_findings_legend_first():
+    text = render_markdown(_readings_model())
+    head = text.split("## Experiments\n")[0].split("\n\n", 1)[1]  # after the title
+    facts, matrix = head.split("\n\n", 1)
+    assert facts.startswith("- Suite: quick\n")  # the header facts, then the matrix
+    assert facts.endswith("- Machine: cores 2, backend local, jobs 2, symnav 0.1.0")
+    expected = [
+        "## Claims under each reading",
+        "",
+        *MATRIX_MD,
+        *FINDINGS_MD,
+        "### Readings",
+        "",
+        *LEGEND_MD,
+        "",
+    ]
+    assert matrix == "\n".join(expected)
+    _block(text, ["## Experiments", "", *SUMMARY_MD])  # the default's verdicts
+
+
+def test_markdown_claims_and_results_by_reading():
+    text = render_markdown(_readings_model())
+    exp1 = text.index("## exp1: ")
+    exp2 = text.index("## exp2: ")
+    assert exp1 < _block(text, ["### Claims by reading", "", *BY_READING_EXP1_MD]) < exp2
+    assert exp2 < _block(text, ["### Claims by reading", "", *BY_READING_EXP2_MD])
+    assert exp1 < _block(text, ["### Results", "", *RESULTS_EXP1_MD]) < exp2
+    provenance = text[text.index("## Provenance") :]
+    assert (
+        "- exp1 map1 symmetric (straight_distance): runs/exp1/straight_distance/map1/symmetric/"
+        "seed-0, runs/exp1/straight_distance/map1/symmetric/seed-1, "
+        "runs/exp1/straight_distance/map1/symmetric/seed-2 (symnav 0.1.0; track_sha256 ab12cd)"
+    ) in provenance
+    assert "- exp1 map1 symmetric: runs/exp1/map1/symmetric/seed-0" in provenance
+
+
+def test_markdown_noise_check_before_the_evaluations():
+    text = render_markdown(_readings_model())
+    at = _block(text, NOISE_MD)
+    assert text.index("## exp2: ") < at < text.index("## Evaluations")
+
+
+def test_findings_none_and_plural():
+    model = _readings_model()
+    model["findings"] = {
+        "claims": 2,
+        "literal_holds": [],
+        "literal_fails": ["exp1 §5.1: a", "exp2 §5.2: b"],
+        "holds_under_none": [],
+        "holds_under_some": ["exp1 §5.1: a", "exp2 §5.2: b"],
+    }
+    text = render_markdown(model)
+    _block(
+        text,
+        [
+            *MATRIX_MD,
+            "Under the paper's most literal readings, none of the 2 claims hold.",
+            "",
+            "2 claims hold under none of their literal readings: exp1 §5.1: a; exp2 §5.2: b.",
+            "",
+            "2 claims hold under some readings only: exp1 §5.1: a; exp2 §5.2: b.",
+            "",
+            "### Readings",
+        ],
+    )
+    assert "under no reading" not in text
+
+
+def test_render_tables_puts_the_readings_first():
+    text = render_tables(_readings_model())
+    expected = [
+        "### Claims under each reading",
+        "",
+        *MATRIX_MD,
+        *FINDINGS_MD,
+        "#### Readings",
+        "",
+        *LEGEND_MD,
+        "### Experiments",
+        "",
+        *SUMMARY_MD,
+        "### exp1: Symmetric against unconstrained (§5.1)",
+        "",
+    ]
+    assert text.startswith("\n".join(expected))
+    exp1 = text.index("### exp1: ")
+    exp2 = text.index("### exp2: ")
+    assert exp1 < _block(text, BY_READING_EXP1_MD) < _block(text, RESULTS_EXP1_MD) < exp2
+    assert exp2 < _block(text, BY_READING_EXP2_MD)
+    assert "Noise check" not in text
+
+
+def test_html_readings(folder):
+    page = render_html(_readings_model(), folder)
+    head = (
+        "<thead><tr><th>Experiment</th><th>Section</th><th>The paper&#x27;s claim</th>"
+        "<th>default</th><th>straight_distance</th><th>biased_baseline</th></tr></thead>"
+    )
+    row = (
+        f"<tr><td>exp1</td><td>§5.1</td><td>{QUOTE}</td>"
+        '<td class="verdict verdict-partly">partly</td>'
+        '<td class="verdict verdict-holds">holds</td>'
+        '<td class="verdict verdict-none">–</td></tr>'
+        "<tr><td>exp2</td><td>§5.2</td>"
+        "<td>a &lt;script&gt;alert(1)&lt;/script&gt; | &amp; friends</td>"
+        '<td class="verdict verdict-does-not-hold">does not hold</td>'
+        '<td class="verdict verdict-none">–</td>'
+        '<td class="verdict verdict-inconclusive">inconclusive</td></tr>'
+    )
+    matrix = f'<h2>Claims under each reading</h2>\n<table class="results">{head}<tbody>{row}'
+    assert matrix in page
+    assert page.index("</dl>\n<h2>Claims under each reading</h2>") < page.index(
+        "<h2>Experiments</h2>"
+    )
+    assert (
+        "<p>Under the paper&#x27;s most literal readings, 1 of 2 claims holds: "
+        "exp1 §5.1: within 8 generations.</p>\n"
+        "<p>1 claim holds under none of its literal readings: exp2 §5.2: most maps | all.</p>\n"
+        "<p>1 claim holds under no reading: exp2 §5.2: most maps | all.</p>\n"
+        "<p>1 claim holds under some readings only: exp1 §5.1: within 8 generations.</p>\n"
+        '<h3>Readings</h3>\n<table class="summary"><thead><tr><th>Reading</th><th>Title</th>'
+        "<th>The paper&#x27;s words</th><th>Literal</th></tr></thead><tbody>"
+        "<tr><td>default</td><td>the suite&#x27;s own settings</td><td>–</td><td>no</td></tr>"
+    ) in page
+    assert (
+        '<h3>Claims by reading</h3>\n<table class="results"><thead><tr><th>Section</th>'
+        "<th>The paper&#x27;s claim</th><th>Reading</th><th>Verdict</th><th>Measured</th>"
+        f"</tr></thead><tbody><tr><td>§5.1</td><td>{QUOTE}</td><td>default</td>"
+        '<td class="verdict verdict-partly">partly</td>'
+        "<td>symmetric medians: map1 3, map6 &gt;20</td></tr>"
+        "<tr><td></td><td></td><td>straight_distance</td>"
+        '<td class="verdict verdict-holds">holds</td><td>medians: map1 2, map6 7</td></tr>'
+    ) in page
+    assert (
+        "<tr><td>straight_distance</td><td>map1</td><td>symmetric</td><td>0: 2, 1: 2, 2: 3</td>"
+        '<td class="num">2</td><td class="num">[2, 2.5]</td><td class="num">[2, 3]</td>'
+        '<td class="verdict verdict-holds">holds</td></tr></tbody>'
+    ) in page
+    assert (
+        "<h2>Noise check</h2>\n<p>Noisy successes driven again on 20 fresh noise seeds "
+        "(needed: ≥ 70% reach the goal).</p>\n"
+        '<table class="results"><thead><tr><th>Run</th><th>Reading</th><th>Setting</th>'
+        "<th>Kind</th><th>Success rate</th><th>Holds</th></tr></thead><tbody>"
+        "<tr><td>runs/exp1/default/map1/symmetric/seed-0</td><td>default</td><td>map1</td>"
+        '<td>symmetric</td><td class="num">85 %</td><td>yes</td></tr>'
+    ) in page
+    assert "</tbody></table>\n<p>1 of 2 holds.</p>\n<h2>Evaluations</h2>" in page
+    assert page.count('<table class="results">') == 8  # matrix, 2+2 claims, results, noise, ev.
+    assert "td.verdict-inconclusive { background: #d5dfea; }" in page
+
+
+def test_an_old_model_has_no_readings_sections(folder):
+    text, page = render_markdown(_model()), render_html(_model(), folder)
+    tables = render_tables(_model())
+    for rendered in (text, page, tables):
+        assert "reading" not in rendered.lower() and "Noise check" not in rendered
+    assert tables.startswith("| Experiment | Section | Title | Time | Share | Claims' verdicts |")
+    assert "| Setting | Kind | Generations to success (seed: generation) |" in text
+    assert "\n\n## Experiments\n" in text and "</dl>\n<h2>Experiments</h2>" in page
+
+
+def test_a_default_only_results_table_keeps_its_columns():
+    model = _readings_model()
+    model["results"] = model["results"][1:]  # every row of the default reading
+    text = render_markdown(model)
+    assert "| Setting | Kind | Generations to success (seed: generation) |" in text
+    assert "| Reading | Setting | Kind | Generations" not in text
+
+
+def test_every_verdict_has_a_colour():
+    assert set(VERDICT_COLOURS) == set(VERDICTS)

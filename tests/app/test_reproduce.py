@@ -24,7 +24,7 @@ from symnav.app.cli import main
 from symnav.app.suite import load_suite, parse_suite, resolve
 
 QUICK = ["reproduce", "--suite", "quick"]
-VERDICTS = ("holds", "partly", "does not hold")
+VERDICTS = ("holds", "partly", "inconclusive", "does not hold")
 TIMING_KEYS = {"created", "wall_seconds", "seconds", "share"}  # differ from call to call
 
 
@@ -76,7 +76,7 @@ def _history_rows(history: Path) -> list[list[str]]:
 
 
 def _run_folders(out: Path) -> set[str]:
-    return {str(p.relative_to(out)) for p in out.glob("runs/*/*/*/*") if p.is_dir()}
+    return {str(p.relative_to(out)) for p in out.glob("runs/*/*/*/*/*") if p.is_dir()}
 
 
 def _quick_file() -> dict:
@@ -85,10 +85,8 @@ def _quick_file() -> dict:
 
 
 def _overall(verdicts: list[str]) -> str:
-    if verdicts and all(v == "holds" for v in verdicts):
-        return "holds"
-    if verdicts and all(v == "does not hold" for v in verdicts):
-        return "does not hold"
+    if verdicts and len(set(verdicts)) == 1:
+        return verdicts[0]
     return "partly"
 
 
@@ -120,7 +118,7 @@ def test_quick_suite_end_to_end_writes_every_file(quick):
     for name in ("suite.yaml", "reproduce.json", "results.json", "report.md", "report.html"):
         assert (out / name).is_file(), name
     expected = {s.folder for s in load_suite("quick").runs()}
-    assert len(expected) == 18
+    assert len(expected) == 20  # 18 of the suite's settings, 2 of its reading
     assert _run_folders(out) == expected
     assert {s.folder for s in load_suite(out / "suite.yaml").runs()} == expected
     pngs = sorted(out.glob("figures/*.png"))
@@ -144,15 +142,18 @@ def test_results_json_agrees_with_every_history_csv(quick):
     suite = _quick_file()
     keys = {"experiment", "setting", "kind", "seeds", "generations_to_success", "median",
             "iqr", "ci95", "verdict", "runs"}  # fmt: skip
-    combos = {(e["id"], s["name"], k) for e in suite["experiments"] for s in e["settings"]
-              for k in e["kinds"]}  # fmt: skip
-    assert {(r["experiment"], r["setting"], r["kind"]) for r in doc["results"]} == combos
-    assert len(doc["results"]) == 9
+    combos = {(e["id"], "default", s["name"], k) for e in suite["experiments"]
+              for s in e["settings"] for k in e["kinds"]}  # fmt: skip
+    combos.add(("exp6", "elitism_fill", "elitism", "symmetric"))  # the one run the reading changes
+    assert {
+        (r["experiment"], r["reading"], r["setting"], r["kind"]) for r in doc["results"]
+    } == combos
+    assert len(doc["results"]) == 10
     for row in doc["results"]:
         assert keys <= set(row), row
         assert row["seeds"] == [0, 1]
         assert row["limit"] == suite["generations"] == 20
-        prefix = f"runs/{row['experiment']}/{row['setting']}/{row['kind']}/seed-"
+        prefix = f"runs/{row['experiment']}/{row['reading']}/{row['setting']}/{row['kind']}/seed-"
         assert row["runs"] == [f"{prefix}{s}" for s in row["seeds"]]
         assert len(row["generations_to_success"]) == len(row["runs"])
         for rel, found in zip(row["runs"], row["generations_to_success"]):
@@ -190,9 +191,16 @@ def test_claims_verdicts_and_report_md(quick):
         assert [c["quote"] for c in exp["claims"]] == [c["quote"] for c in written["claims"]]
         verdicts = [c["verdict"] for c in exp["claims"]]
         assert all(v in VERDICTS for v in verdicts), verdicts
+        for c in exp["claims"]:  # the default's verdict first, then each reading's
+            assert c["readings"][0] == {"reading": "default", "verdict": c["verdict"],
+                                        "measured": c["measured"]}  # fmt: skip
+            assert [r["reading"] for r in c["readings"]] == exp["readings"]
         for row in doc["results"]:
             if row["experiment"] == exp["id"]:
-                assert row["verdict"] == _overall(verdicts)
+                k = exp["readings"].index(row["reading"])
+                assert row["verdict"] == _overall(
+                    [c["readings"][k]["verdict"] for c in exp["claims"]]
+                )
 
 
 def test_videos_exist_and_report_html_references_them(quick):
@@ -263,7 +271,7 @@ def _started_until_a_checkpoint(argv: list[str], out: Path) -> subprocess.Popen:
         start_new_session=True,
     )
     end = time.monotonic() + 120
-    while not glob.glob(str(out / "runs/*/*/*/*/checkpoint.npz")):
+    while not glob.glob(str(out / "runs/*/*/*/*/*/checkpoint.npz")):
         assert child.poll() is None, child.communicate()
         assert time.monotonic() < end, "no run wrote a checkpoint in 120 s"
         time.sleep(0.02)
@@ -282,13 +290,13 @@ def test_ctrl_c_stops_the_suite_and_the_same_command_continues_it(quick, tmp_pat
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     stopped = re.fullmatch(
-        r"symnav reproduce: stopped after (\d+) of 18 runs; the same command continues the "
+        r"symnav reproduce: stopped after (\d+) of 20 runs; the same command continues the "
         r"others",
         lines[0],
     )
     assert stopped, lines[0]
     done = int(stopped.group(1))
-    assert done < 18
+    assert done < 20
     assert not (out / "results.json").exists()  # no report of a suite half run
     timings = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))
     assert len(timings["runs"]) == done
@@ -350,8 +358,8 @@ def _mini(tmp_path: Path, name: str, old: str, new: str) -> Path:
 def test_the_mini_suite_itself_is_valid():
     suite = parse_suite(MINI, "mini.yaml")
     assert [r.folder for r in suite.runs()] == [
-        "runs/e1/a/symmetric/seed-0",
-        "runs/e1/b/symmetric/seed-0",
+        "runs/e1/default/a/symmetric/seed-0",
+        "runs/e1/default/b/symmetric/seed-0",
     ]
 
 
@@ -362,7 +370,7 @@ def test_the_mini_suite_itself_is_valid():
          "{p}:9:13: YAML syntax error: expected ',' or ']', but got ':'"),
         ("key", "    title: Tiny\n", "    title: Tiny\n    colour: red\n",
          "{p}:8:5: experiments[0].colour: unknown key (allowed: id, title, kinds, settings, "
-         "claims, section, evaluate)"),
+         "claims, section, evaluate, set, readings)"),
         ("rule", "setting: a}", "setting: c}",
          "{p}:15:15: experiments[0].claims[0].rule: setting: must be a setting of the "
          "experiment: a, b (got 'c')"),
@@ -509,10 +517,10 @@ def test_sigterm_stops_a_one_job_suite_after_the_run_in_flight_keeps_its_checkpo
     _, err = child.communicate(timeout=120)
     assert child.returncode == 143, err
     assert "Traceback" not in err
-    assert re.search(r"stopped after \d+ of 18 runs; the same command continues", err), err
+    assert re.search(r"stopped after \d+ of 20 runs; the same command continues", err), err
     timings = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))
     assert timings["runs"][-1]["status"] == 143  # the run in flight, and no run after it
     assert all(r["status"] == 0 for r in timings["runs"][:-1])
-    assert len(timings["runs"]) < 18
+    assert len(timings["runs"]) < 20
     assert main(argv) == 0
     assert _rows(_results(out)) == _rows(quick["results"])

@@ -58,9 +58,9 @@ def test_a_percentile_on_an_observed_value_beside_a_censored_one_is_that_value()
 
 
 def test_one_run():
-    assert summarise([7], 10) == Summary(1, 1, 7.0, (7.0, 7.0), (7.0, 7.0), 10)
+    assert summarise([7], 10) == Summary(1, 1, 7.0, (7.0, 7.0), (7.0, 7.0), 10, (7,))
     assert summarise([7], 10).text() == "7 (IQR 7-7, 95 % CI 7-7)"
-    assert summarise([None], 10) == Summary(1, 0, None, (None, None), (None, None), 10)
+    assert summarise([None], 10) == Summary(1, 0, None, (None, None), (None, None), 10, (None,))
 
 
 def test_all_censored():

@@ -16,7 +16,7 @@ from symnav.app.verdicts import (
     judge_rate,
 )
 
-HOLDS, PARTLY, FAILS = VERDICTS
+HOLDS, PARTLY, INCONCLUSIVE, FAILS = VERDICTS
 LIMIT = 60
 C = None  # a censored run
 
@@ -104,26 +104,48 @@ def test_never_succeeds():
     )
 
 
-# ---- faster_than ---------------------------------------------------------------------------
+# ---- faster_than (log-rank, app/survival.py) --------------------------------------------
 
 FASTER = {"test": "faster_than", "kind": "symmetric", "than": "unconstrained"}
+TEN_FAST, TEN_SLOW = [2, 3, 2, 2, 1, 2, 3, 2, 2, 2], [9, 12, 8, 10, 11, 9, 13, 10, 9, 12]
 
 
-def test_faster_than():
+def test_faster_than_holds_when_every_setting_differs_significantly():
+    t = both({"map1": TEN_FAST, "map2": TEN_FAST}, {"map1": TEN_SLOW, "map2": [C] * 10})
+    judged = judge(FASTER, t)
+    assert judged.verdict == HOLDS
+    assert judged.measured.startswith("symmetric vs unconstrained: map1 2 vs 10, HR ")
+    assert "map2 2 vs >60, HR " in judged.measured
+    assert judged.measured.endswith("; faster shown on 2 of 2, the opposite on 0")
+
+
+def test_faster_than_on_three_seeds_is_inconclusive_and_a_tie_shows_nothing():
     t = both({"map1": [1, 2, 3], "map2": [4, 4, 4]}, {"map1": [3, 3, 3], "map2": [C, C, C]})
-    assert judge(FASTER, t) == Judgement(
-        HOLDS, "medians symmetric vs unconstrained: map1 2 vs 3, map2 4 vs >60; faster on 2 of 2"
+    assert judge(FASTER, t) == Judgement(  # map1's medians are apart, but 3 seeds prove nothing
+        PARTLY,
+        "symmetric vs unconstrained: map1 2 vs 3, HR 9.4 (95 % CI 0.57-155.2), p = 0.12; "
+        "map2 4 vs >60, HR 28.0 (95 % CI 1.5-520.6), p = 0.025; faster shown on 1 of 2, the "
+        "opposite on 0",
     )
-    t = both({"map1": [1, 2, 3], "map2": [4, 4, 4]}, {"map1": [3, 3, 3], "map2": [4, 4, 4]})
-    assert verdict(FASTER, t) == PARTLY  # a tie is not faster
-    t = both({"map1": [5, 5, 5]}, {"map1": [1, 2, 3]})
-    assert verdict(FASTER, t) == FAILS
+    t = both({"map1": TEN_FAST, "map2": [1] * 10}, {"map1": TEN_SLOW, "map2": [1] * 10})
+    judged = judge(FASTER, t)
+    assert judged.verdict == PARTLY  # shown on map1, a tie on map2
+    assert "map2 1 vs 1, no information (every run succeeded at generation 1)" in judged.measured
 
 
-def test_two_censored_medians_are_not_faster():
-    t = both({"map1": [C, C, 1]}, {"map1": [C, C, C]})
+def test_faster_than_does_not_hold_when_the_opposite_is_significant():
+    t = both({"map1": TEN_SLOW}, {"map1": TEN_FAST})
+    judged = judge(FASTER, t)
+    assert judged.verdict == FAILS
+    assert judged.measured.endswith("faster shown on 0 of 1, the opposite on 1")
+
+
+def test_two_censored_samples_give_no_information():
+    t = both({"map1": [C] * 5}, {"map1": [C] * 5})
     assert judge(FASTER, t) == Judgement(
-        FAILS, "medians symmetric vs unconstrained: map1 >60 vs >60; faster on 0 of 1"
+        INCONCLUSIVE,
+        "symmetric vs unconstrained: map1 >60 vs >60, no information (no successes); "
+        "faster shown on 0 of 1, the opposite on 0",
     )
 
 
@@ -132,28 +154,33 @@ def test_two_censored_medians_are_not_faster():
 FEWEST = {"test": "fewest", "setting": "map2", "kind": "symmetric"}
 
 
-def test_fewest():
-    t = table(map1=[3, 3, 3], map2=[2, 2, 2], map3=[C, C, C])
-    assert judge(FEWEST, t) == Judgement(
-        HOLDS,
-        "symmetric medians: map1 3, map2 2, map3 >60; map2 2, lowest 2, median of medians 3",
-    )
-    assert verdict(FEWEST, table(map1=[2, 2, 2], map2=[2, 2, 2])) == HOLDS  # a tie
-    t = table(map1=[1, 1, 1], map2=[3, 3, 3], map3=[C, C, C])
-    assert verdict(FEWEST, t) == PARTLY  # not lowest, but at most the median of medians
-    t = table(map1=[1, 1, 1], map2=[2, 2, 2], map3=[3, 4, 5], map4=[1, 1, 1])
-    assert judge(FEWEST, t) == Judgement(
-        FAILS,
-        "symmetric medians: map1 1, map2 2, map3 4, map4 1; map2 2, lowest 1, "
-        "median of medians 1.5",
-    )
+def test_fewest_holds_when_fewer_than_each_other_setting():
+    t = table(map1=TEN_SLOW, map2=TEN_FAST, map3=[C] * 10)
+    judged = judge(FEWEST, t)
+    assert judged.verdict == HOLDS
+    assert judged.measured.startswith("symmetric medians: map1 10, map2 2, map3 >60; map2 vs map1")
+    assert judged.measured.endswith("fewer shown on 2 of 2, the opposite on 0")
 
 
-def test_a_censored_median_is_never_fewest():
-    t = table(map1=[C, C, C], map2=[C, C, C])
+def test_fewest_among_names_the_settings_compared():
+    t = table(map1=[1] * 10, map2=TEN_FAST, map3=[C] * 10)
+    assert verdict(FEWEST, t) == FAILS  # map1 is significantly fewer than map2
+    assert verdict({**FEWEST, "among": ["map2", "map3"]}, t) == HOLDS  # map1 not compared
+
+
+def test_fewest_than_some_only_is_inconclusive():
+    t = table(map1=TEN_FAST, map2=TEN_FAST, map3=[C] * 10)
+    judged = judge(FEWEST, t)
+    assert judged.verdict == INCONCLUSIVE
+    assert judged.measured.endswith("fewer shown on 1 of 2, the opposite on 0")
+
+
+def test_a_censored_setting_is_never_shown_fewest():
+    t = table(map1=[C] * 4, map2=[C] * 4)
     assert judge(FEWEST, t) == Judgement(
-        FAILS,
-        "symmetric medians: map1 >60, map2 >60; map2 >60, lowest >60, median of medians >60",
+        INCONCLUSIVE,
+        "symmetric medians: map1 >60, map2 >60; map2 vs map1 >60 vs >60, no information "
+        "(no successes); fewer shown on 0 of 1, the opposite on 0",
     )
 
 
@@ -167,23 +194,24 @@ DECREASING = {
 
 
 def test_decreasing():
-    t = table(beams5=[C, C, C], beams9=[8, 8, 8], beams25=[4, 4, 4])
-    assert judge(DECREASING, t) == Judgement(
-        HOLDS, "symmetric medians in order: beams5 >60, beams9 8, beams25 4; non-increasing"
+    t = table(beams5=[C] * 10, beams9=TEN_SLOW, beams25=TEN_FAST)
+    judged = judge(DECREASING, t)
+    assert judged.verdict == HOLDS
+    assert judged.measured.startswith(
+        "symmetric medians in order: beams5 >60, beams9 10, beams25 2 (non-increasing); "
+        "beams25 vs beams5 2 vs >60, HR "
     )
-    assert verdict(DECREASING, table(beams5=[5, 5], beams9=[5, 5], beams25=[4, 4])) == HOLDS
-    t = table(beams5=[9, 9, 9], beams9=[3, 3, 3], beams25=[4, 4, 4])
-    assert judge(DECREASING, t) == Judgement(
-        PARTLY,
-        "symmetric medians in order: beams5 9, beams9 3, beams25 4; "
-        "not monotone, but the last below the first",
-    )
-    t = table(beams5=[3, 3, 3], beams9=[2, 2, 2], beams25=[C, C, C])
-    assert judge(DECREASING, t) == Judgement(
-        FAILS,
-        "symmetric medians in order: beams5 3, beams9 2, beams25 >60; the last never reached the "
-        "goal",
-    )
+    t = table(beams5=TEN_SLOW, beams9=[1] * 10, beams25=TEN_FAST)
+    assert verdict(DECREASING, t) == PARTLY  # the last sooner than the first, not monotone
+    t = table(beams5=[5, 5], beams9=[5, 5], beams25=[4, 4])
+    assert verdict(DECREASING, t) == INCONCLUSIVE
+
+
+def test_decreasing_with_a_censored_last_does_not_hold():
+    t = table(beams5=TEN_FAST, beams9=TEN_FAST, beams25=[C] * 10)
+    judged = judge(DECREASING, t)
+    assert judged.verdict == FAILS
+    assert "(not monotone); beams25 vs beams5 >60 vs 2, HR " in judged.measured
 
 
 # ---- slower_group --------------------------------------------------------------------------
@@ -192,28 +220,26 @@ SLOWER = {"test": "slower_group", "kind": "symmetric", "slow": ["map7", "map8"],
 
 
 def test_slower_group():
-    t = table(map1=[3, 3, 3], map7=[6, 6, 6], map8=[C, C, C])
-    assert judge(SLOWER, t) == Judgement(
-        HOLDS,
-        "symmetric medians: slow map7 6, map8 >60; fast map1 3; min slow 6 vs 2 x max fast 3 = 6",
+    t = table(map1=TEN_FAST, map7=TEN_SLOW, map8=[C] * 10)
+    judged = judge(SLOWER, t)
+    assert judged.verdict == HOLDS
+    assert judged.measured.startswith(
+        "symmetric medians: slow map7 10, map8 >60; fast map1 2; min slow 10 vs 2 x max fast 2 "
+        "= 4; fast sooner: map1 vs map7 2 vs 10, HR "
     )
-    t = table(map1=[3, 3, 3], map7=[5, 5, 5], map8=[9, 9, 9])
-    assert verdict(SLOWER, t) == PARTLY
+    assert judged.measured.endswith("shown on 2 of 2, the opposite on 0")
+    t = table(map1=[4] * 10, map7=[7] * 10, map8=[C] * 10)
+    assert verdict(SLOWER, t) == PARTLY  # significantly slower, but not twice the generations
     assert verdict({**SLOWER, "factor": 1.5}, t) == HOLDS
-    t = table(map1=[3, 3, 3], map7=[3, 3, 3], map8=[9, 9, 9])
-    assert judge({**SLOWER, "factor": 1.5}, t) == Judgement(
-        FAILS,
-        "symmetric medians: slow map7 3, map8 9; fast map1 3; min slow 3 vs 1.5 x max fast 3 = 4.5",
-    )
+    t = table(map1=[3, 4], map7=[4, 5], map8=[5, 6])
+    assert verdict(SLOWER, t) == INCONCLUSIVE
 
 
-def test_a_censored_fast_median_leaves_nothing_slower():
-    t = table(map1=[C, C, C], map7=[C, C, C], map8=[C, C, C])
-    assert judge(SLOWER, t) == Judgement(
-        FAILS,
-        "symmetric medians: slow map7 >60, map8 >60; fast map1 >60; "
-        "min slow >60 vs 2 x max fast >60 = >60",
-    )
+def test_a_slow_group_significantly_faster_does_not_hold():
+    t = table(map1=TEN_SLOW, map7=TEN_FAST, map8=TEN_FAST)
+    judged = judge(SLOWER, t)
+    assert judged.verdict == FAILS
+    assert judged.measured.endswith("shown on 0 of 2, the opposite on 2")
 
 
 # ---- all_of --------------------------------------------------------------------------------
@@ -389,9 +415,9 @@ def test_every_test_is_covered():
          "faster_than, fewest, decreasing, slower_group, all_of, success_rate_at_least "
          "(got ['x'])"),
         ({**AT_MOST, "setings": ["map1"]}, "setings: unknown key for median_at_most "
-         "(allowed: test, kind, value, settings)"),
+         "(allowed: test, kind, value, settings, at_least)"),
         ({**AT_MOST, 3: "x"}, "3: unknown key for median_at_most (allowed: test, kind, value, "
-         "settings)"),
+         "settings, at_least)"),
         ({"test": "median_at_most", "kind": "symmetric"}, "value: missing (required for "
          "median_at_most: kind, value)"),
         ({"test": "fewest", "kind": "symmetric"}, "setting: missing (required for fewest: "
@@ -468,11 +494,19 @@ def test_rule_error_is_a_value_error():
         (ABOVE, "symmetric median > 5 on every setting"),
         (NEVER, "unconstrained never succeeds on every setting"),
         ({**NEVER, "settings": ["map3"]}, "unconstrained never succeeds on map3"),
-        (FASTER, "symmetric median < unconstrained median on every setting"),
-        (FEWEST, "map2 has the lowest symmetric median of all settings"),
-        (DECREASING, "symmetric median non-increasing along beams5, beams9, beams25"),
-        (SLOWER, "symmetric medians on map7, map8 all >= 2 x those on map1"),
-        ({**SLOWER, "factor": 1.5}, "symmetric medians on map7, map8 all >= 1.5 x those on map1"),
+        (FASTER, "symmetric succeeds in significantly fewer generations than unconstrained on "
+         "every setting (log-rank, two-sided, alpha 0.05)"),
+        (FEWEST, "map2 needs significantly fewer symmetric generations than every other setting "
+         "(log-rank, two-sided, alpha 0.05)"),
+        ({**FEWEST, "among": ["map1", "map2", "map3"]}, "map2 needs significantly fewer "
+         "symmetric generations than each of map1, map3 (log-rank, two-sided, alpha 0.05)"),
+        (DECREASING, "symmetric median non-increasing along beams5, beams9, beams25, and beams25 "
+         "significantly sooner than beams5 (log-rank, two-sided, alpha 0.05)"),
+        (SLOWER, "symmetric on each of map7, map8 significantly slower than on each of map1 "
+         "(log-rank, two-sided, alpha 0.05), medians >= 2 x"),
+        ({**SLOWER, "factor": 1.5}, "symmetric on each of map7, map8 significantly slower than "
+         "on each of map1 (log-rank, two-sided, alpha 0.05), medians >= 1.5 x"),
+        ({**AT_MOST, "at_least": 6}, "symmetric median <= 5 on at least 6 of the settings"),
         ({"test": "all_of", "rules": [YES, NO]},
          "all of: symmetric median <= 9 on every setting; symmetric median > 9 on every setting"),
         (RATE, "success rate driving map7, generated:100 >= 0.9"),
@@ -488,13 +522,36 @@ def test_describe_refuses_an_unknown_test():
         describe({"test": "nope"})
 
 
-def test_decreasing_with_a_censored_last_median_does_not_hold():
-    from symnav.app.suite_stats import summarise
-    from symnav.app.verdicts import judge
-
+def test_decreasing_with_censored_samples():
     never = summarise([None, None], 20)
-    table = {("a", "symmetric"): never, ("b", "symmetric"): never}
+    t = {("a", "symmetric"): never, ("b", "symmetric"): never}
     rule = {"test": "decreasing", "kind": "symmetric", "settings": ["a", "b"]}
-    assert judge(rule, table).verdict == "does not hold"
-    table[("b", "symmetric")] = summarise([3, 4], 20)
-    assert judge(rule, table).verdict == "holds"
+    assert judge(rule, t).verdict == INCONCLUSIVE  # no success: no information
+    t[("b", "symmetric")] = summarise([3, 4], 20)
+    assert judge(rule, t).verdict == INCONCLUSIVE  # two seeds: not significant
+    t = {("a", "symmetric"): summarise([None] * 8, 20), ("b", "symmetric"): summarise([3] * 8, 20)}
+    assert judge(rule, t).verdict == HOLDS
+
+
+def test_median_at_most_on_at_least_some_settings():
+    rule = {**AT_MOST, "at_least": 2}
+    t = table(map1=[1, 1], map2=[5, 5], map3=[C, C])
+    assert judge(rule, t) == Judgement(
+        HOLDS, "symmetric medians: map1 1, map2 5, map3 >60; 2 of 3 at most 5 (needed 2)"
+    )
+    assert judge({**rule, "at_least": 3}, t).verdict == FAILS
+    with pytest.raises(RuleError, match=r"^at_least: must be at most the 2 settings listed"):
+        check_rule({**rule, "at_least": 3, "settings": ["map1", "map2"]}, SETTINGS, KINDS)
+    with pytest.raises(RuleError, match=r"^at_least: expected a whole number >= 1 \(got 0\)"):
+        check_rule({**rule, "at_least": 0}, SETTINGS, KINDS)
+
+
+def test_all_of_combines_the_four_verdicts():
+    fails = {"test": "median_above", "kind": "symmetric", "value": 100}
+    holds = {"test": "median_at_most", "kind": "symmetric", "value": 100}
+    unsure = {"test": "fewest", "kind": "symmetric", "setting": "map1"}
+    t = table(map1=[3, 4], map2=[4, 5])
+    assert verdict({"test": "all_of", "rules": [holds, holds]}, t) == HOLDS
+    assert verdict({"test": "all_of", "rules": [holds, fails]}, t) == PARTLY
+    assert verdict({"test": "all_of", "rules": [fails, unsure]}, t) == FAILS
+    assert verdict({"test": "all_of", "rules": [holds, unsure]}, t) == INCONCLUSIVE
