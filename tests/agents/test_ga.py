@@ -196,6 +196,53 @@ def test_elitism_when_the_elite_fills_most_of_the_population() -> None:
     assert np.all(nxt[10:] >= 12.0)  # two children of the elite, no room for random ones
 
 
+def test_elitism_children_fill_the_population_with_elite_children() -> None:
+    """ga.elite_children = population - elite_count (the reading elitism_fill): no newcomers."""
+    params = GAParams(population=50, selection="elitism", elite_count=10, elite_children=40,
+                      mutation_probability=0.0)  # fmt: skip
+    pop = _constant_rows(10.0 + np.arange(50.0))
+    nxt = elitism(_rng(), pop, np.arange(50.0), params)
+    assert nxt.shape == pop.shape
+    assert np.array_equal(nxt[:10], pop[49:39:-1])
+    assert set(np.unique(nxt[10:])) <= set(10.0 + np.arange(40, 50))  # every gene an elite's
+
+
+def test_elitism_with_no_children_keeps_the_elite_and_draws_newcomers() -> None:
+    params = GAParams(population=50, selection="elitism", elite_count=10, elite_children=0)
+    pop = _constant_rows(10.0 + np.arange(50.0))
+    nxt = elitism(_rng(), pop, np.arange(50.0), params)
+    assert np.array_equal(nxt[:10], pop[49:39:-1])
+    assert np.all(np.abs(nxt[10:]) <= 1.0)
+
+
+def test_elite_children_unset_is_as_many_as_the_elite_bit_for_bit() -> None:
+    pop = _rng(4).uniform(-1.0, 1.0, (50, 20))
+    fitness = _rng(5).uniform(0.0, 1.0, 50)
+    unset = GAParams(population=50, selection="elitism", elite_count=10)
+    ten = dataclasses.replace(unset, elite_children=10)
+    assert np.array_equal(
+        elitism(_rng(6), pop, fitness, unset), elitism(_rng(6), pop, fitness, ten)
+    )
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"elite_children": -1}, "must be >= 0 (got -1)"),
+        ({"elite_children": 2.5}, "must be an integer or null (got 2.5)"),
+        ({"elite_children": 41}, "must be <= population - elite_count = 40 (got 41)"),
+    ],
+)
+def test_elite_children_is_checked(changes, message) -> None:
+    with pytest.raises(ParamError) as caught:
+        GAParams(population=50, selection="elitism", elite_count=10, **changes)
+    assert caught.value.name == "elite_children" and caught.value.message == message
+
+
+def test_elite_children_binds_elitism_alone() -> None:
+    assert GAParams(population=50, selection="tournament", elite_children=190).elite_children == 190
+
+
 def test_roulette_never_selects_zero_fitness_when_others_are_positive() -> None:
     params = GAParams(population=40, selection="roulette", mutation_probability=0.0)
     pop = _constant_rows(np.arange(40.0))

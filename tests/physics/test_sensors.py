@@ -429,3 +429,66 @@ def test_spec_rules_name_the_field(changes: dict, name: str, message: str) -> No
 
 def test_default_beams() -> None:
     assert SensorSpec.from_model("basic", 80.0).beams == DEFAULT_BEAMS == 25
+
+
+def _one_draw(spec: SensorSpec, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(noisy readings, the standard normal variates drawn) of one car's one tick."""
+    z = np.random.default_rng(np.random.SeedSequence(4)).standard_normal(64 * spec.beams)
+    z = z[: spec.beams]
+    noise = BeamNoise(spec, [np.random.default_rng(np.random.SeedSequence(4))])
+    return noise.apply(ranges[None, :], np.array([0]))[0], z
+
+
+@pytest.mark.parametrize("model", ["lidar", "radar_long", "radar_medium"])
+def test_every_models_noise_is_the_formula_it_had(model: str) -> None:
+    """The defaults give the readings of before noise_form and noise_mean, bit for bit:
+    r * (1 + std z) for the factor models, r + (std max_range) z for the medium radar."""
+    spec = SensorSpec.from_model(model, 80.0, beams=9)
+    r = np.linspace(10.0, spec.max_range - 10.0, 9)
+    noisy, z = _one_draw(spec, r)
+    if spec.noise == "factor":
+        expected = r * (1.0 + spec.noise_std * z)
+    else:
+        expected = r + (spec.noise_std * spec.max_range) * z
+    assert np.array_equal(noisy, np.clip(expected, 0.0, spec.max_range))
+
+
+def test_a_zero_mean_factor_is_r_times_n_0_std() -> None:
+    """The reading radar_zero_mean: r * N(0, 0.15), about zero, clipped at 0."""
+    spec = SensorSpec.from_model("radar_medium", 80.0, beams=9, noise_form="factor", noise_mean=0)
+    assert (spec.noise, spec.noise_mean, spec.noise_std) == ("factor", 0.0, 0.15)
+    r = np.linspace(10.0, 190.0, 9)
+    noisy, z = _one_draw(spec, r)
+    assert np.array_equal(noisy, np.clip(r * (0.0 + 0.15 * z), 0.0, spec.max_range))
+    assert noisy.max() < 0.15 * 4 * 190.0  # never near the true range
+
+
+def test_an_additive_mean_shifts_by_std_times_max_range() -> None:
+    spec = SensorSpec.from_model("radar_medium", 80.0, beams=9, noise_mean=0.5)
+    r = np.full(9, 100.0)
+    noisy, z = _one_draw(spec, r)
+    assert np.array_equal(noisy, np.clip(r + (0.15 * 200.0) * (z + 0.5), 0.0, 200.0))
+
+
+def test_noise_free_means_exact_readings() -> None:
+    lidar = SensorSpec.from_model("lidar", 80.0)
+    assert not lidar.noise_free
+    assert dataclasses.replace(lidar, noise_std=0.0).noise_free
+    biased = dataclasses.replace(lidar, noise_std=0.0, noise_mean=0.5)  # r * 0.5: not exact
+    assert not biased.noise_free
+    r = np.full(lidar.beams, 100.0)
+    noise = BeamNoise(biased, [np.random.default_rng(0)])
+    assert np.array_equal(noise.apply(r[None, :], np.array([0]))[0], np.full(lidar.beams, 50.0))
+
+
+def test_a_legacy_noise_name_reads_as_its_new_one() -> None:
+    spec = SensorSpec("lidar", 5, 145.0, 240.0, "multiplicative", 0.05)
+    assert (spec.noise, spec.noise_mean) == ("factor", 1.0)
+
+
+def test_noise_form_of_a_noise_free_model_is_refused() -> None:
+    with pytest.raises(ParamError) as error:
+        SensorSpec.from_model("camera", 80.0, noise_form="factor")
+    assert error.value.name == "noise_form" and error.value.related == ("model",)
+    with pytest.raises(ParamError, match=r"noise_form: must be one of factor, additive"):
+        SensorSpec.from_model("lidar", 80.0, noise_form="pink")
