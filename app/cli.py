@@ -866,7 +866,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=_int_between(1, 1000),
         default=1,
         metavar="K",
-        help="with --tracks: K sensor-noise draws a track",
+        help="with --tracks: K sensor-noise draws a track; a track counts as driven when the "
+        "goal holds on at least 80 %% of them, as a noisy success in training",
     )
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
