@@ -64,9 +64,9 @@ def summarise(
     The median and quartiles are numpy percentiles (method "linear"); ci95 is a percentile
     bootstrap of the median over seeds, deterministic for a given `seed`.
     """
-    limit = _whole("limit", limit, 1)
-    resamples = _whole("resamples", resamples, 1, MAX_RESAMPLES)
-    seed = _whole("seed", seed, 0)
+    limit = checked_whole("limit", limit, 1)
+    resamples = checked_whole("resamples", resamples, 1, MAX_RESAMPLES)
+    seed = checked_whole("seed", seed, 0)
     runs = _generations(values, limit)
     kept = tuple(None if math.isinf(v) else int(v) for v in runs.tolist())
     if runs.size == 0:
@@ -128,11 +128,13 @@ def _generations(values: Iterable[int | None], limit: int) -> np.ndarray:
         if value is None:
             runs.append(math.inf)
         else:
-            runs.append(float(_whole(f"values[{i}]", value, 1, limit, "None or ")))
+            runs.append(float(checked_whole(f"values[{i}]", value, 1, limit, "None or ")))
     return np.asarray(runs, dtype=float)
 
 
-def _whole(name: str, value: Any, low: int, high: int | None = None, prefix: str = "") -> int:
+def checked_whole(
+    name: str, value: Any, low: int, high: int | None = None, prefix: str = ""
+) -> int:
     """`value` as an int in low..high, else ValueError `name: expected ... (got value)`."""
     whole = not isinstance(value, bool) and (
         isinstance(value, numbers.Integral) or (isinstance(value, float) and value.is_integer())

@@ -28,7 +28,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from symnav.app.suite_stats import _whole, summarise
+from symnav.app.suite_stats import checked_whole, summarise
 from symnav.tracks.located_yaml import shown
 
 ALPHA = 0.05  # two-sided significance level of every comparison
@@ -72,7 +72,7 @@ def logrank(
     direction is "sooner" when a succeeds in significantly fewer generations than b (p_value <
     alpha, z > 0), "later" when in significantly more, else "same".
     """
-    limit = _whole("limit", limit, 1)
+    limit = checked_whole("limit", limit, 1)
     alpha = _alpha(alpha)
     runs_a, runs_b = _runs("a", a, limit), _runs("b", b, limit)
     events_a = Counter(g for g in runs_a if g is not None)
@@ -140,7 +140,7 @@ def _runs(name: str, values: Any, limit: int) -> list[int | None]:
     if not given:
         raise ValueError(f"{name}: expected at least one run (got {shown(values)})")
     return [
-        None if value is None else _whole(f"{name}[{i}]", value, 1, limit, "None or ")
+        None if value is None else checked_whole(f"{name}[{i}]", value, 1, limit, "None or ")
         for i, value in enumerate(given)
     ]
 
