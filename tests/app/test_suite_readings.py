@@ -4,6 +4,9 @@ the paper suite's six as docs/method.md lists them."""
 from __future__ import annotations
 
 import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from symnav.app.config import load_config, sensor_spec
 from symnav.app.suite import DEFAULT, SuiteError, load_suite, parse_suite
@@ -253,3 +256,33 @@ def test_exp6_uses_the_camera_and_its_readings_change_what_they_name(paper):
 def test_usually_under_five_is_six_of_ten_maps(paper):
     rule = paper.experiment("exp1").claims[1].rule
     assert rule == {"test": "median_at_most", "kind": "symmetric", "value": 4, "at_least": 6}
+
+
+# ---- fuzz: any value in a reading's place is parsed or refused with one located line ----
+
+
+_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(-3, 3), st.floats(allow_nan=True),
+    st.text(max_size=8), st.lists(st.text(max_size=6), max_size=3),
+    st.dictionaries(st.text(max_size=4), st.integers(), max_size=2),
+    st.sampled_from(["straight", "biased", "fill", "elitism", "unconstrained", "[]",
+                     "[episode.progress=straight]", "[ga.elite_children=-1]"]),
+)  # fmt: skip
+_KEYS = st.sampled_from(["id", "title", "quote", "literal", "set", "settings", "kinds", "colour"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(index=st.integers(0, 2), key=_KEYS, value=_VALUES)
+def test_any_value_of_a_reading_key_parses_or_is_one_located_line(index, key, value):
+    document = yaml.safe_load(SUITE)
+    document["readings"][index][key] = value
+    text = yaml.safe_dump(document, sort_keys=False)
+    try:
+        suite = parse_suite(text, "fuzz.yaml")
+    except SuiteError as exc:
+        message = str(exc)
+        assert message.startswith("fuzz.yaml:") and "\n" not in message
+        return
+    assert all(isinstance(r.overrides, tuple) for r in suite.readings)
+    for spec in suite.runs():  # every run it accepted is a config that loads
+        load_config(None, spec.overrides)
