@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symnav.agents.episode import Simulation
+from symnav.agents.episode import Setup, Simulation
 from symnav.agents.ga import is_int, is_real
 from symnav.agents.seeding import on_track
 from symnav.tracks.model import ParamError
@@ -54,17 +54,12 @@ class SuccessRule:
 
 
 class Confirmation:
-    """The re-drives of a generation's fittest chromosome on fresh noise draws, one
-    Simulation a track built once (`use` rebuilds them for a new training set)."""
+    """The re-drives of a generation's fittest chromosome on fresh noise draws, on the
+    training tracks' `setups` (one Simulation a track, built once)."""
 
-    def __init__(self, setups: Sequence, rule: SuccessRule):
+    def __init__(self, setups: Sequence[Setup], rule: SuccessRule):
         self.rule = rule
-        self._simulations: list[Simulation] = []
-        self.use(setups)
-
-    def use(self, setups: Sequence) -> None:
-        """Confirm on `setups` from now on."""
-        self._simulations = [Simulation(setup, self.rule.noise_seeds) for setup in setups]
+        self._simulations = [Simulation(setup, rule.noise_seeds) for setup in setups]
 
     def rate(self, genes: np.ndarray, seeds: Sequence[np.random.SeedSequence]) -> float:
         """The lowest share over the tracks of the drives of `genes` (one per seed of `seeds`,

@@ -134,19 +134,12 @@ def build_setup(config: Config, track: Track) -> Setup:
 
 
 def summarise(
-    generation: int,
-    outcome: SetOutcome,
-    seconds: float,
-    success: bool | None = None,
-    rate: float | None = None,
+    generation: int, outcome: SetOutcome, seconds: float, success: bool, rate: float
 ) -> HistoryRow:
     """history.csv's row: the fitness is the set's, best_progress the best chromosome's mean
     progress fraction over the tracks; `success` and its `rate` as agents/success.py's rule
-    found them (None: whether the best reached every goal in training, 1 or 0)."""
+    found them (Trainer._success)."""
     best = best_index(outcome.fitness)
-    if success is None:
-        success = bool(outcome.success[best])
-        rate = float(success)
     return HistoryRow(
         generation=generation,
         best_fitness=float(sanitize_fitness(outcome.fitness)[best]),
