@@ -479,7 +479,16 @@ def _noise_line(check: Mapping[str, Any]) -> str:
     total = check.get("total")
     if total is None:
         total = len(runs)
-    return f"{passed} of {total} {'holds' if passed == 1 else 'hold'}."
+    line = f"{passed} of {total} {'holds' if passed == 1 else 'hold'}."
+    readings = list(dict.fromkeys(_reading_of(run) for run in runs))
+    if len(readings) > 1:  # the default's rule and, say, the one-draw reading's apart
+        parts = [
+            f"{reading} {sum(1 for r in runs if _reading_of(r) == reading and r.get('holds'))} "
+            f"of {sum(1 for r in runs if _reading_of(r) == reading)}"
+            for reading in readings
+        ]
+        line += f" By reading: {', '.join(parts)}."
+    return line
 
 
 def _results_of(model: Mapping[str, Any], experiment_id: str) -> list[Mapping[str, Any]]:
@@ -605,6 +614,9 @@ def render_tables(model: Mapping[str, Any]) -> str:
         results = _results_of(model, str(experiment.get("id")))
         if results:
             out += [*_md_table(_results_table(results, _reading_ids(model))), CENSORED_NOTE, ""]
+    if _noise_runs(model):  # the check's tally (report.md has every run's line)
+        check = model["noise_check"]
+        out += ["### Noise check", "", _md(_noise_intro(check)), "", _md(_noise_line(check)), ""]
     evaluations = model.get("evaluations") or []
     if evaluations:
         out += ["### Evaluations", "", *_md_table(_evaluations_table(evaluations))]

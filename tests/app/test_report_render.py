@@ -362,7 +362,7 @@ NOISE_MD = [
     "| runs/exp1/straight_distance/map1/symmetric/seed-1 | straight_distance | map1 | symmetric "
     "| 50 % | no |",
     "",
-    "1 of 2 holds.",
+    "1 of 2 holds. By reading: default 1 of 1, straight_distance 0 of 1.",
     "",
 ]
 
@@ -463,7 +463,12 @@ def test_render_tables_puts_the_readings_first():
     exp2 = text.index("### exp2: ")
     assert exp1 < _block(text, BY_READING_EXP1_MD) < _block(text, RESULTS_EXP1_MD) < exp2
     assert exp2 < _block(text, BY_READING_EXP2_MD)
-    assert "Noise check" not in text
+    assert (  # the check's tally, not its every run
+        "\n### Noise check\n\nNoisy successes driven again on 20 fresh noise seeds (needed: ≥ "
+        "70% reach the goal).\n\n1 of 2 holds. By reading: default 1 of 1, straight_distance 0 "
+        "of 1.\n\n### Evaluations\n" in text
+    )
+    assert "| runs/exp1/default/map1/symmetric/seed-0 | default | map1 |" not in text
 
 
 def test_html_readings(folder):
@@ -520,7 +525,10 @@ def test_html_readings(folder):
         "<tr><td>runs/exp1/default/map1/symmetric/seed-0</td><td>default</td><td>map1</td>"
         '<td>symmetric</td><td class="num">85 %</td><td>yes</td></tr>'
     ) in page
-    assert "</tbody></table>\n<p>1 of 2 holds.</p>\n<h2>Evaluations</h2>" in page
+    assert (
+        "</tbody></table>\n<p>1 of 2 holds. By reading: default 1 of 1, straight_distance 0 of "
+        "1.</p>\n<h2>Evaluations</h2>" in page
+    )
     assert page.count('<table class="results">') == 8  # matrix, 2+2 claims, results, noise, ev.
     assert "td.verdict-inconclusive { background: #d5dfea; }" in page
 
