@@ -339,7 +339,8 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
                     ],  # fmt: skip
                 }
             )
-        mine = [r for r in rows if r["experiment"] == exp.id]
+        mine = [r for r in rows if r["experiment"] == exp.id]  # every reading's own runs
+        spent = sum(seconds_of.get(rel, 0.0) for r in mine for rel in r["runs"])
         verdicts = {r.id: overall([c["readings"][k]["verdict"] for c in claims])
                     for k, r in enumerate(readings)}  # fmt: skip
         for row in mine:
@@ -363,7 +364,6 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
                 path = f"figures/{exp.id}-{name}.png"
                 write_bytes_atomic(out / path, _png(figure))
                 figures.append({"path": path, "caption": caption})
-        spent = sum(seconds_of.get(rel, 0.0) for r in mine for rel in r["runs"])
         experiments.append(
             {
                 "id": exp.id,
