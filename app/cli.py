@@ -779,8 +779,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--readings",
         default="all",
         metavar="WHICH",
-        help="the readings of the paper to run besides its own settings: all (default), "
-        "default (the suite's own settings alone) or ID[,ID...] (docs/method.md, Readings)",
+        help="the readings of the paper to run besides its own settings: all, default (the "
+        "suite's own settings alone) or ID[,ID...] (docs/method.md, Readings); default: all",
     )
     p.add_argument(
         "--jobs", type=_non_negative_int, default=0, help="runs at once; 0 = all cores (default)"

@@ -499,7 +499,7 @@ def test_rows_written_after_the_last_checkpoint_are_dropped_on_resume(resampled_
     part = tmp_path / "part"
     assert _train(part, *RESAMPLED, "--generations", "2", "--workers", "1") == 0
     with open(part / "history.csv", "a") as fh:
-        fh.write("3,0.5,0.25,0.25,0.5,1,1234,1.000\n")
+        fh.write("3,0.5,0.25,0.25,0.5,1,1.0,1234,1.000\n")
     with open(part / "per_track.csv", "a") as fh:
         fh.write("3,map1,0.5,0.5,1\n3,elsewhere,0.5,0.5,1\n")
     assert _resume(part, "--set", "run.generations=4", "--workers", "1") == 0
