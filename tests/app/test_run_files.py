@@ -507,7 +507,10 @@ def test_a_non_number(tmp_path):
 @pytest.mark.parametrize(
     ("row", "message"),
     [
-        ("1,10.5,nan,4.0,0.25,0,0,9,0.5", "2:8: mean_fitness: expected a finite number (got 'nan')"),
+        (
+            "1,10.5,nan,4.0,0.25,0,0,9,0.5",
+            "2:8: mean_fitness: expected a finite number (got 'nan')",
+        ),
         ("1,10.5,5.0,4.0,0.25,0,0,9,-1.000", "2:27: seconds: must be >= 0 [s] (got '-1.000')"),
         ("1,10.5,5.0,4.0,0.25,yes,0,9,0.5", "2:21: success: expected 0 or 1 (got 'yes')"),
         ("1.0,10.5,5.0,4.0,0.25,0,0,9,0.5", "2:1: generation: expected a whole number (got '1.0')"),
