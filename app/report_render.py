@@ -80,6 +80,10 @@ td.verdict-holds {{ background: {VERDICT_COLOURS["holds"]}; }}
 td.verdict-partly {{ background: {VERDICT_COLOURS["partly"]}; }}
 td.verdict-inconclusive {{ background: {VERDICT_COLOURS["inconclusive"]}; }}
 td.verdict-does-not-hold {{ background: {VERDICT_COLOURS["does not hold"]}; }}
+table.matrix th {{ font-size: 12px; }}
+table.matrix th:nth-child(n+4) {{ overflow-wrap: anywhere; }}
+table.matrix td.verdict {{ white-space: normal; font-size: 12px; }}
+table.matrix td:nth-child(3) {{ min-width: 22em; }}
 .figures {{ display: flex; flex-wrap: wrap; gap: 16px; align-items: flex-start; }}
 figure {{ margin: 4px 0; }}
 figcaption {{ font-size: 13px; color: #444; margin-top: 4px; max-width: 640px; }}
@@ -750,7 +754,10 @@ def _html_readings(model: Mapping[str, Any]) -> list[str]:
     a model without readings."""
     if not _reading_ids(model):
         return []
-    out = ["<h2>Claims under each reading</h2>", _html_table(_matrix_table(model))]
+    out = [
+        "<h2>Claims under each reading</h2>",
+        _html_table(_matrix_table(model), "results matrix"),
+    ]
     out += [f"<p>{_e(sentence)}</p>" for sentence in _findings_sentences(model)]
     if model.get("readings"):
         out += ["<h3>Readings</h3>", _html_table(_readings_table(model), "summary")]

@@ -488,7 +488,7 @@ def test_html_readings(folder):
         '<td class="verdict verdict-none">–</td>'
         '<td class="verdict verdict-inconclusive">inconclusive</td></tr>'
     )
-    matrix = f'<h2>Claims under each reading</h2>\n<table class="results">{head}<tbody>{row}'
+    matrix = f'<h2>Claims under each reading</h2>\n<table class="results matrix">{head}<tbody>{row}'
     assert matrix in page
     assert page.index("</dl>\n<h2>Claims under each reading</h2>") < page.index(
         "<h2>Experiments</h2>"
