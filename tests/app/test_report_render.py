@@ -529,7 +529,8 @@ def test_html_readings(folder):
         "</tbody></table>\n<p>1 of 2 holds. By reading: default 1 of 1, straight_distance 0 of "
         "1.</p>\n<h2>Evaluations</h2>" in page
     )
-    assert page.count('<table class="results">') == 8  # matrix, 2+2 claims, results, noise, ev.
+    assert page.count('<table class="results matrix">') == 1
+    assert page.count('<table class="results">') == 7  # 2+2 claims, results, noise, evaluations
     assert "td.verdict-inconclusive { background: #d5dfea; }" in page
 
 
