@@ -286,3 +286,18 @@ def test_any_value_of_a_reading_key_parses_or_is_one_located_line(index, key, va
     assert all(isinstance(r.overrides, tuple) for r in suite.readings)
     for spec in suite.runs():  # every run it accepted is a config that loads
         load_config(None, spec.overrides)
+
+
+def test_reproduce_refuses_an_unknown_reading_before_anything_runs(tmp_path, capsys):
+    from symnav.app.cli import main
+
+    out = tmp_path / "out"
+    assert (
+        main(["reproduce", "--suite", "quick", "--readings", "default,bogus", "--out", str(out)])
+        == 2
+    )
+    err = capsys.readouterr().err.strip()
+    assert err.endswith(
+        "quick.yaml: readings: no reading 'bogus' (the suite has default, elitism_fill, or all)"
+    )
+    assert "\n" not in err and not out.exists()
