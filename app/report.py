@@ -309,7 +309,7 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
     if (out / "reproduce.json").is_file():
         timings = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))
     seconds_of = {r["folder"]: r["seconds"] for r in timings.get("runs", [])}
-    suite = suite.with_readings(str(timings.get("readings") or "all"))
+    suite = suite.with_readings(str(timings.get("readings") or _readings_on_disk(suite, out)))
     rows, failures, tables, used = _results(suite, out)
     total = sum(seconds_of.values()) or 1.0
     experiments, evaluations = [], []
@@ -398,6 +398,14 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
         "noise_check": _noise_checks(rows, out),
         "failures": failures,
     }
+
+
+def _readings_on_disk(suite: Suite, out: Path) -> str:
+    """The readings whose runs a folder holds (`default` and any other with a run folder),
+    for a folder whose reproduce.json does not say which were run."""
+    ran = [r.id for r in suite.readings
+           if any((out / "runs" / e.id / r.id).is_dir() for e in suite.experiments)]  # fmt: skip
+    return ",".join([DEFAULT, *ran])
 
 
 def claim_label(experiment: dict, claim: dict) -> str:

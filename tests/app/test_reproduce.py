@@ -524,3 +524,23 @@ def test_sigterm_stops_a_one_job_suite_after_the_run_in_flight_keeps_its_checkpo
     assert len(timings["runs"]) < 20
     assert main(argv) == 0
     assert _rows(_results(out)) == _rows(quick["results"])
+
+
+def test_a_folder_without_reproduce_json_reports_the_readings_it_holds(quick, tmp_path):
+    """No reproduce.json to say which readings ran: the report takes those with run folders,
+    so a suite reproduced with --readings default still reports (and no reading is missing)."""
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(quick["out"], out)
+    (out / "reproduce.json").unlink()
+    shutil.rmtree(out / "runs" / "exp6" / "elitism_fill")
+    assert main(["report", str(out), "--no-videos"]) == 0
+    doc = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert [r["id"] for r in doc["readings"]] == ["default"]
+    assert doc["failures"] == []
+    (out / "reproduce.json").write_text("{}", encoding="utf-8")
+    shutil.copytree(quick["out"] / "runs" / "exp6" / "elitism_fill", out / "runs/exp6/elitism_fill")
+    assert main(["report", str(out), "--no-videos"]) == 0
+    doc = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert [r["id"] for r in doc["readings"]] == ["default", "elitism_fill"]
