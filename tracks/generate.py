@@ -32,6 +32,7 @@ from symnav.tracks.model import (
     CarFootprint,
     Goal,
     Obstacle,
+    ParamError,
     Point,
     Start,
     Track,
@@ -456,7 +457,8 @@ def generate(
 
     Each track is checked with `track_file.loads(track_file.dumps(track), footprint=footprint)`
     (a layout that fails is drawn again, from the same generator); a ValueError is raised when no
-    valid layout is found.
+    valid layout is found, and a ParamError naming `lane_width` or `lane_widths` for a lane
+    narrower than `narrowest_lane(footprint, gap_margin)`.
     """
     if cols < 4 or rows < 4:
         raise ValueError(f"the lattice needs at least 4 x 4 cells (got {cols} x {rows})")
@@ -478,12 +480,15 @@ def generate(
         )
     if not 0 <= min_segments <= MAX_SEGMENTS:
         raise ValueError(f"min_segments must be between 0 and {MAX_SEGMENTS} (got {min_segments})")
-    if low - footprint.width - gap_margin < MIN_DEPTH_SHARE * low:
-        what = "lane_width" if lane_widths is None else "the low end of lane_widths,"
-        least = (footprint.width + gap_margin) / (1 - MIN_DEPTH_SHARE)
-        raise ValueError(
-            f"{what} {low:g} px leaves no room for obstacles (at least {least:g} px with this "
-            "footprint and gap_margin)"
+    if _no_room(low, footprint, gap_margin):
+        given = ("lane_width", "") if lane_widths is None else ("lane_widths", "the low end ")
+        field_, what = given
+        raise ParamError(
+            field_,
+            f"{what}{low:g} px leaves no room for obstacles; the narrowest lane the generator "
+            f"can use is {narrowest_lane(footprint, gap_margin):.10g} px (a gap of the car's "
+            f"width {footprint.width:g} px + gap_margin {gap_margin:g} px beside an obstacle "
+            f"{100 * MIN_DEPTH_SHARE:g} % of the lane deep)",
         )
     for option, value in (("branches", branches), ("steps", steps)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
@@ -506,6 +511,21 @@ def generate(
             ),
         )
     return replace(track, name=name) if name is not None else track
+
+
+def narrowest_lane(footprint: CarFootprint = _CAR, gap_margin: float = DEFAULT_GAP_MARGIN) -> float:
+    """[px] The narrowest lane width `generate` takes (`lane_width`, or the low end of
+    `lane_widths`), to a hundredth of a pixel: beside an obstacle MIN_DEPTH_SHARE of the lane
+    deep, a gap of footprint.width + gap_margin."""
+    hundredths = math.floor((footprint.width + gap_margin) / (1 - MIN_DEPTH_SHARE) * 100)
+    while _no_room(hundredths / 100, footprint, gap_margin):
+        hundredths += 1
+    return hundredths / 100
+
+
+def _no_room(lane: float, footprint: CarFootprint, gap_margin: float) -> bool:
+    """True when a lane `lane` px wide is too narrow for an obstacle and the gap beside it."""
+    return lane - footprint.width - gap_margin < MIN_DEPTH_SHARE * lane
 
 
 def _lane_range(lane_widths: tuple[float, float]) -> tuple[float, float]:

@@ -10,8 +10,14 @@ import numpy as np
 import pytest
 
 from symnav.tracks import builtin, track_file
-from symnav.tracks.generate import corridor_track, corridor_walls, generate, split_walls
-from symnav.tracks.model import CarFootprint, Obstacle, Track
+from symnav.tracks.generate import (
+    corridor_track,
+    corridor_walls,
+    generate,
+    narrowest_lane,
+    split_walls,
+)
+from symnav.tracks.model import CarFootprint, Obstacle, ParamError, Track
 from symnav.tracks.progress import is_reachable
 
 SEEDS = range(30)
@@ -454,7 +460,7 @@ def test_bad_option_arguments():
         generate(0, lane_widths=(120.0, 70.0))
     with pytest.raises(ValueError, match="two numbers"):
         generate(0, lane_widths=(80.0,))
-    with pytest.raises(ValueError, match="low end of lane_widths, 60 px leaves no room"):
+    with pytest.raises(ValueError, match="lane_widths: the low end 60 px leaves no room"):
         generate(0, lane_widths=(60.0, 100.0))
     with pytest.raises(ValueError, match="not both"):
         generate(0, lane_width=90.0, lane_widths=(80.0, 100.0))
@@ -465,3 +471,55 @@ def test_bad_option_arguments():
             generate(0, **{option: value})
     with pytest.raises(ValueError, match="no valid track found for seed 0 on a 4 x 4 lattice"):
         generate(0, cols=4, rows=4, branches=1)  # no turn between two-cell legs fits
+
+
+NARROWEST = (
+    "lane_widths: the low end 50 px leaves no room for obstacles; the narrowest lane the "
+    "generator can use is 68.75 px (a gap of the car's width 20 px + gap_margin 35 px beside an "
+    "obstacle 20 % of the lane deep)"
+)
+
+
+def test_the_narrowest_lane_is_named_and_is_itself_taken():
+    with pytest.raises(ParamError) as caught:
+        generate(1, lane_widths=(50.0, 70.0))
+    assert caught.value.name == "lane_widths" and str(caught.value) == NARROWEST
+    with pytest.raises(ParamError, match=r"^lane_width: 40 px leaves no room .* is 68\.75 px"):
+        generate(0, lane_width=40.0)
+    assert narrowest_lane() == 68.75  # (20 + 35) / (1 - 0.2)
+    assert generate(1, lane_widths=(68.75, 68.75)).lane_width == 68.75
+    with pytest.raises(ParamError, match="is 68.75 px"):
+        generate(1, lane_widths=(68.74, 70.0))
+    for width in (17.3, 21.0, 22.5, 33.0):  # to a hundredth of a pixel, and taken
+        footprint = CarFootprint(width=width)
+        least = narrowest_lane(footprint)
+        assert least == round(least, 2)
+        generate(1, lane_width=least, footprint=footprint)
+        with pytest.raises(ParamError, match=f"is {least:g} px"):
+            generate(1, lane_width=least - 0.01, footprint=footprint)
+
+
+@pytest.mark.parametrize(
+    "command, prefix",
+    [
+        (["tracks", "generate", "--seed", "1", "--lane-widths", "50,70"],
+         "symnav: cannot generate that track: "),
+        (["evaluate", "{run}", "--tracks", "generated:3,lane_widths=50-70"], "symnav: "),
+        (["train", "--tracks", "generated:3,lane_widths=50-70", "--out", "{out}",
+          "--generations", "1", "--workers", "1", "-q", "--no-record"],
+         "symnav: train: track.names: "),
+    ],
+)  # fmt: skip
+def test_every_command_names_the_narrowest_lane_in_one_line(
+    command, prefix, capsys, tmp_path_factory, train_tiny_run
+):
+    from symnav.app.cli import main
+
+    run = train_tiny_run(tmp_path_factory.mktemp("run") / "run") if "{run}" in command else None
+    out = tmp_path_factory.mktemp("out") / "run"
+    argv = [item.format(run=run, out=out) for item in command]
+    capsys.readouterr()
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.err == prefix + NARROWEST + "\n"
+    assert "Traceback" not in captured.err and captured.out == ""
