@@ -10,12 +10,17 @@ The command line is a thin layer over these functions. A minimal session::
 
 Errors are exceptions: `SourceError` (a bad config, track or best.yaml; its text names the
 file, line and field), `TrainingError` (a run that cannot start or continue).
+
+`evaluate_policy` measures any policy (a callable observation -> action of symnav/Track-v0,
+app/gym_env.py: a PPO model's, a GA network's) on a held-out track set by the rules and in the
+report of `symnav evaluate --tracks`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +28,7 @@ import numpy as np
 
 from symnav.agents.episode import Simulation
 from symnav.agents.ga import MAX_POPULATION
+from symnav.agents.seeding import MAX_SEED, evaluation_seeds
 from symnav.app import config as config_module
 from symnav.app.config import Config, ConfigError
 from symnav.app.replay import Controller, best_yaml_path, load_controller
@@ -44,6 +50,7 @@ __all__ = [
     "Run",
     "TrainingError",
     "evaluate",
+    "evaluate_policy",
     "load_config",
     "load_run",
     "load_track",
@@ -181,6 +188,107 @@ def evaluate(
     }
     assert tuple(result) == EVALUATE_KEYS
     return result
+
+
+MAX_NOISE_SEEDS = 1000
+"""Bound of evaluate_policy's noise_seeds, as `symnav evaluate --noise-seeds`'s."""
+
+
+def evaluate_policy(
+    policy: Callable[[np.ndarray], object],
+    tracks: str | os.PathLike,
+    *,
+    noise_seeds: int = 1,
+    seed: int = 0,
+    config: Config | str | os.PathLike | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+    observation_dtype: type | str = np.float32,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> dict:
+    """Drive `policy` on every track of the held-out set `tracks`, `noise_seeds` times each,
+    and report as `symnav evaluate --tracks` does: {"tracks", "success_rate",
+    "mean_progress_fraction", "per_track": [{"track", "noise_seed", "success",
+    "progress_fraction", "ticks"}, ...]}, and with K > 1 draws "drive_success_rate",
+    "goal_rates" and "success_rule" (a track counts as driven when the goal is reached on at
+    least SuccessRule().rate of its draws).
+
+    `policy(observation) -> action`: an observation of symnav/Track-v0 (a numpy array in its
+    observation space, of `observation_dtype`), the steering fraction it takes (a number or an
+    array of one, finite). The environment is TrackEnv on `config` (a Config, a YAML file or
+    None: the defaults) and `overrides`, each track's own sensor range and tick cap included.
+
+    The set and the draws are `symnav evaluate --tracks SET --seed SEED [--noise-seeds K]`'s:
+    `generated:N` without SEED starts at 2**32, apart from every training set; one draw uses
+    SeedSequence(seed), K draws `seeding.evaluation_seeds(seed, K)`. A GA driver's network as
+    `policy`, its run's config.yaml as `config` and observation_dtype=np.float64 (its inputs
+    unrounded) gives evaluate's results exactly, on tracks of its training lane width (evaluate
+    keeps best.yaml's sensor range; the environment takes each track's).
+    """
+    from symnav.app.gym_env import TrackEnv  # (gymnasium: only when a policy is driven)
+    from symnav.app.track_sets import set_report
+
+    if not callable(policy):
+        raise TypeError(
+            f"policy must be a callable observation -> action (got {type(policy).__name__})"
+        )
+    _check_whole("noise_seeds", noise_seeds, 1, MAX_NOISE_SEEDS)
+    _check_whole("seed", seed, 0, MAX_SEED, "2**64 - 1")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a callable or None (got {type(progress).__name__})")
+    env = TrackEnv(
+        config=config, overrides=overrides, tracks=tracks, held_out=True, cache_size=0,
+        observation_dtype=observation_dtype,
+    )  # fmt: skip
+    names = env.track_names
+    draws = (
+        [np.random.SeedSequence(seed)] if noise_seeds == 1 else evaluation_seeds(seed, noise_seeds)
+    )
+    rows = []
+    for t, name in enumerate(names):
+        if progress is not None:
+            progress(t, len(names), name)
+        for k, noise in enumerate(draws):
+            observation, info = env.reset(options={"track": t, "noise": noise})
+            ended = False
+            while not ended:
+                action = _action(policy(observation), name)
+                observation, _, terminated, truncated, info = env.step(action)
+                ended = terminated or truncated
+            rows.append(
+                {
+                    "track": name,
+                    "noise_seed": None if noise_seeds == 1 else k,
+                    "success": info["success"],
+                    "progress_fraction": info["progress_fraction"],
+                    "ticks": info["ticks"],
+                }
+            )
+    env.close()
+    return set_report(rows, len(names), noise_seeds)
+
+
+def _check_whole(name: str, value: object, low: int, high: int, shown: str = "") -> None:
+    """TypeError unless `value` is a whole number, ParamError unless low <= value <= high."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be a whole number (got {value!r})")
+    if not low <= value <= high:
+        raise ParamError(name, f"must be between {low} and {shown or high} (got {value})")
+
+
+def _action(action: object, track: str) -> np.ndarray:
+    """The policy's `action` as the environment takes it, checked: one finite number."""
+    try:
+        value = np.asarray(action, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"policy must return a number or an array of one (got {type(action).__name__})"
+        ) from None
+    if value.size != 1:
+        raise ValueError(f"policy must return one steering fraction (got {value.size} numbers)")
+    if not np.isfinite(value[0]):
+        shown = float(value[0])
+        raise ValueError(f"policy returned {shown!r} on {track}: the action must be finite")
+    return value
 
 
 def _controller(

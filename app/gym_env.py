@@ -22,6 +22,22 @@ one `Simulation.tick` (agents/episode.py), with the steering given instead of a 
 `TrackVectorEnv` (`gymnasium.make_vec(ENV_ID, num_envs=N, vectorization_mode=
 "vector_entry_point")`) steps N such cars in one world. examples/ppo_first_goal.py trains
 Stable-Baselines3's PPO on it (docs/results.md compares it with the GA).
+
+Track sets: `TrackEnv(tracks=SET)` takes a set as `symnav train --tracks` does
+(app/track_sets.py: `generated:N[:SEED][,OPTION...]`, a folder of track files, a list file or
+one track). Each `reset` draws one of its tracks, uniformly, from the environment's own
+generator (the one `reset(seed=...)` seeds; the track first, then the noise), so a seed gives
+one sequence of tracks; `reset(options={"track": NAME_OR_INDEX})` picks one instead, drawing
+nothing for it. `info["track"]` names the episode's track. A track is loaded only when first
+drawn, and its built simulation is kept for the next time it is drawn (at most `cache_size`
+kept, the least recently used dropped first). `generated:N` without SEED trains on the seeds
+`symnav train --tracks generated:N` draws from the config's `run.seed` (below 2**32, apart
+from held-out sets); `held_out=True` takes `symnav evaluate --tracks`'s instead (from 2**32).
+The spaces depend only on the sensor's beams: each track's sensor range is the model's
+multiple of its own lane width (or `sensor.max_range`), so readings over it stay in [0, 1]
+on every track. `reset(options={"noise": SeedSequence})` gives one episode's sensor noise
+(what `api.evaluate_policy` drives `symnav evaluate`'s draws with), drawing nothing.
+`observation_dtype=np.float64` gives the network's inputs unrounded, as a GA network sees them.
 """
 
 from __future__ import annotations
@@ -34,46 +50,167 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from symnav.agents.episode import Episode, Simulation
+from symnav.agents.episode import Episode, Setup, Simulation
+from symnav.agents.seeding import training_track_seeds
 from symnav.app.config import Config, load_config
+from symnav.app.track_sets import Loader, TrackSetError, parse_generated, track_loaders
 from symnav.app.train import build_setup, load_track, vehicle_params
+from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.model import ParamError
 
 ENV_ID = "symnav/Track-v0"
 COLLISION_PENALTY = 1.0
 """Subtracted from the reward of the tick that ends an episode in a wall: as large as a whole
 successful episode's reward, so that a crash never pays."""
+DEFAULT_TRACK = "map6"
+DEFAULT_CACHE = 32
+"""Built simulations a track set's environment keeps for tracks drawn again: a generated
+track's takes about 0.25 s to build and 1.5 MB to keep."""
+OBSERVATION_DTYPES = ("float32", "float64")
+
+
+def _config(config: Config | str | os.PathLike | None, overrides) -> Config:
+    if isinstance(config, Config):
+        if overrides:
+            raise ValueError("give overrides with a config file or none, not with a Config")
+        return config
+    return load_config(None if config is None else Path(config), tuple(overrides))
+
+
+def _set_loaders(tracks: str | os.PathLike, config: Config, held_out: bool) -> list[Loader]:
+    """The set `tracks`: `generated:N` without SEED from `symnav train --tracks`'s seeds (the
+    config's run.seed), or with `held_out` from `symnav evaluate --tracks`'s."""
+    if isinstance(tracks, os.PathLike):
+        tracks = os.fspath(tracks)
+    if not isinstance(tracks, str):
+        raise TypeError(f"tracks must be a track set, a str (got {type(tracks).__name__})")
+    if not tracks.strip():
+        raise TrackSetError("expected generated:N, a folder, a list file or a track (got '')")
+    if tracks.startswith("generated:") and not held_out:
+        generated = parse_generated(tracks)
+        if generated.first is None:
+            return generated.loaders(training_track_seeds(config.run.seed, 0, 0, generated.n))
+    return track_loaders(tracks)
+
+
+class _TrackSet:
+    """The tracks of a set, each loaded when first drawn, and their built simulations (one car
+    each) by track index: an environment takes one for its episodes on a track and gives it
+    back when it moves to another; at most `cache_size` given back are kept, the least recently
+    used dropped first. The cars of a vector environment share one."""
+
+    def __init__(self, loaders: list[Loader], config: Config, cache_size: int):
+        if isinstance(cache_size, bool) or not isinstance(cache_size, (int, np.integer)):
+            raise TypeError(f"cache_size must be a whole number (got {cache_size!r})")
+        if cache_size < 0:
+            raise ValueError(f"cache_size must be >= 0 simulations (got {cache_size})")
+        self.names = tuple(name for name, _ in loaders)
+        self._loads = [load for _, load in loaders]
+        self._config = config
+        self._footprint = vehicle_params(config).footprint
+        self._size = int(cache_size)
+        self._idle: list[tuple[int, Simulation]] = []  # least recently given back first
+        self.built = 0  # simulations built so far
+
+    def index(self, choice: object) -> int:
+        """The index of a track named or numbered `choice` (reset's options["track"])."""
+        if isinstance(choice, str) and choice in self.names:
+            return self.names.index(choice)
+        if not isinstance(choice, (bool, np.bool_)) and isinstance(choice, (int, np.integer)):
+            if 0 <= choice < len(self.names):
+                return int(choice)
+        raise ValueError(
+            f"options['track'] must name a track of the set or be an index from 0 to "
+            f"{len(self.names) - 1} (got {choice!r})"
+        )
+
+    def take(self, index: int) -> Simulation:
+        for i in range(len(self._idle) - 1, -1, -1):
+            if self._idle[i][0] == index:
+                return self._idle.pop(i)[1]
+        try:
+            track = self._loads[index](self._footprint)
+        except SourceError as exc:  # a track file: its error names it
+            raise TrackSetError(str(exc)) from None
+        except ValueError as exc:  # the generator's (a ParamError naming its option)
+            raise TrackSetError(f"{self.names[index]}: {exc}") from None
+        try:
+            simulation = Simulation(build_setup(self._config, track), 1)
+        except ParamError as exc:  # a rule that needs the track (the sensor's range)
+            raise TrackSetError(f"{self.names[index]}: {exc}") from None
+        self.built += 1
+        return simulation
+
+    def give(self, index: int, simulation: Simulation) -> None:
+        self._idle.append((index, simulation))
+        del self._idle[: max(0, len(self._idle) - self._size)]
 
 
 class TrackEnv(gymnasium.Env):
-    """One car on one track; see the module docstring for the spaces and the reward."""
+    """One car on one track, or on a track set (`tracks=`, one track drawn each reset); see
+    the module docstring for the spaces, the reward and the sets."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
 
     def __init__(
         self,
-        track: str | os.PathLike = "map6",
+        track: str | os.PathLike | None = None,
         config: Config | str | os.PathLike | None = None,
         overrides: list[str] | tuple[str, ...] = (),
         render_mode: str | None = None,
+        *,
+        tracks: str | os.PathLike | None = None,
+        held_out: bool = False,
+        cache_size: int = DEFAULT_CACHE,
+        observation_dtype: type | str = np.float32,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             modes = ", ".join(self.metadata["render_modes"])
             raise ValueError(f"render_mode must be one of {modes} or None (got {render_mode!r})")
-        if isinstance(config, Config):
-            if overrides:
-                raise ValueError("give overrides with a config file or none, not with a Config")
-            cfg = config
+        try:  # (np.dtype(None) would be float64)
+            dtype = None if observation_dtype is None else np.dtype(observation_dtype)
+        except TypeError:
+            dtype = None
+        if dtype is None or dtype.name not in OBSERVATION_DTYPES:
+            raise ValueError(
+                f"observation_dtype must be np.float32 or np.float64 (got {observation_dtype!r})"
+            )
+        cfg = _config(config, overrides)
+        if tracks is None:
+            if held_out is not False or cache_size != DEFAULT_CACHE:
+                raise ValueError("held_out and cache_size go with tracks=, a track set")
+            name = DEFAULT_TRACK if track is None else track
+            setup = build_setup(cfg, load_track(str(name), vehicle_params(cfg)))
+            self._start(cfg, setup, Simulation(setup, 1), None, render_mode, dtype)
         else:
-            cfg = load_config(None if config is None else Path(config), tuple(overrides))
-        self.config = cfg
-        setup = build_setup(cfg, load_track(str(track), vehicle_params(cfg)))
-        self.simulation = Simulation(setup, 1)
+            if track is not None:
+                raise ValueError("give track (one track) or tracks (a set), not both")
+            track_set = _TrackSet(_set_loaders(tracks, cfg, bool(held_out)), cfg, cache_size)
+            first = track_set.take(0)  # loaded now: a bad set or option fails here, at once
+            self._start(cfg, first.setup, first, track_set, render_mode, dtype)
+            self._index = 0
+
+    def _start(
+        self,
+        config: Config,
+        setup: Setup,
+        simulation: Simulation | None,
+        track_set: _TrackSet | None,
+        render_mode: str | None,
+        dtype: np.dtype,
+    ) -> None:
+        """What every environment holds; `setup` is any of its tracks' (the spaces and the
+        network do not depend on the track), `simulation` None until a car's first reset."""
+        self.config = config
+        self.simulation = simulation
         self.render_mode = render_mode
+        self._set = track_set
+        self._index: int | None = None  # the set's track `simulation` is of
         beams = setup.sensor.beams
-        low = np.zeros(setup.sensor.inputs, dtype=np.float32)
+        low = np.zeros(setup.sensor.inputs, dtype=dtype)
         if setup.sensor.goal_bearing:
             low[beams:] = -1.0
-        self.observation_space = spaces.Box(low, np.ones_like(low), dtype=np.float32)
+        self.observation_space = spaces.Box(low, np.ones_like(low), dtype=dtype)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self._genes = np.zeros((1, setup.network.n_genes))  # unused: the action steers
         self._episode: Episode | None = None
@@ -82,28 +219,72 @@ class TrackEnv(gymnasium.Env):
         self._renderer = None
         self._window = None
 
+    def _sibling(self) -> TrackEnv:
+        """Another car on this environment's track set, sharing its cache of simulations (a
+        vector environment's); it takes a track at its first reset."""
+        assert self._set is not None and self.simulation is not None
+        car = TrackEnv.__new__(TrackEnv)
+        car._start(
+            self.config, self.simulation.setup, None, self._set, None,
+            self.observation_space.dtype,
+        )  # fmt: skip
+        return car
+
+    @property
+    def track_names(self) -> tuple[str, ...] | None:
+        """The names of the set's tracks, in order (their indices); None without a set."""
+        return None if self._set is None else self._set.names
+
     # ---------------------------------------------------------------- the episode
 
     def _observe(self, states: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         inputs = self.simulation.network_inputs(states, ranges)[0]
-        return np.clip(inputs, self.observation_space.low, self.observation_space.high).astype(
-            np.float32
-        )
+        space = self.observation_space
+        return np.clip(inputs, space.low, space.high).astype(space.dtype)
 
     def _info(self) -> dict[str, Any]:
         episode = self._episode
         assert episode is not None
         total = self.simulation.total
-        return {
+        info = {
             "progress_fraction": float(episode.best[0] / total) if total > 0 else 1.0,
             "success": bool(episode.success[0]),
             "collided": bool(episode.collided[0]),
             "ticks": int(episode.ticks[0]),
         }
+        if self._set is not None:
+            info["track"] = self._set.names[self._index]
+        return info
+
+    def _use(self, index: int) -> None:
+        """Drive on track `index` of the set from now on."""
+        if index == self._index and self.simulation is not None:
+            return
+        simulation = self._set.take(index)  # (first: giving back may drop the one asked for)
+        if self.simulation is not None and self._index is not None:
+            self._set.give(self._index, self.simulation)
+        self.simulation, self._index = simulation, index
+        self._renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        noise = np.random.SeedSequence(int(self.np_random.integers(0, 2**63)))
+        options = {} if options is None else options
+        if self._set is not None:
+            if "track" in options:
+                index = self._set.index(options["track"])
+            else:
+                index = int(self.np_random.integers(len(self._set.names)))
+            self._use(index)
+        elif "track" in options:
+            raise ValueError("options['track'] picks a track of a set: give tracks=")
+        if "noise" in options:
+            noise = options["noise"]
+            if not isinstance(noise, np.random.SeedSequence):
+                raise TypeError(
+                    f"options['noise'] must be a numpy SeedSequence (got {type(noise).__name__})"
+                )
+        else:
+            noise = np.random.SeedSequence(int(self.np_random.integers(0, 2**63)))
         self._episode = self.simulation.begin(self._genes, [noise])
         self._ranges = self.simulation.sense(self._episode)
         self._trail = [self._episode.states[0, :2].copy()]
@@ -204,6 +385,13 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
     ended at one call starts again at the next, which returns its reset observation with
     reward 0 and its action unused. `reset(seed=s)` seeds car i with s + i, as SyncVectorEnv
     seeds its environments.
+
+    With `tracks=` each car drives its own track of the set, drawn at each of its resets (and
+    autoresets) from its own generator: each car is then a TrackEnv of its own, with its own
+    world (cars on different tracks cannot share one), sharing the set's cache of built
+    simulations, and the cars are stepped one after the other. The results are those of
+    SyncVectorEnv over TrackEnv(tracks=...) (tested); the batching of one world is lost.
+    `reset(options=...)` passes the options to every car (`{"track": t}`: all on track t).
     """
 
     metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP}
@@ -211,28 +399,41 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        track: str | os.PathLike = "map6",
+        track: str | os.PathLike | None = None,
         config: Config | str | os.PathLike | None = None,
         overrides: list[str] | tuple[str, ...] = (),
         render_mode: str | None = None,
+        *,
+        tracks: str | os.PathLike | None = None,
+        held_out: bool = False,
+        cache_size: int = DEFAULT_CACHE,
+        observation_dtype: type | str = np.float32,
     ):
         if render_mode is not None:
             raise ValueError("the vector environment does not render; render a TrackEnv")
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a whole number >= 1 (got {num_envs!r})")
-        one = TrackEnv(track, config, overrides)
+        one = TrackEnv(
+            track, config, overrides, tracks=tracks, held_out=held_out, cache_size=cache_size,
+            observation_dtype=observation_dtype,
+        )  # fmt: skip
         self.num_envs = num_envs
         self.single_observation_space = one.observation_space
         self.single_action_space = one.action_space
         self.observation_space = gymnasium.vector.utils.batch_space(one.observation_space, num_envs)
         self.action_space = gymnasium.vector.utils.batch_space(one.action_space, num_envs)
-        self.simulation = Simulation(one.simulation.setup, num_envs)
         self.render_mode = None
+        self._ended = np.zeros(num_envs, dtype=bool)
+        self._cars: list[TrackEnv] | None = None
+        self._started = False  # (the cars of a set: reset once)
+        if tracks is not None:  # one TrackEnv a car, on its own track
+            self._cars = [one] + [one._sibling() for _ in range(num_envs - 1)]
+            return
+        self.simulation = Simulation(one.simulation.setup, num_envs)
         self._genes = np.zeros((num_envs, one.simulation.setup.network.n_genes))
         self._rngs: list[np.random.Generator] = []
         self._episode: Episode | None = None
         self._ranges = np.zeros((num_envs, one.simulation.setup.sensor.beams))
-        self._ended = np.zeros(num_envs, dtype=bool)
 
     def _noise(self, car: int) -> np.random.SeedSequence:
         return np.random.SeedSequence(int(self._rngs[car].integers(0, 2**63)))
@@ -241,7 +442,7 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         assert self._episode is not None
         inputs = self.simulation.network_inputs(self._episode.states, self._ranges)
         space = self.single_observation_space
-        return np.clip(inputs, space.low, space.high).astype(np.float32)
+        return np.clip(inputs, space.low, space.high).astype(space.dtype)
 
     def _info(self) -> dict[str, Any]:
         episode = self._episode
@@ -274,6 +475,10 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"{self.num_envs} environments need as many seeds")
+        if self._cars is not None:
+            return self._reset_cars(seeds, options)
+        if options is not None and "track" in options:
+            raise ValueError("options['track'] picks a track of a set: give tracks=")
         if not self._rngs:  # as a TrackEnv's first reset: unseeded ones from fresh entropy
             self._rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
         else:  # seeded ones start again; the others go on with their generator
@@ -287,6 +492,8 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         return self._observations(), self._info()
 
     def step(self, actions):
+        if self._cars is not None:
+            return self._step_cars(actions)
         episode = self._episode
         if episode is None:
             raise RuntimeError("call reset() before step()")
@@ -312,6 +519,39 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         self._ended[:] = terminated | truncated
         self._sense(np.flatnonzero(self._ended))
         return self._observations(), reward, terminated, truncated, self._info()
+
+    # ---------------------------------------------------------------- a track set's cars
+
+    def _reset_cars(self, seeds: list[int | None], options: dict | None):
+        assert self._cars is not None
+        observations, infos = [], {}
+        for i, (car, seed) in enumerate(zip(self._cars, seeds)):
+            observation, info = car.reset(seed=seed, options=options)
+            observations.append(observation)
+            infos = self._add_info(infos, info, i)
+        self._ended[:] = False
+        self._started = True
+        return np.stack(observations), infos
+
+    def _step_cars(self, actions):
+        assert self._cars is not None
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        n = self.num_envs
+        actions = np.asarray(actions, dtype=np.float64).reshape(n, -1)
+        reward = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        observations, infos = [], {}
+        for i, car in enumerate(self._cars):
+            if self._ended[i]:  # next-step autoreset: its action is not used
+                observation, info = car.reset()
+            else:
+                observation, reward[i], terminated[i], truncated[i], info = car.step(actions[i])
+            observations.append(observation)
+            infos = self._add_info(infos, info, i)
+        self._ended[:] = terminated | truncated
+        return np.stack(observations), reward, terminated, truncated, infos
 
 
 if ENV_ID not in gymnasium.registry or gymnasium.registry[ENV_ID].vector_entry_point is None:

@@ -224,8 +224,14 @@ def evaluate_on(
                     "ticks": int(outcome.ticks[k]),
                 }
             )
+    return set_report(rows, count, noise_seeds)
+
+
+def set_report(rows: list[dict], tracks: int, noise_seeds: int) -> dict:
+    """The report of drives `rows` ({"track", "noise_seed", "success", "progress_fraction",
+    "ticks"}), `noise_seeds` a track in order, on a set of `tracks` (see `evaluate_on`)."""
     result = {
-        "tracks": count,
+        "tracks": tracks,
         "success_rate": float(np.mean([r["success"] for r in rows])),
         "mean_progress_fraction": float(np.mean([r["progress_fraction"] for r in rows])),
         "per_track": rows,

@@ -16,6 +16,25 @@ Run::
     python examples/ppo_first_goal.py --tracks map1 --seeds 0 1 2 --max-steps 200000
     python examples/ppo_first_goal.py --tracks map6 --n-envs 16 --set sensor.model=lidar
 
+PPO against a GA driver on the same held-out tracks::
+
+    python examples/ppo_first_goal.py --held-out generated:50 --ga runs/RUN --max-steps 500000
+    python examples/ppo_first_goal.py --held-out generated:50 --ga runs/RUN --no-ppo  # no SB3
+
+With ``--held-out SET`` the script trains PPO for ``--max-steps`` steps (no stop at the first
+goal) on the track set ``--train-tracks`` (``TrackEnv(tracks=...)``: a track drawn each episode;
+by default the GA run's own training set, or ``generated:200``), then drives it and the GA
+run's best chromosome on every track of the held-out ``SET`` with
+``symnav.app.api.evaluate_policy``: the rules, noise draws (``--noise-seeds``, ``--eval-seed``)
+and report of ``symnav evaluate RUN --tracks SET``. Both drive under the GA run's config.yaml
+(its sensor, car and episode rules) and the ``--set`` overrides. ``generated:N`` without SEED
+trains on the seeds ``symnav train --tracks`` draws from the config's ``run.seed`` and
+evaluates on ``symnav evaluate``'s, from 2**32: the two never share a track. One JSON line per
+driver (``"driver": "ga"`` or ``"ppo"``, with the PPO seed), then a table on stderr. The GA
+network sees its inputs unrounded (``observation_dtype=np.float64``), so its numbers are
+``symnav evaluate``'s on tracks of its training lane width; PPO sees the environment's float32
+observations, as in training. ``--no-ppo`` drives the GA alone and needs no SB3.
+
 What is measured
     ``env_steps`` is SB3's ``num_timesteps`` when training stops: the environment steps of all
     ``n_envs`` cars together, up to and including the vector step in which a car reached the
@@ -148,6 +167,28 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="JSONL",
         help="train nothing: print the per-track medians of the JSON lines in these files",
     )
+    compare = parser.add_argument_group("PPO against a GA driver on held-out tracks")
+    compare.add_argument(
+        "--held-out",
+        metavar="SET",
+        help="instead of first goals: train PPO on --train-tracks for --max-steps, then drive "
+        "it and --ga on every track of SET (as symnav evaluate --tracks SET)",
+    )
+    compare.add_argument(
+        "--ga", metavar="RUN", help="a GA run folder: its best.yaml, its config.yaml's rules"
+    )
+    compare.add_argument(
+        "--train-tracks",
+        metavar="SET",
+        help="PPO's training set (default: the GA run's own, else generated:200)",
+    )
+    compare.add_argument(
+        "--noise-seeds", type=positive_int, default=1, help="noise draws a held-out track"
+    )
+    compare.add_argument(
+        "--eval-seed", type=seed_int, default=0, help="noise seed of the held-out drives"
+    )
+    compare.add_argument("--no-ppo", action="store_true", help="drive the GA alone (no SB3)")
     return parser
 
 
@@ -323,6 +364,126 @@ def read_rows(paths: list[str], parser: argparse.ArgumentParser) -> list[dict]:
     return rows
 
 
+# ---------------------------------------------------------------- PPO and GA, held out
+
+
+def ga_policy(best):
+    """The best chromosome of a run as a policy of symnav/Track-v0: its network's forward pass
+    on the observation; the action is the steering o1 - o2 the environment reads."""
+    import numpy as np
+
+    from symnav.agents.network import forward
+    from symnav.app.replay import load_controller
+
+    controller = load_controller(best)
+    weights = controller.setup.network.expand(controller.genes[None, :])
+    odd = controller.setup.network.odd_inputs
+
+    def policy(observation):
+        inputs = np.asarray(observation, dtype=np.float64)[None, :]
+        outputs = forward(weights, inputs, odd_inputs=odd)
+        return float(outputs[0, 0] - outputs[0, 1])
+
+    return policy
+
+
+def ppo_policy(model):
+    """A trained SB3 model as a policy: its deterministic action for the observation."""
+
+    def policy(observation):
+        return model.predict(observation, deterministic=True)[0]
+
+    return policy
+
+
+def default_train_tracks(config) -> str:
+    """The set a GA run trained on, when it is one entry (or one track)."""
+    names = list(config.track.names)
+    if len(names) == 1:
+        return names[0]
+    return "generated:200" if names else config.track.name
+
+
+def train_ppo_on(tracks: str, seed: int, args, config, overrides: list[str]):
+    """PPO trained for --max-steps on `tracks` (a track drawn each episode)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from symnav.app.gym_env import TrackEnv
+
+    def make():
+        return TrackEnv(tracks=tracks, config=config, overrides=overrides)
+
+    venv = DummyVecEnv([make] * args.n_envs)
+    model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
+    try:
+        model.learn(total_timesteps=args.max_steps)
+    finally:
+        venv.close()
+    return model
+
+
+def compare(args, parser: argparse.ArgumentParser, overrides: list[str]) -> int:
+    """--held-out: one JSON line per driver, the GA's first, then a table on stderr."""
+    import numpy as np
+
+    from symnav.app import api
+    from symnav.app.replay import best_yaml_path
+
+    if args.ga is None:
+        parser.error("--held-out needs --ga RUN, the GA run to compare with")
+    if not args.no_ppo:
+        try:
+            import stable_baselines3  # noqa: F401
+            import torch
+        except ImportError as error:
+            parser.error(f"{error.name} is not installed: pip install -e '.[rl]' (or --no-ppo)")
+        torch.set_num_threads(args.torch_threads)
+    try:
+        best = best_yaml_path(args.ga)
+        config_path = best.parent / "config.yaml"
+        config = api.load_config(config_path)
+        evaluate = {
+            "noise_seeds": args.noise_seeds,
+            "seed": args.eval_seed,
+            "config": config_path,
+            "overrides": overrides,
+        }
+        rows = [
+            {"driver": "ga", "run": str(args.ga)}
+            | api.evaluate_policy(
+                ga_policy(best), args.held_out, observation_dtype=np.float64, **evaluate
+            )
+        ]
+    except ValueError as error:  # SourceError, ParamError, a bad set: one line each
+        parser.error(str(error))
+    print(json.dumps(rows[0]), flush=True)
+    if not args.no_ppo:
+        train_tracks = args.train_tracks or default_train_tracks(config)
+        for seed in args.seeds:
+            model = train_ppo_on(train_tracks, seed, args, config_path, overrides)
+            report = api.evaluate_policy(ppo_policy(model), args.held_out, **evaluate)
+            row = {"driver": "ppo", "seed": seed, "train_tracks": train_tracks}
+            row |= {"max_steps": args.max_steps} | report
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    print(held_out_table(rows), file=sys.stdout if args.table else sys.stderr, flush=True)
+    return 0
+
+
+def held_out_table(rows: list[dict]) -> str:
+    lines = [
+        "| driver | seed | tracks | success rate | mean progress |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['driver']} | {r.get('seed', '')} | {r['tracks']} "
+            f"| {100 * r['success_rate']:.1f} % | {100 * r['mean_progress_fraction']:.1f} % |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -330,6 +491,8 @@ def main(argv: list[str] | None = None) -> int:
         print(summary(read_rows(args.summary, parser)))
         return 0
     overrides = [*BASE_OVERRIDES, *args.overrides]
+    if args.held_out is not None:
+        return compare(args, parser, overrides)
 
     try:
         import stable_baselines3  # noqa: F401

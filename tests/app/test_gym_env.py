@@ -182,3 +182,233 @@ def test_the_vector_info_matches_sync_single_envs():
     assert set(ours) == set(theirs)
     for key in ours:
         assert np.array_equal(ours[key], theirs[key]), key
+
+
+# ---------------------------------------------------------------- track sets
+
+SET = "generated:6:0,lane_widths=70-120"  # six tracks of lane widths drawn from 70-120 px
+
+
+def _drawn_tracks(env: TrackEnv, seed: int, resets: int) -> list[str]:
+    names = [env.reset(seed=seed)[1]["track"]]
+    names += [env.reset()[1]["track"] for _ in range(resets - 1)]
+    return names
+
+
+def test_a_seed_gives_one_sequence_of_tracks_from_the_envs_own_generator():
+    env = TrackEnv(tracks=SET)
+    names = env.track_names
+    assert names == tuple(f"generated-{s}+lane_widths=70-120" for s in range(6))
+    # What reset draws, done by hand: the track's index, then the noise seed, a reset each.
+    rng = gymnasium.utils.seeding.np_random(5)[0]
+    expected = []
+    for _ in range(8):
+        expected.append(names[int(rng.integers(6))])
+        rng.integers(0, 2**63)
+    np.random.seed(0)  # global state is never used
+    assert _drawn_tracks(env, 5, 8) == expected
+    np.random.seed(1)
+    assert _drawn_tracks(TrackEnv(tracks=SET), 5, 8) == expected
+    assert _drawn_tracks(env, 5, 8) == expected  # seeded again: the same sequence
+    assert _drawn_tracks(env, 6, 8) != expected
+    first = TrackEnv(tracks=SET, overrides=["sensor.model=lidar"])
+    again = TrackEnv(tracks=SET, overrides=["sensor.model=lidar"])
+    actions = np.random.default_rng(0).uniform(-1, 1, (60, 1)).astype(np.float32)
+    for _ in range(3):  # the same tracks, noise and observations to the bit
+        a, b = _episode(first, 9, actions), _episode(again, 9, actions)
+        assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def test_the_checker_passes_on_a_track_set():
+    env = gymnasium.make(ENV_ID, tracks="generated:3:0,branches=1,lane_widths=70-120").unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env)
+    assert env.reset(seed=0)[1]["track"] in env.track_names
+
+
+def test_options_pick_a_track_and_the_noise_and_draw_nothing():
+    env = TrackEnv(tracks=SET, overrides=["sensor.model=lidar"])
+    assert env.reset(options={"track": 3})[1]["track"] == env.track_names[3]
+    assert env.reset(options={"track": env.track_names[4]})[1]["track"] == env.track_names[4]
+    assert env.reset(options={"track": np.int64(2)})[1]["track"] == env.track_names[2]
+    noise = np.random.SeedSequence(123)
+    one, _ = env.reset(options={"track": 1, "noise": noise})
+    two, _ = env.reset(options={"track": 1, "noise": noise})
+    other, _ = env.reset(options={"track": 1, "noise": np.random.SeedSequence(124)})
+    assert np.array_equal(one, two) and not np.array_equal(one, other)
+    plain = _drawn_tracks(TrackEnv(tracks=SET), 5, 4)
+    env.reset(seed=5)
+    env.reset(options={"track": 0, "noise": noise})  # draws nothing from the generator
+    assert [env.reset()[1]["track"] for _ in range(3)] == plain[1:]
+
+
+def test_built_simulations_are_kept_by_track_within_the_bound():
+    env = TrackEnv(tracks=SET, cache_size=1)
+    built = []
+    for track in (1, 0, 1, 1, 2, 0):
+        env.reset(options={"track": track})
+        built.append(env._set.built)
+    # 0 is built at once; one given-back simulation is kept: 1 comes back, 0 is dropped for 2.
+    assert built == [2, 2, 2, 2, 3, 4]
+    unbounded = TrackEnv(tracks=SET)
+    for track in (1, 0, 1, 2, 0, 2, 1):
+        unbounded.reset(options={"track": track})
+    assert unbounded._set.built == 3
+
+
+@pytest.mark.parametrize("overrides", [[], ["sensor.model=lidar", "sensor.goal_bearing=true"]])
+def test_observations_stay_in_the_space_on_every_lane_width(overrides):
+    env = TrackEnv(tracks=SET, overrides=overrides)
+    lanes = MODELS[env.config.sensor.model][1]
+    rng = np.random.default_rng(0)
+    widths = set()
+    for track in range(len(env.track_names)):
+        observation, _ = env.reset(seed=track, options={"track": track})
+        setup = env.simulation.setup
+        widths.add(setup.track.lane_width)
+        assert setup.sensor.max_range == lanes * setup.track.lane_width
+        assert env.observation_space.shape == (setup.sensor.inputs,)
+        seen = [observation]
+        for _ in range(200):
+            action = rng.uniform(-0.3, 0.3, 1).astype(np.float32)
+            observation, _, terminated, truncated, _ = env.step(action)
+            seen.append(observation)
+            if terminated or truncated:
+                break
+        assert all(env.observation_space.contains(o) for o in seen)
+        assert max(float(o[: setup.sensor.beams].max()) for o in seen) == 1.0  # a free beam
+    assert len(widths) >= 4  # the set's tracks do differ
+
+
+def test_generated_sets_train_on_symnav_trains_seeds_unless_held_out():
+    from symnav.app.track_sets import TrainingSet, track_loaders
+
+    trained = TrainingSet(("generated:3,branches=2",), run_seed=4).loaders(0)
+    env = TrackEnv(tracks="generated:3,branches=2", overrides=["run.seed=4"])
+    assert env.track_names == tuple(name for name, _ in trained)
+    held_out = TrackEnv(tracks="generated:3,branches=2", held_out=True).track_names
+    assert held_out == tuple(name for name, _ in track_loaders("generated:3,branches=2"))
+    assert held_out[0] == "generated-4294967296+branches=2"
+    assert not set(held_out) & set(env.track_names)
+
+
+def test_folders_and_list_files_are_sets(tmp_path):
+    (tmp_path / "list.txt").write_text("# two built-ins\nmap1\nmap2\n", encoding="utf-8")
+    env = TrackEnv(tracks=tmp_path / "list.txt")
+    assert env.track_names == ("map1", "map2")
+    assert env.reset(options={"track": "map2"})[1]["track"] == "map2"
+    assert env.simulation.setup.track.name == "map2"
+    assert TrackEnv(tracks="map1").track_names == ("map1",)
+
+
+def test_a_set_renders_each_episodes_track():
+    env = TrackEnv(tracks=SET, render_mode="rgb_array")
+    sizes = []
+    for track in (0, 1):
+        env.reset(options={"track": track})
+        sizes.append(env.render().shape)
+    assert sizes[0] != sizes[1]  # other lane widths, other worlds
+
+
+def test_float64_observations_are_the_float32_ones_unrounded():
+    wide = TrackEnv("map6", observation_dtype=np.float64)
+    assert wide.observation_space.dtype == np.float64
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gymnasium.make(ENV_ID, track="map6", observation_dtype="float64").unwrapped)
+    narrow = TrackEnv("map6")
+    a, b = wide.reset(seed=0)[0], narrow.reset(seed=0)[0]
+    assert a.dtype == np.float64 and np.array_equal(a.astype(np.float32), b)
+    setup = wide.simulation.setup
+    assert np.array_equal(a, wide.simulation.network_inputs(wide._episode.states, wide._ranges)[0])
+    assert setup.track.name == "map6" and TrackEnv().simulation.setup.track.name == "map6"
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, message",
+    [
+        ({"tracks": "generated:0"}, ValueError,
+         "tracks: N must be between 1 and 10000 (got 'generated:0')"),
+        ({"tracks": "generated:2,wide"}, ValueError,
+         "tracks: unknown generator option 'wide' (valid: branches, steps, lane_widths, "
+         "both_sides; got 'generated:2,wide')"),
+        ({"tracks": "generated:2:0,lane_widths=50-70"}, ValueError,
+         "tracks: generated-0+lane_widths=50-70: lane_widths: the low end 50 px leaves no room "
+         "for obstacles; the narrowest lane the generator can use is 68.75 px (a gap of the "
+         "car's width 20 px + gap_margin 35 px beside an obstacle 20 % of the lane deep)"),
+        ({"tracks": "generted:3"}, ValueError,
+         "tracks: no built-in track or file named 'generted:3' (built-ins: map1, map2, map3, "
+         "map4, map5, map6, map7, map8, map9, map10, map10-tight)"),
+        ({"tracks": " "}, ValueError,
+         "tracks: expected generated:N, a folder, a list file or a track (got '')"),
+        ({"tracks": 3}, TypeError, "tracks must be a track set, a str (got int)"),
+        ({"track": "map1", "tracks": "generated:2"}, ValueError,
+         "give track (one track) or tracks (a set), not both"),
+        ({"tracks": "generated:2", "cache_size": -1}, ValueError,
+         "cache_size must be >= 0 simulations (got -1)"),
+        ({"held_out": True}, ValueError, "held_out and cache_size go with tracks=, a track set"),
+        ({"observation_dtype": np.int32}, ValueError,
+         "observation_dtype must be np.float32 or np.float64 (got <class 'numpy.int32'>)"),
+        ({"observation_dtype": None}, ValueError,
+         "observation_dtype must be np.float32 or np.float64 (got None)"),
+    ],
+)  # fmt: skip
+def test_bad_sets_are_refused_in_one_line(kwargs, error, message):
+    with pytest.raises(error) as caught:
+        TrackEnv(**kwargs)
+    assert str(caught.value) == message
+    with pytest.raises(error):
+        TrackVectorEnv(2, **kwargs)
+
+
+def test_bad_reset_options_are_refused():
+    env = TrackEnv(tracks=SET)
+    for choice in ("map1", 6, -1, True, 1.0):
+        with pytest.raises(ValueError) as caught:
+            env.reset(options={"track": choice})
+        assert str(caught.value) == (
+            f"options['track'] must name a track of the set or be an index from 0 to 5 "
+            f"(got {choice!r})"
+        )
+    with pytest.raises(TypeError, match=r"options\['noise'\] must be a numpy SeedSequence"):
+        env.reset(options={"noise": 3})
+    with pytest.raises(ValueError, match=r"options\['track'\] picks a track of a set"):
+        TrackEnv("map1").reset(options={"track": 0})
+    with pytest.raises(ValueError, match=r"options\['track'\] picks a track of a set"):
+        TrackVectorEnv(2, "map1").reset(options={"track": 0})
+
+
+def test_the_vector_env_on_a_set_equals_sync_single_envs_to_the_bit():
+    """Every car draws its own track at each (auto)reset, as a SyncVectorEnv's TrackEnvs do."""
+    n, overrides, tracks = 4, ["sensor.model=lidar"], "generated:5:0,lane_widths=70-120"
+    native = gymnasium.make_vec(
+        ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", tracks=tracks,
+        overrides=overrides,
+    )  # fmt: skip
+    sync = gymnasium.vector.SyncVectorEnv(
+        [lambda: gymnasium.make(ENV_ID, tracks=tracks, overrides=overrides) for _ in range(n)]
+    )
+    assert native.single_observation_space == sync.single_observation_space
+    ours, theirs = native.reset(seed=3), sync.reset(seed=3)
+    assert np.array_equal(ours[0], theirs[0])
+    assert set(ours[1]) == set(theirs[1]) and "track" in ours[1]
+    for key in ours[1]:
+        assert np.array_equal(ours[1][key], theirs[1][key]), key
+    rng = np.random.default_rng(2)
+    ends, pairs = 0, set()
+    for _ in range(400):
+        actions = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
+        ours, theirs = native.step(actions), sync.step(actions)
+        for mine, other in zip(ours[:4], theirs[:4]):
+            assert np.array_equal(mine, other)
+        assert set(ours[4]) == set(theirs[4])
+        for key in ours[4]:
+            assert np.array_equal(ours[4][key], theirs[4][key]), key
+        ends += int(np.sum(ours[2] | ours[3]))
+        pairs |= set(enumerate(ours[4]["track"]))
+    assert ends > 20  # many autoresets
+    assert len({track for _, track in pairs}) >= 4  # the cars drove several tracks
+    assert len({car for car, _ in pairs}) == n and len(pairs) > n  # each car changed track
+    with pytest.raises(RuntimeError, match="call reset"):
+        TrackVectorEnv(2, tracks=tracks).step(np.zeros((2, 1), dtype=np.float32))
