@@ -174,12 +174,6 @@ class Suite:
         ids = [i for i in exp.readings if self.chosen is None or i in self.chosen]
         return [DEFAULT_READING, *(self.reading(i) for i in ids)]
 
-    def folder(self, exp: Experiment, reading: Reading, setting: str, kind: str, seed: int) -> str:
-        """The folder whose run counts for (reading, setting, kind, seed): the reading's own
-        where it changes that setting and kind, else the default's."""
-        used = reading.id if reading.changes(setting, kind) else DEFAULT
-        return run_folder(exp.id, used, setting, kind, seed)
-
     def runs(self) -> list[RunSpec]:
         """Every run, experiment by experiment, reading by reading (`default` first), setting
         by setting, kind by kind, seed by seed."""

@@ -80,19 +80,13 @@ def test_runs_are_trained_only_where_a_reading_changes_something():
     assert {r.reading for r in runs} == {DEFAULT, "straight", "biased", "fill"}
 
 
-def test_a_reading_uses_the_defaults_runs_where_it_changes_nothing():
+def test_a_reading_changes_only_the_settings_and_kinds_it_names():
     suite = _suite()
-    e1, e2 = suite.experiments
-    biased = suite.reading("biased")
-    assert suite.folder(e1, biased, "a", "symmetric", 1) == "runs/e1/default/a/symmetric/seed-1"
-    assert (
-        suite.folder(e1, biased, "a", "unconstrained", 1) == "runs/e1/biased/a/unconstrained/seed-1"
-    )
-    fill = suite.reading("fill")
-    assert (
-        suite.folder(e2, fill, "roulette", "symmetric", 0)
-        == "runs/e2/default/roulette/symmetric/seed-0"
-    )
+    biased, fill, straight = (suite.reading(i) for i in ("biased", "fill", "straight"))
+    assert biased.changes("a", "unconstrained") and not biased.changes("a", "symmetric")
+    assert fill.changes("elitism", "symmetric") and not fill.changes("roulette", "symmetric")
+    assert all(straight.changes(s, k) for s in "ab" for k in ("symmetric", "unconstrained"))
+    assert suite.reading(DEFAULT).changes("a", "symmetric")
 
 
 def test_the_items_of_a_run_come_suite_experiment_setting_reading_then_the_run():
