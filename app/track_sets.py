@@ -84,9 +84,17 @@ class GeneratedSet:
         keywords = {"obstacles_both_sides" if k == "both_sides" else k: v for k, v in self.options}
 
         def make(seed: int) -> Callable[[CarFootprint], Track]:
-            return lambda footprint: generate.generate(
-                seed, name=self.name(seed), footprint=footprint, **keywords
-            )
+            def load(footprint: CarFootprint) -> Track:
+                try:
+                    return generate.generate(
+                        seed, name=self.name(seed), footprint=footprint, **keywords
+                    )
+                except ParamError:
+                    raise
+                except ValueError as exc:  # no layout found with these options
+                    raise TrackSetError(f"{self.name(seed)}: {exc}") from None
+
+            return load
 
         return [(self.name(seed), make(seed)) for seed in seeds]
 

@@ -98,3 +98,12 @@ def test_one_draw_on_the_trained_track_is_the_single_evaluation(run_dir, capsys)
 def test_track_and_tracks_together_are_refused(run_dir, capsys):
     assert main(["evaluate", str(run_dir), "--track", "map1", "--tracks", "map2"]) == 2
     assert "give --track or --tracks, not both" in capsys.readouterr().err
+
+
+def test_a_set_the_generator_cannot_lay_out_is_one_line(run_dir, capsys):
+    assert main(["evaluate", str(run_dir), "--tracks", "generated:1,branches=50"]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "symnav: tracks: generated-4294967296+branches=50: no valid track found for seed "
+        "4294967296 on a 14 x 9 lattice with these options after 1000 layouts\n"
+    )
