@@ -28,6 +28,7 @@ from symnav.tracks.progress import (
     progress_field,
     straight_progress,
 )
+from symnav.tracks.route import route_field
 
 PROGRESS_KINDS = ("geodesic", "straight")
 """How an episode's distance is measured: around walls and obstacles, or from the start."""
@@ -337,12 +338,22 @@ class Simulation:
     def network_inputs(self, states: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         """(k, inputs) what the networks of cars at `states` (k, 4) see: each beam's range over
         the sensor's range in [0, 1], then, with `sensor.goal_bearing`, the bearing to the goal
-        along the geodesic path over pi, in [-1, 1] (an odd input: mirrored, it negates)."""
-        scaled = ranges * (1.0 / self.setup.sensor.max_range)
-        if not self.setup.sensor.goal_bearing:
+        (`sensor.bearing`: the geodesic gradient's or the route's) over pi, times
+        `sensor.bearing_gain`, in [-gain, gain] (an odd input: mirrored, it negates)."""
+        sensor = self.setup.sensor
+        scaled = ranges * (1.0 / sensor.max_range)
+        if not sensor.goal_bearing:
             return scaled
-        bearing = self.geodesic.goal_bearing(states[:, 0], states[:, 1], states[:, 2])
-        return np.column_stack([scaled, bearing * (1.0 / math.pi)])
+        x, y, heading = states[:, 0], states[:, 1], states[:, 2]
+        if sensor.bearing == "route":
+            bearing = route_field(self.setup.track, self.setup.episode.progress_cell).bearing(
+                x, y, heading
+            )
+        else:
+            bearing = self.geodesic.goal_bearing(x, y, heading)
+        if sensor.bearing_gain == 1.0:  # today's input, to the bit
+            return np.column_stack([scaled, bearing * (1.0 / math.pi)])
+        return np.column_stack([scaled, bearing * (1.0 / math.pi) * sensor.bearing_gain])
 
     def measure(self, states: np.ndarray) -> np.ndarray:
         """(k, beams) [px] noise-free readings of cars at `states` (k, 4), e.g. at an episode's

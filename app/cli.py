@@ -203,8 +203,9 @@ def cmd_sense(args: argparse.Namespace) -> int:
     from symnav.app import sense
 
     reading = sense.read_pose(
-        args.track, args.x, args.y, args.heading, args.sensor, args.beams, args.seed
-    )
+        args.track, args.x, args.y, args.heading, args.sensor, args.beams, args.seed,
+        goal_bearing=args.goal_bearing, bearing=args.bearing,
+    )  # fmt: skip
     if args.json:
         print(json.dumps(reading))
     else:
@@ -214,6 +215,8 @@ def cmd_sense(args: argparse.Namespace) -> int:
         )
         for angle, value in zip(reading["angles_deg"], reading["ranges"]):
             print(f"{angle:9.3f} deg  {value:9.3f} px")
+        if "goal_bearing_deg" in reading:
+            print(f"goal bearing ({args.bearing}) {reading['goal_bearing_deg']:.3f} deg")
     return 0
 
 
@@ -712,6 +715,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--beams", type=_positive_int, default=25, help="number of beams")
     p.add_argument("--seed", type=_seed, default=0, help="noise seed (noisy models)")
+    p.add_argument(
+        "--goal-bearing", action="store_true", help="also show the goal bearing input [deg]"
+    )
+    p.add_argument(
+        "--bearing",
+        default="gradient",
+        choices=("gradient", "route"),
+        help="how --goal-bearing is computed (sensor.bearing)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     config = commands.add_parser(

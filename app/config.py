@@ -32,7 +32,14 @@ from symnav.agents.seeding import MAX_SEED
 from symnav.agents.set_fitness import AGGREGATES
 from symnav.agents.success import SuccessRule
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
-from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, MODELS, NOISE_FORMS, SensorSpec
+from symnav.physics.sensors import (
+    BEARINGS,
+    DEFAULT_BEAMS,
+    DEFAULT_MODEL,
+    MODELS,
+    NOISE_FORMS,
+    SensorSpec,
+)
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse, shown
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
@@ -147,6 +154,19 @@ class SensorSection:
         False,
         "one more network input: the bearing to the goal along the geodesic path (an odd "
         "input: a symmetric network stays symmetric)",
+    )
+    bearing: str = choice(
+        SensorSpec.bearing,
+        BEARINGS,
+        "with goal_bearing (unused without): gradient, the geodesic distance's local gradient "
+        "(eight directions); route, the angle to a target ~100 px along the route, keeping "
+        "the car's half width + 8 px from walls where it can",
+    )
+    bearing_gain: float = num(
+        SensorSpec.bearing_gain,
+        "1",
+        "with goal_bearing: the network sees bearing_gain x bearing / pi (not clipped, so the "
+        "input stays odd)",
     )
 
 
@@ -453,6 +473,8 @@ def sensor_spec(config: Config, lane_width: float) -> SensorSpec:
         goal_bearing=s.goal_bearing,
         noise_form=s.noise_form,
         noise_mean=s.noise_mean,
+        bearing=s.bearing,
+        bearing_gain=s.bearing_gain,
     )
 
 

@@ -208,9 +208,11 @@ class TrackEnv(gymnasium.Env):
         self._index: int | None = None  # the set's track `simulation` is of
         beams = setup.sensor.beams
         low = np.zeros(setup.sensor.inputs, dtype=dtype)
+        high = np.ones_like(low)
         if setup.sensor.goal_bearing:
-            low[beams:] = -1.0
-        self.observation_space = spaces.Box(low, np.ones_like(low), dtype=dtype)
+            low[beams:] = -setup.sensor.bearing_gain
+            high[beams:] = setup.sensor.bearing_gain
+        self.observation_space = spaces.Box(low, high, dtype=dtype)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self._genes = np.zeros((1, setup.network.n_genes))  # unused: the action steers
         self._episode: Episode | None = None

@@ -120,6 +120,8 @@ def _changed(setup: Setup, changes: dict[str, object], overrides: tuple | list) 
                 setup.track.lane_width,
                 beams=spec.beams,
                 goal_bearing=spec.goal_bearing,
+                bearing=spec.bearing,
+                bearing_gain=spec.bearing_gain,
                 **sensor,
             )
         elif sensor:

@@ -206,9 +206,7 @@ def _history_row(source: str, number: int, values: list[str]) -> HistoryRow:
     if values[7] and not _WHOLE_TEXT.fullmatch(values[7]):
         raise fail(7, f"expected a whole number of ticks or nothing (got {shown(values[7])})")
     car_ticks = int(values[7]) if values[7] else None
-    return HistoryRow(
-        int(values[0]), *numbers[:4], values[5] == "1", numbers[4], car_ticks, rate
-    )
+    return HistoryRow(int(values[0]), *numbers[:4], values[5] == "1", numbers[4], car_ticks, rate)
 
 
 # ---------------------------------------------------------------- per_track.csv
@@ -370,7 +368,9 @@ _BEST_OPTIONAL = (
 )
 
 
-ADDED_FIELDS = frozenset({"tick_cap_factor", "goal_bearing", "odd_inputs", "noise_mean"})
+ADDED_FIELDS = frozenset(
+    {"tick_cap_factor", "goal_bearing", "odd_inputs", "noise_mean", "bearing", "bearing_gain"}
+)
 """Fields of best.yaml's sections added after its format 1: optional, with their defaults, so
 an older best.yaml still reads (and replays as it trained: its max_ticks is a number)."""
 

@@ -18,9 +18,19 @@ class PoseError(SourceError):
 
 
 def read_pose(
-    track_name: str, x: float, y: float, heading_deg: float, model: str, beams: int, seed: int = 0
+    track_name: str,
+    x: float,
+    y: float,
+    heading_deg: float,
+    model: str,
+    beams: int,
+    seed: int = 0,
+    goal_bearing: bool = False,
+    bearing: str = "gradient",
 ) -> dict:
-    """Readings as plain data: origin [px], absolute beam angles [deg], ranges [px].
+    """Readings as plain data: origin [px], absolute beam angles [deg], ranges [px]; with
+    `goal_bearing`, also `goal_bearing_deg`, the goal bearing [deg] (`bearing`: gradient or
+    route) at the pose, before the network's gain.
 
     Noisy models draw their noise from `SeedSequence(seed)`.
     """
@@ -45,10 +55,21 @@ def read_pose(
     ideal = PymunkRangefinder(world, spec, compiled=False).measure(origin, state[:, 2])
     noise = BeamNoise(spec, [np.random.default_rng(np.random.SeedSequence(seed))])
     ranges = noise.apply(ideal, np.array([0]))
-    return {
+    reading = {
         "origin": [float(v) for v in origin[0]],
         "angles_deg": [math.degrees(heading + a) for a in spec.offsets()],
         "ranges": [float(r) for r in ranges[0]],
         "max_range": float(spec.max_range),
         "sensor": model,
     }
+    if goal_bearing:
+        if bearing == "route":
+            from symnav.tracks.route import route_field
+
+            angle = route_field(track).bearing(x, y, heading)
+        else:
+            from symnav.tracks.progress import progress_field
+
+            angle = progress_field(track).goal_bearing(x, y, heading)
+        reading["goal_bearing_deg"] = math.degrees(float(angle))
+    return reading

@@ -43,6 +43,11 @@ DEFAULT_BEAMS = 25
 MAX_BEAMS = 1000  # a sanity bound: beams cost memory and time per car and tick
 MIN_RANGE, MAX_RANGE = 1.0, 1e6  # [px] bounds of max_range: a beam of a pixel to a big world
 MAX_NOISE_STD = 10.0  # [1] bound of noise_std (already 10x a reading's own size)
+BEARINGS = ("gradient", "route")
+"""What the goal bearing input reads: `gradient`, the geodesic distance's local gradient
+(ProgressField.goal_bearing); `route`, the angle to the route's look-ahead target
+(tracks.route.RouteField.bearing)."""
+MAX_BEARING_GAIN = 20.0  # [1] bound of bearing_gain
 
 
 @dataclass(frozen=True)
@@ -56,6 +61,8 @@ class SensorSpec:
         max_range: maximum range [px]; readings lie in [0, max_range].
         noise: 'none'; 'factor', r * N(noise_mean, noise_std); or 'additive',
             r + noise_std * max_range * N(noise_mean, 1).
+        bearing: with goal_bearing, how the bearing is computed (BEARINGS); unused without.
+        bearing_gain: with goal_bearing, the factor [1] on bearing / pi, in (0, 20].
         noise_std: standard deviation of the noise: of the factor, or in units of max_range
             when additive.
         noise_mean: mean of the factor (1 for the lidar and the long radar), or of the
@@ -73,12 +80,21 @@ class SensorSpec:
     noise_std: float
     goal_bearing: bool = False  # one more input: the bearing to the goal along the geodesic path
     noise_mean: float | None = None  # [1] see `noise`; None: 1 for a factor, 0 otherwise
+    bearing: str = "gradient"  # one of BEARINGS: how the goal bearing is computed
+    bearing_gain: float = 1.0  # [1] the network sees bearing_gain x bearing / pi (odd: no clip)
 
     def __post_init__(self) -> None:
         _one_of("model", self.model, tuple(MODELS))
         if not isinstance(self.goal_bearing, (bool, np.bool_)):
             raise ParamError("goal_bearing", f"must be true or false (got {self.goal_bearing!r})")
         object.__setattr__(self, "goal_bearing", bool(self.goal_bearing))
+        _one_of("bearing", self.bearing, BEARINGS)
+        gain = self.bearing_gain
+        if isinstance(gain, bool) or not isinstance(gain, (int, float, np.number)):
+            raise ParamError("bearing_gain", f"must be a number (got {gain!r})")
+        if not (math.isfinite(gain) and 0 < gain <= MAX_BEARING_GAIN):
+            raise ParamError("bearing_gain", f"must be in (0, {MAX_BEARING_GAIN:g}] (got {gain!r})")
+        object.__setattr__(self, "bearing_gain", float(gain))
         beams = self.beams
         if isinstance(beams, bool) or not isinstance(beams, (int, np.integer)):
             raise ParamError("beams", f"must be an integer (got {beams!r})")
@@ -125,6 +141,8 @@ class SensorSpec:
         goal_bearing: bool = False,
         noise_form: str | None = None,
         noise_mean: float | None = None,
+        bearing: str = "gradient",
+        bearing_gain: float = 1.0,
     ) -> SensorSpec:
         """The docs/method.md defaults of `model` on a track of `lane_width` [px], with overrides.
 
@@ -152,6 +170,8 @@ class SensorSpec:
             noise_std=std if noise_std is None else float(noise_std),
             goal_bearing=goal_bearing,
             noise_mean=mean if noise_mean is None else float(noise_mean),
+            bearing=bearing,
+            bearing_gain=bearing_gain,
         )
 
     @property
