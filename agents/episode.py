@@ -271,6 +271,13 @@ class Simulation:
         self.progress, self.total = progress_measure(setup.track, setup.episode)
         self.geodesic = progress_field(setup.track, setup.episode.progress_cell)
         """The geodesic field of the track (the tick cap's path length, the goal bearing)."""
+        sensor = setup.sensor
+        self.route = (
+            route_field(setup.track, setup.episode.progress_cell)
+            if sensor.goal_bearing and sensor.bearing == "route"
+            else None
+        )
+        """The route field of the track when the network sees the route bearing, else None."""
         self.max_ticks = setup.episode.tick_cap(
             self.geodesic.total, setup.vehicle.speed * setup.vehicle.dt
         )
@@ -345,14 +352,11 @@ class Simulation:
         if not sensor.goal_bearing:
             return scaled
         x, y, heading = states[:, 0], states[:, 1], states[:, 2]
-        if sensor.bearing == "route":
-            bearing = route_field(self.setup.track, self.setup.episode.progress_cell).bearing(
-                x, y, heading
-            )
-        else:
+        if self.route is None:
             bearing = self.geodesic.goal_bearing(x, y, heading)
-        if sensor.bearing_gain == 1.0:  # today's input, to the bit
-            return np.column_stack([scaled, bearing * (1.0 / math.pi)])
+        else:
+            bearing = self.route.bearing(x, y, heading)
+        # (a gain of 1 multiplies exactly: the input is today's, to the bit)
         return np.column_stack([scaled, bearing * (1.0 / math.pi) * sensor.bearing_gain])
 
     def measure(self, states: np.ndarray) -> np.ndarray:
