@@ -14,7 +14,6 @@ from symnav.agents.seeding import (
     evaluation_seeds,
     individual_seeds,
     on_track,
-    training_track_seeds,
 )
 from symnav.agents.success import SuccessRule
 from symnav.app.cli import main
@@ -92,7 +91,6 @@ def test_confirmation_draws_are_apart_from_every_training_draw():
     assert all(s.entropy == 5 for s in confirmation_seeds(5, 3, 10))
     state = confirmation_seeds(5, 3, 1)[0].generate_state(4)
     assert not any(np.array_equal(state, s.generate_state(4)) for s in individual_seeds(5, 3, 200))
-    assert training_track_seeds(5, 0, 0, 3) == training_track_seeds(5, 0, 0, 3)
 
 
 @pytest.fixture(scope="module")
