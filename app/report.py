@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.app.reproduce import EVALUATION, NOISE_CHECK
+from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE, EVALUATION, NOISE_CHECK
 from symnav.app.run_folder import RunFileError, read_best, read_history
 from symnav.app.suite import DEFAULT, Experiment, Reading, Suite, load_suite, run_folder
 from symnav.app.suite_stats import Summary, summarise, to_json
@@ -440,8 +440,6 @@ def findings(suite: Suite, experiments: list[dict]) -> dict:
 
 def _noise_checks(rows: list[dict], out: Path) -> dict:
     """Every noisy success of the suite driven again on fresh noise seeds (NOISE_CHECK)."""
-    from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE
-
     runs = []
     for row in rows:
         for rel in row["runs"]:
