@@ -255,6 +255,14 @@ class RunSection:
         100, "generations", "stop after this many generations", min=1, max=MAX_GENERATIONS
     )
     stop_on_success: bool = flag(True, "stop at the first generation whose best reaches the goal")
+    car_tick_budget: int = integer(
+        0,
+        "car-ticks",
+        "also stop after the generation at which the run's car-ticks (every chromosome's ticks "
+        "on every track, summed) reach this; 0 = no budget (docs/generalisation.md)",
+        min=0,
+        max=10**15,
+    )
     workers: int = integer(
         0, "processes", "evaluation processes; 0 = all cores", min=0, max=MAX_WORKERS
     )

@@ -36,6 +36,7 @@ from symnav.app.config import (
     SECTIONS,
     Config,
     ConfigError,
+    RunSection,
     config_from_text,
     dumps_config,
     episode_params,
@@ -81,6 +82,7 @@ RESUMABLE = {
     "run.record",
     "run.record_every",
     "run.stop_on_success",
+    "run.car_tick_budget",
 }
 
 
@@ -95,6 +97,17 @@ class TrainingError(Exception):
 RUN_CONFIG_HEADER = "# the resolved config of this run folder, written by symnav train\n"
 """The first line of a run's config.yaml: what tells a run folder from a folder that merely
 holds a config.yaml (which --resume must never overwrite)."""
+
+
+def run_finished(run: RunSection, history: list[HistoryRow]) -> bool:
+    """True when the run's last generation (history[-1]) ends it: the generation limit, the
+    first success with stop_on_success, or the car-tick budget spent."""
+    last = history[-1]
+    return (
+        last.generation >= run.generations
+        or (run.stop_on_success and last.success)
+        or (0 < run.car_tick_budget <= sum(r.car_ticks for r in history))
+    )
 
 
 def load_track(name: str, vehicle: VehicleParams) -> Track:
@@ -381,9 +394,7 @@ class Trainer:
             leaders = Leaders(np.empty((0, n_genes)), np.empty(0), np.empty(0, dtype=np.int64))
         else:
             leaders = resume.leaders
-            if resume.generation >= cfg.generations or (
-                cfg.stop_on_success and history and history[-1].success
-            ):
+            if resume.generation >= cfg.generations or (history and run_finished(cfg, history)):
                 self.reporter.line(f"run already finished at generation {resume.generation}")
                 if self.recording_missing():  # a signal cut the recording short
                     return self._record(leaders)
@@ -454,7 +465,7 @@ class Trainer:
                         target=_warm_up_recording, name="warm-up", daemon=True
                     )
                     self._warming.start()
-                if g >= cfg.generations or (cfg.stop_on_success and row.success):
+                if run_finished(cfg, history):
                     break
                 state = self.optimizer.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
         except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP (app/signals.py)

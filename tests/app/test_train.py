@@ -289,3 +289,21 @@ def test_resume_of_a_run_stopped_before_its_first_checkpoint(tmp_path, monkeypat
     assert main(["train", "--resume", str(out), "--workers", "1", "-q"]) == 0
     _, whole = _train(tmp_path, "whole", "--generations", "2", "--keep-going", "--workers", "1")
     assert _history(out) == _history(whole)
+
+
+def test_car_tick_budget_stops_the_generation_that_spends_it(tmp_path):
+    _, free = _train(tmp_path, "free", "--generations", "6", "--keep-going", "--workers", "1")
+    ticks = [int(r[7]) for r in _history(free)[1]]
+    budget = sum(ticks[:3]) - 1  # spent during generation 3
+    _, capped = _train(
+        tmp_path, "capped", "--generations", "6", "--keep-going", "--workers", "1",
+        "--set", f"run.car_tick_budget={budget}",
+    )  # fmt: skip
+    assert _history(capped)[1] == _history(free)[1][:3]
+    # A resumed run with a larger budget continues where the budget stopped it.
+    status = main([
+        "train", "--resume", str(capped), "--workers", "1", "-q",
+        "--set", f"run.car_tick_budget={sum(ticks[:5])}",
+    ])  # fmt: skip
+    assert status == 0
+    assert _history(capped)[1] == _history(free)[1][:5]
