@@ -64,6 +64,7 @@ OWN_BOUNDS = {
     "run.generations",
     "run.workers",
     "run.record_every",
+    "run.car_tick_budget",
 }
 
 
