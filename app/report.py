@@ -18,10 +18,19 @@ from pathlib import Path
 
 import numpy as np
 
+from symnav.app.config import config_from_text
 from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE, EVALUATION, NOISE_CHECK
 from symnav.app.run_folder import RunFileError, read_best, read_history
-from symnav.app.suite import DEFAULT, Experiment, Reading, Suite, load_suite, run_folder
-from symnav.app.suite_stats import Summary, summarise, to_json
+from symnav.app.suite import (
+    DEFAULT,
+    Experiment,
+    Reading,
+    Suite,
+    load_suite,
+    run_folder,
+    run_overrides,
+)
+from symnav.app.suite_stats import Summary, mean_interval, summarise, to_json
 from symnav.app.verdicts import HOLDS, Judgement, describe, judge, judge_rate, overall
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
 from symnav.tracks.located_yaml import SourceError
@@ -33,14 +42,15 @@ class ReportError(ValueError):
     """A folder that holds no reproduced suite."""
 
 
-def _first_success(folder: Path) -> tuple[int | None, int]:
-    """(first successful generation or None, generations run) of a run folder; (None, 0)
-    for a run that has not started."""
+def _first_success(folder: Path, budget: int = 0) -> tuple[int | None, int, bool]:
+    """(first successful generation or None, generations run, whether the run's car-tick
+    `budget` is spent) of a run folder; (None, 0, False) for a run that has not started."""
     path = folder / "history.csv"
     if not path.is_file():
-        return None, 0
+        return None, 0, False
     rows = read_history(path)
-    return next((r.generation for r in rows if r.success), None), len(rows)
+    spent = 0 < budget <= sum(r.car_ticks for r in rows)
+    return next((r.generation for r in rows if r.success), None), len(rows), spent
 
 
 def _provenance(folder: Path) -> dict:
@@ -64,11 +74,14 @@ def _run_row(
     """The results' row of one (reading, setting, kind) over the suite's seeds, and its
     summary; a run that cannot be counted is listed in `failures`."""
     found, runs, prov = [], [], []
+    chosen = next(s for s in exp.settings if s.name == setting)
     for seed in suite.seeds:
         rel = run_folder(exp.id, reading.id, setting, kind, seed)
         folder = out / rel
+        overrides = run_overrides(suite, exp, chosen, kind, seed, reading)
+        budget = config_from_text(None, None, overrides).run.car_tick_budget
         try:
-            success, ran = _first_success(folder)
+            success, ran, spent = _first_success(folder, budget)
             made = _provenance(folder)
         except RunFileError as exc:  # a damaged history.csv or best.yaml
             failures.append({"run": rel, "message": str(exc)})
@@ -76,7 +89,7 @@ def _run_row(
         if ran == 0:
             failures.append({"run": rel, "message": "never trained (no history.csv)"})
             continue
-        if success is None and ran < suite.generations:
+        if success is None and ran < suite.generations and not spent:
             failures.append(
                 {"run": rel, "message": f"stopped at generation {ran} of "
                  f"{suite.generations} without a success (unfinished)"}
@@ -165,6 +178,29 @@ def _judge(claim_rule: dict, table: dict, evaluations: list[dict]) -> Judgement:
     return judge(claim_rule, table)
 
 
+def _curve(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
+    """A curve experiment's lines: per evaluate entry and kind, per setting (in the suite's
+    order) its x, the seeds' held-out success rates, their mean and a 95 % bootstrap interval
+    of the mean over seeds; a setting no run of which was evaluated is left out."""
+    found = _evaluations(exp, rows, out)
+    lines = []
+    for entry in exp.evaluate:
+        for kind in exp.kinds:
+            points = []
+            for setting in exp.settings:
+                runs = [rel for r in rows if (r["setting"], r["kind"]) == (setting.name, kind)
+                        for rel in r["runs"]]  # fmt: skip
+                rates = [e["success_rate"] for e in found
+                         if e["track"] == entry and e["run"] in runs]  # fmt: skip
+                if not rates:
+                    continue
+                mean, low, high = mean_interval(rates)
+                points.append({"setting": setting.name, "x": setting.x, "rates": rates,
+                               "mean": mean, "low": low, "high": high})  # fmt: skip
+            lines.append({"track": entry, "kind": kind, "points": points})
+    return lines
+
+
 # ---------------------------------------------------------------- figures
 
 
@@ -234,6 +270,44 @@ def _fitness_figure(exp: Experiment, out: Path, rows: list[dict]):
                  fontsize=9)  # fmt: skip
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
+    return figure
+
+
+def _curve_figure(exp: Experiment, lines: list[dict]):
+    """Held-out success against the settings' x: a panel per evaluate entry, in it a line per
+    kind (the mean over seeds, the band a 95 % bootstrap interval of it); a log x axis when
+    every x is positive."""
+    from symnav.app.plots import new_figure
+
+    if not any(line["points"] for line in lines):
+        return None
+    entries = list(dict.fromkeys(line["track"] for line in lines))
+    figure = new_figure(2.3 * len(entries) + 0.6, 3.0)
+    axes = figure.subplots(1, len(entries), sharey=True, squeeze=False)[0]
+    colours = {"symmetric": "tab:blue", "unconstrained": "tab:orange"}
+    xs = sorted({s.x for s in exp.settings})
+    for ax, entry in zip(axes, entries):
+        for line in lines:
+            if line["track"] != entry or not line["points"]:
+                continue
+            x = [p["x"] for p in line["points"]]
+            colour = colours.get(line["kind"], "k")
+            ax.plot(x, [p["mean"] for p in line["points"]], marker="o", ms=3, color=colour,
+                    label=line["kind"])  # fmt: skip
+            low, high = [p["low"] for p in line["points"]], [p["high"] for p in line["points"]]
+            ax.fill_between(x, low, high, color=colour, alpha=0.15)
+        if xs[0] > 0:
+            ax.set_xscale("log")
+        ax.set_xticks(xs, [f"{x:g}" for x in xs])
+        ax.minorticks_off()
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_title(entry, fontsize=7)
+        ax.set_xlabel(exp.curve, fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("held-out success rate")
+    axes[0].legend(fontsize=7, loc="best")
+    figure.suptitle(f"{exp.id}: held-out success, mean over seeds (band: 95 % interval)",
+                    fontsize=9)  # fmt: skip
     return figure
 
 
@@ -352,7 +426,17 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
             ("fitness", _fitness_figure(exp, out, mine),
              "Best fitness per generation, median and quartiles over seeds"),
         ]  # fmt: skip
-        if exp.evaluate:
+        curve = _curve(exp, mine, out) if exp.curve else []
+        if curve:
+            drawn.insert(
+                0,
+                (
+                    "curve",
+                    _curve_figure(exp, curve),
+                    f"Held-out success against {exp.curve}, per family and network",
+                ),
+            )
+        if exp.evaluate and not exp.curve:
             trajectory, steering = _drive_figures(exp, out, mine)
             drawn += [
                 ("trajectories", trajectory, "A winning chromosome on its track and the others"),
@@ -374,6 +458,7 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
                 "share": spent / total,
                 "claims": claims,
                 "figures": figures,
+                "curve": {"label": exp.curve, "lines": curve} if exp.curve else None,
                 "video": _video(exp, out, mine, videos),
             }
         )

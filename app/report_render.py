@@ -283,6 +283,41 @@ def _plain_results_table(results: Iterable[Mapping[str, Any]]) -> Table:
     )
 
 
+def _curve_table(curve: Mapping[str, Any]) -> Table | None:
+    """A curve experiment's held-out success: a row per evaluate entry and kind, a column per
+    setting (its x), each cell the seeds' mean and its 95 % interval; None without points."""
+    lines = [line for line in curve.get("lines") or [] if line.get("points")]
+    if not lines:
+        return None
+    xs: list[Any] = []
+    for line in lines:
+        for point in line["points"]:
+            if point.get("x") not in xs:
+                xs.append(point.get("x"))
+    label = _text(curve.get("label") or "x")
+    header = ("held-out set", "network", *(f"{label} = {_number(x)}" for x in xs))
+    rows = []
+    for line in lines:
+        by_x = {point.get("x"): point for point in line["points"]}
+        cells = []
+        for x in xs:
+            point = by_x.get(x)
+            cells.append(
+                "-"
+                if point is None
+                else f"{_percent(point.get('mean'))} "
+                f"[{_percent(point.get('low'))}, {_percent(point.get('high'))}]"
+            )
+        rows.append((_text(line.get("track")), _text(line.get("kind")), *cells))
+    return Table(header, rows)
+
+
+CURVE_NOTE = (
+    "Each cell: the mean over seeds of the held-out success rate, and a 95 % bootstrap "
+    "interval of that mean over seeds."
+)
+
+
 def _evaluations_table(evaluations: Iterable[Mapping[str, Any]]) -> Table:
     rows = [
         [
@@ -618,6 +653,9 @@ def render_tables(model: Mapping[str, Any]) -> str:
         results = _results_of(model, str(experiment.get("id")))
         if results:
             out += [*_md_table(_results_table(results, _reading_ids(model))), CENSORED_NOTE, ""]
+        curve = _curve_table(experiment.get("curve") or {})
+        if curve:
+            out += [*_md_table(curve), CURVE_NOTE, ""]
     if _noise_runs(model):  # the check's tally (report.md has every run's line)
         check = model["noise_check"]
         out += ["### Noise check", "", _md(_noise_intro(check)), "", _md(_noise_line(check)), ""]
@@ -652,6 +690,9 @@ def render_markdown(model: Mapping[str, Any]) -> str:
         if results:
             table = _results_table(results, readings)
             out += ["### Results", "", *_md_table(table), CENSORED_NOTE, ""]
+        curve = _curve_table(experiment.get("curve") or {})
+        if curve:
+            out += ["### Held-out success", "", *_md_table(curve), CURVE_NOTE, ""]
         figures = experiment.get("figures") or []
         if figures:
             out += ["### Figures", ""]
@@ -809,6 +850,10 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
                 _html_table(_results_table(results, readings)),
                 f'<p class="note">{_e(CENSORED_NOTE.replace("`", ""))}</p>',
             ]
+        curve = _curve_table(experiment.get("curve") or {})
+        if curve:
+            out += ["<h3>Held-out success</h3>", _html_table(curve),
+                    f'<p class="note">{_e(CURVE_NOTE)}</p>']  # fmt: skip
         figures = experiment.get("figures") or []
         media = [_html_figure(figure, folder) for figure in figures]
         if experiment.get("video"):

@@ -40,6 +40,16 @@ lists the readings it also runs (docs/method.md, "Readings")::
 
 An experiment always runs the suite's own settings too: the reading `default`.
 
+An experiment with `curve: LABEL` draws, in the report, each `evaluate` entry's held-out
+success against its settings' `x` (a number each setting then gives, such as the size of the
+training set), one line per entry and kind::
+
+      - id: generalisation
+        curve: training tracks
+        evaluate: ["generated:20", "generated:20,lane_widths=69-72"]
+        settings:
+          - {name: n1, x: 1, set: ["track.names=[generated:1]"]}
+
 Every run is one folder, `runs/EXPERIMENT/READING/SETTING/KIND/seed-S`, trained with the
 suite's `set`, then the experiment's, the setting's and the reading's, then `network.kind`,
 `run.seed`, `run.generations`, one worker and no recording. A setting or kind a reading
@@ -51,6 +61,7 @@ every `--set` item (each run's config is built), every rule, every reading.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from dataclasses import dataclass
 from importlib import resources
@@ -92,6 +103,7 @@ class Claim:
 class Setting:
     name: str
     overrides: tuple[str, ...]
+    x: float | None = None  # where a curve experiment draws it (e.g. the training set's size)
 
 
 DEFAULT = "default"
@@ -132,6 +144,7 @@ class Experiment:
     evaluate: tuple[str, ...] = ()  # tracks (or sets) each run's best drives after training
     overrides: tuple[str, ...] = ()  # every run of the experiment, after the suite's
     readings: tuple[str, ...] = ()  # the readings it runs besides `default`
+    curve: str = ""  # the x axis' label: held-out success drawn against each setting's x
 
 
 @dataclass(frozen=True)
@@ -414,7 +427,7 @@ def _experiment(
     r: _Reader, path: tuple, value: Any, shared: tuple[str, ...], readings: dict[str, Reading]
 ) -> Experiment:
     body = r.mapping(path, value, ("id", "title", "kinds", "settings", "claims"),
-                     ("section", "evaluate", "set", "readings"))  # fmt: skip
+                     ("section", "evaluate", "set", "readings", "curve"))  # fmt: skip
     id_ = r.name((*path, "id"), body["id"])
     own = r.strings((*path, "set"), body.get("set", []))
     _check_items(r, (*path, "set"), own, shared)
@@ -436,9 +449,10 @@ def _experiment(
     settings = []
     for s, item in enumerate(raw):
         where = (*path, "settings", s)
-        entry = r.mapping(where, item, ("name",), ("set",))
+        entry = r.mapping(where, item, ("name",), ("set", "x"))
         setting = Setting(r.name((*where, "name"), entry["name"]),
-                          r.strings((*where, "set"), entry.get("set", [])))  # fmt: skip
+                          r.strings((*where, "set"), entry.get("set", [])),
+                          _abscissa(r, (*where, "x"), entry.get("x")))  # fmt: skip
         if setting.name in [x.name for x in settings]:
             raise r.fail((*where, "name"), f"a second setting {setting.name!r}")
         _check_items(r, (*where, "set"), setting.overrides, shared)
@@ -479,6 +493,14 @@ def _experiment(
                 rule,
             )
         )
+    curve = r.text((*path, "curve"), body["curve"]) if "curve" in body else ""
+    for s, setting in enumerate(settings):
+        if curve and setting.x is None:
+            raise r.fail((*path, "settings", s), "a curve experiment's settings each need an x")
+        if not curve and setting.x is not None:
+            raise r.fail((*path, "settings", s, "x"), "x is drawn only by a curve: experiment")
+    if curve and not body.get("evaluate"):
+        raise r.fail((*path, "curve"), "a curve draws held-out success: give evaluate entries")
     return Experiment(
         id_,
         r.text((*path, "title"), body["title"]),
@@ -489,7 +511,17 @@ def _experiment(
         r.strings((*path, "evaluate"), body.get("evaluate", [])),
         own,
         listed,
+        curve,
     )
+
+
+def _abscissa(r: _Reader, path: tuple, value: Any) -> float | None:
+    """A setting's x: a finite number, or None when not given."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise r.fail(path, f"expected a finite number (got {shown(value)})")
+    return float(value)
 
 
 def _check_items(

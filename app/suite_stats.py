@@ -143,3 +143,20 @@ def checked_whole(
         return int(value)
     bounds = f">= {low}" if high is None else f"from {low} to {high}"
     raise ValueError(f"{name}: expected {prefix}a whole number {bounds} (got {shown(value)})")
+
+
+def mean_interval(
+    values: Sequence[float], *, resamples: int = 10_000, seed: int = 0
+) -> tuple[float, float, float]:
+    """(mean, 2.5th, 97.5th percentile of a bootstrap of the mean) of `values` (one per seed,
+    such as held-out success rates), deterministic for a given `seed`; one value is its own
+    interval. ValueError for no values or a non-finite one."""
+    resamples = checked_whole("resamples", resamples, 1, MAX_RESAMPLES)
+    seed = checked_whole("seed", seed, 0)
+    x = np.asarray(values, dtype=float)
+    if x.ndim != 1 or x.size == 0 or not np.all(np.isfinite(x)):
+        raise ValueError(f"values must be one or more finite numbers (got {shown(values)})")
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    means = x[rng.integers(0, x.size, size=(resamples, x.size))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5], method="linear")
+    return float(x.mean()), float(low), float(high)

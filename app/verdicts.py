@@ -29,6 +29,8 @@ from symnav.tracks.located_yaml import shown
 Table = Mapping[tuple[str, str], Summary]
 VERDICTS = ("holds", "partly", "inconclusive", "does not hold")
 HOLDS, PARTLY, INCONCLUSIVE, FAILS = VERDICTS
+NO_CLAIM = "no claim"
+"""The verdict of an experiment that tests no claim (one beyond the paper, which measures)."""
 RATE_TEST = "success_rate_at_least"
 _Names = Sequence[str]  # the experiment's settings or kinds
 
@@ -524,8 +526,11 @@ def _judge_all(rule: Mapping, table: Table) -> Judgement:
 
 
 def overall(verdicts: Sequence[str]) -> str:
-    """An experiment's verdict from its claims': the one they share, else partly."""
-    if verdicts and len(set(verdicts)) == 1:
+    """An experiment's verdict from its claims': the one they share, else partly; NO_CLAIM
+    without any."""
+    if not verdicts:
+        return NO_CLAIM
+    if len(set(verdicts)) == 1:
         return verdicts[0]
     return PARTLY
 

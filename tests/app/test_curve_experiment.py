@@ -1,0 +1,129 @@
+"""Curve experiments: settings with an x, held-out success against it in the report, and the
+car-tick budget that gives every setting the same compute."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from symnav.app.cli import main
+from symnav.app.report_render import _curve_table, render_markdown
+from symnav.app.suite import SuiteError, load_suite, parse_suite
+from symnav.app.suite_stats import mean_interval
+
+CURVE = """\
+suite: curve
+seeds: 2
+generations: 1000
+set: [ga.population=10, sensor.beams=7, run.stop_on_success=false, run.car_tick_budget=3000,
+      "episode.max_ticks=150"]
+experiments:
+  - id: size
+    title: set size
+    curve: training tracks
+    kinds: [symmetric]
+    settings:
+      - {name: n1, x: 1, set: ["track.names=[generated:1]"]}
+      - {name: n2, x: 2, set: ["track.names=[generated:2]"]}
+    evaluate: ["generated:2:7"]
+    claims: []
+"""
+
+
+def test_a_curve_experiment_is_parsed_with_its_x_values():
+    exp = parse_suite(CURVE, "curve.yaml").experiments[0]
+    assert exp.curve == "training tracks"
+    assert [(s.name, s.x) for s in exp.settings] == [("n1", 1.0), ("n2", 2.0)]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("{name: n2, x: 2,", "{name: n2,", "a curve experiment's settings each need an x"),
+        (
+            "x: 2,",
+            "x: .inf,",
+            "curve.yaml:13:23: experiments[0].settings[1].x: expected a finite number (got inf)",
+        ),
+        ("x: 2,", "x: two,", "experiments[0].settings[1].x: expected a finite number (got 'two')"),
+        ("    curve: training tracks\n", "", "x is drawn only by a curve: experiment"),
+        ('    evaluate: ["generated:2:7"]\n', "", "a curve draws held-out success"),
+    ],
+)
+def test_a_bad_curve_experiment_is_refused_with_its_field(old, new, message):
+    assert old in CURVE
+    with pytest.raises(SuiteError) as err:
+        parse_suite(CURVE.replace(old, new), "curve.yaml")
+    assert message in str(err.value)
+
+
+def test_the_generalisation_suite_is_valid():
+    suite = load_suite("generalisation")
+    (exp,) = suite.experiments
+    assert [s.x for s in exp.settings] == [1.0, 4.0, 16.0, 64.0]
+    assert exp.kinds == ("symmetric", "unconstrained")
+    assert len(suite.runs()) == 4 * 2 * 5
+
+
+def test_mean_interval_is_the_mean_and_a_deterministic_bootstrap():
+    assert mean_interval([0.25]) == (0.25, 0.25, 0.25)
+    assert mean_interval([0.5, 0.5, 0.5]) == (0.5, 0.5, 0.5)
+    mean, low, high = mean_interval([0.0, 1.0, 1.0, 1.0])
+    assert mean == 0.75 and 0.0 <= low < mean < high == 1.0
+    assert mean_interval([0.0, 1.0, 1.0, 1.0]) == (mean, low, high)
+    with pytest.raises(ValueError, match="one or more finite numbers"):
+        mean_interval([])
+    with pytest.raises(ValueError, match="one or more finite numbers"):
+        mean_interval([0.5, float("nan")])
+
+
+def test_the_curve_table_has_a_column_per_x():
+    curve = {
+        "label": "training tracks",
+        "lines": [
+            {"track": "generated:20", "kind": "symmetric", "points": [
+                {"setting": "n1", "x": 1.0, "mean": 0.5, "low": 0.25, "high": 0.75},
+                {"setting": "n4", "x": 4.0, "mean": 1.0, "low": 1.0, "high": 1.0}]},
+            {"track": "generated:20", "kind": "unconstrained", "points": [
+                {"setting": "n4", "x": 4.0, "mean": 0.0, "low": 0.0, "high": 0.0}]},
+            {"track": "map7", "kind": "symmetric", "points": []},
+        ],
+    }  # fmt: skip
+    table = _curve_table(curve)
+    assert list(table.headers) == [
+        "held-out set", "network", "training tracks = 1", "training tracks = 4",
+    ]  # fmt: skip
+    assert [list(r) for r in table.rows] == [
+        ["generated:20", "symmetric", "50 % [25 %, 75 %]", "100 % [100 %, 100 %]"],
+        ["generated:20", "unconstrained", "-", "0 % [0 %, 0 %]"],
+    ]
+    assert _curve_table({"label": "x", "lines": []}) is None
+
+
+def test_a_curve_suite_runs_and_its_report_draws_the_curve(tmp_path):
+    suite = tmp_path / "curve.yaml"
+    suite.write_text(CURVE)
+    out = tmp_path / "out"
+    assert main(["reproduce", "--suite", str(suite), "--out", str(out), "--jobs", "1",
+                 "--no-videos", "-q"]) == 0  # fmt: skip
+    model = json.loads((out / "results.json").read_text())
+    (exp,) = model["experiments"]
+    assert [f["path"] for f in exp["figures"]][0] == "figures/size-curve.png"
+    assert (out / "figures/size-curve.png").stat().st_size > 0
+    (line,) = exp["curve"]["lines"]
+    assert (line["track"], line["kind"]) == ("generated:2:7", "symmetric")
+    assert [p["x"] for p in line["points"]] == [1.0, 2.0]
+    for point in line["points"]:
+        rates = []
+        for seed in (0, 1):
+            run = out / f"runs/size/default/{point['setting']}/symmetric/seed-{seed}"
+            history = (run / "history.csv").read_text().splitlines()[1:]
+            assert sum(int(r.split(",")[7]) for r in history) >= 3000  # the budget, spent
+            assert sum(int(r.split(",")[7]) for r in history[:-1]) < 3000  # in the last one
+            evaluation = json.loads((run / "evaluation.json").read_text())
+            rates.append(evaluation["generated:2:7"]["success_rate"])
+        assert point["rates"] == rates
+        assert point["mean"] == sum(rates) / 2
+    assert model["failures"] == []  # budget-stopped runs count as finished
+    assert "### Held-out success" in render_markdown(model)
