@@ -38,6 +38,9 @@ MAX_FPS = 240  # [frames/s]
 MAX_COUNT = 1_000_000  # bound of cars, repeats and the like that have no bound of their own
 
 
+CONFIG_HELP = "YAML config file, or a shipped config: all-terrain (default: the built-in defaults)"
+
+
 def _size(text: str) -> tuple[int, int]:
     width, sep, height = text.lower().partition("x")
     if not sep or not width.isdigit() or not height.isdigit() or int(width) < 2 or int(height) < 2:
@@ -731,13 +734,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     csub = config.add_subparsers(dest="config_command", required=True)
     p = _add(csub, "show", cmd_config_show, "print the resolved config with units")
-    p.add_argument("--config", type=Path, help="YAML config file (default: the defaults)")
+    p.add_argument("--config", type=Path, help=CONFIG_HELP)
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a value"
     )
 
     p = _add(commands, "train", cmd_train, "evolve a controller headless")
-    p.add_argument("--config", type=Path, help="YAML config file (default: the built-in defaults)")
+    p.add_argument("--config", type=Path, help=CONFIG_HELP)
     p.add_argument(
         "--track",
         action="append",
@@ -822,7 +825,7 @@ def build_parser() -> argparse.ArgumentParser:
         cmd_compare,
         "generations to success over seeds, network kinds and optimizers",
     )
-    p.add_argument("--config", type=Path, help="YAML config file (default: the built-in defaults)")
+    p.add_argument("--config", type=Path, help=CONFIG_HELP)
     p.add_argument("--track", help="built-in name or track file")
     p.add_argument(
         "--kinds", default="symmetric,unconstrained", help="network kinds, comma-separated"

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -595,10 +596,36 @@ def _domain_checks(config: Config, locate: Locate) -> None:
             raise locate(fields, exc.message) from None
 
 
+def builtin_configs() -> list[str]:
+    """Names of the configs shipped in assets/configs/ (`--config all-terrain`)."""
+    return sorted(p.stem for p in _configs().glob("*.yaml"))
+
+
+def _configs() -> Path:
+    from importlib import resources
+
+    return Path(str(resources.files("symnav.assets.configs")))
+
+
+def resolve_config(path: str | Path) -> Path:
+    """A shipped config's file for a bare name that is no file here (no folder part, no
+    .yaml suffix), else the path as given."""
+    text_ = str(path)
+    plain = "/" not in text_ and not text_.lower().endswith((".yaml", ".yml"))
+    if plain and not Path(text_).exists() and text_ in builtin_configs():
+        return _configs() / f"{text_}.yaml"
+    return Path(path)
+
+
 def load_config(
     path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()
 ) -> Config:
-    """Defaults, then the YAML file at `path`, then `--set` overrides; validated once."""
+    """Defaults, then the YAML file at `path` (or the shipped config of that name, see
+    `resolve_config`), then `--set` overrides; validated once."""
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or a Path (got {type(path).__name__})")
+    if path is not None:
+        path = resolve_config(path)
     text_ = None if path is None else read_text(path, MAX_CONFIG_BYTES, ConfigError)
     return config_from_text(text_, str(path) if path is not None else None, overrides)
 

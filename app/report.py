@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.app.config import config_from_text
+from symnav.app.config import load_config
 from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE, EVALUATION, NOISE_CHECK
 from symnav.app.run_folder import RunFileError, read_best, read_history
 from symnav.app.suite import (
@@ -79,7 +79,7 @@ def _run_row(
         rel = run_folder(exp.id, reading.id, setting, kind, seed)
         folder = out / rel
         overrides = run_overrides(suite, exp, chosen, kind, seed, reading)
-        budget = config_from_text(None, None, overrides).run.car_tick_budget
+        budget = load_config(suite.config, overrides).run.car_tick_budget
         try:
             success, ran, spent = _first_success(folder, budget)
             made = _provenance(folder)

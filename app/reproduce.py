@@ -75,13 +75,13 @@ def train_one(out: str, spec: RunSpec, evaluate: tuple[str, ...] = ()) -> RunRes
     """Train (or continue) one run of a suite in `out / spec.folder`, then evaluate its best
     (and check a noisy success on fresh noise seeds)."""
     from symnav.app.compare import first_success, run_or_continue
-    from symnav.app.config import load_config, sensor_spec
+    from symnav.app.config import sensor_spec
     from symnav.app.train import Reporter, TrainingError, with_absolute_track
 
     started = time.perf_counter()
     folder = Path(out) / spec.folder
     try:
-        config = with_absolute_track(load_config(None, spec.overrides))
+        config = with_absolute_track(spec.load())
         status = run_or_continue(config, folder, Reporter(quiet=True))
         if status == 0 and evaluate and (folder / "best.yaml").is_file():
             if not (folder / EVALUATION).is_file():

@@ -69,7 +69,14 @@ from pathlib import Path
 from typing import Any
 
 from symnav.agents.network import KINDS
-from symnav.app.config import ConfigError, check_item, config_from_text
+from symnav.app.config import (
+    MAX_CONFIG_BYTES,
+    ConfigError,
+    check_item,
+    config_from_text,
+    load_config,
+    resolve_config,
+)
 from symnav.app.verdicts import RuleError, check_rule
 from symnav.tracks import located_yaml
 from symnav.tracks.located_yaml import LocatedDocument, SourceError, shown
@@ -158,6 +165,11 @@ class RunSpec:
     folder: str  # relative to the suite's output folder
     overrides: tuple[str, ...]
     reading: str = DEFAULT
+    config: str | None = None  # the suite's config, which the overrides follow
+
+    def load(self):
+        """The run's config: the suite's config file (or the defaults), then its overrides."""
+        return load_config(self.config, self.overrides)
 
 
 def run_folder(experiment: str, reading: str, setting: str, kind: str, seed: int) -> str:
@@ -176,6 +188,7 @@ class Suite:
     source: str
     readings: tuple[Reading, ...] = ()  # every reading the suite defines (not `default`)
     chosen: tuple[str, ...] | None = None  # the readings to run; None: all
+    config: str | None = None  # the config file (or shipped name) every run starts from
 
     def reading(self, id_: str) -> Reading:
         if id_ == DEFAULT:
@@ -207,6 +220,7 @@ class Suite:
                                     run_folder(exp.id, reading.id, setting.name, kind, seed),
                                     run_overrides(self, exp, setting, kind, seed, reading),
                                     reading.id,
+                                    self.config,
                                 )
                             )
         return specs
@@ -291,6 +305,13 @@ def load_suite(name_or_path: str | Path) -> Suite:
 class _Reader:
     def __init__(self, doc: LocatedDocument):
         self.doc = doc
+        self.base: tuple[str, str] | None = None  # (text, source) of the suite's `config`
+
+    def config(self, items: tuple[str, ...]):
+        """The config every run starts from (the suite's `config`, or the defaults), then
+        `items`; ConfigError when they do not make one."""
+        text_, source = self.base or (None, None)
+        return config_from_text(text_, source, items)
 
     def fail(self, path: tuple, message: str) -> SuiteError:
         return self.doc.error(path, message, SuiteError)
@@ -329,8 +350,17 @@ def parse_suite(text: str, source: str) -> Suite:
     doc = located_yaml.parse(text, source, error=SuiteError)
     r = _Reader(doc)
     top = r.mapping((), doc.value, ("suite", "seeds", "generations", "experiments"),
-                    ("title", "set", "readings"))  # fmt: skip
+                    ("title", "set", "readings", "config"))  # fmt: skip
     name = r.name(("suite",), top["suite"])
+    config = None
+    if "config" in top:
+        config = r.text(("config",), top["config"])
+        try:
+            path = resolve_config(config)
+            r.base = (read_text(path, MAX_CONFIG_BYTES, ConfigError), str(path))
+            r.config(())
+        except (ConfigError, SourceError) as exc:
+            raise r.fail(("config",), str(exc)) from None
     title = r.text(("title",), top.get("title", name))
     seeds = r.whole(("seeds",), top["seeds"], 1, MAX_SEEDS)
     generations = r.whole(("generations",), top["generations"], 1, 1_000_000)
@@ -350,7 +380,7 @@ def parse_suite(text: str, source: str) -> Suite:
     _check_scopes(r, readings, experiments)
     suite = Suite(
         name, title, tuple(range(seeds)), generations, shared, tuple(experiments), source,
-        tuple(readings.values()),
+        tuple(readings.values()), config=config,
     )  # fmt: skip
     if len(suite.runs()) > MAX_RUNS:
         raise r.fail(("experiments",), f"at most {MAX_RUNS} runs (got {len(suite.runs())})")
@@ -533,13 +563,13 @@ def _check_items(
     after = f" ({context})" if context else ""
     for i, item in enumerate(() if context else items):
         try:
-            config_from_text(None, None, (*shared, item))
+            r.config((*shared, item))
         except ConfigError as exc:
             field_ = ".".join(str(p) for p in exc.path)
             message = f"{field_}: {exc.message}" if field_ else f"{exc.message} (got {item!r})"
             raise r.fail((*path, i), message) from None
     try:
-        config_from_text(None, None, (*shared, *items))
+        r.config((*shared, *items))
     except ConfigError as exc:
         field_ = ".".join(str(p) for p in exc.path)
         raise r.fail(path, f"{field_}: {exc.message}{after}") from None

@@ -1,7 +1,8 @@
 """Sets of tracks: what a run trains on, and what a saved driver is measured on.
 
 A set is `generated:N[:SEED][,OPTION...]` (N tracks from the generator), a folder of track
-files, a file listing one track (built-in name or path) a line, or a single track. OPTIONs
+files, a shipped set by name (`hand`: the hand-made held-out tracks of assets/tracks/hand/), a
+file listing one track (built-in name or path) a line, or a single track. OPTIONs
 are the generator's (`symnav tracks generate`): `branches=K`, `steps=K`, `lane_widths=LOW-HIGH`
 [px] and `both_sides` (obstacle pairs against both walls).
 
@@ -28,7 +29,7 @@ from symnav.agents.episode import Setup, Simulation
 from symnav.agents.seeding import TRAINING_TRACK_SEEDS, evaluation_seeds, training_track_seeds
 from symnav.agents.success import SuccessRule
 from symnav.app.replay import Controller, load_controller
-from symnav.tracks import track_file
+from symnav.tracks import builtin, track_file
 from symnav.tracks.model import CarFootprint, ParamError, Track
 from symnav.tracks.source_file import read_text
 
@@ -150,6 +151,8 @@ def track_loaders(spec: str) -> list[Loader]:
         generated = parse_generated(spec)
         return generated.loaders(generated.seeds(HELD_OUT_SEED))
     path = Path(spec)
+    shipped = None if path.exists() else builtin.set_folder(spec)
+    path = shipped or path
     if path.is_dir():
         files = sorted(p for p in path.iterdir() if p.suffix.lower() in (".yaml", ".yml"))
         if not files:

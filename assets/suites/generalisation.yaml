@@ -8,6 +8,7 @@ seeds: 5
 generations: 100000  # the car-tick budget ends every run
 set:
   - sensor.backend=batched
+  - ga.population=50
   - run.stop_on_success=false
   - run.car_tick_budget=6000000
 experiments:

@@ -1,0 +1,82 @@
+"""Shipped configs (`--config all-terrain`), the shipped track set `hand`, and suites that
+start every run from a config."""
+
+from __future__ import annotations
+
+import pytest
+
+from symnav.app.cli import CONFIG_HELP, main
+from symnav.app.config import builtin_configs, load_config
+from symnav.app.suite import SuiteError, parse_suite
+from symnav.app.track_sets import track_loaders
+from symnav.tracks import builtin
+from symnav.tracks.model import CarFootprint
+
+
+def test_every_shipped_config_loads_and_is_named_in_the_help():
+    assert builtin_configs() == ["all-terrain"]
+    for name in builtin_configs():
+        assert name in CONFIG_HELP
+        load_config(name)
+    config = load_config("all-terrain", ["run.generations=3"])
+    assert config.sensor.goal_bearing and config.sensor.bearing == "route"
+    assert config.run.generations == 3 and config.track.resample_every > 0
+
+
+def test_a_file_of_that_name_in_the_working_folder_wins(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "all-terrain").write_text("ga:\n  population: 12\n")
+    assert load_config("all-terrain").ga.population == 12
+
+
+def test_a_config_path_of_the_wrong_type_is_a_type_error():
+    with pytest.raises(TypeError, match="path must be a str or a Path"):
+        load_config(5)
+
+
+def test_an_unknown_config_name_is_a_missing_file(capsys):
+    assert main(["config", "show", "--config", "no-such-config"]) == 2
+    assert "no-such-config" in capsys.readouterr().err
+
+
+def test_the_hand_set_is_shipped_and_every_track_loads():
+    assert "hand" in builtin.set_names()
+    loaders = track_loaders("hand")
+    assert len(loaders) == 12
+    for _, load in loaders:
+        track = load(CarFootprint())
+        assert track.name in {"hook-1", "hook-2", "stairs-1", "stairs-2", "spiral-1",
+                              "spiral-2", "junction-1", "junction-2", "junction-3",
+                              "zigzag-1", "mixed-1", "wide-1"}  # fmt: skip
+
+
+SUITE = """\
+suite: based
+seeds: 1
+generations: 2
+config: all-terrain
+experiments:
+  - id: e
+    title: one
+    kinds: [symmetric]
+    settings: [{name: s, set: [ga.population=10]}]
+    claims: []
+"""
+
+
+def test_a_suite_config_is_where_every_run_starts():
+    suite = parse_suite(SUITE, "based.yaml")
+    (spec,) = suite.runs()
+    config = spec.load()
+    assert config.sensor.bearing == "route" and config.ga.population == 10
+    assert config.run.generations == 2
+
+
+def test_a_suite_config_that_cannot_be_read_names_the_field():
+    with pytest.raises(SuiteError, match=r"config: .*no-such\.yaml"):
+        parse_suite(SUITE.replace("config: all-terrain", "config: no-such.yaml"), "based.yaml")
+    # Checked against the config: its population (100) is smaller than the defaults' (200).
+    bigger = SUITE.replace("set: [ga.population=10]", "set: [ga.tournament_size=150]")
+    parse_suite(bigger.replace("config: all-terrain\n", ""), "based.yaml")
+    with pytest.raises(SuiteError, match="tournament_size"):
+        parse_suite(bigger, "based.yaml")
