@@ -204,10 +204,12 @@ def cmd_tracks_show(args: argparse.Namespace) -> int:
 
 def cmd_sense(args: argparse.Namespace) -> int:
     from symnav.app import sense
+    from symnav.physics.sensors import DEFAULT_BEARING
 
+    bearing = args.bearing or DEFAULT_BEARING
     reading = sense.read_pose(
         args.track, args.x, args.y, args.heading, args.sensor, args.beams, args.seed,
-        goal_bearing=args.goal_bearing, bearing=args.bearing,
+        goal_bearing=args.goal_bearing, bearing=bearing,
     )  # fmt: skip
     if args.json:
         print(json.dumps(reading))
@@ -219,7 +221,7 @@ def cmd_sense(args: argparse.Namespace) -> int:
         for angle, value in zip(reading["angles_deg"], reading["ranges"]):
             print(f"{angle:9.3f} deg  {value:9.3f} px")
         if "goal_bearing_deg" in reading:
-            print(f"goal bearing ({args.bearing}) {reading['goal_bearing_deg']:.3f} deg")
+            print(f"goal bearing ({bearing}) {reading['goal_bearing_deg']:.3f} deg")
     return 0
 
 
@@ -723,9 +725,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--bearing",
-        default="gradient",
         choices=("gradient", "route"),
-        help="how --goal-bearing is computed (sensor.bearing)",
+        help="how --goal-bearing is computed (sensor.bearing; default: route)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
 

@@ -373,6 +373,9 @@ ADDED_FIELDS = frozenset(
 )
 """Fields of best.yaml's sections added after its format 1: optional, with their defaults, so
 an older best.yaml still reads (and replays as it trained: its max_ticks is a number)."""
+ADDED_BEFORE = {"bearing": "gradient", "bearing_gain": 1.0}
+"""What an older best.yaml that lacks these fields trained with, where today's default
+differs: the goal bearing was the gradient bearing, at gain 1, before the route bearing."""
 
 
 class _Checker:
@@ -462,6 +465,7 @@ class _Checker:
             for key, hint in hints.items()
             if key in body
         }
+        values |= {k: v for k, v in ADDED_BEFORE.items() if k in hints and k not in body}
         return self.build(name, cls, **values)
 
     def build(self, name: str, cls: type, *args: Any, **kwargs: Any) -> Any:

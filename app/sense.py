@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from symnav.physics.sensors import BeamNoise, PymunkRangefinder, SensorSpec
+from symnav.physics.sensors import DEFAULT_BEARING, BeamNoise, PymunkRangefinder, SensorSpec
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World
 from symnav.tracks import track_file
@@ -26,7 +26,7 @@ def read_pose(
     beams: int,
     seed: int = 0,
     goal_bearing: bool = False,
-    bearing: str = "gradient",
+    bearing: str = DEFAULT_BEARING,
 ) -> dict:
     """Readings as plain data: origin [px], absolute beam angles [deg], ranges [px]; with
     `goal_bearing`, also `goal_bearing_deg`, the goal bearing [deg] (`bearing`: gradient or

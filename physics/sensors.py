@@ -48,6 +48,8 @@ BEARINGS = ("gradient", "route")
 (ProgressField.goal_bearing); `route`, the angle to the route's look-ahead target
 (tracks.route.RouteField.bearing)."""
 MAX_BEARING_GAIN = 20.0  # [1] bound of bearing_gain
+DEFAULT_BEARING = "route"
+DEFAULT_BEARING_GAIN = 16.0  # [1] chosen by measurement (docs/method.md, "The goal bearing")
 
 
 @dataclass(frozen=True)
@@ -80,8 +82,8 @@ class SensorSpec:
     noise_std: float
     goal_bearing: bool = False  # one more input: the bearing to the goal along the geodesic path
     noise_mean: float | None = None  # [1] see `noise`; None: 1 for a factor, 0 otherwise
-    bearing: str = "gradient"  # one of BEARINGS: how the goal bearing is computed
-    bearing_gain: float = 1.0  # [1] the network sees bearing_gain x bearing / pi (odd: no clip)
+    bearing: str = DEFAULT_BEARING  # one of BEARINGS: how the goal bearing is computed
+    bearing_gain: float = DEFAULT_BEARING_GAIN  # [1] the network sees gain x bearing / pi (odd)
 
     def __post_init__(self) -> None:
         _one_of("model", self.model, tuple(MODELS))
@@ -141,8 +143,8 @@ class SensorSpec:
         goal_bearing: bool = False,
         noise_form: str | None = None,
         noise_mean: float | None = None,
-        bearing: str = "gradient",
-        bearing_gain: float = 1.0,
+        bearing: str = DEFAULT_BEARING,
+        bearing_gain: float = DEFAULT_BEARING_GAIN,
     ) -> SensorSpec:
         """The docs/method.md defaults of `model` on a track of `lane_width` [px], with overrides.
 

@@ -16,6 +16,7 @@ from symnav.app.run_folder import read_best
 from symnav.tracks import track_file
 from symnav.tracks.generate import generate
 from symnav.tracks.model import Goal, Start, Track, mirrored
+from symnav.tracks.progress import progress_field
 from symnav.tracks.route import RouteField, route_field
 
 
@@ -175,10 +176,27 @@ def test_config_fields_are_validated(item, message):
     assert str(info.value).endswith(f"{key}: {message}")
 
 
-def test_config_defaults_keep_todays_bearing():
+def test_the_default_bearing_is_the_route_bearing_at_gain_16():
     sensor = load_config(None, []).sensor
-    assert sensor.bearing == "gradient" and sensor.bearing_gain == 1.0
-    assert load_config(None, ["sensor.bearing=route"]).sensor.bearing == "route"
+    assert sensor.bearing == "route" and sensor.bearing_gain == 16.0
+    assert load_config(None, ["sensor.bearing=gradient"]).sensor.bearing == "gradient"
+
+
+def test_an_older_best_yaml_without_the_bearing_fields_replays_the_gradient_bearing(tmp_path):
+    """best.yaml files written before `bearing` and `bearing_gain` existed trained with the
+    gradient bearing at gain 1; they replay with it, not with today's default."""
+    out = tmp_path / "run"
+    args = ["train", "--track", "map6", "--set", "sensor.goal_bearing=true", "--set",
+            "sensor.bearing=gradient", "--set", "sensor.bearing_gain=1", "--set",
+            "ga.population=12", "--generations", "1", "--no-record", "-q", "--workers", "1",
+            "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    doc = yaml.safe_load((out / "best.yaml").read_text())
+    del doc["sensor"]["bearing"], doc["sensor"]["bearing_gain"]
+    old = tmp_path / "old.yaml"
+    old.write_text(yaml.safe_dump(doc))
+    saved = read_best(old)
+    assert saved.sensor.bearing == "gradient" and saved.sensor.bearing_gain == 1.0
 
 
 def test_route_bearing_trains_and_replays(tmp_path, capsys):
@@ -188,7 +206,7 @@ def test_route_bearing_trains_and_replays(tmp_path, capsys):
             "--keep-going", "--no-record", "-q", "--workers", "1", "--out", str(out)]  # fmt: skip
     assert main(args) == 0
     doc = yaml.safe_load((out / "best.yaml").read_text())
-    assert doc["sensor"]["bearing"] == "route" and doc["sensor"]["bearing_gain"] == 1.0
+    assert doc["sensor"]["bearing"] == "route" and doc["sensor"]["bearing_gain"] == 16.0
     saved = read_best(out / "best.yaml")
     assert saved.sensor.bearing == "route" and saved.network.odd_inputs == 1
     capsys.readouterr()
@@ -204,8 +222,11 @@ def test_sense_shows_the_goal_bearing(capsys):
                             "goal_bearing_deg"}  # fmt: skip
     expected = route_field(track_file.load("map6")).bearing(60.0, 140.0, 0.0)
     assert reading["goal_bearing_deg"] == math.degrees(float(expected))
-    assert main([*pose, "--goal-bearing", "--json"]) == 0
+    assert main([*pose, "--goal-bearing", "--json"]) == 0  # the route bearing by default
+    assert json.loads(capsys.readouterr().out)["goal_bearing_deg"] == reading["goal_bearing_deg"]
+    assert main([*pose, "--goal-bearing", "--bearing", "gradient", "--json"]) == 0
     gradient = json.loads(capsys.readouterr().out)["goal_bearing_deg"]
-    assert abs(gradient) <= 180.0
+    expected = progress_field(track_file.load("map6")).goal_bearing(60.0, 140.0, 0.0)
+    assert gradient == math.degrees(float(expected))
     assert main([*pose, "--json"]) == 0
     assert "goal_bearing_deg" not in json.loads(capsys.readouterr().out)
