@@ -23,6 +23,7 @@ from symnav.app import crash_report
 from symnav.app.config import Config, load_config
 from symnav.app.run_folder import read_history
 from symnav.app.train import (
+    RESUMABLE,
     Reporter,
     Trainer,
     TrainingError,
@@ -136,34 +137,26 @@ def run_folder_name(optimizer: str, kind: str, seed: int) -> str:
 
 
 def _without_ignored(config: Config, saved: Config) -> Config:
-    """`config` with `saved`'s optimizer settings when both train with the GA, which reads
-    none of them (optimizer.sigma0 is CMA-ES's): the folder's run is the same experiment."""
+    """`config` with `saved`'s values of the settings neither run reads, so that the folder's
+    run is the same experiment: the optimizer's when both train with the GA (optimizer.sigma0
+    is CMA-ES's), the bearing's when neither sees the goal bearing (sensor.bearing and
+    bearing_gain, whose defaults changed)."""
     if config.optimizer.kind == saved.optimizer.kind == "ga":
-        return dataclasses.replace(config, optimizer=saved.optimizer)
+        config = dataclasses.replace(config, optimizer=saved.optimizer)
+    if not (config.sensor.goal_bearing or saved.sensor.goal_bearing):
+        sensor = dataclasses.replace(
+            config.sensor, bearing=saved.sensor.bearing, bearing_gain=saved.sensor.bearing_gain
+        )
+        config = dataclasses.replace(config, sensor=sensor)
     return config
 
 
 def _same_experiment(a: Config, b: Config) -> bool:
-    """Equal but for what may change on --resume (generations, workers, recording)."""
-    return (
-        dataclasses.replace(
-            a,
-            run=dataclasses.replace(
-                a.run,
-                **{
-                    key: getattr(b.run, key)
-                    for key in (
-                        "generations",
-                        "workers",
-                        "record",
-                        "record_every",
-                        "stop_on_success",
-                    )
-                },
-            ),
-        )
-        == b
-    )
+    """Equal but for what may change on --resume (train.RESUMABLE: generations, workers,
+    recording, the stop rules)."""
+    kept = {key.split(".", 1)[1]: getattr(b.run, key.split(".", 1)[1])
+            for key in RESUMABLE if key.startswith("run.")}  # fmt: skip
+    return dataclasses.replace(a, run=dataclasses.replace(a.run, **kept)) == b
 
 
 def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:

@@ -36,6 +36,20 @@ def is_builtin(name: str | os.PathLike) -> bool:
         return False
 
 
+def set_names() -> list[str]:
+    """Names of the shipped track sets: the folders of assets/tracks/ that hold track files
+    (`hand`, the hand-made held-out tracks)."""
+    return sorted(p.name for p in _folder().iterdir() if p.is_dir() and any(p.glob("*.yaml")))
+
+
+def set_folder(name: str) -> Path | None:
+    """The folder of the shipped set `name`, or None when there is none of that name (or
+    `name` could only be a path)."""
+    if looks_like_path(name) or name not in set_names():
+        return None
+    return _folder() / name
+
+
 def resolve(name_or_path: str | os.PathLike) -> Path:
     """A built-in name becomes its file; anything else is taken as a path."""
     return _folder() / f"{name_or_path}.yaml" if is_builtin(name_or_path) else Path(name_or_path)

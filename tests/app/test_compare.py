@@ -68,6 +68,23 @@ def test_a_ga_run_is_reused_whatever_the_cma_es_step_size(tmp_path, capsys):
     assert "holds a run of another configuration" in capsys.readouterr().err
 
 
+def test_a_run_without_the_goal_bearing_is_reused_whatever_the_bearing_settings(tmp_path, capsys):
+    """sensor.bearing and bearing_gain are read only with sensor.goal_bearing: a folder trained
+    before their defaults changed (gradient, 1) is the same run; with the bearing, another."""
+    out = tmp_path / "cmp"
+    old = [*COMMON, "--set", "sensor.bearing=gradient", "--set", "sensor.bearing_gain=1"]
+    assert main(["compare", *old, "--generations", "1", "--out", str(out)]) == 0
+    stamp = (out / "symmetric-seed0" / "checkpoint.npz").stat().st_mtime_ns
+    assert main(["compare", *COMMON, "--generations", "1", "--out", str(out)]) == 0
+    assert (out / "symmetric-seed0" / "checkpoint.npz").stat().st_mtime_ns == stamp  # reused
+    capsys.readouterr()
+    seeing = ["--set", "sensor.goal_bearing=true"]
+    bearing = tmp_path / "bearing"
+    assert main(["compare", *old, *seeing, "--generations", "1", "--out", str(bearing)]) == 0
+    assert main(["compare", *COMMON, *seeing, "--generations", "1", "--out", str(bearing)]) == 2
+    assert "holds a run of another configuration" in capsys.readouterr().err
+
+
 def test_every_seed_gets_the_generations_asked_for(tmp_path, capsys):
     """A finished seed's length never becomes the next seed's budget."""
     from symnav.app.config import load_config
