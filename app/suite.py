@@ -8,7 +8,8 @@ the paper's claims it tests, each with the rule (app/verdicts.py) that gives its
     suite: quick
     title: symnav reproduction, quick suite
     seeds: 2                      # seeds 0..N-1
-    generations: 20               # at most this many generations a run
+    generations: 20               # at most this many generations a run (default: config's)
+    config: all-terrain           # optional: the config file (or shipped one) runs start from
     set: [sensor.backend=batched] # every run
     experiments:
       - id: exp1
@@ -349,8 +350,8 @@ def parse_suite(text: str, source: str) -> Suite:
     """A suite from its YAML text (read from `source`, named in errors)."""
     doc = located_yaml.parse(text, source, error=SuiteError)
     r = _Reader(doc)
-    top = r.mapping((), doc.value, ("suite", "seeds", "generations", "experiments"),
-                    ("title", "set", "readings", "config"))  # fmt: skip
+    top = r.mapping((), doc.value, ("suite", "seeds", "experiments"),
+                    ("title", "set", "readings", "config", "generations"))  # fmt: skip
     name = r.name(("suite",), top["suite"])
     config = None
     if "config" in top:
@@ -361,9 +362,14 @@ def parse_suite(text: str, source: str) -> Suite:
             r.config(())
         except (ConfigError, SourceError) as exc:
             raise r.fail(("config",), str(exc)) from None
+    if "generations" in top:
+        generations = r.whole(("generations",), top["generations"], 1, 1_000_000)
+    elif config is not None:
+        generations = r.config(()).run.generations  # the config's own limit
+    else:
+        raise r.fail(("generations",), "missing (required without a config:, whose limit it is)")
     title = r.text(("title",), top.get("title", name))
     seeds = r.whole(("seeds",), top["seeds"], 1, MAX_SEEDS)
-    generations = r.whole(("generations",), top["generations"], 1, 1_000_000)
     shared = r.strings(("set",), top.get("set", []))
     _check_items(r, ("set",), shared, ())
     readings = _readings(r, top.get("readings", []), shared)

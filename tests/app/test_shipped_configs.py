@@ -80,3 +80,23 @@ def test_a_suite_config_that_cannot_be_read_names_the_field():
     parse_suite(bigger.replace("config: all-terrain\n", ""), "based.yaml")
     with pytest.raises(SuiteError, match="tournament_size"):
         parse_suite(bigger, "based.yaml")
+
+
+def test_a_suite_with_a_config_takes_its_generation_limit():
+    suite = parse_suite(SUITE.replace("generations: 2\n", ""), "based.yaml")
+    assert suite.generations == load_config("all-terrain").run.generations
+    with pytest.raises(SuiteError, match=r"generations: missing \(required without a config:"):
+        parse_suite(SUITE.replace("generations: 2\n", "").replace("config: all-terrain\n", ""),
+                    "based.yaml")  # fmt: skip
+
+
+def test_the_all_terrain_suite_is_the_config_on_three_seeds():
+    from symnav.app.suite import load_suite
+
+    suite = load_suite("all-terrain")
+    assert suite.config == "all-terrain" and suite.seeds == (0, 1, 2)
+    (spec,) = [s for s in suite.runs() if s.seed == 0]
+    trained = spec.load()
+    shipped = load_config("all-terrain")
+    assert trained.track == shipped.track and trained.sensor == shipped.sensor
+    assert trained.ga == shipped.ga and trained.run.generations == shipped.run.generations
