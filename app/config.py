@@ -667,13 +667,6 @@ def config_from_text(
     return config
 
 
-def replace(config: Config, section: str, **changes: Any) -> Config:
-    """A copy of `config` with some fields of one section changed (no validation)."""
-    return dataclasses.replace(
-        config, **{section: dataclasses.replace(getattr(config, section), **changes)}
-    )
-
-
 def yaml_scalar(value: Any) -> str:
     if isinstance(value, tuple):
         value = list(value)

@@ -60,11 +60,6 @@ def ensure_video_driver() -> str | None:
     return os.environ.get("SDL_VIDEODRIVER")
 
 
-def is_headless() -> bool:
-    """True when SDL will draw to the dummy driver (no window appears)."""
-    return os.environ.get("SDL_VIDEODRIVER") == "dummy"
-
-
 def headless_reason() -> str:
     """Why no window appears, for messages such as "view needs a display (...)"."""
     if lacks_display():

@@ -250,16 +250,6 @@ class EditorModel:
 
     # -- one-shot commands ------------------------------------------------------------------
 
-    def add_obstacle(self, a: Point, b: Point) -> bool:
-        """Add the rectangle with opposite corners `a` and `b` (snapped)."""
-        ob = _rect(self.snap_point(a), self.snap_point(b))
-        t = self._track
-        if ob.width <= 0 or ob.height <= 0:
-            return False
-        self._apply(dataclasses.replace(t, obstacles=(*t.obstacles, ob)))
-        self.selection = Pick("obstacle", len(self._track.obstacles) - 1)
-        return True
-
     def set_start(self, position: Point, heading_deg: float | None = None) -> None:
         """Move the start to `position` (snapped); keep its heading unless one is given."""
         t = self._track

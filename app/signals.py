@@ -18,7 +18,6 @@ import multiprocessing
 import os
 import signal
 import sys
-from collections.abc import Iterable
 from types import FrameType
 
 from symnav.tracks import atomic_file
@@ -32,7 +31,6 @@ _KILL = getattr(signal, "SIGKILL", signal.SIGTERM)  # Windows: os.kill terminate
 
 _stopping: int | None = None  # the signal that started the graceful stop
 _previous: dict[int, object] = {}  # the handlers install() replaced
-_children: set[int] = set()  # pids to kill on a hard stop besides multiprocessing's children
 
 
 class Stopped(KeyboardInterrupt):
@@ -74,17 +72,6 @@ def exit_status(exc: BaseException) -> int:
     if isinstance(exc, KeyboardInterrupt):
         return 128 + signal.SIGINT
     return 1
-
-
-def register_children(pids: Iterable[int]) -> None:
-    """Kill these processes too on a hard stop (a pool whose processes are not
-    multiprocessing children of this process)."""
-    _children.update(int(pid) for pid in pids)
-
-
-def forget_children(pids: Iterable[int]) -> None:
-    """Stop tracking these processes (they have exited or were shut down)."""
-    _children.difference_update(int(pid) for pid in pids)
 
 
 def install() -> None:
@@ -139,8 +126,6 @@ def _hard_stop(signum: int) -> None:
     """Kill the children, delete the pending temporary files, say so in one line, exit."""
     for child in multiprocessing.active_children():
         _kill(child.pid)
-    for pid in list(_children):
-        _kill(pid)
     atomic_file.remove_pending()  # after the children: none of them is still writing
     for stream in (sys.stdout, sys.stderr):
         try:  # what was printed before (the graceful path's lines) is kept; a stream that

@@ -292,10 +292,6 @@ def resolve(name_or_path: str | Path) -> Path:
     return Path(name_or_path)
 
 
-def builtin_names() -> list[str]:
-    return sorted(p.stem for p in _suites().glob("*.yaml"))
-
-
 def load_suite(name_or_path: str | Path) -> Suite:
     """Read and check a suite (SuiteError, located, for anything wrong)."""
     path = resolve(name_or_path)

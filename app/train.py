@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import io as io_bytes
+import io
 import os
 import sys
 import threading
@@ -479,7 +479,7 @@ class Trainer:
             return signals.exit_status(exc)
         except EvaluationError as exc:
             dump = self.folder / "failed_chromosomes.npz"
-            buffer = io_bytes.BytesIO()
+            buffer = io.BytesIO()
             np.savez(buffer, indices=exc.indices, genes=exc.genes)
             write_bytes_atomic(dump, buffer.getvalue())
             raise TrainingError(

@@ -41,7 +41,6 @@ cpBBTree's segment query and cpSpaceSegmentQueryFirst, as in pymunk 7 / Munk2D):
 from __future__ import annotations
 
 import math
-import time
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
@@ -414,20 +413,3 @@ def _measure(
             ):  # the rare graze the box test rejects: redo this beam as pymunk does
                 alpha = _exact(cand, k_near, k_far, seg, ox, oy, bdx[b], bdy[b], check_bb)
             out[n, b] = alpha * max_range
-
-
-def rays_per_second(
-    raycaster: Rangefinder, origins: np.ndarray, headings: np.ndarray, repeats: int = 20
-) -> float:
-    """Best-of-`repeats` throughput [rays/s] of `raycaster.measure(origins, headings)`.
-
-    Works for any rangefinder (the pymunk paths too). One untimed call first warms caches and
-    the JIT; the rays per call are read from the result's shape.
-    """
-    rays = np.asarray(raycaster.measure(origins, headings)).size
-    best = math.inf
-    for _ in range(max(1, repeats)):
-        t = time.perf_counter()
-        raycaster.measure(origins, headings)
-        best = min(best, time.perf_counter() - t)
-    return rays / best

@@ -204,15 +204,6 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     write_bytes_atomic(path, text.encode("utf-8"))
 
 
-def track_pending(path: str | os.PathLike) -> None:
-    """Remember a temporary file another writer (the MP4 encoder) is filling."""
-    _pending.add(str(path))
-
-
-def untrack_pending(path: str | os.PathLike) -> None:
-    _pending.discard(str(path))
-
-
 def remove_pending() -> list[str]:
     """Delete every temporary file this process is writing (for a hard stop); their names."""
     removed = []

@@ -47,7 +47,6 @@ def test_the_dummy_driver_only_where_no_display_can_open(session, platform, vari
     session(platform, **variables)
     assert display.ensure_video_driver() == driver
     assert os.environ.get("SDL_VIDEODRIVER") == driver
-    assert display.is_headless() == (driver == "dummy")
 
 
 @pytest.mark.parametrize(

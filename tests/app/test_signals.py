@@ -20,22 +20,21 @@ posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
 
 _SCRIPT = textwrap.dedent(
     """
-    import multiprocessing, subprocess, sys, time
+    import multiprocessing, os, sys, time
 
     from symnav.app import signals
     from symnav.tracks import atomic_file
 
     if __name__ == "__main__":
-        pending, mode = sys.argv[1], sys.argv[2]
+        target, mode = sys.argv[1], sys.argv[2]
         signals.install()
-        with open(pending, "w") as fh:
-            fh.write("half a checkpoint")
-        atomic_file.track_pending(pending)
+        fd, pending = atomic_file.open_temporary(target)  # half a checkpoint
+        os.write(fd, b"half a checkpoint")
+        os.close(fd)
         child = multiprocessing.get_context("spawn").Process(target=time.sleep, args=(600,))
         child.start()
-        other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
-        signals.register_children([other.pid])
-        print("children", child.pid, other.pid, flush=True)
+        print("children", child.pid, flush=True)
+        print("pending", pending, flush=True)
         try:
             print("ready", flush=True)
             while True:
@@ -47,7 +46,6 @@ _SCRIPT = textwrap.dedent(
                 while True:
                     time.sleep(0.05)
             child.kill()
-            other.kill()
             sys.exit(signals.exit_status(exc))
     """
 )
@@ -56,15 +54,18 @@ _SCRIPT = textwrap.dedent(
 def _start(tmp_path: Path, mode: str) -> tuple[subprocess.Popen, Path, list[int]]:
     script = tmp_path / "stop.py"
     script.write_text(_SCRIPT)
-    pending = tmp_path / ".checkpoint.npz.abc.tmp"
     proc = subprocess.Popen(
-        [sys.executable, str(script), str(pending), mode],
+        [sys.executable, str(script), str(tmp_path / "checkpoint.npz"), mode],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     children = proc.stdout.readline().split()
     assert children[0] == "children", proc.communicate(timeout=60)
+    said, name = proc.stdout.readline().split()
+    assert said == "pending"
+    pending = Path(name)
+    assert pending.parent == tmp_path and pending.read_bytes() == b"half a checkpoint"
     assert proc.stdout.readline() == "ready\n"
     return proc, pending, [int(pid) for pid in children[1:]]
 
@@ -221,13 +222,3 @@ def test_an_ignored_signal_stays_ignored():
     finally:
         signals.reset()
         signal.signal(signal.SIGHUP, before)
-
-
-def test_register_and_forget_children():
-    signals.register_children([111111, 222222])
-    signals.forget_children([111111])
-    try:
-        assert 222222 in signals._children and 111111 not in signals._children
-    finally:
-        signals.forget_children([222222])
-    assert not signals._children & {111111, 222222}

@@ -8,7 +8,7 @@ import numpy as np
 import pymunk
 import pytest
 
-from symnav.physics.raycast import BatchedRaycaster, rays_per_second, segment_normals
+from symnav.physics.raycast import BatchedRaycaster, segment_normals
 from symnav.tracks import builtin, track_file
 
 R = 240.0  # [px] max range of most tests
@@ -367,13 +367,6 @@ def test_from_world_takes_any_world_and_spec() -> None:
     rc = BatchedRaycaster.from_world(World(), Spec())
     assert rc.max_range == 99.0 and rc.n_beams == 2
     assert rc.measure([[50.0, 100.0]], [0.0])[0, 0] == 50.0
-
-
-def test_rays_per_second_counts_rays() -> None:
-    rc = BatchedRaycaster(ROOM, R, FAN)
-    rng = np.random.default_rng(0)
-    rate = rays_per_second(rc, rng.uniform(0, 300, (10, 2)), rng.uniform(-4, 4, 10), repeats=2)
-    assert rate > 0.0 and math.isfinite(rate)
 
 
 def test_without_a_writable_cache_folder_numba_compiles_without_its_cache():

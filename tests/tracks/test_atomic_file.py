@@ -16,11 +16,11 @@ from symnav.tracks.atomic_file import (
     WriteError,
     check_target,
     commit,
+    discard,
     leftover_temporaries,
+    open_temporary,
     remove_pending,
     temporary_beside,
-    track_pending,
-    untrack_pending,
     write_bytes_atomic,
     write_text_atomic,
 )
@@ -352,25 +352,25 @@ def test_commit_rechecks_the_target(tmp_path):
 # --- pending and leftover temporaries ------------------------------------------------------------
 
 
-def test_remove_pending_deletes_a_tracked_file_and_returns_its_name(tmp_path):
-    partial = tmp_path / ".best.mp4.abc.partial"
-    partial.write_bytes(b"frames")
-    track_pending(partial)
+def test_remove_pending_deletes_a_temporary_file_and_returns_its_name(tmp_path):
+    fd, partial = open_temporary(tmp_path / "best.mp4", ".partial")
+    os.write(fd, b"frames")
+    os.close(fd)
     assert remove_pending() == [str(partial)]
     assert not partial.exists()
     assert remove_pending() == []  # forgotten once removed
 
 
-def test_remove_pending_skips_what_is_gone_and_what_was_untracked(tmp_path):
-    gone = tmp_path / ".a.x.tmp"
-    kept = tmp_path / ".b.y.partial"
-    kept.write_bytes(b"done")
-    track_pending(gone)  # never made, or already renamed
-    track_pending(kept)
-    untrack_pending(kept)  # its writer finished with it
+def test_remove_pending_skips_what_was_committed_or_discarded(tmp_path):
+    fd, kept = open_temporary(tmp_path / "best.yaml")
+    os.write(fd, b"done")
+    os.close(fd)
+    commit(kept, tmp_path / "best.yaml")  # its writer finished with it
+    fd, dropped = open_temporary(tmp_path / "history.csv")
+    os.close(fd)
+    discard(dropped)
     assert remove_pending() == []
-    assert kept.read_bytes() == b"done"
-    assert remove_pending() == []
+    assert (tmp_path / "best.yaml").read_bytes() == b"done" and not dropped.exists()
 
 
 def test_remove_pending_during_a_write(tmp_path):
