@@ -735,13 +735,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     csub = config.add_subparsers(dest="config_command", required=True)
     p = _add(csub, "show", cmd_config_show, "print the resolved config with units")
-    p.add_argument("--config", type=Path, help=CONFIG_HELP)
+    p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a value"
     )
 
     p = _add(commands, "train", cmd_train, "evolve a controller headless")
-    p.add_argument("--config", type=Path, help=CONFIG_HELP)
+    p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument(
         "--track",
         action="append",
@@ -826,7 +826,7 @@ def build_parser() -> argparse.ArgumentParser:
         cmd_compare,
         "generations to success over seeds, network kinds and optimizers",
     )
-    p.add_argument("--config", type=Path, help=CONFIG_HELP)
+    p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument("--track", help="built-in name or track file")
     p.add_argument(
         "--kinds", default="symmetric,unconstrained", help="network kinds, comma-separated"

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from symnav.app import crash_report
-from symnav.app.config import Config, load_config
+from symnav.app.config import Config, load_config, load_run_config
 from symnav.app.run_folder import read_history
 from symnav.app.train import (
     RESUMABLE,
@@ -173,7 +173,7 @@ def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
             leftover.unlink(missing_ok=True)
         if trainer is not None:
             return start_run(trainer, folder)
-        saved = load_config(folder / "config.yaml")
+        saved = load_run_config(folder / "config.yaml")
         config = _without_ignored(config, saved)
         if not _same_experiment(saved, config):
             raise TrainingError(

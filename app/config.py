@@ -34,6 +34,7 @@ from symnav.agents.set_fitness import AGGREGATES
 from symnav.agents.success import SuccessRule
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
 from symnav.physics.sensors import (
+    BEARING_BEFORE,
     BEARINGS,
     DEFAULT_BEAMS,
     DEFAULT_MODEL,
@@ -628,6 +629,30 @@ def load_config(
         path = resolve_config(path)
     text_ = None if path is None else read_text(path, MAX_CONFIG_BYTES, ConfigError)
     return config_from_text(text_, str(path) if path is not None else None, overrides)
+
+
+def load_run_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Config:
+    """A run folder's config.yaml (`run_config_from_text`), then `overrides`."""
+    return run_config_from_text(
+        read_text(path, MAX_CONFIG_BYTES, ConfigError), str(path), overrides
+    )
+
+
+def run_config_from_text(
+    text_: str, source: str, overrides: list[str] | tuple[str, ...] = ()
+) -> Config:
+    """The config a run was trained with, from the text its symnav version wrote (its
+    config.yaml, or its checkpoint's copy): a field that version did not write yet takes the
+    value the run trained with (sensor.bearing and bearing_gain: BEARING_BEFORE), not
+    today's default."""
+    doc = parse(text_, source, error=ConfigError)
+    sensor = doc.value.get("sensor") if isinstance(doc.value, dict) else None
+    before = tuple(
+        f"sensor.{key}={value}"
+        for key, value in BEARING_BEFORE.items()
+        if isinstance(sensor, dict) and key not in sensor
+    )
+    return config_from_text(text_, source, (*before, *overrides))
 
 
 def config_from_text(

@@ -34,6 +34,7 @@ from symnav.app.suite_stats import Summary, mean_interval, summarise, to_json
 from symnav.app.verdicts import HOLDS, Judgement, describe, judge, judge_rate, overall
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
 from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.source_file import read_text
 
 VIDEO_SIZE = (580, 380)  # [px] the report's films: half the world, a quarter of the pixels
 
@@ -152,7 +153,7 @@ def _evaluations(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
             path = out / rel / EVALUATION
             if not path.is_file():
                 continue
-            for entry, result in json.loads(path.read_text(encoding="utf-8")).items():
+            for entry, result in _read_evaluation(path).items():
                 found.append(
                     {
                         "experiment": exp.id,
@@ -168,6 +169,32 @@ def _evaluations(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
     return found
 
 
+def _read_evaluation(path: Path) -> dict:
+    """A run's evaluation.json, {entry: {"tracks", "success_rate", "mean_progress_fraction",
+    ...}}, checked; ReportError naming the file and the field otherwise."""
+    try:
+        data = json.loads(read_text(path, MAX_RESULTS_BYTES, SourceError))
+    except (ValueError, RecursionError) as exc:  # a JSONDecodeError is a ValueError
+        raise ReportError(f"{path}: not an evaluation ({exc})") from None
+    if not isinstance(data, dict):
+        raise ReportError(f"{path}: expected an object of track entries")
+    for entry, result in data.items():
+        if not isinstance(result, dict):
+            raise ReportError(f"{path}: {entry}: expected an object")
+        tracks = result.get("tracks")
+        if isinstance(tracks, bool) or not isinstance(tracks, int) or tracks < 1:
+            raise ReportError(f"{path}: {entry}.tracks: expected a whole number >= 1")
+        for key in ("success_rate", "mean_progress_fraction"):
+            value = result.get(key)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not (0.0 <= value <= 1.0)
+            ):
+                raise ReportError(f"{path}: {entry}.{key}: expected a number from 0 to 1")
+    return data
+
+
 def _judge(claim_rule: dict, table: dict, evaluations: list[dict]) -> Judgement:
     if claim_rule.get("test") == "success_rate_at_least":
         chosen = [e for e in evaluations if e["track"] in claim_rule.get("tracks", [])]
@@ -178,11 +205,19 @@ def _judge(claim_rule: dict, table: dict, evaluations: list[dict]) -> Judgement:
     return judge(claim_rule, table)
 
 
-def _curve(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
+def _curve(exp: Experiment, rows: list[dict], out: Path, failures: list[dict]) -> list[dict]:
     """A curve experiment's lines: per evaluate entry and kind, per setting (in the suite's
     order) its x, the seeds' held-out success rates, their mean and a 95 % bootstrap interval
-    of the mean over seeds; a setting no run of which was evaluated is left out."""
+    of the mean over seeds; a run without its evaluation is listed in `failures`, and a
+    setting no run of which was evaluated is left out."""
     found = _evaluations(exp, rows, out)
+    evaluated = {(e["run"], e["track"]) for e in found}
+    for row in rows:
+        for rel in row["runs"]:
+            missing = [t for t in exp.evaluate if (rel, t) not in evaluated]
+            if missing:
+                failures.append({"run": rel, "message": f"not evaluated on {', '.join(missing)} "
+                                 f"(no {EVALUATION} entry): left out of the curve"})  # fmt: skip
     lines = []
     for entry in exp.evaluate:
         for kind in exp.kinds:
@@ -426,7 +461,7 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
             ("fitness", _fitness_figure(exp, out, mine),
              "Best fitness per generation, median and quartiles over seeds"),
         ]  # fmt: skip
-        curve = _curve(exp, mine, out) if exp.curve else []
+        curve = _curve(exp, mine, out, failures) if exp.curve else []
         if curve:
             drawn.insert(
                 0,
@@ -563,8 +598,6 @@ MAX_RESULTS_BYTES = 50 * 2**20
 
 def read_results(folder: Path) -> dict:
     """DIR/results.json (or the file given), as written by `write` (ReportError otherwise)."""
-    from symnav.tracks.source_file import read_text
-
     path = folder / "results.json" if folder.is_dir() else folder
     try:
         model = json.loads(read_text(path, MAX_RESULTS_BYTES, SourceError))

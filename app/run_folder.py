@@ -33,7 +33,7 @@ from symnav.agents.episode import EpisodeParams, Setup
 from symnav.agents.ga import best_index
 from symnav.agents.network import NetworkSpec
 from symnav.agents.seeding import noise_seed
-from symnav.physics.sensors import SensorSpec
+from symnav.physics.sensors import BEARING_BEFORE, SensorSpec
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import located_yaml
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
@@ -373,9 +373,6 @@ ADDED_FIELDS = frozenset(
 )
 """Fields of best.yaml's sections added after its format 1: optional, with their defaults, so
 an older best.yaml still reads (and replays as it trained: its max_ticks is a number)."""
-ADDED_BEFORE = {"bearing": "gradient", "bearing_gain": 1.0}
-"""What an older best.yaml that lacks these fields trained with, where today's default
-differs: the goal bearing was the gradient bearing, at gain 1, before the route bearing."""
 
 
 class _Checker:
@@ -465,7 +462,8 @@ class _Checker:
             for key, hint in hints.items()
             if key in body
         }
-        values |= {k: v for k, v in ADDED_BEFORE.items() if k in hints and k not in body}
+        if cls is SensorSpec:  # an older best.yaml: the bearing it trained with
+            values |= {k: v for k, v in BEARING_BEFORE.items() if k not in body}
         return self.build(name, cls, **values)
 
     def build(self, name: str, cls: type, *args: Any, **kwargs: Any) -> Any:

@@ -73,6 +73,7 @@ from symnav.agents.network import KINDS
 from symnav.app.config import (
     MAX_CONFIG_BYTES,
     ConfigError,
+    builtin_configs,
     check_item,
     config_from_text,
     load_config,
@@ -352,6 +353,13 @@ def parse_suite(text: str, source: str) -> Suite:
     config = None
     if "config" in top:
         config = r.text(("config",), top["config"])
+        if config not in builtin_configs():
+            known = ", ".join(builtin_configs())
+            raise r.fail(
+                ("config",),
+                f"expected a shipped config's name: {known} (got {config!r}); a suite's own "
+                "settings go in its set: items",
+            )
         try:
             path = resolve_config(config)
             r.base = (read_text(path, MAX_CONFIG_BYTES, ConfigError), str(path))
@@ -526,6 +534,18 @@ def _experiment(
             )
         )
     curve = r.text((*path, "curve"), body["curve"]) if "curve" in body else ""
+    xs = [setting.x for setting in settings]
+    for s, x in enumerate(xs):
+        if x is not None and x in xs[:s]:
+            raise r.fail((*path, "settings", s, "x"), f"a second setting at x = {x:g}")
+    budget = any(r.config((*shared, *st.overrides)).run.car_tick_budget for st in settings)
+    for c, claim in enumerate(claims):
+        if budget and claim.rule.get("test") != "success_rate_at_least":
+            raise r.fail(
+                (*path, "claims", c, "rule"),
+                "runs a car-tick budget ends stop at different generations: judge them with "
+                "success_rate_at_least",
+            )
     for s, setting in enumerate(settings):
         if curve and setting.x is None:
             raise r.fail((*path, "settings", s), "a curve experiment's settings each need an x")

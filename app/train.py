@@ -37,12 +37,12 @@ from symnav.app.config import (
     Config,
     ConfigError,
     RunSection,
-    config_from_text,
     dumps_config,
     episode_params,
-    load_config,
+    load_run_config,
     network_spec,
     optimizer_of,
+    run_config_from_text,
     sensor_spec,
     success_rule,
     training_set_of,
@@ -106,8 +106,12 @@ def run_finished(run: RunSection, history: list[HistoryRow]) -> bool:
     return (
         last.generation >= run.generations
         or (run.stop_on_success and last.success)
-        or (0 < run.car_tick_budget <= sum(r.car_ticks for r in history))
+        or _budget_spent(run, history)
     )
+
+
+def _budget_spent(run: RunSection, history: list[HistoryRow]) -> bool:
+    return 0 < run.car_tick_budget <= sum(r.car_ticks for r in history)
 
 
 def load_track(name: str, vehicle: VehicleParams) -> Track:
@@ -494,6 +498,7 @@ class Trainer:
             f"done: {len(history)} generations, best fitness {leaders.best_fitness:.1f} "
             f"(generation {best}), "
             + (f"first success at generation {success}" if success else "no success")
+            + (" (its car-tick budget spent)" if _budget_spent(cfg, history) else "")
             + f"; run folder {self.folder}"
         )
         if cfg.record:
@@ -707,7 +712,7 @@ def continue_run(trainer: Trainer) -> int:
 def _check_unchanged(folder: Path, saved_text: str, config: Config) -> None:
     """Refuse a config.yaml whose non-resumable values differ from the checkpoint's."""
     try:
-        saved = config_from_text(saved_text, f"{folder / 'checkpoint.npz'} (its config)")
+        saved = run_config_from_text(saved_text, f"{folder / 'checkpoint.npz'} (its config)")
     except ConfigError as exc:  # an older symnav's config, no longer valid: nothing to compare
         raise TrainingError(
             f"{folder}: the checkpoint's own config cannot be read ({exc})"
@@ -787,7 +792,7 @@ def resume(
         for leftover in leftover_temporaries(folder):
             leftover.unlink(missing_ok=True)
             reporter.line(f"removed {leftover.name}, left by a process that was stopped")
-        config = load_config(config_path, overrides)
+        config = load_run_config(config_path, overrides)
         # A set is loaded from its config (checked against the checkpoint's sha256).
         track = None if config.track.names else run_track(config, folder, reporter.line)
         return continue_run(Trainer(config, track, folder, reporter, backend, address))

@@ -50,6 +50,9 @@ BEARINGS = ("gradient", "route")
 MAX_BEARING_GAIN = 20.0  # [1] bound of bearing_gain
 DEFAULT_BEARING = "route"
 DEFAULT_BEARING_GAIN = 16.0  # [1] chosen by measurement (docs/method.md, "The goal bearing")
+BEARING_BEFORE = {"bearing": "gradient", "bearing_gain": 1.0}
+"""What the goal bearing was before the fields `bearing` and `bearing_gain` existed: files
+(best.yaml, a run's config.yaml) written without them trained with these."""
 
 
 @dataclass(frozen=True)

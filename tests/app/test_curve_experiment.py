@@ -49,6 +49,13 @@ def test_a_curve_experiment_is_parsed_with_its_x_values():
         ("x: 2,", "x: two,", "experiments[0].settings[1].x: expected a finite number (got 'two')"),
         ("    curve: training tracks\n", "", "x is drawn only by a curve: experiment"),
         ('    evaluate: ["generated:2:7"]\n', "", "a curve draws held-out success"),
+        ("x: 2,", "x: 1,", "experiments[0].settings[1].x: a second setting at x = 1"),
+        (
+            "    claims: []",
+            "    claims:\n      - {quote: q, paper: p, rule: {test: median_at_most, "
+            "kind: symmetric, value: 3}}",
+            "claims[0].rule: runs a car-tick budget ends stop at different generations",
+        ),
     ],
 )
 def test_a_bad_curve_experiment_is_refused_with_its_field(old, new, message):
@@ -127,3 +134,35 @@ def test_a_curve_suite_runs_and_its_report_draws_the_curve(tmp_path):
         assert point["mean"] == sum(rates) / 2
     assert model["failures"] == []  # budget-stopped runs count as finished
     assert "### Held-out success" in render_markdown(model)
+
+
+def test_a_damaged_or_missing_evaluation_is_one_line_or_a_failure(tmp_path, capsys):
+    suite = tmp_path / "curve.yaml"
+    suite.write_text(CURVE.replace("seeds: 2", "seeds: 1"))
+    out = tmp_path / "out"
+    assert main(["reproduce", "--suite", str(suite), "--out", str(out), "--jobs", "1",
+                 "--no-videos", "-q"]) == 0  # fmt: skip
+    n1 = out / "runs/size/default/n1/symmetric/seed-0/evaluation.json"
+    n2 = out / "runs/size/default/n2/symmetric/seed-0/evaluation.json"
+    n2.unlink()
+    assert main(["report", str(out)]) == 0
+    model = json.loads((out / "results.json").read_text())
+    assert [f["run"] for f in model["failures"]] == ["runs/size/default/n2/symmetric/seed-0"]
+    assert "left out of the curve" in model["failures"][0]["message"]
+    (line,) = model["experiments"][0]["curve"]["lines"]
+    assert [p["setting"] for p in line["points"]] == ["n1"]
+    capsys.readouterr()
+    good = json.loads(n1.read_text())
+    for damaged, field in [
+        ("{", "not an evaluation"),
+        ("[1]", "expected an object of track entries"),
+        (json.dumps({"generated:2:7": {**good["generated:2:7"], "success_rate": float("nan")}}),
+         "generated:2:7.success_rate: expected a number from 0 to 1"),
+        (json.dumps({"generated:2:7": {"tracks": 2}}),
+         "generated:2:7.success_rate: expected a number from 0 to 1"),
+    ]:  # fmt: skip
+        n1.write_text(damaged)
+        assert main(["report", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"symnav: report: {n1}: ") and field in err, err
+        assert len(err.strip().splitlines()) == 1

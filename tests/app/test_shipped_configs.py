@@ -73,7 +73,8 @@ def test_a_suite_config_is_where_every_run_starts():
 
 
 def test_a_suite_config_that_cannot_be_read_names_the_field():
-    with pytest.raises(SuiteError, match=r"config: .*no-such\.yaml"):
+    with pytest.raises(SuiteError, match=r"config: expected a shipped config's name: "
+                       r"all-terrain \(got 'no-such.yaml'\)"):  # fmt: skip
         parse_suite(SUITE.replace("config: all-terrain", "config: no-such.yaml"), "based.yaml")
     # Checked against the config: its population (100) is smaller than the defaults' (200).
     bigger = SUITE.replace("set: [ga.population=10]", "set: [ga.tournament_size=150]")
@@ -100,3 +101,9 @@ def test_the_all_terrain_suite_is_the_config_on_three_seeds():
     shipped = load_config("all-terrain")
     assert trained.track == shipped.track and trained.sensor == shipped.sensor
     assert trained.ga == shipped.ga and trained.run.generations == shipped.run.generations
+
+
+def test_a_config_path_with_a_folder_part_is_never_the_shipped_one(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["config", "show", "--config", "./all-terrain"]) == 2
+    assert "all-terrain" in capsys.readouterr().err

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from symnav.app.cli import main
-from symnav.app.config import load_config
+from symnav.app.config import load_config, run_config_from_text
 from symnav.app.run_folder import read_best
 from symnav.tracks import track_file
 from symnav.tracks.generate import generate
@@ -230,3 +230,23 @@ def test_sense_shows_the_goal_bearing(capsys):
     assert gradient == math.degrees(float(expected))
     assert main([*pose, "--json"]) == 0
     assert "goal_bearing_deg" not in json.loads(capsys.readouterr().out)
+
+
+def test_a_run_config_without_the_bearing_fields_resumes_with_the_gradient_bearing(tmp_path):
+    """A run folder written before `bearing` and `bearing_gain` existed trained with the
+    gradient bearing at gain 1: --resume continues with it, not with today's default."""
+    out = tmp_path / "run"
+    args = ["train", "--track", "map6", "--set", "sensor.goal_bearing=true", "--set",
+            "sensor.bearing=gradient", "--set", "sensor.bearing_gain=1", "--set",
+            "ga.population=12", "--generations", "1", "--keep-going", "--no-record", "-q",
+            "--workers", "1", "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    config = out / "config.yaml"
+    lines = config.read_text().splitlines(keepends=True)
+    config.write_text("".join(x for x in lines if not x.lstrip().startswith("bearing")))
+    old = run_config_from_text(config.read_text(), str(config))
+    assert old.sensor.bearing == "gradient" and old.sensor.bearing_gain == 1.0
+    assert main(["train", "--resume", str(out), "--generations", "2", "-q", "--workers", "1"]) == 0
+    saved = read_best(out / "best.yaml")
+    assert saved.sensor.bearing == "gradient" and saved.sensor.bearing_gain == 1.0
+    assert run_config_from_text("sensor:\n  bearing: route\n", "x").sensor.bearing_gain == 1.0
