@@ -154,8 +154,8 @@ class SensorSection:
     backend: str = choice("pymunk", SENSOR_BACKENDS, "ray casting implementation")
     goal_bearing: bool = flag(
         False,
-        "one more network input: the bearing to the goal along the geodesic path (an odd "
-        "input: a symmetric network stays symmetric)",
+        "one more network input: the bearing to a target along the route to the goal "
+        "(sensor.bearing; an odd input: a symmetric network stays symmetric)",
     )
     bearing: str = choice(
         SensorSpec.bearing,

@@ -76,11 +76,11 @@ def test_a_suite_config_that_cannot_be_read_names_the_field():
     with pytest.raises(SuiteError, match=r"config: expected a shipped config's name: "
                        r"all-terrain \(got 'no-such.yaml'\)"):  # fmt: skip
         parse_suite(SUITE.replace("config: all-terrain", "config: no-such.yaml"), "based.yaml")
-    # Checked against the config: its population (100) is smaller than the defaults' (200).
-    bigger = SUITE.replace("set: [ga.population=10]", "set: [ga.tournament_size=150]")
-    parse_suite(bigger.replace("config: all-terrain\n", ""), "based.yaml")
-    with pytest.raises(SuiteError, match="tournament_size"):
-        parse_suite(bigger, "based.yaml")
+    # Checked against the config: its generated sets allow resampling, the defaults' none.
+    resampled = SUITE.replace("set: [ga.population=10]", "set: [track.resample_every=3]")
+    parse_suite(resampled, "based.yaml")
+    with pytest.raises(SuiteError, match="resample_every"):
+        parse_suite(resampled.replace("config: all-terrain\n", ""), "based.yaml")
 
 
 def test_a_suite_with_a_config_takes_its_generation_limit():
