@@ -324,7 +324,13 @@ def _bearing(
         oi, oj = offset[j, i, 0], offset[j, i, 1]
         if math.isnan(oi):
             continue
-        a = math.atan2((j + 0.5 + oj) * cell - py, (i + 0.5 + oi) * cell - px) - h
+        tx, ty = (i + 0.5 + oi) * cell, (j + 0.5 + oj) * cell
+        if u * cell == px and i > 0 and not math.isnan(offset[j, i - 1, 0]):
+            # On the line between two columns: the mean of both cells' targets, so that the
+            # mirrored position (on the mirrored line) sees the mirrored target.
+            tx = 0.5 * (tx + (i - 0.5 + offset[j, i - 1, 0]) * cell)
+            ty = 0.5 * (ty + (j + 0.5 + offset[j, i - 1, 1]) * cell)
+        a = math.atan2(ty - py, tx - px) - h
         a = math.pi - (math.pi - a) % (2.0 * math.pi)
         out[n] = a + 2.0 * math.pi if a <= -math.pi else a
 

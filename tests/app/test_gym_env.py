@@ -90,10 +90,13 @@ def test_the_tick_cap_truncates():
     assert ends[:4] == [(False, False)] * 4 and ends[4] == (False, True)
 
 
-def test_the_goal_bearing_is_the_last_observation_in_minus_one_to_one():
+def test_the_goal_bearing_is_the_last_observation_within_its_gain():
     env = TrackEnv("map6", overrides=["sensor.goal_bearing=true"])
     assert env.observation_space.shape == (26,)
-    assert env.observation_space.low[-1] == -1.0 and env.observation_space.low[0] == 0.0
+    assert env.observation_space.low[-1] == -16.0 and env.observation_space.high[-1] == 16.0
+    assert env.observation_space.low[0] == 0.0
+    env = TrackEnv("map6", overrides=["sensor.goal_bearing=true", "sensor.bearing_gain=1"])
+    assert env.observation_space.low[-1] == -1.0
     observation, _ = env.reset(seed=0)
     assert env.observation_space.contains(observation)
 

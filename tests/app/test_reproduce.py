@@ -370,7 +370,7 @@ def test_the_mini_suite_itself_is_valid():
          "{p}:9:13: YAML syntax error: expected ',' or ']', but got ':'"),
         ("key", "    title: Tiny\n", "    title: Tiny\n    colour: red\n",
          "{p}:8:5: experiments[0].colour: unknown key (allowed: id, title, kinds, settings, "
-         "claims, section, evaluate, set, readings)"),
+         "claims, section, evaluate, set, readings, curve)"),
         ("rule", "setting: a}", "setting: c}",
          "{p}:15:15: experiments[0].claims[0].rule: setting: must be a setting of the "
          "experiment: a, b (got 'c')"),

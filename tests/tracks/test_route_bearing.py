@@ -69,8 +69,8 @@ def test_t_junction_points_into_the_branch_that_leads_to_the_goal():
     field = RouteField.build(track)
     for x in (470.0, 490.0, 510.0, 540.0, 560.0):
         assert float(field.bearing(x, 260.0, 0.0)) > math.radians(5.0), x  # down (+y)
-    # Facing up the dead end from the junction's middle, the goal lies behind, to the right.
-    assert float(field.bearing(560.0, 260.0, -math.pi / 2)) > math.radians(90.0)
+    # Facing up the dead end from the junction's middle, the goal lies behind.
+    assert abs(float(field.bearing(560.0, 260.0, -math.pi / 2))) > math.radians(90.0)
     flipped = RouteField.build(mirror_y(track))  # the T upside down: the goal branch goes up
     for x in (470.0, 490.0, 510.0, 540.0):
         assert float(flipped.bearing(x, 360.0, 0.0)) < -math.radians(5.0), x
