@@ -6,8 +6,8 @@ one `Simulation.tick` (agents/episode.py), with the steering given instead of a 
 
 - Observation: what the network sees, `Simulation.network_inputs`: each beam's range over the
   sensor's range, in [0, 1] (and, with `sensor.goal_bearing`, `sensor.bearing_gain` times the
-  goal bearing over pi, in [-gain, gain]), float32. Noise comes from the environment's own generator, seeded by
-  `reset(seed=...)`.
+  goal bearing over pi, in [-gain, gain]), float32. Noise comes from the environment's own
+  generator, seeded by `reset(seed=...)`.
 - Action: `Box(-1, 1, (1,))`, the steering angle as a fraction of the vehicle's maximum. The
   paper's network has two outputs o1, o2 in [-0.5, 0.5] and steers max_steer * (o1 - o2)
   clipped: the action is that (o1 - o2), clipped to [-1, 1].
