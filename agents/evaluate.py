@@ -471,6 +471,8 @@ class _SimulationActor:
 
 
 BACKENDS = ("local", "ray")
+"""Where generations are evaluated: worker processes here, or Ray tasks (the one home of
+the choice; train, reproduce and the command line read it)."""
 
 
 def make_evaluator(

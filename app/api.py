@@ -32,7 +32,7 @@ from symnav.agents.seeding import MAX_SEED, evaluation_seeds
 from symnav.app import config as config_module
 from symnav.app.config import Config, ConfigError
 from symnav.app.replay import Controller, best_yaml_path, load_controller
-from symnav.app.run_folder import HistoryRow, read_best, read_history
+from symnav.app.run_folder import HistoryRow, first_success, read_best, read_history
 from symnav.app.train import (
     Reporter,
     TrainingError,
@@ -92,7 +92,7 @@ def load_run(folder: str | os.PathLike) -> Run:
     folder = Path(folder)
     best = read_best(best_yaml_path(folder))
     history = tuple(read_history(folder / "history.csv"))
-    found = next((row.generation for row in history if row.success), None)
+    found = first_success(history)
     return Run(folder, history, found, best.genes, best.fitness)
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from symnav.app.train import Reporter, Trainer, load_track, vehicle_params
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World
+from symnav.tracks.builtin import DEFAULT_TRACK
 from symnav.tracks.model import ParamError, Track
 
 
@@ -94,16 +96,18 @@ def _generation(config_overrides: list[str], track_name: str):
 
 
 RECORD_EPISODES = 20
-"""Episodes `record_fps` films: the first chromosomes of map6's seeded initial population."""
+"""Episodes `record_fps` films: the first chromosomes of the track's seeded initial population."""
 
 
-def record_rate(repeats: int, out_dir: Path, episodes: int = RECORD_EPISODES) -> dict:
+def record_rate(
+    repeats: int, out_dir: Path, track_name: str = DEFAULT_TRACK, episodes: int = RECORD_EPISODES
+) -> dict:
     """Frames/s of `symnav record`'s pipeline (simulate, draw, convert, encode H.264) filming
-    `episodes` episodes of map6's seeded initial population at the track's own size (1160 x
-    760) into one MP4 without held frames; the best of `repeats`, with the file's size."""
+    `episodes` episodes of the track's seeded initial population at the track's own size into
+    one MP4 in `out_dir` without held frames; the best of `repeats`, with the file's size."""
     from symnav.app import record
 
-    setup, population, seeds = _generation([], "map6")
+    setup, population, seeds = _generation([], track_name)
     items = [(1, population[i], seeds[i]) for i in range(min(episodes, len(population)))]
     out = out_dir / "symnav-bench.mp4"
     best = None
@@ -224,7 +228,7 @@ def env_step_rates(track_name: str, backend: str, n: int = ENV_CARS, seed: int =
 
 
 def measure(
-    track_name: str = "map6",
+    track_name: str = DEFAULT_TRACK,
     *,
     cars: int = 200,
     beams: int = 25,
@@ -255,9 +259,10 @@ def measure(
     }
     result.update(ray_rates(track, cars, beams, repeats, seed))
     result["car_ticks_per_s"] = tick_rates(track_name, cars, beams, max(1, repeats // 4))
-    result.update(generation_seconds("map6", workers or default_workers(), 7, backend))
+    result.update(generation_seconds(track_name, workers or default_workers(), 7, backend))
     result["env_steps_per_s"] = env_step_rates(track_name, backend)
-    result.update(record_rate(max(1, min(3, repeats // 4)), Path(".")))
+    with tempfile.TemporaryDirectory(prefix="symnav-bench-") as folder:
+        result.update(record_rate(max(1, min(3, repeats // 4)), Path(folder), track_name))
     result["backend"] = backend
     return result
 
@@ -281,7 +286,7 @@ def print_report(r: dict) -> None:
     g = r["generation_s"]
     rss = r["worker_peak_rss_mb"]
     print(
-        f"  map6 generation ({r['backend']}): {g['one_worker']:.3f} s on 1 worker, "
+        f"  {r['track']} generation ({r['backend']}): {g['one_worker']:.3f} s on 1 worker, "
         f"{g['all_workers']:.3f} s on {r['workers']} ({g['one_worker'] / g['all_workers']:.2f}x); "
         f"pool start {r['pool_start_s']:.2f} s; worker peak RSS "
         + ("unavailable here" if rss is None else f"{rss:.0f} MB")

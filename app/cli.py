@@ -852,7 +852,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no line per finished run")
 
     p = _add(commands, "bench", cmd_bench, "measure sensor, tick and generation speed")
-    p.add_argument("--track", default="map6", help="track for the ray and tick measurements")
+    p.add_argument("--track", default="map6", help="track of every measurement")
     p.add_argument("--cars", type=_positive_int, default=200, help="cars sensing at once")
     p.add_argument("--beams", type=_positive_int, default=25, help="beams a car")
     p.add_argument("--workers", type=_non_negative_int, default=0, help="0 = all cores")

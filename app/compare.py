@@ -19,7 +19,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from symnav.app import crash_report
+from symnav.app import crash_report, run_folder
 from symnav.app.config import Config, load_config, load_run_config
 from symnav.app.run_folder import read_history
 from symnav.app.train import (
@@ -64,7 +64,8 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def first_success(folder: Path) -> int | None:
-    return next((r.generation for r in read_history(folder / "history.csv") if r.success), None)
+    """The first successful generation of the run in `folder` (run_folder.first_success)."""
+    return run_folder.first_success(read_history(folder / "history.csv"))
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,7 @@ class Result:
     @classmethod
     def of(cls, folder: Path, track: str, optimizer: str, kind: str, seed: int) -> Result:
         rows = read_history(folder / "history.csv")
-        found = next((r.generation for r in rows if r.success), None)
+        found = run_folder.first_success(rows)
         spent = rows[: found or len(rows)]
         ticks = [r.car_ticks for r in spent]
         return cls(

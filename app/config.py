@@ -43,6 +43,7 @@ from symnav.physics.sensors import (
     SensorSpec,
 )
 from symnav.physics.vehicle import VehicleParams
+from symnav.tracks.builtin import DEFAULT_TRACK
 from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse, shown
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
 from symnav.tracks.source_file import read_text
@@ -96,7 +97,7 @@ MAX_WORKERS = 1024  # [processes]
 
 @dataclass(frozen=True)
 class TrackSection:
-    name: str = text("map6", "built-in track name or path to a track YAML file")
+    name: str = text(DEFAULT_TRACK, "built-in track name or path to a track YAML file")
     names: tuple[str, ...] = text_list(
         (),
         "a training set, replacing name when not empty: built-in names, track files, folders, "

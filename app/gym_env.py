@@ -55,6 +55,7 @@ from symnav.agents.seeding import training_track_seeds
 from symnav.app.config import Config, load_config
 from symnav.app.track_sets import Loader, TrackSetError, parse_generated, track_loaders
 from symnav.app.train import build_setup, load_track, vehicle_params
+from symnav.tracks.builtin import DEFAULT_TRACK
 from symnav.tracks.located_yaml import SourceError
 from symnav.tracks.model import ParamError
 
@@ -62,7 +63,6 @@ ENV_ID = "symnav/Track-v0"
 COLLISION_PENALTY = 1.0
 """Subtracted from the reward of the tick that ends an episode in a wall: as large as a whole
 successful episode's reward, so that a crash never pays."""
-DEFAULT_TRACK = "map6"
 DEFAULT_CACHE = 32
 """Built simulations a track set's environment keeps for tracks drawn again: a generated
 track's takes about 0.25 s to build and 1.5 MB to keep."""

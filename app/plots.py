@@ -30,7 +30,7 @@ from symnav.app.replay import (
     replay,
     result_label,
 )
-from symnav.app.run_folder import HistoryRow, read_history, read_per_track
+from symnav.app.run_folder import HistoryRow, first_success, read_history, read_per_track
 from symnav.tracks.atomic_file import check_target, write_bytes_atomic
 from symnav.tracks.geometry import box_corners
 from symnav.tracks.model import ParamError, Track
@@ -82,7 +82,8 @@ def fitness_figure(history: list[HistoryRow], on_set: bool = False) -> Figure:
         values = np.array([getattr(r, key) for r in history], dtype=float)
         values[~np.isfinite(values)] = np.nan
         ax.plot(gens, values, label=label, marker="." if len(gens) < 40 else None, **style)
-    first = next((r for r in history if r.success), None)
+    found = first_success(history)
+    first = history[[r.generation for r in history].index(found)] if found else None
     if first is not None:
         ax.axvline(first.generation, color="tab:red", lw=1.0, ls=":")
         ax.plot([first.generation], [first.best_fitness], "*", color="tab:red", ms=14,

@@ -20,7 +20,7 @@ import numpy as np
 
 from symnav.app.config import load_config
 from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE, EVALUATION, NOISE_CHECK
-from symnav.app.run_folder import RunFileError, read_best, read_history
+from symnav.app.run_folder import RunFileError, first_success, read_best, read_history
 from symnav.app.suite import (
     DEFAULT,
     Experiment,
@@ -51,7 +51,7 @@ def _first_success(folder: Path, budget: int = 0) -> tuple[int | None, int, bool
         return None, 0, False
     rows = read_history(path)
     spent = 0 < budget <= sum(r.car_ticks for r in rows)
-    return next((r.generation for r in rows if r.success), None), len(rows), spent
+    return first_success(rows), len(rows), spent
 
 
 def _provenance(folder: Path) -> dict:

@@ -24,7 +24,13 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from symnav.agents.evaluate import Parent, default_workers, detach_worker, stop_signals_held
+from symnav.agents.evaluate import (
+    BACKENDS,
+    Parent,
+    default_workers,
+    detach_worker,
+    stop_signals_held,
+)
 from symnav.app import signals
 from symnav.app.suite import RunSpec, Suite
 from symnav.tracks.atomic_file import write_text_atomic
@@ -36,7 +42,6 @@ NOISE_CHECK = "noise_check.json"
 """A noisy run's success driven again on CHECK_DRAWS noise seeds it never saw."""
 CHECK_DRAWS = 20  # [draws] the noise check's: evaluation seeds (k,), apart from training's
 CHECK_RATE = 0.7  # [1] the share of them a noisy success must bring to the goal
-BACKENDS = ("local", "ray")
 
 
 @dataclass(frozen=True)

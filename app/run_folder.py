@@ -22,6 +22,7 @@ import tokenize
 import typing
 import zipfile
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -366,6 +367,12 @@ _BEST_OPTIONAL = (
     "weights",
     "biases",
 )
+
+
+def first_success(history: Sequence[HistoryRow]) -> int | None:
+    """The first generation whose best reached the goal (its success rule: on every track, and
+    with a noisy sensor on enough fresh noise draws), or None."""
+    return next((row.generation for row in history if row.success), None)
 
 
 ADDED_FIELDS = frozenset(

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Setup, progress_measure
-from symnav.agents.evaluate import EvaluationError, make_evaluator
+from symnav.agents.evaluate import BACKENDS, EvaluationError, make_evaluator
 from symnav.agents.ga import best_index, sanitize_fitness
 from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine
@@ -56,6 +56,7 @@ from symnav.app.run_folder import (
     PerTrackRow,
     RunFileError,
     check_checkpoint,
+    first_success,
     read_checkpoint,
     read_history,
     read_per_track,
@@ -84,10 +85,6 @@ RESUMABLE = {
     "run.stop_on_success",
     "run.car_tick_budget",
 }
-
-
-BACKENDS = ("local", "ray")
-"""Where generations are evaluated: worker processes here, or Ray tasks."""
 
 
 class TrainingError(Exception):
@@ -492,7 +489,7 @@ class Trainer:
             ) from exc
         finally:
             evaluator.close()
-        success = next((r.generation for r in history if r.success), None)
+        success = first_success(history)
         best = leaders.best_generation
         self.reporter.line(
             f"done: {len(history)} generations, best fitness {leaders.best_fitness:.1f} "

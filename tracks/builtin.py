@@ -6,6 +6,9 @@ import os
 from importlib import resources
 from pathlib import Path
 
+DEFAULT_TRACK = "map6"
+"""The track a run trains on when none is named: the paper's training track."""
+
 
 def _folder() -> Path:
     return Path(str(resources.files("symnav.assets.tracks")))

@@ -27,9 +27,10 @@ EXPECTED = {
 }
 
 
-def _bench(cars: int, capsys, monkeypatch, tmp_path) -> dict:
+def _bench(cars: int, capsys, monkeypatch, tmp_path, *extra: str) -> dict:
     monkeypatch.chdir(tmp_path)
-    argv = ["bench", "--cars", str(cars), "--beams", "5", "--repeats", "1", "--workers", "1"]
+    argv = ["bench", "--cars", str(cars), "--beams", "5", "--repeats", "1", "--workers", "1",
+            *extra]  # fmt: skip
     code = main([*argv, "--json"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
@@ -63,11 +64,22 @@ def test_bench_json_small_run(capsys, monkeypatch, tmp_path):
     _check(_bench(8, capsys, monkeypatch, tmp_path), 8)
 
 
+def test_bench_measures_the_track_given_and_films_outside_the_working_folder(
+    capsys, monkeypatch, tmp_path
+):
+    from symnav.tracks import track_file
+
+    result = _bench(8, capsys, monkeypatch, tmp_path, "--track", "map1")
+    assert result["track"] == "map1"
+    assert result["record_size"] == [int(v) for v in track_file.load("map1").size]
+    assert list(tmp_path.iterdir()) == []  # nothing left in the working folder
+
+
 def test_peak_memory_is_unavailable_without_the_resource_module(monkeypatch):
     import sys
 
     from symnav.app import bench
 
-    assert bench.children_peak_rss_mb() >= 0.0
+    assert isinstance(bench.children_peak_rss_mb(), float)
     monkeypatch.setitem(sys.modules, "resource", None)  # as on Windows: import fails
     assert bench.children_peak_rss_mb() is None
