@@ -45,6 +45,8 @@ from symnav.tracks.located_yaml import SourceError, parse
 from symnav.tracks.param_error import ParamError
 from symnav.tracks.source_file import decode_text
 
+pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
+
 PROJECT_ERRORS = (SourceError, ParamError)
 HANG_SECONDS = 10.0  # one call of a reader longer than this counts as a hang
 LINE_BREAKS = "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"  # what str.splitlines splits at

@@ -54,6 +54,7 @@ def test_split_and_order_do_not_change_results(setup):
     np.testing.assert_array_equal(shuffled.fitness, whole.fitness[order])
 
 
+@pytest.mark.slow
 def test_process_pool_equals_serial(setup):
     genes = _genes(setup, 12)
     seeds = individual_seeds(9, 1, 12)
@@ -64,6 +65,7 @@ def test_process_pool_equals_serial(setup):
         pool.close()
 
 
+@pytest.mark.slow
 def test_worker_error_names_the_chromosomes(setup):
     genes = _genes(setup, 6)
     genes[4, 0] = np.nan  # a non-finite chromosome makes a non-finite pose in the worker
@@ -76,6 +78,7 @@ def test_worker_error_names_the_chromosomes(setup):
     np.testing.assert_array_equal(err.value.genes, genes[3:6])
 
 
+@pytest.mark.slow
 def test_killed_worker_is_reported(setup):
     genes = _genes(setup, 6)
     seeds = individual_seeds(0, 1, 6)

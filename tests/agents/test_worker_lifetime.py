@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
+
 posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX signals and process groups")
 
 _SCRIPT = textwrap.dedent(

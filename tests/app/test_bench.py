@@ -9,7 +9,11 @@ from __future__ import annotations
 import json
 import math
 
+import pytest
+
 from symnav.app.cli import main
+
+pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 
 # The keys of the benchmark's JSON (extra keys are allowed).
 EXPECTED = {

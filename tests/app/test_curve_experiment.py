@@ -108,6 +108,7 @@ def test_the_curve_table_has_a_column_per_x():
     assert _curve_table({"label": "x", "lines": []}) is None
 
 
+@pytest.mark.slow
 def test_a_curve_suite_runs_and_its_report_draws_the_curve(tmp_path):
     suite = tmp_path / "curve.yaml"
     suite.write_text(CURVE)
@@ -136,6 +137,7 @@ def test_a_curve_suite_runs_and_its_report_draws_the_curve(tmp_path):
     assert "### Held-out success" in render_markdown(model)
 
 
+@pytest.mark.slow
 def test_a_damaged_or_missing_evaluation_is_one_line_or_a_failure(tmp_path, capsys):
     suite = tmp_path / "curve.yaml"
     suite.write_text(CURVE.replace("seeds: 2", "seeds: 1"))

@@ -12,6 +12,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
+
 HEAVY = ("pygame", "av", "matplotlib")
 _PROBE = (
     "import importlib, json, sys; importlib.import_module(sys.argv[1]); "

@@ -5,7 +5,11 @@ from __future__ import annotations
 
 import csv
 
+import pytest
+
 from symnav.app.cli import main
+
+pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 
 
 def _rows(folder, name="history.csv"):

@@ -23,6 +23,8 @@ import pytest
 
 from symnav.app.report_render import VERDICT_COLOURS, write_report
 
+pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
+
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
 WIDTH, HEIGHT = 1200, 2400
 HEADER = (31, 78, 121)

@@ -23,6 +23,8 @@ import yaml
 from symnav.app.cli import main
 from symnav.app.suite import load_suite, parse_suite, resolve
 
+pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
+
 QUICK = ["reproduce", "--suite", "quick"]
 VERDICTS = ("holds", "partly", "inconclusive", "does not hold")
 TIMING_KEYS = {"created", "wall_seconds", "seconds", "share"}  # differ from call to call

@@ -606,6 +606,7 @@ def test_a_bit_flipped_checkpoint(tmp_path, run_dir):
     )
 
 
+@pytest.mark.slow
 def test_every_single_bit_flip_is_read_or_refused(tmp_path, run_dir):
     """No flip of any bit in the first and last bytes (zip headers, central directory) lets
     an exception other than RunFileError escape."""

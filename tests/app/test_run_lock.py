@@ -115,6 +115,7 @@ def test_a_lock_held_in_this_process_is_refused_too(tmp_path):
             RunLock(tmp_path).acquire()
 
 
+@pytest.mark.slow
 @posix_only
 def test_concurrent_acquirers_never_both_win(tmp_path):
     for round_ in range(10):

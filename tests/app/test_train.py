@@ -60,6 +60,7 @@ def test_tiny_run_writes_the_run_folder(tmp_path):
     assert float(max(float(r[1]) for r in rows)) == pytest.approx(best["fitness"])
 
 
+@pytest.mark.slow
 def test_same_seed_same_history_whatever_the_workers(tmp_path):
     _, one = _train(tmp_path, "w1", "--generations", "3", "--keep-going", "--workers", "1")
     _, two = _train(tmp_path, "w2", "--generations", "3", "--keep-going", "--workers", "2")
@@ -232,6 +233,7 @@ def test_replays_use_the_trained_file_even_with_a_builtin_name(tmp_path):
     assert saved.track_reference() == str(own.resolve())
 
 
+@pytest.mark.slow
 def test_training_ends_with_videos_and_plots(tmp_path):
     """Default recording: best.mp4, the three plots, and progress.mp4 with run.record_every."""
     import av

@@ -12,6 +12,8 @@ import yaml
 from symnav.app.cli import main
 from symnav.app.run_folder import HISTORY_HEADER, read_checkpoint
 
+pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
+
 TINY = [
     "--set",
     "optimizer.kind=cmaes",

@@ -462,6 +462,7 @@ def test_the_set_is_drawn_afresh_every_k_generations(resampled_run):
     assert [t["track"] for t in best["tracks"]] == second
 
 
+@pytest.mark.slow
 def test_a_set_run_does_not_depend_on_the_workers(resampled_run, tmp_path):
     two = tmp_path / "two"
     assert _train(two, *RESAMPLED, "--generations", "4", "--workers", "2") == 0

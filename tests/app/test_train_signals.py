@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
+pytestmark = [pytest.mark.skipif(os.name != "posix", reason="POSIX signals"), pytest.mark.slow]
 
 # A small run: 8 generations of 12 cars on map1, serial; each generation takes ~0.1 s.
 TRAIN = ["train", "--track", "map1", "--seed", "4", "--keep-going", "--workers", "1",

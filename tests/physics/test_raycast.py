@@ -369,6 +369,7 @@ def test_from_world_takes_any_world_and_spec() -> None:
     assert rc.measure([[50.0, 100.0]], [0.0])[0, 0] == 50.0
 
 
+@pytest.mark.slow
 def test_without_a_writable_cache_folder_numba_compiles_without_its_cache():
     """A read-only install and no writable home: numba finds no cache locator; the kernels
     still compile (uncached) and measure the same ranges."""

@@ -274,6 +274,7 @@ def _legs(path) -> list[tuple[tuple[int, int], int]]:
     return [(step, n) for step, n in legs]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label", list(OPTIONS))
 def test_options_valid_and_deterministic(label, varied):
     texts = {seed: text for seed, (text, _) in varied[label].items()}
@@ -296,6 +297,7 @@ def test_default_corridor_is_one_path(generated):
         assert min(n for _, n in _legs(path)) >= 2  # no one-cell legs without `steps`
 
 
+@pytest.mark.slow
 def test_lane_widths_are_drawn_from_the_range(varied):
     widths = set()
     for kw, track in _tracks(varied, "lane_widths", "combined"):

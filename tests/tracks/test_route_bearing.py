@@ -149,6 +149,7 @@ def test_route_field_is_cached_per_track():
     assert route_field(track) is route_field(track)
 
 
+@pytest.mark.slow
 def test_build_times(capsys):
     """Measures the pass (reported in the run's output with -s)."""
     route_field(track_file.load("map6"))  # compile
