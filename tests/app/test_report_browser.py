@@ -4,8 +4,9 @@ screenshot, in which the tables and the embedded figures must be seen rendered.
 The page gives every claims/results table a header row of exactly rgb(31, 78, 121) and every
 figure a 4 px border of exactly rgb(214, 39, 40); the screenshot is searched for those colours.
 The test plots use only matplotlib's first two colours (C0, C1), never C3 (#d62728), so a
-red frame can only be a figure border. Chromium missing is a failure, not a skip: `.ci/run`
-installs Debian's `chromium` package.
+red frame can only be a figure border. Without Chromium the test skips with one line saying
+what to install, unless SYMNAV_REQUIRE_BROWSER=1 (as `.ci/run` sets, after installing Debian's
+`chromium` package), when it fails.
 """
 
 from __future__ import annotations
@@ -35,16 +36,22 @@ FIGURES = {"figures/exp1-generations.png": (4.0, 3.0), "figures/exp2-progress.pn
 DPI = 80  # 320 x 240 and 400 x 200 px
 
 
+REQUIRE = "SYMNAV_REQUIRE_BROWSER"
+"""Set to 1 (as .ci/run does), a missing browser fails this test instead of skipping it."""
+
+
 def _browser() -> str:
     for name in BROWSERS:
         found = shutil.which(name)
         if found:
             return found
-    pytest.fail(
-        "Chromium is missing (none of chromium, chromium-browser, google-chrome is on PATH): "
-        "this test opens report.html in a real browser. .ci/run installs Debian's `chromium` "
-        "package (apt-get install chromium); install it the same way to run this test."
+    message = (
+        "Chromium is missing (none of chromium, chromium-browser, google-chrome is on PATH); "
+        "install it to run this test (Debian: apt-get install chromium)"
     )
+    if os.environ.get(REQUIRE) == "1":
+        pytest.fail(f"{message}, which {REQUIRE}=1 requires")
+    pytest.skip(message)
 
 
 def _plot(path: Path, size: tuple[float, float]) -> tuple[int, int]:
@@ -266,3 +273,13 @@ def test_report_renders_in_chromium(tmp_path):
     for verdict, colour in VERDICT_COLOURS.items():
         rgb = tuple(int(colour[i : i + 2], 16) for i in (1, 3, 5))
         assert _mask(pixels, rgb).sum() > 200, f"no {verdict!r} cell background in the page"
+
+
+def test_a_missing_browser_skips_unless_it_is_required(monkeypatch):
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    monkeypatch.delenv(REQUIRE, raising=False)
+    with pytest.raises(pytest.skip.Exception, match="apt-get install chromium"):
+        _browser()
+    monkeypatch.setenv(REQUIRE, "1")
+    with pytest.raises(pytest.fail.Exception, match="SYMNAV_REQUIRE_BROWSER=1 requires"):
+        _browser()
