@@ -76,13 +76,22 @@ class Run:
 def load_config(
     path: str | os.PathLike | None = None, overrides: list[str] | tuple[str, ...] = ()
 ) -> Config:
-    """The defaults, then the YAML file at `path`, then `section.key=value` overrides."""
+    """The defaults, then the YAML file at `path` (or a shipped config's name, such as
+    `all-terrain`), then `section.key=value` overrides (a list of strings)."""
+    if isinstance(overrides, str):
+        raise TypeError(
+            f"overrides must be a list of 'section.key=value' strings (got {overrides!r})"
+        )
     return config_module.load_config(path, tuple(overrides))
 
 
 def load_track(name_or_path: str | os.PathLike, vehicle: VehicleParams | None = None) -> Track:
     """A built-in track (the test tracks `map1` … `map10`, the stress track `map10-tight`) or a
     track file, checked for a car of `vehicle` (default: the default car)."""
+    if vehicle is not None and not isinstance(vehicle, VehicleParams):
+        raise TypeError(f"vehicle must be a VehicleParams (got {type(vehicle).__name__})")
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise TypeError(f"name_or_path must be a str or a path (got {type(name_or_path).__name__})")
     return _load_track(str(name_or_path), vehicle or VehicleParams())
 
 

@@ -51,6 +51,7 @@ import numpy as np
 from gymnasium import spaces
 
 from symnav.agents.episode import Episode, Setup, Simulation
+from symnav.agents.ga import MAX_POPULATION
 from symnav.agents.seeding import training_track_seeds
 from symnav.app.config import Config, load_config
 from symnav.app.track_sets import Loader, TrackSetError, parse_generated, track_loaders
@@ -91,6 +92,29 @@ def _set_loaders(tracks: str | os.PathLike, config: Config, held_out: bool) -> l
         if generated.first is None:
             return generated.loaders(training_track_seeds(config.run.seed, 0, 0, generated.n))
     return track_loaders(tracks)
+
+
+def _actions(actions, n: int) -> np.ndarray:
+    """(n,) steering fractions from one action a car ((1,) or a scalar for n = 1, (n, 1) or
+    (n,) for n cars); ValueError naming `actions` for another shape, a non-number or NaN (an
+    infinite fraction clips to full lock, as any beyond [-1, 1])."""
+    try:
+        values = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"actions must be numbers, one a car (got {actions!r})") from None
+    if values.size != n or values.ndim > 2 or (values.ndim == 2 and values.shape[1] != 1):
+        raise ValueError(
+            f"actions must hold one steering fraction a car, {n} in all, shaped ({n}, 1) or "
+            f"({n},) (got shape {values.shape})"
+        )
+    values = values.reshape(n)
+    if np.isnan(values).any():
+        raise ValueError(f"actions must not be NaN (got {values.tolist()})")
+    return values
+
+
+MAX_ENVS = MAX_POPULATION
+"""Cars of one TrackVectorEnv: as many as a population (api.simulation's capacity)."""
 
 
 class _TrackSet:
@@ -299,7 +323,7 @@ class TrackEnv(gymnasium.Env):
         episode = self._episode
         if episode is None or episode.done:
             raise RuntimeError("call reset() before step(), and again after an episode ends")
-        fraction = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1, 1))
+        fraction = float(np.clip(_actions(action, 1)[0], -1, 1))
         before = float(episode.best[0])
         steering = np.array([fraction * self.simulation.setup.vehicle.max_steer])
         tick = self.simulation.tick(episode, ranges=self._ranges, steering=steering)
@@ -413,8 +437,10 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
     ):
         if render_mode is not None:
             raise ValueError("the vector environment does not render; render a TrackEnv")
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs must be a whole number >= 1 (got {num_envs!r})")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int):
+            raise TypeError(f"num_envs must be a whole number (got {num_envs!r})")
+        if not 1 <= num_envs <= MAX_ENVS:
+            raise ValueError(f"num_envs must be between 1 and {MAX_ENVS} (got {num_envs})")
         one = TrackEnv(
             track, config, overrides, tracks=tracks, held_out=held_out, cache_size=cache_size,
             observation_dtype=observation_dtype,
@@ -471,12 +497,17 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
             self._ranges[ended] = self.simulation.measure(episode.states[ended])
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
-        if seed is None or isinstance(seed, int):
+        if seed is None or (isinstance(seed, int) and not isinstance(seed, bool)):
             seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
-        else:
+        elif isinstance(seed, (list, tuple)):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"{self.num_envs} environments need as many seeds")
+        else:
+            raise TypeError(f"seed must be a whole number, a list of them or None (got {seed!r})")
+        for s in seeds:
+            if s is not None and (isinstance(s, bool) or not isinstance(s, int) or s < 0):
+                raise ValueError(f"each seed must be a whole number >= 0 or None (got {s!r})")
         if self._cars is not None:
             return self._reset_cars(seeds, options)
         if options is not None and "track" in options:
@@ -500,7 +531,7 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         if episode is None:
             raise RuntimeError("call reset() before step()")
         n = self.num_envs
-        actions = np.asarray(actions, dtype=np.float64).reshape(n, -1)[:, 0]
+        actions = _actions(actions, n)
         reward = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
@@ -540,7 +571,7 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         n = self.num_envs
-        actions = np.asarray(actions, dtype=np.float64).reshape(n, -1)
+        actions = _actions(actions, n).reshape(n, 1)
         reward = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)

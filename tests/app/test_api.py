@@ -124,3 +124,16 @@ def test_the_readme_example_runs(tmp_path, monkeypatch, capsys):
     assert set(
         json.loads(printed[1].replace("'", '"').replace("True", "true").replace("False", "false"))
     ) == set(api.EVALUATE_KEYS)
+
+
+def test_api_arguments_of_the_wrong_type_name_the_argument():
+    import pytest
+
+    with pytest.raises(TypeError, match="vehicle must be a VehicleParams"):
+        api.load_track("map1", "big")
+    with pytest.raises(TypeError, match="name_or_path must be a str or a path"):
+        api.load_track(5)
+    with pytest.raises(TypeError, match="overrides must be a list"):
+        api.load_config(None, "ga.population=50")
+    with pytest.raises(TypeError, match="path must be a str or a Path"):
+        api.load_config(5)

@@ -164,7 +164,7 @@ def test_a_vector_car_starts_again_at_the_next_step_with_no_reward():
 
 
 def test_the_vector_env_refuses_what_it_cannot_do():
-    with pytest.raises(ValueError, match="num_envs must be a whole number >= 1"):
+    with pytest.raises(ValueError, match=r"num_envs must be between 1 and 20000 \(got 0\)"):
         TrackVectorEnv(0, "map1")
     with pytest.raises(ValueError, match="does not render"):
         TrackVectorEnv(2, "map1", render_mode="rgb_array")
@@ -415,3 +415,43 @@ def test_the_vector_env_on_a_set_equals_sync_single_envs_to_the_bit():
     assert len({car for car, _ in pairs}) == n and len(pairs) > n  # each car changed track
     with pytest.raises(RuntimeError, match="call reset"):
         TrackVectorEnv(2, tracks=tracks).step(np.zeros((2, 1), dtype=np.float32))
+
+
+@pytest.mark.parametrize(
+    ("actions", "message"),
+    [
+        ([], "actions must hold one steering fraction a car, 3 in all"),
+        (np.zeros((3, 3)), r"got shape \(3, 3\)"),
+        ([0.1, 0.2], r"got shape \(2,\)"),
+        ([np.nan, 0.0, 0.0], "actions must not be NaN"),
+        ("left", "actions must be numbers, one a car"),
+    ],
+)
+def test_a_bad_action_is_refused_naming_the_actions(actions, message):
+    env = TrackVectorEnv(num_envs=3)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step(actions)
+    env.step(np.zeros((3, 1)))  # the env is unharmed
+    single = TrackEnv("map6")
+    single.reset(seed=0)
+    with pytest.raises(ValueError, match="actions must not be NaN"):
+        single.step([np.nan])
+
+
+@pytest.mark.parametrize(
+    ("make", "error", "message"),
+    [
+        (
+            lambda: TrackVectorEnv(num_envs=10**9),
+            ValueError,
+            "num_envs must be between 1 and 20000",
+        ),
+        (lambda: TrackVectorEnv(num_envs=2.0), TypeError, "num_envs must be a whole number"),
+        (lambda: TrackVectorEnv(num_envs=2).reset(seed="a"), TypeError, "seed must be a whole"),
+        (lambda: TrackVectorEnv(num_envs=2).reset(seed=[1, -1]), ValueError, "each seed must"),
+    ],
+)
+def test_vector_env_arguments_are_checked(make, error, message):
+    with pytest.raises(error, match=message):
+        make()
