@@ -280,8 +280,13 @@ def new_folder(out: Path | None) -> tuple[Path, RunLock]:
 
 
 def _absolute(name: str) -> str:
+    """`name` made absolute when it is a path; a built-in, a generated set, a shipped set, or
+    a bare name that names nothing here (so that its error says no built-in has that name)
+    stays as given."""
     if builtin.is_builtin(name) or name.startswith("generated:"):
         return name
+    if not builtin.looks_like_path(name) and not os.path.lexists(name):
+        return name  # a shipped set (`hand`), or nothing: the loader says which
     return str(Path(name).resolve())
 
 

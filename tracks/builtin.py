@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import os
 from importlib import resources
 from pathlib import Path
@@ -63,4 +64,6 @@ def missing(name_or_path: str | os.PathLike) -> str:
     if looks_like_path(name_or_path):
         return "cannot read: the file does not exist"
     listed = ", ".join(names())
-    return f"no built-in track or file named {str(name_or_path)!r} (built-ins: {listed})"
+    close = difflib.get_close_matches(str(name_or_path), names(), n=1)
+    hint = f"; did you mean {close[0]}?" if close else ""
+    return f"no built-in track or file named {str(name_or_path)!r}{hint} (built-ins: {listed})"

@@ -27,3 +27,20 @@ def test_validate_missing_file(capsys):
 def test_show_misspelt_name(tmp_path, capsys):
     assert main(["tracks", "show", "mapp6", "-o", str(tmp_path / "t.png")]) == 2
     assert capsys.readouterr().err.startswith("no built-in track or file named 'mapp6'")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["train", "--track", "map66", "-q", "--generations", "1"],
+        ["train", "--tracks", "map66", "-q", "--generations", "1"],
+        ["compare", "--track", "map66", "--seeds", "1", "-q"],
+        ["sense", "map66", "--x", "60", "--y", "60", "--heading", "0"],
+        ["tracks", "validate", "map66"],
+    ],
+)
+def test_a_misspelt_name_names_the_closest_built_in_in_every_command(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "no built-in track or file named 'map66'; did you mean map6? (built-ins: map1, " in err
+    assert "\n" not in err
