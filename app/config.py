@@ -26,7 +26,7 @@ import yaml
 
 from symnav.agents.cmaes import CMAESParams
 from symnav.agents.episode import PROGRESS_KINDS, EpisodeParams
-from symnav.agents.ga import SELECTIONS, GAParams
+from symnav.agents.ga import MAX_POPULATION, SELECTIONS, GAParams
 from symnav.agents.network import DEFAULT_HIDDEN, KINDS, NetworkSpec
 from symnav.agents.optimizer import OPTIMIZERS, Optimizer, make_optimizer
 from symnav.agents.seeding import MAX_SEED
@@ -499,8 +499,14 @@ def network_spec(config: Config) -> NetworkSpec:
 
 
 def ga_params(config: Config) -> GAParams:
-    """The GA hyperparameters a config describes."""
-    return GAParams(**dataclasses.asdict(config.ga))
+    """The GA hyperparameters a config describes. With optimizer.kind cmaes, whose population
+    is ga.population alone, the GA's own settings are checked each on its own, never against
+    that population (a GA-only setting does not bind CMA-ES: tournament_size 10 and a
+    population of 3 are a valid CMA-ES config)."""
+    values = dataclasses.asdict(config.ga)
+    if config.optimizer.kind == "cmaes":
+        values["population"] = MAX_POPULATION
+    return GAParams(**values)
 
 
 def cmaes_params(config: Config) -> CMAESParams:
