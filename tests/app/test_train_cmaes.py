@@ -164,7 +164,8 @@ def test_a_ga_only_setting_does_not_bind_cmaes(tmp_path):
     out = tmp_path / "small"
     argv = ["train", "--track", "map6", "--set", "optimizer.kind=cmaes", "--set",
             "ga.population=3", "--set", "sensor.beams=7", "--set", "episode.max_ticks=60",
-            "--generations", "1", "--no-record", "-q", "--workers", "1", "--out", str(out)]  # fmt: skip
+            "--generations", "1", "--no-record", "-q", "--workers", "1",
+            "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     assert (out / "checkpoint.npz").is_file()
     assert main([*argv[:-1], str(tmp_path / "ga"), "--set", "optimizer.kind=ga"]) == 2
