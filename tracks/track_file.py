@@ -120,7 +120,9 @@ def _read(doc: LocatedDocument, default_name: str) -> Track:
     r = _Reader(doc)
     top = r.mapping(doc.value, (), _REQUIRED, tuple(sorted(_TOP_KEYS - set(_REQUIRED))))
     version = top["format"]
-    if version != FORMAT_VERSION or isinstance(version, bool):
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise r.fail(("format",), f"the version must be the number 1 (got {shown(version)})")
+    if version != FORMAT_VERSION:
         raise r.fail(("format",), f"unsupported format version (expected 1, got {shown(version)})")
     name = r.string(top.get("name", default_name), ("name",))
     description = r.string(top.get("description", ""), ("description",))

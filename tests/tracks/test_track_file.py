@@ -121,6 +121,10 @@ BAD = [
      "size[1]: must be positive (got 0)"),
     ("unsupported format version", edit("format: 1", "format: 2"), 1,
      "format: unsupported format version (expected 1, got 2)"),
+    ("format version as a string", edit("format: 1", "format: !!str 1"), 1,
+     "format: the version must be the number 1 (got '1')"),
+    ("format version as a float", edit("format: 1", "format: 1.0"), 1,
+     "format: the version must be the number 1 (got 1.0)"),
     ("duplicate key", BASE + "name: u\n", 11, "name: duplicate key"),
     ("start footprint touches a wall", edit("position: [60, 100]", "position: [60, 68]"), 4,
      "start: the car's 40x20 px footprint at the start touches a wall or obstacle "
