@@ -303,6 +303,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     if args.tracks is not None:
         return _evaluate_set(args)
+    if args.noise_seeds is not None:
+        raise UserError("evaluate: --noise-seeds draws on a set: give --tracks (one track's "
+                        "noise draw: --seed)")  # fmt: skip
     result = api.evaluate(args.best, args.track, seed=args.seed, overrides=args.set)
     if args.json:
         print(json.dumps(result))
@@ -320,7 +323,7 @@ def _evaluate_set(args: argparse.Namespace) -> int:
     result = track_sets.evaluate_on(
         args.best,
         args.tracks,
-        noise_seeds=args.noise_seeds,
+        noise_seeds=args.noise_seeds or 1,
         seed=args.seed,
         overrides=args.set,
         progress=None if args.json else track_sets.say_progress,
@@ -880,10 +883,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--noise-seeds",
         type=_int_between(1, 1000),
-        default=1,
         metavar="K",
-        help="with --tracks: K sensor-noise draws a track; a track counts as driven when the "
-        "goal holds on at least 80 %% of them, as a noisy success in training",
+        help="with --tracks: K sensor-noise draws a track (default 1); a track counts as "
+        "driven when the goal holds on at least 80 %% of them, as a noisy success in training",
     )
     p.add_argument("--seed", type=_seed, help="sensor noise seed (default: the training episode's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -44,3 +44,8 @@ def test_a_misspelt_name_names_the_closest_built_in_in_every_command(argv, capsy
     err = capsys.readouterr().err.strip()
     assert "no built-in track or file named 'map66'; did you mean map6? (built-ins: map1, " in err
     assert "\n" not in err
+
+
+def test_noise_seeds_without_a_set_is_refused(capsys):
+    assert main(["evaluate", "no-run", "--noise-seeds", "3"]) == 2
+    assert "--noise-seeds draws on a set: give --tracks" in capsys.readouterr().err
