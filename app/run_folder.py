@@ -759,10 +759,14 @@ def _load_arrays(raw: bytes, source: str) -> dict[str, np.ndarray]:
         with np.load(io.BytesIO(raw), allow_pickle=False) as data:
             infos = data.zip.infolist()
             total = 0
+            seen: set[str] = set()
             for info in infos:
                 name = info.filename.removesuffix(".npy")
                 if name == info.filename:
                     raise damaged(f"{info.filename!r} is not an array")
+                if name in seen:  # numpy would silently take the last of them
+                    raise damaged(f"two arrays named {name!r}")
+                seen.add(name)
                 total += _declared_size(data.zip, info, damaged)
                 if total > MAX_CHECKPOINT_BYTES:
                     raise damaged(f"its arrays claim more than {MAX_CHECKPOINT_BYTES} bytes")
@@ -846,6 +850,10 @@ def read_checkpoint(folder: str | os.PathLike) -> Checkpoint:
     if not np.isfinite(population).all():
         raise fail("population", f"expected finite genes (got {_first_bad(population)})")
     fitness = array("fitness", "f", (size,), f"({size},) floats, one per individual")
+    if np.isnan(fitness).any():
+        raise fail(
+            "fitness", f"expected numbers, not NaN (got NaN at {int(np.argmax(np.isnan(fitness)))})"
+        )
     genes = array("leader_genes", "f", (generation, n_genes), f"({generation}, {n_genes}) floats")
     if not np.isfinite(genes).all():
         raise fail("leader_genes", f"expected finite genes (got {_first_bad(genes)})")

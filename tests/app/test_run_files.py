@@ -670,6 +670,34 @@ def test_non_finite_genes_in_a_checkpoint(tmp_path, run_dir):
     )
 
 
+@pytest.mark.parametrize("where", [[0], [2, 5], slice(None)])
+def test_nan_fitness_in_a_checkpoint(tmp_path, run_dir, where):
+    arrays = _arrays(run_dir)
+    fitness = arrays["fitness"].copy()
+    fitness[where] = np.nan
+    path = _save(tmp_path / "cp", {**arrays, "fitness": fitness})
+    first = int(np.argmax(np.isnan(fitness)))
+    assert _raises(read_checkpoint, path.parent) == (
+        f"{path}: fitness: expected numbers, not NaN (got NaN at {first})"
+    )
+
+
+def test_two_arrays_of_one_name_in_a_checkpoint(tmp_path, run_dir):
+    import warnings
+    import zipfile
+
+    arrays = _arrays(run_dir)
+    path = _save(tmp_path / "cp", arrays)
+    forged = io.BytesIO()
+    np.save(forged, arrays["fitness"] + 1000.0)
+    with warnings.catch_warnings(), zipfile.ZipFile(path, "a") as archive:
+        warnings.simplefilter("ignore")  # zipfile warns of the duplicate name it writes
+        archive.writestr("fitness.npy", forged.getvalue())
+    assert _raises(read_checkpoint, path.parent) == (
+        f"{path}: damaged (two arrays named 'fitness')"
+    )
+
+
 def test_a_leader_outside_the_population(tmp_path, run_dir):
     arrays = _arrays(run_dir)
     path = _save(tmp_path / "cp", {**arrays, "leader_individual": np.array([0, 12])})
