@@ -391,7 +391,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         raise UserError(f"reproduce: {exc}") from None
     if status not in (0, 1):
         return status
-    for path in report.write(args.out, videos=not args.no_videos):
+    from symnav.app.report_files import ReportError
+
+    try:
+        paths = report.write(args.out, videos=not args.no_videos)
+    except ReportError as exc:
+        raise UserError(f"reproduce: {exc}") from None
+    for path in paths:
         print(f"wrote {path}", file=sys.stderr)
     return status
 
@@ -432,16 +438,16 @@ def _reproduce_command(args: argparse.Namespace) -> str:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from symnav.app import report
+    from symnav.app import report, report_files
 
     try:
         if args.tables:
             from symnav.app.report_render import render_tables
 
-            sys.stdout.write(render_tables(report.read_results(args.dir)))
+            sys.stdout.write(render_tables(report_files.read_results(args.dir)))
             return 0
         paths = report.write(args.dir, videos=not args.no_videos)
-    except report.ReportError as exc:
+    except report_files.ReportError as exc:
         raise UserError(f"report: {exc}") from None
     for path in paths:
         print(f"wrote {path}", file=sys.stderr)

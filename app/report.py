@@ -19,6 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from symnav.app.config import load_config
+from symnav.app.report_files import (
+    ReportError,
+    read_json,
+    read_timings,
+)
 from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE, EVALUATION, NOISE_CHECK
 from symnav.app.run_folder import RunFileError, first_success, read_best, read_history
 from symnav.app.suite import (
@@ -31,16 +36,18 @@ from symnav.app.suite import (
     run_overrides,
 )
 from symnav.app.suite_stats import Summary, mean_interval, summarise, to_json
-from symnav.app.verdicts import HOLDS, Judgement, describe, judge, judge_rate, overall
+from symnav.app.verdicts import (
+    HOLDS,
+    Judgement,
+    RuleError,
+    describe,
+    judge,
+    judge_rate,
+    overall,
+)
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
-from symnav.tracks.located_yaml import SourceError
-from symnav.tracks.source_file import read_text
 
 VIDEO_SIZE = (580, 380)  # [px] the report's films: half the world, a quarter of the pixels
-
-
-class ReportError(ValueError):
-    """A folder that holds no reproduced suite."""
 
 
 def _first_success(folder: Path, budget: int = 0) -> tuple[int | None, int, bool]:
@@ -172,10 +179,7 @@ def _evaluations(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
 def _read_evaluation(path: Path) -> dict:
     """A run's evaluation.json, {entry: {"tracks", "success_rate", "mean_progress_fraction",
     ...}}, checked; ReportError naming the file and the field otherwise."""
-    try:
-        data = json.loads(read_text(path, MAX_RESULTS_BYTES, SourceError))
-    except (ValueError, RecursionError) as exc:  # a JSONDecodeError is a ValueError
-        raise ReportError(f"{path}: not an evaluation ({exc})") from None
+    data = read_json(path, "an evaluation")
     if not isinstance(data, dict):
         raise ReportError(f"{path}: expected an object of track entries")
     for entry, result in data.items():
@@ -414,9 +418,11 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
         raise ReportError(f"{out} holds no reproduced suite (no suite.yaml)")
     suite = load_suite(out / "suite.yaml")
     (out / "figures").mkdir(exist_ok=True)
+    if not (out / "runs").is_dir():
+        raise ReportError(f"{out / 'runs'}: missing: the folder holds no run of its suite")
     timings = {}
     if (out / "reproduce.json").is_file():
-        timings = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))
+        timings = read_timings(out / "reproduce.json")
     seconds_of = {r["folder"]: r["seconds"] for r in timings.get("runs", [])}
     suite = suite.with_readings(str(timings.get("readings") or _readings_on_disk(suite, out)))
     rows, failures, tables, used = _results(suite, out)
@@ -429,7 +435,14 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
                         if r.id == DEFAULT or e["reading"] == r.id]  # fmt: skip
         claims = []
         for claim in exp.claims:
-            judged = {r.id: _judge(claim.rule, tables[exp.id][r.id], found[r.id]) for r in readings}
+            try:
+                judged = {r.id: _judge(claim.rule, tables[exp.id][r.id], found[r.id])
+                          for r in readings}  # fmt: skip
+            except RuleError as exc:
+                raise ReportError(
+                    f"{out / 'runs' / exp.id}: {exp.id}'s claim {claim.quote!r} cannot be "
+                    f"judged ({exc}): its runs are missing or unfinished; run the suite again"
+                ) from None
             claims.append(
                 {
                     "section": claim.section,
@@ -591,18 +604,3 @@ def write(out: Path, *, videos: bool = True) -> list[Path]:
     results = out / "results.json"
     write_text_atomic(results, json.dumps(model, indent=1, ensure_ascii=False) + "\n")
     return [results, *write_report(model, out)]
-
-
-MAX_RESULTS_BYTES = 50 * 2**20
-
-
-def read_results(folder: Path) -> dict:
-    """DIR/results.json (or the file given), as written by `write` (ReportError otherwise)."""
-    path = folder / "results.json" if folder.is_dir() else folder
-    try:
-        model = json.loads(read_text(path, MAX_RESULTS_BYTES, SourceError))
-    except ValueError as exc:
-        raise ReportError(f"{path} is not a report's results.json ({exc})") from None
-    if not isinstance(model, dict) or "experiments" not in model or "results" not in model:
-        raise ReportError(f"{path} is not a report's results.json (no experiments and results)")
-    return model

@@ -1,0 +1,66 @@
+"""`symnav report` trusts none of its inputs: a damaged results.json, reproduce.json or suite
+folder is one line naming the file and the field, exit 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from symnav.app.cli import main
+
+
+@pytest.mark.parametrize(
+    ("document", "message"),
+    [
+        ({"experiments": "hello", "results": []}, "experiments: expected a list (got 'hello')"),
+        ({"experiments": ["a"], "results": []}, "experiments[0]: expected an object (got 'a')"),
+        ({"experiments": [{"id": "e", "claims": "x"}], "results": []},
+         "experiments[0].claims: expected a list (got 'x')"),
+        ({"experiments": [], "results": ["a"]}, "results[0]: expected an object (got 'a')"),
+        ({"experiments": [], "results": 5}, "results: expected a list (got 5)"),
+        ({"experiments": [{"id": "e", "claims": [{"verdict": 5}]}], "results": []},
+         "experiments[0].claims[0].verdict: expected a string (got 5)"),
+        ({"experiments": [{"claims": []}], "results": []}, "experiments[0]: missing id"),
+        ({"experiments": [], "results": [], "evaluations": 3}, "evaluations: expected a list (got 3)"),
+    ],
+)  # fmt: skip
+def test_a_damaged_results_json_is_one_line_naming_the_field(tmp_path, capsys, document, message):
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(document))
+    assert main(["report", str(path), "--tables"]) == 2
+    err = capsys.readouterr().err
+    assert err == f"symnav: report: {path}: {message}\n"
+
+
+def test_deep_nesting_is_refused_before_it_is_parsed(tmp_path, capsys):
+    path = tmp_path / "results.json"
+    path.write_text("[" * 100_000)
+    assert main(["report", str(path), "--tables"]) == 2
+    assert "nested deeper than 64 levels" in capsys.readouterr().err
+
+
+def test_a_suite_folder_without_runs_or_with_a_garbage_reproduce_json(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "suite.yaml").write_text(
+        "suite: s\nseeds: 1\ngenerations: 2\nexperiments:\n  - id: e\n    title: t\n"
+        "    kinds: [symmetric]\n    settings: [{name: a}]\n    claims:\n"
+        "      - {quote: q, paper: p, rule: {test: median_at_most, kind: symmetric, value: 3}}\n"
+    )
+    assert main(["report", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"symnav: report: {out / 'runs'}: missing: the folder holds no run of its suite\n"
+    )
+    (out / "runs").mkdir()
+    (out / "reproduce.json").write_bytes(b"\xff\xfe garbage")
+    assert main(["report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"symnav: report: {out / 'reproduce.json'}") and "UTF-8" in err
+    (out / "reproduce.json").write_text('{"runs": [{"folder": 3}]}')
+    assert main(["report", str(out)]) == 2
+    assert "runs[0].folder: expected a string (got 3)" in capsys.readouterr().err
+    (out / "reproduce.json").unlink()
+    assert main(["report", str(out)]) == 2  # no run of the setting: the claim cannot be judged
+    err = capsys.readouterr().err
+    assert "cannot be judged" in err and "run the suite again" in err and err.count("\n") == 1
