@@ -250,6 +250,7 @@ def read_per_track(path: str | os.PathLike) -> list[PerTrackRow]:
         got = shown(",".join(lines[0])) if lines else "nothing"
         raise RunFileError(source, 1, 1, (), f"expected the header line {header} (got {got})")
     rows: list[PerTrackRow] = []
+    seen: set[str] = set()
     for number, values in enumerate(lines[1:], start=2):
 
         def fail(field_: str, message: str, number=number) -> RunFileError:
@@ -265,6 +266,11 @@ def read_per_track(path: str | os.PathLike) -> list[PerTrackRow]:
         generation = int(values[0])
         if rows and generation < rows[-1].generation:
             raise fail("generation", f"goes back to {generation} after {rows[-1].generation}")
+        if not rows or generation != rows[-1].generation:
+            seen = set()  # the tracks of this generation so far
+        if values[1] in seen:
+            raise fail("track", f"a second row of generation {generation} for {shown(values[1])}")
+        seen.add(values[1])
         fractions = []
         for name, value in zip(PER_TRACK_HEADER[2:4], values[2:4]):
             try:

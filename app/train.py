@@ -417,14 +417,14 @@ class Trainer:
             state = self.optimizer.tell(
                 previous, resume.fitness, ga_rng(cfg.seed, resume.generation)
             )
+        written = resume.generation if resume is not None else 0  # last checkpoint on disk
+        per_track = self._per_track_kept(written, history)
         try:
             evaluator = make_evaluator(
                 self.setups, self.config.ga.population, cfg.workers, self.backend, self.address
             )
         except RuntimeError as exc:
             raise TrainingError(str(exc)) from exc
-        written = resume.generation if resume is not None else 0  # last checkpoint on disk
-        per_track = self._per_track_kept(written)
         self._warming: threading.Thread | None = None
         step = self.setup.vehicle.speed * self.setup.vehicle.dt
         try:
@@ -529,13 +529,30 @@ class Trainer:
         beats = not len(earlier) or float(sanitize_fitness(earlier).max()) < fitness
         return row.success or beats
 
-    def _per_track_kept(self, generation: int) -> list[PerTrackRow]:
+    def _per_track_kept(self, generation: int, history: list[HistoryRow]) -> list[PerTrackRow]:
         """per_track.csv's rows up to `generation` (the checkpoint's), to continue; none in a
-        folder older than per_track.csv."""
+        folder older than per_track.csv (whose history.csv has no success_rate column either).
+        TrainingError when the file is missing or ends before that generation: it is never
+        rewritten with only the resumed generations."""
         path = self.folder / PER_TRACK
-        if generation == 0 or not os.path.lexists(path):
+        if generation == 0:
             return []
-        return [r for r in read_per_track(path) if r.generation <= generation]
+        older = any(row.success_rate is None for row in history)  # an older symnav's folder
+        if not os.path.lexists(path):
+            if older:
+                return []
+            raise TrainingError(
+                f"{path}: missing (it holds every generation's progress on each track); the "
+                "run cannot continue without losing it"
+            )
+        kept = [r for r in read_per_track(path) if r.generation <= generation]
+        if not older and (not kept or kept[-1].generation < generation):
+            last = kept[-1].generation if kept else 0
+            raise TrainingError(
+                f"{path}: ends at generation {last}, before the checkpoint's {generation}; the "
+                "run cannot continue without losing the generations between"
+            )
+        return kept
 
     def _write_best(
         self, g: int, i: int, genes: np.ndarray, outcome: SetOutcome, row: HistoryRow

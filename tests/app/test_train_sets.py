@@ -362,6 +362,11 @@ def test_per_track_csv_round_trips(tmp_path):
     path.write_text(path.read_text() + "1,map1,1.0,1.0,1\n")
     with pytest.raises(RunFileError, match=r"per_track.csv:5:1: generation: goes back to 1"):
         read_per_track(path)
+    write_per_track(path, rows)
+    path.write_text(path.read_text() + '2,"a, track",0.5,0.5,0\n')  # a forged repeat
+    with pytest.raises(RunFileError, match=r"per_track.csv:5:1: track: a second row of "
+                       r"generation 2 for 'a, track'"):  # fmt: skip
+        read_per_track(path)
 
 
 # ---------------------------------------------------------------- runs on a set
@@ -506,6 +511,25 @@ def test_rows_written_after_the_last_checkpoint_are_dropped_on_resume(resampled_
     assert _resume(part, "--set", "run.generations=4", "--workers", "1") == 0
     assert _history(part) == _history(resampled_run)
     assert _per_track(part) == _per_track(resampled_run)
+
+
+@pytest.mark.parametrize("damage", ["delete", "truncate"])
+def test_a_lost_per_track_csv_is_refused_on_resume(resampled_run, tmp_path, capsys, damage):
+    """It is never rewritten with only the resumed generations."""
+    part = tmp_path / "part"
+    assert _train(part, *RESAMPLED, "--generations", "2", "--workers", "1") == 0
+    path = part / "per_track.csv"
+    if damage == "delete":
+        path.unlink()
+        expected = f"{path}: missing (it holds every generation's progress on each track)"
+    else:
+        lines = path.read_text().splitlines(keepends=True)
+        path.write_text("".join(x for x in lines if not x.startswith("2,")))
+        expected = f"{path}: ends at generation 1, before the checkpoint's 2"
+    capsys.readouterr()
+    assert _resume(part, "--set", "run.generations=4", "--workers", "1") == 2
+    assert expected in capsys.readouterr().err
+    assert len(_history(part)) == 3  # header and generations 1-2: nothing was trained
 
 
 # ---------------------------------------------------------------- resume refuses a changed set
