@@ -22,7 +22,8 @@ from symnav.app.cli import main
         ({"experiments": [{"id": "e", "claims": [{"verdict": 5}]}], "results": []},
          "experiments[0].claims[0].verdict: expected a string (got 5)"),
         ({"experiments": [{"claims": []}], "results": []}, "experiments[0]: missing id"),
-        ({"experiments": [], "results": [], "evaluations": 3}, "evaluations: expected a list (got 3)"),
+        ({"experiments": [], "results": [], "evaluations": 3},
+         "evaluations: expected a list (got 3)"),
     ],
 )  # fmt: skip
 def test_a_damaged_results_json_is_one_line_naming_the_field(tmp_path, capsys, document, message):
