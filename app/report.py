@@ -579,7 +579,12 @@ def _noise_checks(rows: list[dict], out: Path) -> dict:
             path = out / rel / NOISE_CHECK
             if not path.is_file():
                 continue
-            check = json.loads(path.read_text(encoding="utf-8"))
+            check = read_json(path, "a noise check")
+            rate = check.get("rate") if isinstance(check, dict) else None
+            if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 0 <= rate <= 1:
+                raise ReportError(f"{path}: rate: expected a number from 0 to 1")
+            if not isinstance(check.get("holds"), bool):
+                raise ReportError(f"{path}: holds: expected true or false")
             runs.append(
                 {"run": rel, "experiment": row["experiment"], "reading": row["reading"],
                  "setting": row["setting"], "kind": row["kind"], "rate": float(check["rate"]),
