@@ -25,7 +25,13 @@ from symnav.app.report_files import (
     read_timings,
 )
 from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE, EVALUATION, NOISE_CHECK
-from symnav.app.run_folder import RunFileError, first_success, read_best, read_history
+from symnav.app.run_folder import (
+    RunFileError,
+    car_ticks_spent,
+    first_success,
+    read_best,
+    read_history,
+)
 from symnav.app.suite import (
     DEFAULT,
     Experiment,
@@ -57,7 +63,7 @@ def _first_success(folder: Path, budget: int = 0) -> tuple[int | None, int, bool
     if not path.is_file():
         return None, 0, False
     rows = read_history(path)
-    spent = 0 < budget <= sum(r.car_ticks for r in rows)
+    spent = 0 < budget <= car_ticks_spent(rows)
     return first_success(rows), len(rows), spent
 
 

@@ -381,6 +381,12 @@ def first_success(history: Sequence[HistoryRow]) -> int | None:
     return next((row.generation for row in history if row.success), None)
 
 
+def car_ticks_spent(history: Sequence[HistoryRow]) -> int:
+    """The car-ticks of every generation of `history`, summed (a row an older symnav wrote
+    without them counts 0): what `run.car_tick_budget` is compared with."""
+    return sum(row.car_ticks or 0 for row in history)
+
+
 ADDED_FIELDS = frozenset(
     {"tick_cap_factor", "goal_bearing", "odd_inputs", "noise_mean", "bearing", "bearing_gain"}
 )

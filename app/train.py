@@ -55,6 +55,7 @@ from symnav.app.run_folder import (
     Leaders,
     PerTrackRow,
     RunFileError,
+    car_ticks_spent,
     check_checkpoint,
     first_success,
     read_checkpoint,
@@ -108,7 +109,7 @@ def run_finished(run: RunSection, history: list[HistoryRow]) -> bool:
 
 
 def _budget_spent(run: RunSection, history: list[HistoryRow]) -> bool:
-    return 0 < run.car_tick_budget <= sum(r.car_ticks for r in history)
+    return 0 < run.car_tick_budget <= car_ticks_spent(history)
 
 
 def load_track(name: str, vehicle: VehicleParams) -> Track:
