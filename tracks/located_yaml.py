@@ -57,15 +57,25 @@ class _TooDeep(yaml.YAMLError):
         self.mark = mark
 
 
+class _TooMany(yaml.YAMLError):
+    def __init__(self, mark: yaml.Mark, limit: int):
+        self.mark, self.limit = mark, limit
+
+
 class _DepthLimitedLoader(yaml.SafeLoader):
     """A SafeLoader that refuses nesting deeper than MAX_DEPTH before Python's recursion
     limit is reached (PyYAML composes nodes recursively), and that reads `1e3` and `1e300`
     as numbers, as YAML 1.2 and every user does (YAML 1.1 wants a dot and a signed exponent)."""
 
     depth = 0  # collections open around the node being composed
+    composed = 0  # nodes composed so far (an alias counts one: _Builder counts what it expands)
+    max_nodes = MAX_NODES
 
     def compose_node(self, parent, index):
         event = self.peek_event()
+        self.composed += 1
+        if self.composed > self.max_nodes:  # counted before the rest is even scanned
+            raise _TooMany(event.start_mark, self.max_nodes)
         if not isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
             return super().compose_node(parent, index)
         self.depth += 1
@@ -230,12 +240,48 @@ def _line_column(text: str, offset: int) -> tuple[int, int]:
     return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
 
 
+_NODE_EVENTS = (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEvent, yaml.AliasEvent)
+
+
+def _count_first(text: str, source: str, max_nodes: int, error: type[SourceError]) -> None:
+    """Refuse a document of more than `max_nodes` values in one pass of libyaml's C parser
+    (about 0.2 s for 80,000 values), before the located parse builds anything; a document
+    libyaml cannot parse is left to that parse, whose errors are located."""
+    if not yaml.__with_libyaml__:
+        return  # the composer's own count (_DepthLimitedLoader) still bounds it
+    count = 0
+    open_: list[list] = []  # [is a mapping, nodes in it so far] of each open collection
+    try:
+        for event in yaml.parse(text, Loader=yaml.CSafeLoader):
+            if isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+                open_.pop()
+                continue
+            if isinstance(event, _NODE_EVENTS):
+                key = bool(open_) and open_[-1][0] and open_[-1][1] % 2 == 0
+                if open_:
+                    open_[-1][1] += 1
+                if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+                    open_.append([isinstance(event, yaml.MappingStartEvent), 0])
+                if key:  # a mapping's key is no value (as _Builder counts)
+                    continue
+                count += 1
+                if count > max_nodes:
+                    mark = event.start_mark
+                    message = f"document too large (more than {max_nodes} values)"
+                    raise error(source, mark.line + 1, mark.column + 1, (), message)
+    except yaml.YAMLError:
+        return
+
+
 def parse(
     text: str, source: str, *, max_nodes: int = MAX_NODES, error: type[SourceError] = SourceError
 ) -> LocatedDocument:
-    """Parse one YAML document; syntax errors and unsafe tags raise `error` with a location."""
+    """Parse one YAML document; syntax errors and unsafe tags raise `error` with a location.
+    More than `max_nodes` values are refused before any is built."""
+    _count_first(text, source, max_nodes, error)
     try:
         loader = _DepthLimitedLoader(text)  # checks every character first
+        loader.max_nodes = max_nodes
     except yaml.reader.ReaderError as exc:  # a character YAML does not allow
         line, column = _line_column(text, exc.position)
         raise error(
@@ -256,6 +302,10 @@ def parse(
         except _TooDeep as exc:
             line, column = exc.mark.line + 1, exc.mark.column + 1
             message = f"nested more than {MAX_DEPTH} levels deep"
+            raise error(source, line, column, (), message) from None
+        except _TooMany as exc:
+            line, column = exc.mark.line + 1, exc.mark.column + 1
+            message = f"document too large (more than {exc.limit} values)"
             raise error(source, line, column, (), message) from None
         if node is None:
             return LocatedDocument(source, None, {(): (1, 1)})

@@ -41,6 +41,10 @@ MAX_FILE_BYTES = 5_000_000
 MAX_TEXT = 4096  # [characters] bound of the name and the description
 MIN_LANE = 10.0  # [px] bound below of lane_width (sensor ranges are multiples of it)
 
+MAX_TRACK_NODES = 80_000
+"""Values a track file may hold: the largest legal track is MAX_SEGMENTS two-point walls,
+7 values each ([[x, y], [x, y]]), about 70,000; counted while the YAML is composed, so a huge
+file is refused after that many values, not after building them all."""
 _TOP_KEYS = {"format", "name", "description", "size", "lane_width", "start", "goal", "walls",
              "obstacles"}  # fmt: skip
 _REQUIRED = ("format", "size", "start", "goal", "walls")
@@ -235,7 +239,7 @@ def loads(
 ) -> Track:
     """Parse and validate a track from YAML text. `playable=False` skips only the start-pose
     and reachability checks (the editor opens such a track so that it can be fixed)."""
-    doc = parse(text, source, error=TrackFormatError)
+    doc = parse(text, source, max_nodes=MAX_TRACK_NODES, error=TrackFormatError)
     track = _read(doc, Path(source).stem if source != "<string>" else "track")
     if playable:
         check_playable(track, footprint or CarFootprint(), doc)

@@ -125,8 +125,20 @@ def test_billion_laughs_stops():
 
 def test_max_nodes_counts_every_value():
     assert parse("[1, 2, 3]", "s.yaml", max_nodes=4).value == [1, 2, 3]  # the list and 3 items
-    error = fail("[1, 2, 3]", max_nodes=3)
-    assert str(error) == "s.yaml:1:8: [2]: document too large (more than 3 values)"
+    error = fail("[1, 2, 3]", max_nodes=3)  # counted before anything is built: no field yet
+    assert str(error) == "s.yaml:1:8: document too large (more than 3 values)"
+
+
+def test_aliases_count_what_they_expand():
+    """The first count sees an alias as one value; building counts what it expands to."""
+    text = "a: &x [1, 2, 3]\nb: [*x, *x, *x]\n"  # 1 + 4 + 1 + 3 x 4 values, keys not counted
+    assert parse(text, "s.yaml", max_nodes=18).value["b"] == [[1, 2, 3]] * 3
+    assert str(fail(text, max_nodes=17)) == (
+        "s.yaml:1:14: b[2][2]: document too large (more than 17 values)"  # built: located
+    )
+    assert str(fail(text, max_nodes=7)) == (
+        "s.yaml:2:9: document too large (more than 7 values)"  # counted first: the 8th
+    )
 
 
 # --- tags ----------------------------------------------------------------------------------------

@@ -199,9 +199,9 @@ def test_billion_laughs_is_bounded():
         levels.append(f"{name}: &{name} [" + ", ".join([f"*{prev}"] * 9) + "]")
     text = "\n".join(levels) + "\n"  # 9**9 = 387 million strings once expanded
     error = fail(text)
-    assert "document too large (more than 200000 values)" in str(error)
+    assert "document too large (more than 80000 values)" in str(error)
     assert error.line == 1  # the innermost list, reached through the aliases
-    assert error.path[0] == "f"  # 9**6 > 200000: expansion stops inside the sixth level
+    assert error.path[0] == "f"  # 9**6 > 80000: expansion stops inside the sixth level
 
 
 def test_too_many_wall_segments():
@@ -282,3 +282,20 @@ def test_a_file_without_suffix_is_still_read(tmp_path, monkeypatch):
 def test_other_read_errors_keep_their_reason(tmp_path):
     with pytest.raises(TrackFormatError, match=r": is a folder, not a file$"):
         load(tmp_path)
+
+
+def test_a_track_far_over_the_value_bound_is_refused_where_the_bound_is_crossed(tmp_path):
+    """100,000 obstacles (4 MB): refused at the 80,001st value, counted before any is built."""
+    from symnav.tracks import track_file
+    from symnav.tracks.track_file import MAX_TRACK_NODES
+
+    base = track_file.dumps(track_file.load("map1")).replace("obstacles: []\n", "")
+    rows = "".join(
+        f"- {{x: {20 + i % 900}, y: 110, width: 5, height: 5}}\n" for i in range(100_000)
+    )
+    path = tmp_path / "big.yaml"
+    path.write_text(base + "obstacles:\n" + rows)
+    with pytest.raises(track_file.TrackFormatError) as error:
+        track_file.load(path)
+    assert str(error.value).endswith(f"document too large (more than {MAX_TRACK_NODES} values)")
+    assert MAX_TRACK_NODES == 80_000
