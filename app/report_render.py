@@ -355,6 +355,10 @@ def _has_readings(claim: Mapping[str, Any]) -> bool:
     return any(_reading_of(entry) != DEFAULT_READING for entry in claim.get("readings") or [])
 
 
+def _has_claims(model: Mapping[str, Any]) -> bool:
+    return any(experiment.get("claims") for experiment in model.get("experiments", []))
+
+
 def _reading_ids(model: Mapping[str, Any]) -> list[str]:
     """Every reading: the model's, in its order (default first), then any other an experiment,
     a claim or a result names; [] for a model without readings."""
@@ -617,8 +621,8 @@ def _md_table(table: Table) -> list[str]:
 
 def _md_readings(model: Mapping[str, Any], level: str) -> list[str]:
     """The claims under each reading (`level` the heading's #s), the findings in words and
-    the readings' legend; [] for a model without readings."""
-    if not _reading_ids(model):
+    the readings' legend; [] for a model without readings or without claims."""
+    if not _reading_ids(model) or not _has_claims(model):
         return []
     out = [f"{level} Claims under each reading", "", *_md_table(_matrix_table(model))]
     for sentence in _findings_sentences(model):
@@ -659,8 +663,9 @@ def render_tables(model: Mapping[str, Any]) -> str:
     if _noise_runs(model):  # the check's tally (report.md has every run's line)
         check = model["noise_check"]
         out += ["### Noise check", "", _md(_noise_intro(check)), "", _md(_noise_line(check)), ""]
-    evaluations = model.get("evaluations") or []
-    if evaluations:
+    curves = {str(e.get("id")) for e in model.get("experiments", []) if e.get("curve")}
+    evaluations = [e for e in model.get("evaluations") or [] if e.get("experiment") not in curves]
+    if evaluations:  # (a curve's table holds its experiment's: report.md lists every one)
         out += ["### Evaluations", "", *_md_table(_evaluations_table(evaluations))]
     return "\n".join(out).rstrip("\n") + "\n"
 
@@ -792,8 +797,8 @@ def _html_video(video: str, folder: Path) -> str:
 
 def _html_readings(model: Mapping[str, Any]) -> list[str]:
     """The claims under each reading, the findings in words and the readings' legend; [] for
-    a model without readings."""
-    if not _reading_ids(model):
+    a model without readings or without claims."""
+    if not _reading_ids(model) or not _has_claims(model):
         return []
     out = [
         "<h2>Claims under each reading</h2>",

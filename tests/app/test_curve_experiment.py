@@ -8,7 +8,7 @@ import json
 import pytest
 
 from symnav.app.cli import main
-from symnav.app.report_render import _curve_table, render_markdown
+from symnav.app.report_render import _curve_table, render_markdown, render_tables
 from symnav.app.suite import SuiteError, load_suite, parse_suite
 from symnav.app.suite_stats import mean_interval
 
@@ -135,6 +135,9 @@ def test_a_curve_suite_runs_and_its_report_draws_the_curve(tmp_path):
         assert point["mean"] == sum(rates) / 2
     assert model["failures"] == []  # budget-stopped runs count as finished
     assert "### Held-out success" in render_markdown(model)
+    tables = render_tables(model)  # what docs copy: the curve's table holds its evaluations
+    assert "held-out set | network | training tracks = 1" in tables
+    assert "### Evaluations" not in tables and "Claims under each reading" not in tables
 
 
 @pytest.mark.slow
