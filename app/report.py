@@ -43,7 +43,9 @@ from symnav.app.suite import (
 )
 from symnav.app.suite_stats import Summary, mean_interval, summarise, to_json
 from symnav.app.verdicts import (
+    FAILS,
     HOLDS,
+    PARTLY,
     Judgement,
     RuleError,
     describe,
@@ -52,6 +54,7 @@ from symnav.app.verdicts import (
     overall,
 )
 from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
+from symnav.tracks.builtin import set_folder
 
 VIDEO_SIZE = (580, 380)  # [px] the report's films: half the world, a quarter of the pixels
 
@@ -208,11 +211,31 @@ def _read_evaluation(path: Path) -> dict:
 def _judge(claim_rule: dict, table: dict, evaluations: list[dict]) -> Judgement:
     if claim_rule.get("test") == "success_rate_at_least":
         chosen = [e for e in evaluations if e["track"] in claim_rule.get("tracks", [])]
+        if claim_rule.get("each_run"):
+            return _judge_each_run(claim_rule, chosen)
         drives = sum(e["success_rate"] * e["tracks"] for e in chosen)
         count = sum(e["tracks"] for e in chosen)
         rate = drives / count if count else 0.0
         return judge_rate(claim_rule, rate, count)
     return judge(claim_rule, table)
+
+
+def _judge_each_run(claim_rule: dict, chosen: list[dict]) -> Judgement:
+    """A success_rate_at_least rule with each_run: every run's rate on the rule's tracks must
+    reach the value; holds when all do, partly when some do, does not hold when none does."""
+    runs: dict[str, list[dict]] = {}
+    for e in chosen:
+        runs.setdefault(e["run"], []).append(e)
+    if not runs:
+        return judge_rate(claim_rule, 0.0, 0)
+    rates = {run: sum(e["success_rate"] * e["tracks"] for e in es) / sum(e["tracks"] for e in es)
+             for run, es in runs.items()}  # fmt: skip
+    value = claim_rule["value"]
+    reached = [rate >= value for rate in rates.values()]
+    verdict = HOLDS if all(reached) else PARTLY if any(reached) else FAILS
+    listed = ", ".join(f"{run.rsplit('/', 1)[-1]} {rate:.3g}" for run, rate in rates.items())
+    measured = f"{sum(reached)} of {len(rates)} runs reach {value:g}: {listed}"
+    return Judgement(verdict, measured)
 
 
 def _curve(exp: Experiment, rows: list[dict], out: Path, failures: list[dict]) -> list[dict]:
@@ -369,7 +392,11 @@ def _drive_figures(exp: Experiment, out: Path, rows: list[dict]):
     )  # fmt: skip
     if winner is None:
         return None, None
-    singles = [t for t in exp.evaluate if not t.startswith("generated:") and "/" not in t]
+
+    def single(entry: str) -> bool:  # one track, not a set: generated, a folder or `hand`
+        return not entry.startswith("generated:") and "/" not in entry and not set_folder(entry)
+
+    singles = [t for t in exp.evaluate if single(t)]
     tracks = [None, *singles]
     trajectories = new_figure(3.2 * len(tracks), 2.6)
     steering = new_figure(6.0, 3.0)

@@ -63,7 +63,7 @@ TESTS: dict[str, _Test] = {
     "decreasing": _Test(("kind", "settings")),
     "slower_group": _Test(("kind", "slow", "fast"), ("factor",)),
     "all_of": _Test(("rules",)),
-    RATE_TEST: _Test(("value", "tracks")),
+    RATE_TEST: _Test(("value", "tracks"), ("each_run",)),
 }
 """Every test, with its required and optional keys (besides `test`)."""
 
@@ -129,6 +129,11 @@ def _tracks(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
             )
 
 
+def _flag(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
+    if not isinstance(value, bool):
+        raise RuleError(f"{key}: expected true or false (got {shown(value)})")
+
+
 def _number(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
     number = isinstance(value, int) and not isinstance(value, bool) and abs(value) < 10**300
     if not (number or (isinstance(value, float) and math.isfinite(value))):
@@ -171,6 +176,7 @@ _KEY_CHECKS: dict[str, Callable[[str, Any, _Names, _Names], None]] = {
     "factor": _factor,
     "rules": _rules,
     "tracks": _tracks,
+    "each_run": _flag,
 }
 
 
@@ -269,7 +275,8 @@ def _words_all(rule: Mapping) -> str:
 
 
 def _words_rate(rule: Mapping) -> str:
-    return f"success rate driving {', '.join(rule['tracks'])} >= {_num(rule['value'])}"
+    each = "every run's " if rule.get("each_run") else ""
+    return f"{each}success rate driving {', '.join(rule['tracks'])} >= {_num(rule['value'])}"
 
 
 _DESCRIBE: dict[str, Callable[[Mapping], str]] = {

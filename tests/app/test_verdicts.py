@@ -360,7 +360,7 @@ def test_judge_rate_never_rounds_across_the_threshold():
             {**RATE, "kind": "symmetric"},
             0.5,
             2,
-            "kind: unknown key for success_rate_at_least (allowed: test, value, tracks)",
+            "kind: unknown key for success_rate_at_least (allowed: test, value, tracks, each_run)",
         ),
     ],
 )
@@ -468,7 +468,7 @@ def test_every_test_is_covered():
         ({**RATE, "tracks": ["map7", " "]}, "tracks[1]: expected a track entry, a non-empty "
          "string (got ' ')"),
         ({**RATE, "settings": ["map1"]}, "settings: unknown key for success_rate_at_least "
-         "(allowed: test, value, tracks)"),
+         "(allowed: test, value, tracks, each_run)"),
     ],
 )  # fmt: skip
 def test_check_rule_names_the_problem(rule, message):
