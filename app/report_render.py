@@ -319,20 +319,24 @@ CURVE_NOTE = (
 
 
 def _evaluations_table(evaluations: Iterable[Mapping[str, Any]]) -> Table:
+    """A row an evaluation: the run, the track entry, how many tracks it drove, whether it
+    reached every goal, the share of them it reached and its mean progress."""
     rows = [
         [
             _text(evaluation.get("experiment")),
             _text(evaluation.get("run")),
             _text(evaluation.get("track")),
+            _text(evaluation.get("tracks", "–")),
             _text(evaluation.get("success")),
+            _percent(evaluation.get("success_rate")),
             _percent(evaluation.get("progress_fraction")),
         ]
         for evaluation in evaluations
     ]
     return Table(
-        ["Experiment", "Run", "Track", "Success", "Progress"],
+        ["Experiment", "Run", "Track", "Tracks", "Every goal", "Success rate", "Progress"],
         rows,
-        number_columns=frozenset({4}),
+        number_columns=frozenset({3, 5, 6}),
     )
 
 
@@ -621,8 +625,8 @@ def _md_table(table: Table) -> list[str]:
 
 def _md_readings(model: Mapping[str, Any], level: str) -> list[str]:
     """The claims under each reading (`level` the heading's #s), the findings in words and
-    the readings' legend; [] for a model without readings or without claims."""
-    if not _reading_ids(model) or not _has_claims(model):
+    the readings' legend; [] for a model of one reading or without claims."""
+    if len(_reading_ids(model)) < 2 or not _has_claims(model):  # readings to set side by side
         return []
     out = [f"{level} Claims under each reading", "", *_md_table(_matrix_table(model))]
     for sentence in _findings_sentences(model):
@@ -797,8 +801,8 @@ def _html_video(video: str, folder: Path) -> str:
 
 def _html_readings(model: Mapping[str, Any]) -> list[str]:
     """The claims under each reading, the findings in words and the readings' legend; [] for
-    a model without readings or without claims."""
-    if not _reading_ids(model) or not _has_claims(model):
+    a model of one reading or without claims."""
+    if len(_reading_ids(model)) < 2 or not _has_claims(model):  # readings to set side by side
         return []
     out = [
         "<h2>Claims under each reading</h2>",

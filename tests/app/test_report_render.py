@@ -123,7 +123,9 @@ def _model() -> dict[str, Any]:
                 "experiment": "exp2",
                 "run": "runs/exp2/map6/symmetric/seed-0",
                 "track": "map7",
+                "tracks": 1,
                 "success": True,
+                "success_rate": 1.0,
                 "progress_fraction": 0.81,
             }
         ],
@@ -154,7 +156,7 @@ def test_markdown_content():
     assert "None" not in text and "null" not in text
     assert "![Generations to success](figures/exp1-generations.png)" in text
     assert f"]({VIDEO})" in text
-    assert "| exp2 | runs/exp2/map6/symmetric/seed-0 | map7 | yes | 81 % |" in text
+    assert "| exp2 | runs/exp2/map6/symmetric/seed-0 | map7 | 1 | yes | 100 % | 81 % |" in text
     assert "track map9 unknown" in text
     assert "runs/exp1/map6/symmetric/seed-0, runs/exp1/map6/symmetric/seed-1" in text
     assert "track_sha256 ef34ab" in text
