@@ -262,6 +262,8 @@ def _count_first(text: str, source: str, max_nodes: int, error: type[SourceError
                     open_[-1][1] += 1
                 if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
                     open_.append([isinstance(event, yaml.MappingStartEvent), 0])
+                    if len(open_) > MAX_DEPTH:
+                        return  # too deep: the located parse says so, at once
                 if key:  # a mapping's key is no value (as _Builder counts)
                     continue
                 count += 1
