@@ -49,6 +49,13 @@ def warm_up() -> None:
     from matplotlib.figure import Figure  # noqa: F401
 
 
+def whole_ticks(axis) -> None:
+    """Ticks at whole numbers only, on an axis of generations (never 1.5)."""
+    from matplotlib.ticker import MaxNLocator
+
+    axis.set_major_locator(MaxNLocator(integer=True))
+
+
 def new_figure(width_in: float, height_in: float) -> Figure:
     """A matplotlib Figure on the Agg canvas (no pyplot, no GUI), `width_in` x `height_in` in."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -89,6 +96,7 @@ def fitness_figure(history: list[HistoryRow], on_set: bool = False) -> Figure:
         ax.plot([first.generation], [first.best_fitness], "*", color="tab:red", ms=14,
                 label=f"first success (generation {first.generation})")  # fmt: skip
     ax.set_xlabel("generation")
+    whole_ticks(ax.xaxis)
     ax.set_ylabel(
         "fitness / best possible, over the tracks [1]" if on_set else "fitness [px²/tick]"
     )

@@ -281,7 +281,7 @@ def _png(figure) -> bytes:
 def _generations_figure(exp: Experiment, rows: list[dict], limit: int):
     """Generations to success per setting and kind, one point a seed (censored: a hollow
     triangle above the limit), the median as a bar."""
-    from symnav.app.plots import new_figure
+    from symnav.app.plots import new_figure, whole_ticks
 
     figure = new_figure(max(4.0, 0.9 * len(exp.settings) + 2.0), 3.4)
     ax = figure.add_subplot()
@@ -304,6 +304,7 @@ def _generations_figure(exp: Experiment, rows: list[dict], limit: int):
     ax.axhline(limit, color="0.6", ls=":", lw=1)
     ax.set_xticks(range(len(exp.settings)), [s.name for s in exp.settings], fontsize=8)
     ax.set_ylabel("generations to success")
+    whole_ticks(ax.yaxis)
     ax.set_title(f"{exp.id} (bar: median; ▲: no success within {limit})", fontsize=9)
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(True, axis="y", alpha=0.3)
@@ -314,7 +315,7 @@ def _fitness_figure(exp: Experiment, out: Path, rows: list[dict]):
     """Best fitness per generation on the experiment's first setting: the median over seeds
     and the band between the quartiles, per kind. A run that stopped at its success keeps its
     last value."""
-    from symnav.app.plots import new_figure
+    from symnav.app.plots import new_figure, whole_ticks
 
     setting = exp.settings[0].name
     figure = new_figure(6.0, 3.4)
@@ -333,6 +334,7 @@ def _fitness_figure(exp: Experiment, out: Path, rows: list[dict]):
         ax.plot(g, median, label=f"{kind} (median of {len(curves)} seeds)")
         ax.fill_between(g, q1, q3, alpha=0.25)
     ax.set_xlabel("generation")
+    whole_ticks(ax.xaxis)
     ax.set_ylabel("best fitness [px²/tick]")
     ax.set_title(f"{exp.id}: best fitness per generation on {setting} (band: quartiles)",
                  fontsize=9)  # fmt: skip

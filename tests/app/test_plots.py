@@ -97,3 +97,13 @@ def test_the_fitness_of_a_set_run_is_labelled_a_fraction_of_the_best_possible(tm
     )
     assert fitness_figure(rows).axes[0].get_ylabel() == "fitness [px²/tick]"
     assert (out / "fitness.png").is_file() and (out / "trajectory.png").is_file()
+
+
+def test_generation_axes_tick_whole_numbers_only():
+    from symnav.app.run_folder import HistoryRow
+
+    rows = [HistoryRow(g, 10.0 * g, 5.0, 5.0, 0.5, g == 2, None, 100, 0.1) for g in (1, 2, 3)]
+    ax = fitness_figure(rows).axes[0]
+    ax.figure.canvas.draw()
+    ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+    assert ticks and all(float(t).is_integer() for t in ticks), ticks
