@@ -36,8 +36,8 @@ REPORT_HTML = "report.html"
 
 HEADER_BLUE = "#1f4e79"
 """Background of every claims/results table's header row: rgb(31, 78, 121)."""
-FIGURE_RED = "#d62728"
-"""The 4 px border of every embedded figure: rgb(214, 39, 40)."""
+FIGURE_RULE = "#dddddd"
+"""The thin light-grey rule round every embedded figure."""
 
 VERDICT_COLOURS = {
     "holds": "#c9e8c4",
@@ -87,7 +87,7 @@ table.matrix td:nth-child(3) {{ min-width: 22em; }}
 .figures {{ display: flex; flex-wrap: wrap; gap: 16px; align-items: flex-start; }}
 figure {{ margin: 4px 0; }}
 figcaption {{ font-size: 13px; color: #444; margin-top: 4px; max-width: 640px; }}
-img.figure {{ display: block; border: 4px solid {FIGURE_RED}; max-width: 100%;
+img.figure {{ display: block; border: 1px solid {FIGURE_RULE}; max-width: 100%;
   height: auto; }}
 video {{ display: block; max-width: 640px; border: 1px solid #999; background: #000; }}
 .missing {{ color: #8a1c1c; font-style: italic; }}

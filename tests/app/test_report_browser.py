@@ -1,12 +1,12 @@
 """report.html in a real browser: headless Chromium opens it from the file system and takes a
 screenshot, in which the tables and the embedded figures must be seen rendered.
 
-The page gives every claims/results table a header row of exactly rgb(31, 78, 121) and every
-figure a 4 px border of exactly rgb(214, 39, 40); the screenshot is searched for those colours.
-The test plots use only matplotlib's first two colours (C0, C1), never C3 (#d62728), so a
-red frame can only be a figure border. Without Chromium the test skips with one line saying
-what to install, unless SYMNAV_REQUIRE_BROWSER=1 (as `.ci/run` sets, after installing Debian's
-`chromium` package), when it fails.
+The page gives every claims/results table a header row of exactly rgb(31, 78, 121), which the
+screenshot is searched for. Each embedded figure is found by its own pixels: the PNG the page
+embeds must appear in the screenshot at its own size, pixel for pixel (give or take
+TOLERANCE), exactly once; the product carries no colour for the test. Without Chromium the
+test skips with one line saying what to install, unless SYMNAV_REQUIRE_BROWSER=1 (as
+`.ci/run` sets, after installing Debian's `chromium` package), when it fails.
 """
 
 from __future__ import annotations
@@ -29,7 +29,6 @@ pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
 WIDTH, HEIGHT = 1200, 2400
 HEADER = (31, 78, 121)
-BORDER = (214, 39, 40)
 LINE = (31, 119, 180)  # matplotlib's C0, the first plotted line
 TOLERANCE = 2  # per channel, for anti-aliasing
 FIGURES = {"figures/exp1-generations.png": (4.0, 3.0), "figures/exp2-progress.png": (5.0, 2.5)}
@@ -235,6 +234,31 @@ def _components(mask: np.ndarray) -> list[tuple[int, int, int, int, int]]:
     return sorted(found)
 
 
+def _png_pixels(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    with Image.open(path) as image:
+        return np.asarray(image.convert("RGB"))
+
+
+def _find(pixels: np.ndarray, picture: np.ndarray) -> list[tuple[int, int]]:
+    """(top, left) of every place where `picture` stands in `pixels`, each channel within
+    TOLERANCE: anchored on the picture's first pixel of the plotted line (C0)."""
+    anchor = np.argwhere(_mask(picture, LINE))
+    assert anchor.size, "the picture has no plotted line to anchor on"
+    ay, ax = (int(v) for v in anchor[0])
+    height, width = picture.shape[:2]
+    found = []
+    for y, x in np.argwhere(_mask(pixels, LINE)):
+        top, left = int(y) - ay, int(x) - ax
+        if top < 0 or left < 0 or top + height > pixels.shape[0] or left + width > pixels.shape[1]:
+            continue
+        window = pixels[top : top + height, left : left + width].astype(np.int16)
+        if np.abs(window - picture.astype(np.int16)).max() <= TOLERANCE:
+            found.append((top, left))
+    return found
+
+
 def test_report_renders_in_chromium(tmp_path):
     browser = _browser()
     sizes = [_plot(tmp_path / path, size) for path, size in FIGURES.items()]
@@ -254,20 +278,13 @@ def test_report_renders_in_chromium(tmp_path):
     bands = [b for b in _bands(header.sum(axis=1) >= 150) if b[1] - b[0] >= 10]
     assert len(bands) == tables, f"header bands at rows {bands}, expected {tables} tables"
 
-    # Figures: a hollow red frame each, around a picture of the PNG's own size with its plot.
-    frames = []
-    for top, left, bottom, right, count in _components(_mask(pixels, BORDER)):
-        height, width = bottom - top + 1, right - left + 1
-        if height > 50 and width > 50 and count < 0.2 * height * width:
-            frames.append((top, left, bottom, right))
-    assert len(frames) == len(FIGURES), f"figure frames {frames}, expected {len(FIGURES)}"
-    seen = []
-    for top, left, bottom, right in frames:
-        inside = pixels[top + 4 : bottom - 3, left + 4 : right - 3]
-        seen.append((inside.shape[1], inside.shape[0]))
-        assert _mask(inside, LINE).sum() > 100, "a frame holds no plot: the image did not load"
-        assert _distinct(inside) > 30
-    assert sorted(seen) == sorted(sizes), f"pictures of {seen} px, the PNGs are {sizes}"
+    # Figures: each PNG's own pixels, found once in the screenshot at the PNG's own size.
+    for path, size in zip(FIGURES, sizes):
+        places = _find(pixels, _png_pixels(tmp_path / path))
+        assert len(places) == 1, f"{path} ({size[0]} x {size[1]} px) seen at {places}"
+        top, left = places[0]
+        inside = pixels[top : top + size[1], left : left + size[0]]
+        assert _mask(inside, LINE).sum() > 100 and _distinct(inside) > 30
 
     # Verdict cells: each verdict's own background.
     for verdict, colour in VERDICT_COLOURS.items():
