@@ -533,6 +533,8 @@ def _experiment(
                 rule,
             )
         )
+    for k, entry in enumerate(r.strings((*path, "evaluate"), body.get("evaluate", []))):
+        _check_entry(r, (*path, "evaluate", k), entry)
     curve = r.text((*path, "curve"), body["curve"]) if "curve" in body else ""
     xs = [setting.x for setting in settings]
     for s, x in enumerate(xs):
@@ -565,6 +567,22 @@ def _experiment(
         listed,
         curve,
     )
+
+
+def _check_entry(r: _Reader, path: tuple, entry: str) -> None:
+    """An `evaluate` entry names something to drive on: a well-formed generated:N set, a
+    built-in track, a shipped set or an existing file or folder; checked before any run
+    trains."""
+    from symnav.app.track_sets import TrackSetError, parse_generated
+    from symnav.tracks import builtin
+
+    if entry.startswith("generated:"):
+        try:
+            parse_generated(entry)
+        except TrackSetError as exc:
+            raise r.fail(path, exc.message) from None
+    elif not (builtin.is_builtin(entry) or builtin.set_folder(entry) or Path(entry).exists()):
+        raise r.fail(path, builtin.missing(entry))
 
 
 def _abscissa(r: _Reader, path: tuple, value: Any) -> float | None:

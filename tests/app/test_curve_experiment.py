@@ -171,3 +171,19 @@ def test_a_damaged_or_missing_evaluation_is_one_line_or_a_failure(tmp_path, caps
         err = capsys.readouterr().err
         assert err.startswith(f"symnav: report: {n1}: ") and field in err, err
         assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("entry", "message"),
+    [
+        ("map99", "no built-in track or file named 'map99'; did you mean map9?"),
+        ('"generated:abc"', "expected generated:N or generated:N:SEED"),
+        ('"generated:5,colour=red"', "unknown generator option 'colour'"),
+    ],
+)
+def test_an_evaluate_entry_naming_nothing_is_refused_before_any_run(entry, message):
+    text = CURVE.replace('evaluate: ["generated:2:7"]', f"evaluate: [{entry}]")
+    with pytest.raises(SuiteError) as err:
+        parse_suite(text, "curve.yaml")
+    assert f"experiments[0].evaluate[0]: {message}" in str(err.value)
+    parse_suite(CURVE.replace('evaluate: ["generated:2:7"]', "evaluate: [map7, hand]"), "c.yaml")
