@@ -8,6 +8,8 @@ traceback and exits with status 2. Heavy modules are imported inside the command
 from __future__ import annotations
 
 import argparse
+import errno
+import io
 import json
 import math
 import os
@@ -959,6 +961,14 @@ def _say(line: str) -> None:
         pass
 
 
+class _ClosedOutput(io.TextIOBase):
+    """Standard output when the process started without one: a command that prints fails
+    with one line (the OSError branch of `main`), a command that prints nothing runs."""
+
+    def write(self, text: str) -> int:
+        raise OSError(errno.EBADF, "cannot write standard output: it is closed")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; every error becomes one line on stderr and an exit status.
 
@@ -970,6 +980,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     signals.install()
+    if sys.stdout is None:  # started with its standard output closed (`symnav ... >&-`)
+        sys.stdout = _ClosedOutput()
     try:
         args = build_parser().parse_args(argv)
         return args.handler(args)

@@ -219,3 +219,18 @@ def test_tracks_generate_takes_the_held_out_options(tmp_path, capsys):
     )
     assert main(["tracks", "generate", "--seed", "3", "-o", str(tmp_path / "g.csv")]) == 2
     assert "the track file name must end in .yaml or .yml" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_closed_standard_output_is_one_line_not_an_internal_error(tmp_path):
+    import subprocess
+    import sys
+
+    code = "import sys; from symnav.app.cli import main; sys.exit(main(sys.argv[1:]))"
+    done = subprocess.run(
+        [sys.executable, "-c", code, "tracks", "generate", "--seed", "1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=120,
+        pass_fds=(), close_fds=True, preexec_fn=lambda: __import__("os").close(1),
+    )  # fmt: skip
+    assert done.returncode == 1
+    assert done.stderr == "symnav: cannot write standard output: it is closed\n"
