@@ -92,11 +92,11 @@ def _run_row(
     summary; a run that cannot be counted is listed in `failures`."""
     found, runs, prov = [], [], []
     chosen = next(s for s in exp.settings if s.name == setting)
+    first = run_overrides(suite, exp, chosen, kind, suite.seeds[0], reading)
+    budget = load_config(suite.config, first).run.car_tick_budget  # (the seed changes nothing)
     for seed in suite.seeds:
         rel = run_folder(exp.id, reading.id, setting, kind, seed)
         folder = out / rel
-        overrides = run_overrides(suite, exp, chosen, kind, seed, reading)
-        budget = load_config(suite.config, overrides).run.car_tick_budget
         try:
             success, ran, spent = _first_success(folder, budget)
             made = _provenance(folder)
