@@ -19,7 +19,7 @@ from symnav.agents.network import NetworkSpec, Weights, forward, subset
 from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
 from symnav.physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
 from symnav.physics.world import World
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 from symnav.tracks.model import ParamError, Track
 from symnav.tracks.progress import (
     DEFAULT_CELL,

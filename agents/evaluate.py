@@ -180,7 +180,7 @@ def stop_signals_held() -> Iterator[list[int]]:
     signal to any thread that does not block it (numpy's BLAS threads), and a
     KeyboardInterrupt raised half-way through a spawn would leave a child reading a truncated
     pickle. Deferred signals reach the real handlers, in order, when the block ends; a second
-    one during the block is delivered at once (for symnav.app.signals: a hard stop).
+    one during the block is delivered at once (for symnav.tracks.infra.signals: a hard stop).
     """
     deferred: list[int] = []
     saved: dict[int, object] = {}

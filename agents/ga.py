@@ -57,7 +57,7 @@ def is_real(value: object) -> bool:
 class GAParams:
     """Hyperparameters, defaults from the paper (section 5) and its predecessor's code.
 
-    The one home of these defaults and rules (app.config reads both from here); an invalid
+    The one home of these defaults and rules (app/setup/config.py reads both from here); an invalid
     value raises ParamError (a ValueError) naming the field.
     """
 

@@ -39,7 +39,7 @@ from typing import Literal
 
 import numpy as np
 
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 from symnav.tracks.model import ParamError
 
 MAX_LAYER = 1024  # [neurons] bound of one layer's size

@@ -26,7 +26,7 @@ CONFIRMATION_STREAM = 3
 
 TRAINING_TRACK_SEEDS = 2**32
 """Generated training tracks draw generator seeds below this (32 bits); held-out sets start
-here by default (app/track_sets.py), so the two never share a track."""
+here by default (app/setup/track_sets.py), so the two never share a track."""
 
 
 def ga_rng(seed: int, generation: int) -> np.random.Generator:

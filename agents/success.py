@@ -32,7 +32,7 @@ MAX_NOISE_SEEDS = 1000  # [draws] bound of noise_seeds: each costs one episode a
 class SuccessRule:
     """How many fresh noise draws confirm a noisy success, and the share that must hold.
 
-    The one home of these defaults and rules (app.config reads both from here); an invalid
+    The one home of these defaults and rules (app/setup/config.py reads both from here); an invalid
     value raises ParamError naming the field.
     """
 

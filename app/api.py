@@ -29,17 +29,17 @@ import numpy as np
 from symnav.agents.episode import Simulation
 from symnav.agents.ga import MAX_POPULATION
 from symnav.agents.seeding import MAX_SEED, evaluation_seeds
-from symnav.app import config as config_module
-from symnav.app.config import Config, ConfigError
-from symnav.app.replay import Controller, best_yaml_path, load_controller
-from symnav.app.run_folder import HistoryRow, first_success, read_best, read_history
-from symnav.app.train import (
+from symnav.app.replay.controller import Controller, best_yaml_path, load_controller
+from symnav.app.runs.run_folder import HistoryRow, first_success, read_best, read_history
+from symnav.app.setup import config as config_module
+from symnav.app.setup.config import Config, ConfigError
+from symnav.app.training.train import (
     Reporter,
     TrainingError,
     build_setup,
     train_new,
 )
-from symnav.app.train import load_track as _load_track
+from symnav.app.training.train import load_track as _load_track
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin
 from symnav.tracks.model import ParamError, Track
@@ -234,7 +234,7 @@ def evaluate_policy(
     keeps best.yaml's sensor range; the environment takes each track's).
     """
     from symnav.app.gym_env import TrackEnv  # (gymnasium: only when a policy is driven)
-    from symnav.app.track_sets import set_report
+    from symnav.app.setup.track_sets import set_report
 
     if not callable(policy):
         raise TypeError(

@@ -22,8 +22,8 @@ import numpy as np
 from symnav.agents.episode import Simulation
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
-from symnav.app.config import MAX_WORKERS, load_config
-from symnav.app.train import Reporter, Trainer, load_track, vehicle_params
+from symnav.app.setup.config import MAX_WORKERS, load_config
+from symnav.app.training.train import Reporter, Trainer, load_track, vehicle_params
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World
@@ -105,7 +105,7 @@ def record_rate(
     """Frames/s of `symnav record`'s pipeline (simulate, draw, convert, encode H.264) filming
     `episodes` episodes of the track's seeded initial population at the track's own size into
     one MP4 in `out_dir` without held frames; the best of `repeats`, with the file's size."""
-    from symnav.app import record
+    from symnav.app.media import record
 
     setup, population, seeds = _generation([], track_name)
     items = [(1, population[i], seeds[i]) for i in range(min(episodes, len(population)))]

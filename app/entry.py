@@ -2,7 +2,7 @@
 
 A Ctrl-C (or SIGTERM, SIGHUP) that arrives while the command line's modules are still being
 imported ends the process with 128 + N and one line, not a traceback; `cli.main` then
-installs the handlers that keep a run's checkpoint (app/signals.py).
+installs the handlers that keep a run's checkpoint (tracks/infra/signals.py).
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ def main() -> int:
         if signum is not None and signal.getsignal(signum) is not signal.SIG_IGN:
             signal.signal(signum, _quiet_exit)
     try:
-        from symnav.app.cli import main as run
+        from symnav.app.cli.main import main as run
     except ModuleNotFoundError as exc:  # a package the command line imports is not installed
-        from symnav.app.crash_report import missing_package
+        from symnav.app.cli.crash_report import missing_package
 
         line = missing_package(exc)
         if line is None:

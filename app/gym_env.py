@@ -24,7 +24,7 @@ one `Simulation.tick` (agents/episode.py), with the steering given instead of a 
 Stable-Baselines3's PPO on it (docs/results.md compares it with the GA).
 
 Track sets: `TrackEnv(tracks=SET)` takes a set as `symnav train --tracks` does
-(app/track_sets.py: `generated:N[:SEED][,OPTION...]`, a folder of track files, a list file or
+(app/setup/track_sets.py: `generated:N[:SEED][,OPTION...]`, a folder of track files, a list file or
 one track). Each `reset` draws one of its tracks, uniformly, from the environment's own
 generator (the one `reset(seed=...)` seeds; the track first, then the noise), so a seed gives
 one sequence of tracks; `reset(options={"track": NAME_OR_INDEX})` picks one instead, drawing
@@ -53,11 +53,11 @@ from gymnasium import spaces
 from symnav.agents.episode import Episode, Setup, Simulation
 from symnav.agents.ga import MAX_POPULATION
 from symnav.agents.seeding import training_track_seeds
-from symnav.app.config import Config, load_config
-from symnav.app.track_sets import Loader, TrackSetError, parse_generated, track_loaders
-from symnav.app.train import build_setup, load_track, vehicle_params
+from symnav.app.setup.config import Config, load_config
+from symnav.app.setup.track_sets import Loader, TrackSetError, parse_generated, track_loaders
+from symnav.app.training.train import build_setup, load_track, vehicle_params
 from symnav.tracks.builtin import DEFAULT_TRACK
-from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.model import ParamError
 
 ENV_ID = "symnav/Track-v0"
@@ -347,13 +347,13 @@ class TrackEnv(gymnasium.Env):
     # ---------------------------------------------------------------- drawing
 
     def _frame(self) -> np.ndarray:
-        from symnav.app import display
+        from symnav.app.media import display
 
         display.ensure_video_driver()
         pygame = display.import_pygame()
 
-        from symnav.app.record import Framer
-        from symnav.app.render import Renderer
+        from symnav.app.media.record import Framer
+        from symnav.app.media.render import Renderer
 
         setup = self.simulation.setup
         if self._renderer is None:
@@ -381,7 +381,7 @@ class TrackEnv(gymnasium.Env):
         frame = self._frame()
         if self.render_mode == "rgb_array":
             return frame
-        from symnav.app import display
+        from symnav.app.media import display
 
         pygame = display.import_pygame()
 
@@ -396,7 +396,7 @@ class TrackEnv(gymnasium.Env):
 
     def close(self):
         if self._window is not None:
-            from symnav.app import display
+            from symnav.app.media import display
 
             display.import_pygame().display.quit()
             self._window = None

@@ -373,7 +373,7 @@ def ga_policy(best):
     import numpy as np
 
     from symnav.agents.network import forward
-    from symnav.app.replay import load_controller
+    from symnav.app.replay.controller import load_controller
 
     controller = load_controller(best)
     weights = controller.setup.network.expand(controller.genes[None, :])
@@ -428,7 +428,7 @@ def compare(args, parser: argparse.ArgumentParser, overrides: list[str]) -> int:
     import numpy as np
 
     from symnav.app import api
-    from symnav.app.replay import best_yaml_path
+    from symnav.app.replay.controller import best_yaml_path
 
     if args.ga is None:
         parser.error("--held-out needs --ga RUN, the GA run to compare with")

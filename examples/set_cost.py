@@ -15,8 +15,8 @@ from pathlib import Path
 
 from symnav.agents.evaluate import SerialEvaluator
 from symnav.agents.seeding import ga_rng, individual_seeds, on_track
-from symnav.app.config import load_config
-from symnav.app.train import Reporter, Trainer
+from symnav.app.setup.config import load_config
+from symnav.app.training.train import Reporter, Trainer
 
 REPEATS = 5
 

@@ -32,7 +32,7 @@ from numba import types
 from numba.extending import intrinsic
 from pymunk._chipmunk_cffi import ffi, lib
 
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 
 # (struct, member) -> byte offset the flattened call and the kernel's reading assume.
 _LAYOUT = {

@@ -45,7 +45,7 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 
 _DBL_MIN = 2.2250738585072014e-308  # CPFLOAT_MIN, the div-by-zero guard in cpvnormalize
 _PAD_REL = 1e-7  # slack of every conservative cull, relative to the world size + 1 [px]

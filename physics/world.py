@@ -40,7 +40,7 @@ from pymunk._chipmunk_cffi import ffi, lib
 
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.geometry import box_corners, box_leaves_rect, box_overlaps_rects, obstacle_rects
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 from symnav.tracks.model import Track
 
 WALL = 1  # collision_type of wall segments

@@ -49,7 +49,7 @@ def rng() -> np.random.Generator:
 
 def _train_tiny_run(folder: Path, track: str = "map1", generations: int = 2) -> Path:
     """A two-generation run on a tiny population, serial, without recording at the end."""
-    from symnav.app.cli import main
+    from symnav.app.cli.main import main
 
     status = main(
         ["train", "--track", track, "--seed", "1", "--out", str(folder), "--workers", "1",

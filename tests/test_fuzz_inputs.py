@@ -37,13 +37,13 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from symnav.agents.network import NetworkSpec
-from symnav.app.config import SECTIONS, load_config
-from symnav.app.replay import load_controller
-from symnav.app.run_folder import read_best, read_checkpoint, read_history
+from symnav.app.replay.controller import load_controller
+from symnav.app.runs.run_folder import read_best, read_checkpoint, read_history
+from symnav.app.setup.config import SECTIONS, load_config
 from symnav.tracks import builtin, track_file
-from symnav.tracks.located_yaml import SourceError, parse
-from symnav.tracks.param_error import ParamError
-from symnav.tracks.source_file import decode_text
+from symnav.tracks.infra.located_yaml import SourceError, parse
+from symnav.tracks.infra.param_error import ParamError
+from symnav.tracks.infra.source_file import decode_text
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from symnav.tracks.param_error import ParamError  # noqa: F401  (its home for the layers above)
+from symnav.tracks.infra.param_error import ParamError  # noqa: F401  (its home for the layers above)
 
 Point = tuple[float, float]
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 from symnav.tracks.model import CarFootprint, ParamError, Track
 
 DEFAULT_CELL = 5.0  # [px]

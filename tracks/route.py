@@ -28,7 +28,7 @@ bit for bit (when the world's width is a whole number of cells and the coordinat
 binary fractions). The bearing itself then negates to the rounding of atan2 and of pi - heading.
 
 Built once per (track, cell) and cached, like `progress_field`; the heavy passes are numba
-kernels through `symnav.tracks.jit.kernel`.
+kernels through `symnav.tracks.infra.jit.kernel`.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 from symnav.tracks.model import CarFootprint, ParamError, Track
 from symnav.tracks.progress import (
     DEFAULT_CELL,

@@ -14,7 +14,6 @@ import numpy as np
 import yaml
 
 from symnav.tracks import builtin
-from symnav.tracks.atomic_file import write_text_atomic
 from symnav.tracks.geometry import (
     box_corners,
     box_overlaps_rects,
@@ -22,7 +21,9 @@ from symnav.tracks.geometry import (
     obstacle_rects,
     points_in_rects,
 )
-from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError, parse, shown
+from symnav.tracks.infra.atomic_file import write_text_atomic
+from symnav.tracks.infra.located_yaml import FieldPath, LocatedDocument, SourceError, parse, shown
+from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import (
     DEFAULT_LANE_WIDTH,
     MAX_AREA,
@@ -34,7 +35,6 @@ from symnav.tracks.model import (
     Start,
     Track,
 )
-from symnav.tracks.source_file import read_text
 
 FORMAT_VERSION = 1
 MAX_FILE_BYTES = 5_000_000

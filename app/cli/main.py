@@ -18,12 +18,12 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from symnav.app import h264
-from symnav.app.display import DEFAULT_WINDOW
-from symnav.tracks import atomic_file
-from symnav.tracks.atomic_file import OutputPathError, WriteError
-from symnav.tracks.located_yaml import SourceError, shown
-from symnav.tracks.param_error import ParamError
+from symnav.app.media import h264
+from symnav.app.media.display import DEFAULT_WINDOW
+from symnav.tracks.infra import atomic_file
+from symnav.tracks.infra.atomic_file import OutputPathError, WriteError
+from symnav.tracks.infra.located_yaml import SourceError, shown
+from symnav.tracks.infra.param_error import ParamError
 
 EXIT_USAGE = 2  # bad input
 EXIT_FAILURE = 1  # the machine failed
@@ -186,7 +186,7 @@ def _not_an_input(output: Path, *inputs: object) -> None:
 
 
 def cmd_tracks_show(args: argparse.Namespace) -> int:
-    from symnav.app import display
+    from symnav.app.media import display
     from symnav.tracks import builtin, track_file
 
     _suffix(args.output, (".png",), "tracks show: the PNG")
@@ -194,7 +194,7 @@ def cmd_tracks_show(args: argparse.Namespace) -> int:
     _not_an_input(args.output, builtin.resolve(args.track))
     atomic_file.check_target(args.output)  # before drawing: refused at once
     display.ensure_video_driver()
-    from symnav.app import render
+    from symnav.app.media import render
 
     render.save_track_png(track, args.output, size=args.size)
     print(f"wrote {args.output}", file=sys.stderr)
@@ -205,7 +205,7 @@ def cmd_tracks_show(args: argparse.Namespace) -> int:
 
 
 def cmd_sense(args: argparse.Namespace) -> int:
-    from symnav.app import sense
+    from symnav.app.replay import sense
     from symnav.physics.sensors import DEFAULT_BEARING
 
     bearing = args.bearing or DEFAULT_BEARING
@@ -231,7 +231,7 @@ def cmd_sense(args: argparse.Namespace) -> int:
 
 
 def cmd_config_show(args: argparse.Namespace) -> int:
-    from symnav.app.config import dumps_config, load_config
+    from symnav.app.setup.config import dumps_config, load_config
 
     sys.stdout.write(dumps_config(load_config(args.config, args.set)))
     return 0
@@ -270,7 +270,8 @@ def _train_overrides(args: argparse.Namespace) -> list[str]:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from symnav.app import api, train
+    from symnav.app import api
+    from symnav.app.training import train
 
     overrides = _train_overrides(args)
     reporter = train.Reporter(args.quiet)
@@ -283,7 +284,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             if args.out is not None:
                 raise UserError("--resume continues the run in its own folder; drop --out")
             return train.resume(args.resume, overrides, reporter, args.backend, args.address)
-        from symnav.app.config import set_source
+        from symnav.app.setup.config import set_source
 
         try:
             config = api.load_config(args.config, overrides)
@@ -318,7 +319,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _evaluate_set(args: argparse.Namespace) -> int:
-    from symnav.app import track_sets
+    from symnav.app.setup import track_sets
 
     if args.track is not None:
         raise UserError("evaluate: give --track or --tracks, not both")
@@ -353,7 +354,7 @@ def _evaluate_set(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from symnav.app import report, reproduce, suite
+    from symnav.app.experiments import report, reproduce, suite
 
     if args.address is not None and args.backend != "ray":
         raise UserError("reproduce: --address names a Ray cluster: give it with --backend ray")
@@ -393,7 +394,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         raise UserError(f"reproduce: {exc}") from None
     if status not in (0, 1):
         return status
-    from symnav.app.report_files import ReportError
+    from symnav.app.experiments.report_files import ReportError
 
     try:
         paths = report.write(args.out, videos=not args.no_videos)
@@ -410,8 +411,8 @@ def _suite_text(chosen, args: argparse.Namespace) -> str:
     covers every experiment the folder holds)."""
     import yaml
 
-    from symnav.app.suite import load_suite
-    from symnav.tracks.source_file import read_text
+    from symnav.app.experiments.suite import load_suite
+    from symnav.tracks.infra.source_file import read_text
 
     document = yaml.safe_load(read_text(chosen.source, 1_000_000, UserError))
     document["seeds"] = len(chosen.seeds)
@@ -440,11 +441,11 @@ def _reproduce_command(args: argparse.Namespace) -> str:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from symnav.app import report, report_files
+    from symnav.app.experiments import report, report_files
 
     try:
         if args.tables:
-            from symnav.app.report_render import render_tables
+            from symnav.app.experiments.report_render import render_tables
 
             sys.stdout.write(render_tables(report_files.read_results(args.dir)))
             return 0
@@ -458,7 +459,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from symnav.agents.network import KINDS
-    from symnav.app import compare, train
+    from symnav.app.training import compare, train
 
     kinds = [k.strip() for k in args.kinds.split(",")]
     unknown = [k for k in kinds if k not in KINDS]
@@ -515,7 +516,8 @@ def _seconds(text: str) -> float:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from symnav.app import record, replay
+    from symnav.app.media import record
+    from symnav.app.replay import controller as replay
 
     if args.output.is_dir():
         raise UserError(f"record: {args.output} is a folder; give a file name such as out.mp4")
@@ -548,7 +550,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from symnav.app import plots
+    from symnav.app.media import plots
 
     if not args.run_dir.is_dir():
         raise UserError(f"{args.run_dir} is not a run folder")
@@ -562,7 +564,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from symnav.app import viewer
+    from symnav.app.gui import viewer
 
     try:
         return viewer.run_viewer(
@@ -573,7 +575,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_edit(args: argparse.Namespace) -> int:
-    from symnav.app import display
+    from symnav.app.media import display
     from symnav.tracks import builtin
 
     path: Path = args.file
@@ -589,7 +591,7 @@ def cmd_edit(args: argparse.Namespace) -> int:
             raise UserError(f"folder {path.parent} does not exist")
     if display.ensure_video_driver() == "dummy":
         raise UserError(f"edit needs a display ({display.headless_reason()})")
-    from symnav.app import editor
+    from symnav.app.gui import editor
 
     try:
         return editor.run_editor(path, size=args.size)
@@ -623,7 +625,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse, whose usage errors are one line (the usage is one --help away)."""
 
     def error(self, message: str):
-        from symnav.tracks.located_yaml import one_line
+        from symnav.tracks.infra.located_yaml import one_line
 
         self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
 
@@ -643,7 +645,7 @@ class _HelpFormatter(argparse.HelpFormatter):
 
 
 def _seed_list(text: str) -> list[int]:
-    from symnav.app.compare import parse_seeds
+    from symnav.app.training.compare import parse_seeds
 
     try:
         return parse_seeds(text)
@@ -976,7 +978,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     full disk, a permission); 128 + N: stopped by signal N (Ctrl-C 130, SIGTERM 143, SIGHUP
     129); 70: a bug in symnav, whose traceback goes to a log file, not the screen.
     """
-    from symnav.app import signals
+    from symnav.tracks.infra import signals
 
     argv = list(sys.argv[1:] if argv is None else argv)
     signals.install()
@@ -1010,7 +1012,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return EXIT_FAILURE
     except Exception as exc:  # noqa: BLE001  the one place a bug becomes a report, not a traceback
-        from symnav.app import crash_report
+        from symnav.app.cli import crash_report
 
         missing = crash_report.missing_package(exc)
         if missing is not None:

@@ -7,7 +7,8 @@ is typed: every figure comes from the run folders, every verdict from the rule w
 suite file.
 
 Generations to success: the first generation whose best reached the goal; a run that never did
-within the suite's limit is censored (None, "> limit"), never dropped (app/suite_stats.py).
+within the suite's limit is censored (None, "> limit"), never dropped
+(app/experiments/suite_stats.py).
 """
 
 from __future__ import annotations
@@ -18,21 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.app.config import load_config
-from symnav.app.report_files import (
+from symnav.app.experiments.report_files import (
     ReportError,
     read_json,
     read_timings,
 )
-from symnav.app.reproduce import CHECK_DRAWS, CHECK_RATE, EVALUATION, NOISE_CHECK
-from symnav.app.run_folder import (
-    RunFileError,
-    car_ticks_spent,
-    first_success,
-    read_best,
-    read_history,
-)
-from symnav.app.suite import (
+from symnav.app.experiments.reproduce import CHECK_DRAWS, CHECK_RATE, EVALUATION, NOISE_CHECK
+from symnav.app.experiments.suite import (
     DEFAULT,
     Experiment,
     Reading,
@@ -41,8 +34,8 @@ from symnav.app.suite import (
     run_folder,
     run_overrides,
 )
-from symnav.app.suite_stats import Summary, mean_interval, summarise, to_json
-from symnav.app.verdicts import (
+from symnav.app.experiments.suite_stats import Summary, mean_interval, summarise, to_json
+from symnav.app.experiments.verdicts import (
     FAILS,
     HOLDS,
     PARTLY,
@@ -53,8 +46,16 @@ from symnav.app.verdicts import (
     judge_rate,
     overall,
 )
-from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
+from symnav.app.runs.run_folder import (
+    RunFileError,
+    car_ticks_spent,
+    first_success,
+    read_best,
+    read_history,
+)
+from symnav.app.setup.config import load_config
 from symnav.tracks.builtin import set_folder
+from symnav.tracks.infra.atomic_file import write_bytes_atomic, write_text_atomic
 
 VIDEO_SIZE = (580, 380)  # [px] the report's films: half the world, a quarter of the pixels
 
@@ -281,7 +282,7 @@ def _png(figure) -> bytes:
 def _generations_figure(exp: Experiment, rows: list[dict], limit: int):
     """Generations to success per setting and kind, one point a seed (censored: a hollow
     triangle above the limit), the median as a bar."""
-    from symnav.app.plots import new_figure, whole_ticks
+    from symnav.app.media.plots import new_figure, whole_ticks
 
     figure = new_figure(max(4.0, 0.9 * len(exp.settings) + 2.0), 3.4)
     ax = figure.add_subplot()
@@ -315,7 +316,7 @@ def _fitness_figure(exp: Experiment, out: Path, rows: list[dict]):
     """Best fitness per generation on the experiment's first setting: the median over seeds
     and the band between the quartiles, per kind. A run that stopped at its success keeps its
     last value."""
-    from symnav.app.plots import new_figure, whole_ticks
+    from symnav.app.media.plots import new_figure, whole_ticks
 
     setting = exp.settings[0].name
     figure = new_figure(6.0, 3.4)
@@ -347,7 +348,7 @@ def _curve_figure(exp: Experiment, lines: list[dict]):
     """Held-out success against the settings' x: a panel per evaluate entry, in it a line per
     kind (the mean over seeds, the band a 95 % bootstrap interval of it); a log x axis when
     every x is positive."""
-    from symnav.app.plots import new_figure
+    from symnav.app.media.plots import new_figure
 
     if not any(line["points"] for line in lines):
         return None
@@ -385,8 +386,8 @@ def _drive_figures(exp: Experiment, out: Path, rows: list[dict]):
     """The trajectory and the steering of the first winning run's best on its training track
     and on each single track it was evaluated on (map6-map9 in the paper's suite)."""
     from symnav.agents.episode import Simulation
-    from symnav.app.plots import draw_track, new_figure
-    from symnav.app.replay import load_controller, replay
+    from symnav.app.media.plots import draw_track, new_figure
+    from symnav.app.replay.controller import load_controller, replay
 
     winner = next(
         (rel for r in rows if r["experiment"] == exp.id
@@ -426,7 +427,7 @@ def _drive_figures(exp: Experiment, out: Path, rows: list[dict]):
 def _video(exp: Experiment, out: Path, rows: list[dict], videos: bool) -> str | None:
     """best.mp4 of the experiment's first winning run, relative; filmed now when missing,
     unless `videos` is off (then only a film already there is shown)."""
-    from symnav.app import record
+    from symnav.app.media import record
 
     for row in rows:
         if row["experiment"] != exp.id:
@@ -638,7 +639,7 @@ def _now() -> str:
 
 def write(out: Path, *, videos: bool = True) -> list[Path]:
     """results.json, report.md and report.html in `out` (and the figures); returns the paths."""
-    from symnav.app.report_render import write_report
+    from symnav.app.experiments.report_render import write_report
 
     model = build_model(out, videos=videos)
     results = out / "results.json"

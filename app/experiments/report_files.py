@@ -9,8 +9,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from symnav.tracks.located_yaml import SourceError, shown
-from symnav.tracks.source_file import read_text
+from symnav.tracks.infra.located_yaml import SourceError, shown
+from symnav.tracks.infra.source_file import read_text
 
 MAX_RESULTS_BYTES = 50 * 2**20
 MAX_DEPTH = 64  # [levels] of nested arrays and objects, as YAML files are bounded

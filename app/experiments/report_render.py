@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
-from symnav.tracks.atomic_file import write_text_atomic
+from symnav.tracks.infra.atomic_file import write_text_atomic
 
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"

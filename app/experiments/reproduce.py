@@ -31,10 +31,10 @@ from symnav.agents.evaluate import (
     detach_worker,
     stop_signals_held,
 )
-from symnav.app import signals
-from symnav.app.suite import RunSpec, Suite
-from symnav.tracks.atomic_file import write_text_atomic
-from symnav.tracks.located_yaml import SourceError
+from symnav.app.experiments.suite import RunSpec, Suite
+from symnav.tracks.infra import signals
+from symnav.tracks.infra.atomic_file import write_text_atomic
+from symnav.tracks.infra.located_yaml import SourceError
 
 EVALUATION = "evaluation.json"
 """A run folder's evaluation of its best on the experiment's `evaluate` tracks."""
@@ -56,7 +56,7 @@ class RunResult:
 
 def _evaluate(folder: Path, tracks: tuple[str, ...]) -> None:
     """Drive the run's best on every entry of `tracks` into its evaluation.json."""
-    from symnav.app.track_sets import evaluate_on
+    from symnav.app.setup.track_sets import evaluate_on
 
     result = {entry: evaluate_on(folder, entry) for entry in tracks}
     write_text_atomic(folder / EVALUATION, json.dumps(result, indent=1) + "\n")
@@ -67,7 +67,7 @@ def noise_check(folder: Path, tracks: tuple[str, ...], seed: int) -> dict:
     with CHECK_DRAWS evaluation noise seeds of the run's `seed` (spawn keys (k,), which no
     training or confirmation draw has); {"draws", "rate" (the share of drives that reached
     the goal), "needed", "holds"}."""
-    from symnav.app.track_sets import evaluate_on
+    from symnav.app.setup.track_sets import evaluate_on
 
     drives = [evaluate_on(folder, entry, noise_seeds=CHECK_DRAWS, seed=seed) for entry in tracks]
     goals = sum(sum(row["success"] for row in d["per_track"]) for d in drives)
@@ -79,9 +79,9 @@ def noise_check(folder: Path, tracks: tuple[str, ...], seed: int) -> dict:
 def train_one(out: str, spec: RunSpec, evaluate: tuple[str, ...] = ()) -> RunResult:
     """Train (or continue) one run of a suite in `out / spec.folder`, then evaluate its best
     (and check a noisy success on fresh noise seeds)."""
-    from symnav.app.compare import first_success, run_or_continue
-    from symnav.app.config import sensor_spec
-    from symnav.app.train import Reporter, TrainingError, with_absolute_track
+    from symnav.app.setup.config import sensor_spec
+    from symnav.app.training.compare import first_success, run_or_continue
+    from symnav.app.training.train import Reporter, TrainingError, with_absolute_track
 
     started = time.perf_counter()
     folder = Path(out) / spec.folder
@@ -154,8 +154,8 @@ class _Progress:
 
 
 def _describe(result: RunResult, out: Path) -> str:
-    from symnav.app.compare import first_success
-    from symnav.app.run_folder import RunFileError, read_history
+    from symnav.app.runs.run_folder import RunFileError, read_history
+    from symnav.app.training.compare import first_success
 
     if result.status >= 128:
         return f"{result.folder}: stopped; its last checkpoint is kept"
@@ -185,7 +185,7 @@ def reproduce(
 ) -> tuple[int, list[RunResult]]:
     """Run every run of `suite` into `out` (reusing finished ones); returns (exit status,
     results). `source_text`: the suite's YAML as run (default: its file), kept as
-    out/suite.yaml. The report is written by the caller (app/report.py)."""
+    out/suite.yaml. The report is written by the caller (app/experiments/report.py)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)} (got {backend!r})")
     out.mkdir(parents=True, exist_ok=True)
@@ -294,7 +294,7 @@ def _write_timings(
 ) -> None:
     """reproduce.json: the suite's wall time, each run's, the readings run (those of every
     call so far: their runs are on disk) and the machine (for the report)."""
-    from symnav.app.provenance import _version
+    from symnav.app.runs.provenance import _version
 
     try:
         earlier = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))

@@ -3,7 +3,8 @@
 A suite names its seeds and generation limit, `--set` items every run shares, and a list of
 experiments. Each experiment is a list of settings (a name and `--set` items), the network
 kinds it trains, optionally tracks to drive each run's best on afterwards (`evaluate`), and
-the paper's claims it tests, each with the rule (app/verdicts.py) that gives its verdict::
+the paper's claims it tests, each with the rule (app/experiments/verdicts.py) that gives its
+verdict::
 
     suite: quick
     title: symnav reproduction, quick suite
@@ -70,7 +71,8 @@ from pathlib import Path
 from typing import Any
 
 from symnav.agents.network import KINDS
-from symnav.app.config import (
+from symnav.app.experiments.verdicts import RuleError, check_rule
+from symnav.app.setup.config import (
     MAX_CONFIG_BYTES,
     ConfigError,
     builtin_configs,
@@ -79,10 +81,9 @@ from symnav.app.config import (
     load_config,
     resolve_config,
 )
-from symnav.app.verdicts import RuleError, check_rule
-from symnav.tracks import located_yaml
-from symnav.tracks.located_yaml import LocatedDocument, SourceError, shown
-from symnav.tracks.source_file import read_text
+from symnav.tracks.infra import located_yaml
+from symnav.tracks.infra.located_yaml import LocatedDocument, SourceError, shown
+from symnav.tracks.infra.source_file import read_text
 
 
 def _suites() -> Path:
@@ -573,7 +574,7 @@ def _check_entry(r: _Reader, path: tuple, entry: str) -> None:
     """An `evaluate` entry names something to drive on: a well-formed generated:N set, a
     built-in track, a shipped set or an existing file or folder; checked before any run
     trains."""
-    from symnav.app.track_sets import TrackSetError, parse_generated
+    from symnav.app.setup.track_sets import TrackSetError, parse_generated
     from symnav.tracks import builtin
 
     if entry.startswith("generated:"):

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from symnav.tracks.located_yaml import shown
+from symnav.tracks.infra.located_yaml import shown
 
 MAX_RESAMPLES = 100_000  # bound of `resamples` (the bootstrap holds resamples x n values)
 

@@ -28,8 +28,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from symnav.app.suite_stats import checked_whole, summarise
-from symnav.tracks.located_yaml import shown
+from symnav.app.experiments.suite_stats import checked_whole, summarise
+from symnav.tracks.infra.located_yaml import shown
 
 ALPHA = 0.05  # two-sided significance level of every comparison
 

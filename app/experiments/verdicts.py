@@ -7,8 +7,8 @@ A rule is a mapping with a `test` (see TESTS) and that test's keys. It is judged
 
 Thresholds (`median_at_most`, `median_above`, `never_succeeds`) are judged on the medians and
 counts. Comparisons (`faster_than`, `fewest`, `slower_group`, `decreasing`) are judged by the
-log-rank test of app/survival.py, fit for censored counts, two-sided at ALPHA: a comparison
-holds when every pair it names differs significantly in the claimed direction (an
+log-rank test of app/experiments/survival.py, fit for censored counts, two-sided at ALPHA: a
+comparison holds when every pair it names differs significantly in the claimed direction (an
 intersection-union test: no correction is needed), does not hold when some pair differs
 significantly the other way (Holm-adjusted over the pairs), and is inconclusive otherwise.
 The verdicts are VERDICTS: `partly` where some of the settings a rule names pass and none
@@ -22,9 +22,9 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from symnav.app.suite_stats import Summary, format_value
-from symnav.app.survival import ALPHA, Comparison, holm, logrank
-from symnav.tracks.located_yaml import shown
+from symnav.app.experiments.suite_stats import Summary, format_value
+from symnav.app.experiments.survival import ALPHA, Comparison, holm, logrank
+from symnav.tracks.infra.located_yaml import shown
 
 Table = Mapping[tuple[str, str], Summary]
 VERDICTS = ("holds", "partly", "inconclusive", "does not hold")

@@ -1,7 +1,7 @@
 """`symnav edit FILE.yaml`: the track editor's window.
 
-`EditorApp` turns pygame events into `EditorModel` commands (`app.editor_model`, the
-editing state) and draws through `app.render.Renderer` plus overlays; `app.window_loop`
+`EditorApp` turns pygame events into `EditorModel` commands (`app.gui.editor_model`, the
+editing state) and draws through `app.media.render.Renderer` plus overlays; `app.gui.window_loop`
 runs it. Tests drive `EditorApp.handle(event)` and `EditorApp.frame()` under SDL's dummy
 video driver.
 """
@@ -14,13 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.app import display, window_loop
-from symnav.app.display import DEFAULT_WINDOW, NoDisplayError
-from symnav.app.editor_model import HEADING_STEP, EditorModel, Tool, load_for_editing
-from symnav.app.render import Renderer, Snapshot
+from symnav.app.gui import window_loop
+from symnav.app.gui.editor_model import HEADING_STEP, EditorModel, Tool, load_for_editing
+from symnav.app.media import display
+from symnav.app.media.display import DEFAULT_WINDOW, NoDisplayError
+from symnav.app.media.render import Renderer, Snapshot
 from symnav.tracks.model import CarFootprint, Point, Track
 
-import pygame  # isort: skip  (app.render has silenced pygame's banner)
+import pygame  # isort: skip  (app/media/render.py has silenced pygame's banner)
 
 MIN_SCALE, MAX_SCALE = 0.05, 40.0  # [pixels per world px]
 PICK_PX = 8  # pick tolerance [pixels]

@@ -2,7 +2,7 @@
 
 `EditorModel` holds one track being edited: the tool, the selection, the wall being drawn,
 the grid and its snapping, undo and redo (stacks of whole frozen `Track` values), drags,
-and saving after the loader's validation. `app.editor` is its window.
+and saving after the loader's validation. `app.gui.editor` is its window.
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from symnav.tracks import track_file
-from symnav.tracks.atomic_file import write_text_atomic
 from symnav.tracks.geometry import box_corners, box_touches_segments, point_segment_distance
+from symnav.tracks.infra.atomic_file import write_text_atomic
+from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import CarFootprint, Goal, Obstacle, Point, Start, Track
-from symnav.tracks.source_file import read_text
 
 HEADING_STEP = 15.0  # [deg] heading snap and [ ] rotation step
 MIN_GRID, MAX_GRID = 1.0, 200.0  # [px]

@@ -1,7 +1,7 @@
 """`symnav view BEST_YAML --track NAME_OR_PATH`: watch a chromosome drive, in a window.
 
 The episode is simulated once when the viewer opens or restarts (a few milliseconds per
-hundred ticks) and played back through `app.render.Renderer` at the chosen speed; the
+hundred ticks) and played back through `app.media.render.Renderer` at the chosen speed; the
 pictures are the ones `symnav record` films. Keys: space pauses, r restarts, n restarts with
 a new sensor-noise seed, + and − change speed, b toggles beams, q, Esc or closing the window
 quits. Tests drive `ViewerApp.handle(event)` and `ViewerApp.frame()` under SDL's dummy
@@ -15,13 +15,14 @@ import os
 import numpy as np
 
 from symnav.agents.episode import Simulation
-from symnav.app import display, window_loop
-from symnav.app.display import DEFAULT_WINDOW, NoDisplayError
-from symnav.app.record import Framer
-from symnav.app.render import Renderer
-from symnav.app.replay import Controller, load_controller, replay, result_label
+from symnav.app.gui import window_loop
+from symnav.app.media import display
+from symnav.app.media.display import DEFAULT_WINDOW, NoDisplayError
+from symnav.app.media.record import Framer
+from symnav.app.media.render import Renderer
+from symnav.app.replay.controller import Controller, load_controller, replay, result_label
 
-import pygame  # isort: skip  (app.render has silenced pygame's banner)
+import pygame  # isort: skip  (app/media/render.py has silenced pygame's banner)
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)  # playback speed factors
 TICKS_PER_SECOND = 30.0  # [ticks/s] at speed 1x, as `symnav record` films at 30 fps

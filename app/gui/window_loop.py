@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from symnav.app.display import quiet_pygame
+from symnav.app.media.display import quiet_pygame
 
 quiet_pygame()
 import pygame  # noqa: E402  (after quiet_pygame: pygame prints its banner at import)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from symnav.agents.episode import Simulation
-from symnav.app.replay import (
+from symnav.app.replay.controller import (
     Controller,
     ControllerError,
     Replay,
@@ -30,9 +30,9 @@ from symnav.app.replay import (
     replay,
     result_label,
 )
-from symnav.app.run_folder import HistoryRow, first_success, read_history, read_per_track
-from symnav.tracks.atomic_file import check_target, write_bytes_atomic
+from symnav.app.runs.run_folder import HistoryRow, first_success, read_history, read_per_track
 from symnav.tracks.geometry import box_corners
+from symnav.tracks.infra.atomic_file import check_target, write_bytes_atomic
 from symnav.tracks.model import ParamError, Track
 
 if TYPE_CHECKING:
@@ -231,7 +231,7 @@ def plot_held_out(
 ) -> Path:
     """Drive the run's best on every track of the set `spec` and draw them all into
     `run_dir/held_out.png` (see `held_out_figure`); at most MAX_GRID_TRACKS tracks."""
-    from symnav.app.track_sets import setups_on, track_loaders
+    from symnav.app.setup.track_sets import setups_on, track_loaders
 
     folder = Path(run_dir)
     out = check_target(folder / "held_out.png")  # before the work: refused at once

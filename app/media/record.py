@@ -10,7 +10,7 @@ beside the output and renamed over it only once complete.
 
 The sensor noise of a replay is, by default, the noise its training episode had (best.yaml's
 `noise_seed`); `seed=N` replays with `SeedSequence(N)` instead, as in `symnav evaluate`.
-Loading the controller and whole-episode replays (no drawing) live in `app.replay`.
+Loading the controller and whole-episode replays (no drawing) live in `app.replay.controller`.
 """
 
 from __future__ import annotations
@@ -28,15 +28,15 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Outcome, Setup, Simulation
-from symnav.app import display, yuv420
-from symnav.app.h264 import CRF, PRESET, TUNE
-from symnav.app.render import Beams, Renderer, Snapshot
-from symnav.app.replay import load_controller, measure_at, result_label
+from symnav.app.media import display, yuv420
+from symnav.app.media.h264 import CRF, PRESET, TUNE
+from symnav.app.media.render import Beams, Renderer, Snapshot
+from symnav.app.replay.controller import load_controller, measure_at, result_label
 from symnav.physics.sensors import beam_angles
 from symnav.physics.vehicle import front_centres
-from symnav.tracks import atomic_file
+from symnav.tracks.infra import atomic_file
 
-import pygame  # isort: skip  (app.render has silenced pygame's banner)
+import pygame  # isort: skip  (app/media/render.py has silenced pygame's banner)
 
 DEFAULT_FPS = 30  # [frames/s]
 DEFAULT_HOLD = 1.0  # [s] the last frame of each episode stays this long
@@ -167,7 +167,7 @@ QUEUE_FRAMES = 8
 class Mp4Writer:
     """H.264 (libx264, yuv420p) MP4 through PyAV; written to a temporary file, then renamed.
 
-    The caller's thread converts each frame to YUV 4:2:0 (app/yuv420.py; for a surface drawn
+    The caller's thread converts each frame to YUV 4:2:0 (app/media/yuv420.py; for a surface drawn
     by a Renderer, only the rectangles its `changed` names); a second thread encodes it while
     the caller draws the next. An error on that thread is raised by the next call. Use as a
     context manager: on an exception the thread stops, the temporary file is removed and `out`

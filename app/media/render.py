@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from symnav.app.display import quiet_pygame
+from symnav.app.media.display import quiet_pygame
 from symnav.physics.vehicle import VehicleParams
-from symnav.tracks.atomic_file import write_bytes_atomic
 from symnav.tracks.geometry import box_corners
+from symnav.tracks.infra.atomic_file import write_bytes_atomic
 from symnav.tracks.model import Track
 
 quiet_pygame()
@@ -155,7 +155,7 @@ class Renderer:
 
     After each `draw`, `changed` holds the rectangles where the frame differs from the one
     drawn before it (None: anywhere), counting what `draw` and `text_panel` drew, so a video
-    encoder converts only those (app/record.py). With `exclusive=True` (nothing else draws
+    encoder converts only those (app/media/record.py). With `exclusive=True` (nothing else draws
     on the surface) `draw` also repaints only those rectangles instead of the whole frame.
     """
 

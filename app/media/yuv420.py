@@ -6,7 +6,7 @@ by default and decoders assume for untagged video, in integer arithmetic:
 ``U = (-38 R - 74 G + 112 B + 4 * 128) >> 10 + 128`` (likewise V), so chroma is the block's mean.
 swscale's RGB to YUV 4:2:0 is about as fast, but it holds Python's lock for nothing here and
 takes RGB byte orders at different speeds; this kernel releases the lock (``nogil``), so the
-recorder converts one frame while it draws the next (app/record.py).
+recorder converts one frame while it draws the next (app/media/record.py).
 
 Compiled on the first call (and cached on disk, like the other kernels); importing compiles
 nothing.
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 
 LAYOUTS: dict[str, tuple[int, int, int, int]] = {
     "BGRX": (4, 2, 1, 0),  # a 32-bit pygame surface's own memory: B, G, R, unused

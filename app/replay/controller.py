@@ -17,12 +17,12 @@ import numpy as np
 
 from symnav.agents.episode import Outcome, Setup, Simulation, Trace
 from symnav.agents.seeding import MAX_SEED
-from symnav.app.config import ConfigError, parse_replay_overrides, set_source
-from symnav.app.provenance import TRACK_COPY, track_sha256
-from symnav.app.run_folder import SavedController, read_best
+from symnav.app.runs.provenance import TRACK_COPY, track_sha256
+from symnav.app.runs.run_folder import SavedController, read_best
+from symnav.app.setup.config import ConfigError, parse_replay_overrides, set_source
 from symnav.physics.sensors import SensorSpec
 from symnav.tracks import builtin, track_file
-from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.model import ParamError, Track
 
 # ---------------------------------------------------------------- saved controllers

@@ -10,7 +10,7 @@ from symnav.physics.sensors import DEFAULT_BEARING, BeamNoise, PymunkRangefinder
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World
 from symnav.tracks import track_file
-from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.infra.located_yaml import SourceError
 
 
 class PoseError(SourceError):

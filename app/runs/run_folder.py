@@ -36,11 +36,11 @@ from symnav.agents.network import NetworkSpec
 from symnav.agents.seeding import noise_seed
 from symnav.physics.sensors import BEARING_BEFORE, SensorSpec
 from symnav.physics.vehicle import VehicleParams
-from symnav.tracks import located_yaml
-from symnav.tracks.atomic_file import write_bytes_atomic, write_text_atomic
-from symnav.tracks.located_yaml import FieldPath, LocatedDocument, SourceError, shown
+from symnav.tracks.infra import located_yaml
+from symnav.tracks.infra.atomic_file import write_bytes_atomic, write_text_atomic
+from symnav.tracks.infra.located_yaml import FieldPath, LocatedDocument, SourceError, shown
 from symnav.tracks.model import ParamError
-from symnav.tracks.source_file import read_bytes, read_text
+from symnav.tracks.infra.source_file import read_bytes, read_text
 
 HISTORY_HEADER = (
     "generation",
@@ -336,7 +336,7 @@ class SavedController:
     noise_entropy: int | None = None  # the training episode's noise SeedSequence, when saved
     noise_spawn_key: tuple[int, ...] = ()
     fitness: float = float("nan")  # [px^2/tick] its training episode's fitness, when saved
-    provenance: dict | None = None  # what made it (app/provenance.py), when saved
+    provenance: dict | None = None  # what made it (app/runs/provenance.py), when saved
 
     def noise_seed(self, override: int | None = None) -> np.random.SeedSequence:
         """`SeedSequence(override)`, or by default the one its training episode used."""

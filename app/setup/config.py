@@ -7,7 +7,7 @@ section.key=value` overrides. Every error names the file, line, column and field
 Defaults and rules have one home, the domain objects (VehicleParams, physics.sensors,
 agents.network, GAParams, EpisodeParams): the sections read their defaults, and this module
 parses each value into its kind (number, whole number, boolean, choice, list), then builds
-the domain objects (the builders below, which app/train.py uses too) and locates their
+the domain objects (the builders below, which app/training/train.py uses too) and locates their
 ParamError. Only fields no domain object checks carry bounds here (track, episode, run), and
 vehicle.speed, which a run needs > 0 where VehicleParams allows a parked car.
 """
@@ -44,9 +44,9 @@ from symnav.physics.sensors import (
 )
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.builtin import DEFAULT_TRACK
-from symnav.tracks.located_yaml import LocatedDocument, SourceError, parse, shown
+from symnav.tracks.infra.located_yaml import LocatedDocument, SourceError, parse, shown
+from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
-from symnav.tracks.source_file import read_text
 
 
 class ConfigError(SourceError):
@@ -578,9 +578,9 @@ _DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]
 
 
 def training_set_of(config: Config):
-    """The TrainingSet (app/track_sets.py) of `config`'s track.names, or None without one;
+    """The TrainingSet (app/setup/track_sets.py) of `config`'s track.names, or None without one;
     its ParamError names what is wrong (a malformed generated:N, too many tracks)."""
-    from symnav.app.track_sets import TrainingSet
+    from symnav.app.setup.track_sets import TrainingSet
 
     t = config.track
     if not t.names:

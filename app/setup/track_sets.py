@@ -28,10 +28,10 @@ import numpy as np
 from symnav.agents.episode import Setup, Simulation
 from symnav.agents.seeding import TRAINING_TRACK_SEEDS, evaluation_seeds, training_track_seeds
 from symnav.agents.success import SuccessRule
-from symnav.app.replay import Controller, load_controller
+from symnav.app.replay.controller import Controller, load_controller
 from symnav.tracks import builtin, track_file
+from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import CarFootprint, ParamError, Track
-from symnav.tracks.source_file import read_text
 
 HELD_OUT_SEED = TRAINING_TRACK_SEEDS
 """First generator seed of `generated:N` in an evaluation: above the 32-bit seeds training

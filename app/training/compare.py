@@ -19,10 +19,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from symnav.app import crash_report, run_folder
-from symnav.app.config import Config, load_config, load_run_config
-from symnav.app.run_folder import read_history
-from symnav.app.train import (
+from symnav.app.cli import crash_report
+from symnav.app.runs import run_folder
+from symnav.app.runs.run_folder import read_history
+from symnav.app.setup.config import Config, load_config, load_run_config
+from symnav.app.training.train import (
     RESUMABLE,
     Reporter,
     Trainer,
@@ -34,7 +35,7 @@ from symnav.app.train import (
     with_absolute_track,
 )
 from symnav.tracks import builtin
-from symnav.tracks.atomic_file import leftover_temporaries, write_text_atomic
+from symnav.tracks.infra.atomic_file import leftover_temporaries, write_text_atomic
 
 MAX_SEEDS = 10_000
 

@@ -1,6 +1,6 @@
 """Training: the generation loop and its run folder (behind `symnav train` and `api.train`).
 
-A run trains on one track (`track.name`) or on a set (`track.names`, app/track_sets.py): every
+A run trains on one track (`track.name`) or on a set (`track.names`, app/setup/track_sets.py): every
 chromosome drives every track of the set, its fitness combines them (agents/set_fitness.py),
 and it succeeds when it reaches every goal. best.mp4 films the first track of the set.
 
@@ -30,26 +30,9 @@ from symnav.agents.ga import best_index, sanitize_fitness
 from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine
 from symnav.agents.success import Confirmation
-from symnav.app import crash_report, signals
-from symnav.app.config import (
-    MAX_CONFIG_BYTES,
-    SECTIONS,
-    Config,
-    ConfigError,
-    RunSection,
-    dumps_config,
-    episode_params,
-    load_run_config,
-    network_spec,
-    optimizer_of,
-    run_config_from_text,
-    sensor_spec,
-    success_rule,
-    training_set_of,
-    vehicle_params,
-)
-from symnav.app.provenance import TRACK_COPY, provenance, track_sha256, track_text
-from symnav.app.run_folder import (
+from symnav.app.cli import crash_report
+from symnav.app.runs.provenance import TRACK_COPY, provenance, track_sha256, track_text
+from symnav.app.runs.run_folder import (
     Checkpoint,
     HistoryRow,
     Leaders,
@@ -66,17 +49,39 @@ from symnav.app.run_folder import (
     write_history,
     write_per_track,
 )
-from symnav.app.run_lock import LOCK_NAME, RunLock, RunLockError
-from symnav.app.track_sets import TrackSetError, TrainingSet
+from symnav.app.runs.run_lock import LOCK_NAME, RunLock, RunLockError
+from symnav.app.setup.config import (
+    MAX_CONFIG_BYTES,
+    SECTIONS,
+    Config,
+    ConfigError,
+    RunSection,
+    dumps_config,
+    episode_params,
+    load_run_config,
+    network_spec,
+    optimizer_of,
+    run_config_from_text,
+    sensor_spec,
+    success_rule,
+    training_set_of,
+    vehicle_params,
+)
+from symnav.app.setup.track_sets import TrackSetError, TrainingSet
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin, track_file
-from symnav.tracks.atomic_file import leftover_temporaries, write_bytes_atomic, write_text_atomic
-from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.infra import signals
+from symnav.tracks.infra.atomic_file import (
+    leftover_temporaries,
+    write_bytes_atomic,
+    write_text_atomic,
+)
+from symnav.tracks.infra.located_yaml import SourceError
+from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import ParamError, Track
-from symnav.tracks.source_file import read_text
 
 PER_TRACK = "per_track.csv"
-"""Each training track's best progress per generation (app/run_folder.py, PerTrackRow)."""
+"""Each training track's best progress per generation (app/runs/run_folder.py, PerTrackRow)."""
 
 RESUMABLE = {
     "run.generations",
@@ -475,7 +480,7 @@ class Trainer:
                 if run_finished(cfg, history):
                     break
                 state = self.optimizer.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
-        except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP (app/signals.py)
+        except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP (tracks/infra/signals.py)
             written = self._kept_generation(written)
             kept = f"checkpoint of generation {written} kept" if written else "no generation done"
             _say_always(
@@ -605,7 +610,7 @@ class Trainer:
         drawing and the H.264 encoder's thread share the two cores the filming leaves."""
         from concurrent.futures import ThreadPoolExecutor
 
-        from symnav.app import plots, record
+        from symnav.app.media import plots, record
 
         folder, every = self.folder, self.config.run.record_every
         try:
@@ -656,7 +661,7 @@ def _warm_up_recording() -> None:
     """Import and compile what the recording and the plots at a run's end need. A failure
     is left for the recording itself to meet and report (it does the same work again)."""
     try:
-        from symnav.app import plots, record
+        from symnav.app.media import plots, record
 
         record.warm_up()
         plots.warm_up()

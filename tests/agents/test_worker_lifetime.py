@@ -307,7 +307,7 @@ def test_a_signal_to_the_spawning_thread_waits_for_the_end_of_the_spawn():
 
 @needs_masks
 def test_a_second_signal_during_a_spawn_is_delivered_at_once():
-    """The user insists (for symnav.app.signals the second is a hard stop): both handlers
+    """The user insists (for symnav.tracks.infra.signals the second is a hard stop): both handlers
     run, in order, inside the block."""
     from symnav.agents.evaluate import stop_signals_held
 

@@ -11,9 +11,9 @@ import pytest
 import yaml
 
 from symnav.app import api
-from symnav.app.cli import main
-from symnav.app.run_folder import HistoryRow
-from symnav.tracks.located_yaml import SourceError
+from symnav.app.cli.main import main
+from symnav.app.runs.run_folder import HistoryRow
+from symnav.tracks.infra.located_yaml import SourceError
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ("ga.population=12", "ga.tournament_size=3", "sensor.beams=7", "episode.max_ticks=150")

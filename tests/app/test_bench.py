@@ -11,7 +11,7 @@ import math
 
 import pytest
 
-from symnav.app.cli import main
+from symnav.app.cli.main import main
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 

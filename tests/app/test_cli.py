@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from symnav.app.cli import main
+from symnav.app.cli.main import main
 from symnav.tracks import track_file
 
 
@@ -110,7 +110,7 @@ def test_bad_set_exits_2(capsys):
 
 def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, capsys):
     """A bug in symnav prints one line naming a log that holds the traceback; exit 70."""
-    from symnav.app import cli
+    from symnav.app.cli import main as cli
 
     def broken(args):
         raise ZeroDivisionError("division by zero\nsecond line")
@@ -132,7 +132,7 @@ def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, ca
 
 @pytest.mark.parametrize("name", ["pymunk", "matplotlib.ticker"])
 def test_a_missing_package_is_named_not_reported_as_a_bug(monkeypatch, capsys, name):
-    from symnav.app import cli
+    from symnav.app.cli import main as cli
 
     def without(args):
         raise ModuleNotFoundError(f"No module named {name!r}", name=name)
@@ -147,7 +147,7 @@ def test_a_missing_package_is_named_not_reported_as_a_bug(monkeypatch, capsys, n
 
 
 def test_a_missing_module_of_symnav_itself_is_a_bug(tmp_path, monkeypatch, capsys):
-    from symnav.app import cli
+    from symnav.app.cli import main as cli
 
     def without(args):
         raise ModuleNotFoundError("No module named 'symnav.app.gone'", name="symnav.app.gone")
@@ -178,8 +178,8 @@ def test_a_package_the_command_line_itself_imports_missing_is_one_line():
 def test_a_temporary_file_a_stop_cut_short_is_gone_when_the_command_ends(tmp_path, monkeypatch):
     """Ctrl-C between making a temporary file and the block that deletes it on failure: the
     command's end removes it (the stop itself is reported as ever, 130)."""
-    from symnav.app import cli
-    from symnav.tracks import atomic_file
+    from symnav.app.cli import main as cli
+    from symnav.tracks.infra import atomic_file
 
     def interrupted(args):
         fd, _ = atomic_file.open_temporary(tmp_path / "history.csv")  # made, then the stop
@@ -226,7 +226,7 @@ def test_a_closed_standard_output_is_one_line_not_an_internal_error(tmp_path):
     import subprocess
     import sys
 
-    code = "import sys; from symnav.app.cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from symnav.app.cli.main import main; sys.exit(main(sys.argv[1:]))"
     done = subprocess.run(
         [sys.executable, "-c", code, "tracks", "generate", "--seed", "1"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=120,

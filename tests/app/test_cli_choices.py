@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from symnav.agents.evaluate import BACKENDS
-from symnav.app.cli import build_parser
+from symnav.app.cli.main import build_parser
 from symnav.physics.sensors import BACKENDS as SENSOR_BACKENDS
 from symnav.physics.sensors import BEARINGS, DEFAULT_BEAMS, MODELS
 from symnav.tracks.builtin import DEFAULT_TRACK

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from symnav.app.cli import build_parser, main
+from symnav.app.cli.main import build_parser, main
 
 
 def _parsers(parser: argparse.ArgumentParser, path: str = "symnav"):
@@ -45,7 +45,7 @@ def test_compare_seeds_is_a_usage_error(seeds, capsys):
 
 
 def test_a_closed_pipe_ends_quietly():
-    script = "import sys; from symnav.app.cli import main; sys.exit(main(['tracks', 'list']))"
+    script = "import sys; from symnav.app.cli.main import main; sys.exit(main(['tracks', 'list']))"
     reader = subprocess.Popen(
         [sys.executable, "-c", script],
         stdout=subprocess.PIPE,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from symnav.app.cli import main
+from symnav.app.cli.main import main
 
 
 @pytest.fixture(autouse=True)

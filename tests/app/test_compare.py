@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from symnav.app.cli import main
-from symnav.app.run_folder import read_checkpoint, read_history
+from symnav.app.cli.main import main
+from symnav.app.runs.run_folder import read_checkpoint, read_history
 
 COMMON = [
     "--track",
@@ -87,7 +87,7 @@ def test_a_run_without_the_goal_bearing_is_reused_whatever_the_bearing_settings(
 
 def test_every_seed_gets_the_generations_asked_for(tmp_path, capsys):
     """A finished seed's length never becomes the next seed's budget."""
-    from symnav.app.config import load_config
+    from symnav.app.setup.config import load_config
 
     out = tmp_path / "cmp"
     # map1 with no tick cap: seed 0 succeeds at once, before the generations run out

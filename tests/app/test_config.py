@@ -9,7 +9,7 @@ import pytest
 from symnav.agents.episode import EpisodeParams
 from symnav.agents.ga import GAParams
 from symnav.agents.network import DEFAULT_HIDDEN, NetworkSpec
-from symnav.app.config import (
+from symnav.app.setup.config import (
     SECTIONS,
     Config,
     ConfigError,

@@ -7,10 +7,10 @@ import json
 
 import pytest
 
-from symnav.app.cli import main
-from symnav.app.report_render import _curve_table, render_markdown, render_tables
-from symnav.app.suite import SuiteError, load_suite, parse_suite
-from symnav.app.suite_stats import mean_interval
+from symnav.app.cli.main import main
+from symnav.app.experiments.report_render import _curve_table, render_markdown, render_tables
+from symnav.app.experiments.suite import SuiteError, load_suite, parse_suite
+from symnav.app.experiments.suite_stats import mean_interval
 
 CURVE = """\
 suite: curve

@@ -9,10 +9,10 @@ import sys
 import pygame
 import pytest
 
-from symnav.app import display
-from symnav.app.display import DEFAULT_WINDOW, NoDisplayError
-from symnav.app.editor import EditorApp, run_editor
-from symnav.app.viewer import ViewerApp, run_viewer
+from symnav.app.gui.editor import EditorApp, run_editor
+from symnav.app.gui.viewer import ViewerApp, run_viewer
+from symnav.app.media import display
+from symnav.app.media.display import DEFAULT_WINDOW, NoDisplayError
 
 
 @pytest.fixture

@@ -6,10 +6,10 @@ import numpy as np
 import pygame
 import pytest
 
-from symnav.app.display import NoDisplayError
-from symnav.app.editor import EditorApp, run_editor
-from symnav.app.editor_model import Pick
-from symnav.app.render import PALETTE
+from symnav.app.gui.editor import EditorApp, run_editor
+from symnav.app.gui.editor_model import Pick
+from symnav.app.media.display import NoDisplayError
+from symnav.app.media.render import PALETTE
 from symnav.tracks import track_file
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from symnav.app.editor_model import EditorModel, Pick, Tool, load_for_editing, new_track
+from symnav.app.gui.editor_model import EditorModel, Pick, Tool, load_for_editing, new_track
 from symnav.tracks import track_file
 
 

@@ -285,7 +285,7 @@ def test_observations_stay_in_the_space_on_every_lane_width(overrides):
 
 
 def test_generated_sets_train_on_symnav_trains_seeds_unless_held_out():
-    from symnav.app.track_sets import TrainingSet, track_loaders
+    from symnav.app.setup.track_sets import TrainingSet, track_loaders
 
     trained = TrainingSet(("generated:3,branches=2",), run_seed=4).loaders(0)
     env = TrackEnv(tracks="generated:3,branches=2", overrides=["run.seed=4"])

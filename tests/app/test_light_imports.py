@@ -33,11 +33,11 @@ def _loaded_by(module: str) -> set[str]:
 @pytest.mark.parametrize(
     "module",
     [
-        "symnav.app.cli",
-        "symnav.app.replay",
-        "symnav.app.plots",
-        "symnav.app.editor_model",
-        "symnav.app.display",
+        "symnav.app.cli.main",
+        "symnav.app.replay.controller",
+        "symnav.app.media.plots",
+        "symnav.app.gui.editor_model",
+        "symnav.app.media.display",
     ],
 )
 def test_importing_loads_no_ui_stack(module):
@@ -45,7 +45,7 @@ def test_importing_loads_no_ui_stack(module):
 
 
 def test_the_probe_sees_pygame_when_it_is_loaded():
-    assert "pygame" in _loaded_by("symnav.app.window_loop")
+    assert "pygame" in _loaded_by("symnav.app.gui.window_loop")
 
 
 _COMPILED = (
@@ -77,5 +77,5 @@ def test_importing_every_module_compiles_no_kernel():
     assert done.returncode == 0, done.stderr
     kernels = json.loads(done.stdout.strip().splitlines()[-1])
     assert len(kernels) >= 5  # (the ray caster's, the network's, the progress lookup, YUV...)
-    assert "symnav.app.yuv420._convert" in kernels
+    assert "symnav.app.media.yuv420._convert" in kernels
     assert {name: n for name, n in kernels.items() if n} == {}

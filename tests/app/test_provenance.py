@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from symnav.app import api
-from symnav.app.cli import main
-from symnav.app.provenance import track_sha256
+from symnav.app.cli.main import main
+from symnav.app.runs.provenance import track_sha256
 from symnav.tracks import builtin, track_file
 
 KEYS = {"symnav", "python", "numpy", "pymunk", "numba", "track_sha256", "created"}

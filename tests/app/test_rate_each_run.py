@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from symnav.app.report import _judge
-from symnav.app.verdicts import RuleError, check_rule, describe
+from symnav.app.experiments.report import _judge
+from symnav.app.experiments.verdicts import RuleError, check_rule, describe
 
 RULE = {"test": "success_rate_at_least", "value": 0.95, "tracks": ["a", "b"], "each_run": True}
 

@@ -7,7 +7,7 @@ import csv
 
 import pytest
 
-from symnav.app.cli import main
+from symnav.app.cli.main import main
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 

@@ -12,10 +12,10 @@ import pytest
 import yaml
 
 from symnav.agents.episode import Simulation
-from symnav.app import record
-from symnav.app.cli import main
-from symnav.app.record import Framer, Mp4Writer, film_episode, record_best, record_episodes
-from symnav.app.replay import load_controller, replay
+from symnav.app.cli.main import main
+from symnav.app.media import record
+from symnav.app.media.record import Framer, Mp4Writer, film_episode, record_best, record_episodes
+from symnav.app.replay.controller import load_controller, replay
 from symnav.physics.vehicle import front_centres
 
 SMALL = (240, 160)  # [px] frame size of most tests: quick to encode and decode
@@ -188,8 +188,8 @@ def test_cli_record_and_its_errors(run_dir, tmp_path, capsys):
 def test_converting_only_what_changed_gives_every_whole_frame(run_dir):
     """The renderer's `changed` rectangles, converted into the last frame, give the frame
     converted whole, to the bit, through two episodes (a driver and a car that crashes)."""
-    from symnav.app.render import Renderer
-    from symnav.app.yuv420 import to_yuv420
+    from symnav.app.media.render import Renderer
+    from symnav.app.media.yuv420 import to_yuv420
 
     controller = load_controller(run_dir, None, None, ())
     setup = controller.setup

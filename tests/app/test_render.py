@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from symnav.app.render import PALETTE, Beams, Renderer, Snapshot, View, render_track, save_png
+from symnav.app.media.render import PALETTE, Beams, Renderer, Snapshot, View, render_track, save_png
 from symnav.tracks import builtin, track_file
 
 

@@ -1,4 +1,5 @@
-"""Saved controllers and whole-episode replays (app.replay), with no window or encoder."""
+"""Saved controllers and whole-episode replays (app/replay/controller.py), with no window or
+encoder."""
 
 from __future__ import annotations
 
@@ -9,9 +10,8 @@ import numpy as np
 import pytest
 
 from symnav.agents.episode import Simulation
-from symnav.app.cli import main
-from symnav.app.config import ConfigError
-from symnav.app.replay import (
+from symnav.app.cli.main import main
+from symnav.app.replay.controller import (
     ControllerError,
     best_yaml_path,
     load_controller,
@@ -19,7 +19,8 @@ from symnav.app.replay import (
     replay,
     result_label,
 )
-from symnav.app.run_folder import RunFileError
+from symnav.app.runs.run_folder import RunFileError
+from symnav.app.setup.config import ConfigError
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from symnav.app.report_render import VERDICT_COLOURS, write_report
+from symnav.app.experiments.report_render import VERDICT_COLOURS, write_report
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 

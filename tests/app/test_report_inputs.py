@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from symnav.app.cli import main
+from symnav.app.cli.main import main
 
 
 @pytest.mark.parametrize(

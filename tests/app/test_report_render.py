@@ -9,14 +9,14 @@ from typing import Any
 
 import pytest
 
-from symnav.app.report_render import (
+from symnav.app.experiments.report_render import (
     VERDICT_COLOURS,
     render_html,
     render_markdown,
     render_tables,
     write_report,
 )
-from symnav.app.verdicts import VERDICTS
+from symnav.app.experiments.verdicts import VERDICTS
 
 QUOTE = "the symmetric network succeeds within 8 generations on all ten maps, usually under 5"
 HOSTILE = "a <script>alert(1)</script> | & friends"

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 import yaml
 
-from symnav.app.cli import main
-from symnav.app.suite import load_suite, parse_suite, resolve
+from symnav.app.cli.main import main
+from symnav.app.experiments.suite import load_suite, parse_suite, resolve
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from symnav.app.cli import main
-from symnav.app.config import dumps_config, load_config
+from symnav.app.cli.main import main
+from symnav.app.setup.config import dumps_config, load_config
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +123,7 @@ def test_resume_removes_what_a_killed_process_left_and_continues(finished, tmp_p
 def _locked_by_another_process(folder: Path):
     """A child process holding the run lock of `folder` for the block."""
     code = (
-        "import sys, time; from symnav.app.run_lock import RunLock; "
+        "import sys, time; from symnav.app.runs.run_lock import RunLock; "
         "RunLock(sys.argv[1]).acquire(); print('locked', flush=True); time.sleep(60)"
     )
     child = subprocess.Popen(

@@ -1,5 +1,5 @@
 """Run folder files read back as input: every bad best.yaml, history.csv or checkpoint.npz
-gives one RunFileError with a one-line message, never a traceback (app.run_folder)."""
+gives one RunFileError with a one-line message, never a traceback (app/runs/run_folder.py)."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ import yaml
 
 from symnav.agents.episode import EpisodeParams
 from symnav.agents.network import NetworkSpec
-from symnav.app.provenance import track_sha256
-from symnav.app.replay import ControllerError, load_controller
-from symnav.app.run_folder import (
+from symnav.app.replay.controller import ControllerError, load_controller
+from symnav.app.runs.provenance import track_sha256
+from symnav.app.runs.run_folder import (
     ADDED_FIELDS,
     HISTORY_HEADER,
     MAX_BEST_BYTES,
@@ -34,10 +34,10 @@ from symnav.app.run_folder import (
     write_checkpoint,
     write_history,
 )
-from symnav.app.train import load_track
+from symnav.app.training.train import load_track
 from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import VehicleParams
-from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.model import ParamError
 
 HEADER = ",".join(HISTORY_HEADER)

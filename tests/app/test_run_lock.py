@@ -15,15 +15,15 @@ from pathlib import Path
 
 import pytest
 
-from symnav.app import run_lock
-from symnav.app.run_lock import LOCK_NAME, RunLock, RunLockError
+from symnav.app.runs import run_lock
+from symnav.app.runs.run_lock import LOCK_NAME, RunLock, RunLockError
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="flock and POSIX permissions")
 
 _HOLD = textwrap.dedent(
     """
     import sys, time
-    from symnav.app.run_lock import RunLock
+    from symnav.app.runs.run_lock import RunLock
     RunLock(sys.argv[1]).acquire()
     time.sleep(600)
     """
@@ -32,7 +32,7 @@ _HOLD = textwrap.dedent(
 _RACE = textwrap.dedent(
     """
     import os, sys, time
-    from symnav.app.run_lock import RunLock, RunLockError
+    from symnav.app.runs.run_lock import RunLock, RunLockError
     folder, go, done = sys.argv[1:]
     print("ready", flush=True)
     deadline = time.monotonic() + 60

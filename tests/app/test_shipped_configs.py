@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from symnav.app.cli import CONFIG_HELP, main
-from symnav.app.config import builtin_configs, load_config
-from symnav.app.suite import SuiteError, parse_suite
-from symnav.app.track_sets import track_loaders
+from symnav.app.cli.main import CONFIG_HELP, main
+from symnav.app.experiments.suite import SuiteError, parse_suite
+from symnav.app.setup.config import builtin_configs, load_config
+from symnav.app.setup.track_sets import track_loaders
 from symnav.tracks import builtin
 from symnav.tracks.model import CarFootprint
 
@@ -92,7 +92,7 @@ def test_a_suite_with_a_config_takes_its_generation_limit():
 
 
 def test_the_all_terrain_suite_is_the_config_on_three_seeds():
-    from symnav.app.suite import load_suite
+    from symnav.app.experiments.suite import load_suite
 
     suite = load_suite("all-terrain")
     assert suite.config == "all-terrain" and suite.seeds == (0, 1, 2)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from symnav.app import signals
+from symnav.tracks.infra import signals
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
 
@@ -22,8 +22,8 @@ _SCRIPT = textwrap.dedent(
     """
     import multiprocessing, os, sys, time
 
-    from symnav.app import signals
-    from symnav.tracks import atomic_file
+    from symnav.tracks.infra import signals
+    from symnav.tracks.infra import atomic_file
 
     if __name__ == "__main__":
         target, mode = sys.argv[1], sys.argv[2]
@@ -138,7 +138,7 @@ def test_hard_stop_with_stderr_closed_still_exits(tmp_path):
         textwrap.dedent(
             """
             import os, sys, time
-            from symnav.app import signals
+            from symnav.tracks.infra import signals
             signals.install()
             try:
                 print("ready", flush=True)

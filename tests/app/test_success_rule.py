@@ -16,10 +16,10 @@ from symnav.agents.seeding import (
     on_track,
 )
 from symnav.agents.success import SuccessRule
-from symnav.app.cli import main
-from symnav.app.config import load_config, vehicle_params
-from symnav.app.run_folder import read_best, read_history
-from symnav.app.train import build_setup, load_track
+from symnav.app.cli.main import main
+from symnav.app.runs.run_folder import read_best, read_history
+from symnav.app.setup.config import load_config, vehicle_params
+from symnav.app.training.train import build_setup, load_track
 
 # The history of these two runs as the version before the success rule wrote it (measured
 # with that version: `symnav train --set ga.population=40 --generations 4 --keep-going
@@ -133,7 +133,7 @@ def test_the_rate_is_the_share_of_fresh_draws_that_reach_the_goal(lidar_run):
 def test_a_noisy_success_holds_on_other_noise_seeds(lidar_run):
     """The check of a noisy success: 20 draws neither training nor the confirmation used
     (evaluation spawn keys (k,)); at least 70 % reach the goal."""
-    from symnav.app.track_sets import evaluate_on
+    from symnav.app.setup.track_sets import evaluate_on
 
     result = evaluate_on(lidar_run, "map6", noise_seeds=20, seed=0)
     assert result["drive_success_rate"] >= 0.7

@@ -8,8 +8,8 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from symnav.app.config import load_config, sensor_spec
-from symnav.app.suite import DEFAULT, SuiteError, load_suite, parse_suite
+from symnav.app.experiments.suite import DEFAULT, SuiteError, load_suite, parse_suite
+from symnav.app.setup.config import load_config, sensor_spec
 
 SUITE = """\
 suite: tiny
@@ -283,7 +283,7 @@ def test_any_value_of_a_reading_key_parses_or_is_one_located_line(index, key, va
 
 
 def test_reproduce_refuses_an_unknown_reading_before_anything_runs(tmp_path, capsys):
-    from symnav.app.cli import main
+    from symnav.app.cli.main import main
 
     out = tmp_path / "out"
     assert (

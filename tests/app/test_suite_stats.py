@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from symnav.app.suite_stats import Summary, format_value, summarise, to_json
+from symnav.app.experiments.suite_stats import Summary, format_value, summarise, to_json
 
 REPRODUCIBLE = settings(max_examples=60, deadline=None, derandomize=True, database=None)
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from symnav.app.survival import ALPHA, Comparison, holm, logrank
+from symnav.app.experiments.survival import ALPHA, Comparison, holm, logrank
 
 Z95 = 1.959963984540054
 TIGHT = 1e-12  # relative tolerance of every hand-worked or scipy value

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from symnav.app.cli import main
-from symnav.app.run_folder import HISTORY_HEADER, read_best, read_checkpoint
+from symnav.app.cli.main import main
+from symnav.app.runs.run_folder import HISTORY_HEADER, read_best, read_checkpoint
 
 TINY = [
     "--set",
@@ -156,11 +156,11 @@ class _FailingEvaluator:
 
 
 def _patch_evaluator(monkeypatch, at, error):
-    import symnav.app.train
+    import symnav.app.training.train
 
-    real = symnav.app.train.make_evaluator
+    real = symnav.app.training.train.make_evaluator
     monkeypatch.setattr(
-        symnav.app.train,
+        symnav.app.training.train,
         "make_evaluator",
         lambda *a, **k: _FailingEvaluator(real(*a, **k), at, error),
     )

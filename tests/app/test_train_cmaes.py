@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from symnav.app.cli import main
-from symnav.app.run_folder import HISTORY_HEADER, read_checkpoint
+from symnav.app.cli.main import main
+from symnav.app.runs.run_folder import HISTORY_HEADER, read_checkpoint
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 

@@ -20,10 +20,9 @@ from symnav.agents.seeding import (
     training_track_seeds,
 )
 from symnav.agents.set_fitness import AGGREGATES, combine
-from symnav.app.cli import main
-from symnav.app.config import load_config, vehicle_params
-from symnav.app.provenance import track_sha256
-from symnav.app.run_folder import (
+from symnav.app.cli.main import main
+from symnav.app.runs.provenance import track_sha256
+from symnav.app.runs.run_folder import (
     PER_TRACK_HEADER,
     PerTrackRow,
     RunFileError,
@@ -33,7 +32,8 @@ from symnav.app.run_folder import (
     read_per_track,
     write_per_track,
 )
-from symnav.app.track_sets import (
+from symnav.app.setup.config import load_config, vehicle_params
+from symnav.app.setup.track_sets import (
     HELD_OUT_SEED,
     GeneratedSet,
     TrackSetError,
@@ -42,7 +42,7 @@ from symnav.app.track_sets import (
     parse_generated,
     track_loaders,
 )
-from symnav.app.train import set_sha256
+from symnav.app.training.train import set_sha256
 from symnav.tracks import builtin, track_file
 from symnav.tracks.model import ParamError
 

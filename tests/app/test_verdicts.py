@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from symnav.app.suite_stats import summarise
-from symnav.app.verdicts import (
+from symnav.app.experiments.suite_stats import summarise
+from symnav.app.experiments.verdicts import (
     TESTS,
     VERDICTS,
     Judgement,
@@ -104,7 +104,7 @@ def test_never_succeeds():
     )
 
 
-# ---- faster_than (log-rank, app/survival.py) --------------------------------------------
+# ---- faster_than (log-rank, app/experiments/survival.py) --------------------------------------
 
 FASTER = {"test": "faster_than", "kind": "symmetric", "than": "unconstrained"}
 TEN_FAST, TEN_SLOW = [2, 3, 2, 2, 1, 2, 3, 2, 2, 2], [9, 12, 8, 10, 11, 9, 13, 10, 9, 12]

@@ -8,9 +8,9 @@ import numpy as np
 import pygame
 import pytest
 
-from symnav.app.cli import main
-from symnav.app.replay import load_controller
-from symnav.app.viewer import SPEEDS, TICKS_PER_SECOND, NoDisplayError, ViewerApp
+from symnav.app.cli.main import main
+from symnav.app.gui.viewer import SPEEDS, TICKS_PER_SECOND, NoDisplayError, ViewerApp
+from symnav.app.replay.controller import load_controller
 
 
 @pytest.fixture(scope="module")

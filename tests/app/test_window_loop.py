@@ -5,7 +5,8 @@ from __future__ import annotations
 import pygame
 import pytest
 
-from symnav.app import display, window_loop
+from symnav.app.gui import window_loop
+from symnav.app.media import display
 
 
 class Recorder:

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from symnav.app.yuv420 import LAYOUTS, convert_rect, planes, to_yuv420
+from symnav.app.media.yuv420 import LAYOUTS, convert_rect, planes, to_yuv420
 
 
 def _reference(rgb: np.ndarray) -> np.ndarray:

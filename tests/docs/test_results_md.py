@@ -11,7 +11,7 @@ import json
 import re
 from pathlib import Path
 
-from symnav.app.report_render import render_tables
+from symnav.app.experiments.report_render import render_tables
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 BEGIN = re.compile(r"<!-- begin: symnav report --tables (?P<path>\S+) -->\n")

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from symnav.tracks import atomic_file
-from symnav.tracks.atomic_file import (
+from symnav.tracks.infra import atomic_file
+from symnav.tracks.infra.atomic_file import (
     OutputPathError,
     WriteError,
     check_target,
@@ -406,7 +406,7 @@ def test_leftover_temporaries_of_what_is_not_a_folder(tmp_path):
 
 
 class _Stop(KeyboardInterrupt):
-    """What app/signals.py raises for a first SIGTERM: at any Python instruction."""
+    """What tracks/infra/signals.py raises for a first SIGTERM: at any Python instruction."""
 
 
 def _stopping_at(k: int):

@@ -515,7 +515,7 @@ def test_the_narrowest_lane_is_named_and_is_itself_taken():
 def test_every_command_names_the_narrowest_lane_in_one_line(
     command, prefix, capsys, tmp_path_factory, train_tiny_run
 ):
-    from symnav.app.cli import main
+    from symnav.app.cli.main import main
 
     run = train_tiny_run(tmp_path_factory.mktemp("run") / "run") if "{run}" in command else None
     out = tmp_path_factory.mktemp("out") / "run"

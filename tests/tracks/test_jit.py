@@ -1,11 +1,12 @@
-"""tracks/jit.py: kernels keep numba's on-disk cache, and still compile where it has no folder."""
+"""tracks/infra/jit.py: kernels keep numba's on-disk cache, and still compile where it has no
+folder."""
 
 from __future__ import annotations
 
 import numba.core.caching
 import pytest
 
-from symnav.tracks.jit import kernel
+from symnav.tracks.infra.jit import kernel
 
 
 def _double(x):

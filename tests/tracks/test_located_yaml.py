@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from symnav.tracks.located_yaml import MAX_DEPTH, MAX_NODES, SourceError, parse
+from symnav.tracks.infra.located_yaml import MAX_DEPTH, MAX_NODES, SourceError, parse
 
 
 class MyError(SourceError):

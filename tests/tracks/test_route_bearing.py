@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import yaml
 
-from symnav.app.cli import main
-from symnav.app.config import load_config, run_config_from_text
-from symnav.app.run_folder import read_best
+from symnav.app.cli.main import main
+from symnav.app.runs.run_folder import read_best
+from symnav.app.setup.config import load_config, run_config_from_text
 from symnav.tracks import track_file
 from symnav.tracks.generate import generate
 from symnav.tracks.model import Goal, Start, Track, mirrored

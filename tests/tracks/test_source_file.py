@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from symnav.tracks import source_file
-from symnav.tracks.located_yaml import SourceError
-from symnav.tracks.source_file import decode_text, file_kind, read_bytes, read_text
+from symnav.tracks.infra import source_file
+from symnav.tracks.infra.located_yaml import SourceError
+from symnav.tracks.infra.source_file import decode_text, file_kind, read_bytes, read_text
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX file kinds")
 

@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-from symnav.tracks.source_file import file_kind
+from symnav.tracks.infra.source_file import file_kind
 
 TEMPORARY_SUFFIXES = (".tmp", ".partial")
 """How this project's temporary files end: `.NAME.RANDOM.tmp` or `.NAME.RANDOM.partial`."""

@@ -20,7 +20,7 @@ import signal
 import sys
 from types import FrameType
 
-from symnav.tracks import atomic_file
+from symnav.tracks.infra import atomic_file
 
 SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM) + (
     (signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import stat
 
-from symnav.tracks.located_yaml import SourceError
+from symnav.tracks.infra.located_yaml import SourceError
 
 _KINDS = (
     (stat.S_ISDIR, "a folder"),

@@ -1,0 +1,1 @@
+"""Windows: the one window loop, the viewer and the track editor (with its pygame-free model)."""

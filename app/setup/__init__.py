@@ -1,0 +1,1 @@
+"""From config to simulation: the typed run config and the track sets a run trains on."""

@@ -1,0 +1,1 @@
+"""The generation loop of one run (train) and generations to success over seeds (compare)."""
