@@ -199,10 +199,6 @@ def evaluate(
     return result
 
 
-MAX_NOISE_SEEDS = 1000
-"""Bound of evaluate_policy's noise_seeds, as `symnav evaluate --noise-seeds`'s."""
-
-
 def evaluate_policy(
     policy: Callable[[np.ndarray], object],
     tracks: str | os.PathLike,
@@ -234,7 +230,7 @@ def evaluate_policy(
     keeps best.yaml's sensor range; the environment takes each track's).
     """
     from symnav.app.gym_env import TrackEnv  # (gymnasium: only when a policy is driven)
-    from symnav.app.setup.track_sets import set_report
+    from symnav.app.replay.evaluation import MAX_NOISE_SEEDS, set_report
 
     if not callable(policy):
         raise TypeError(

@@ -319,17 +319,17 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _evaluate_set(args: argparse.Namespace) -> int:
-    from symnav.app.setup import track_sets
+    from symnav.app.replay import evaluation
 
     if args.track is not None:
         raise UserError("evaluate: give --track or --tracks, not both")
-    result = track_sets.evaluate_on(
+    result = evaluation.evaluate_on(
         args.best,
         args.tracks,
         noise_seeds=args.noise_seeds or 1,
         seed=args.seed,
         overrides=args.set,
-        progress=None if args.json else track_sets.say_progress,
+        progress=None if args.json else evaluation.say_progress,
     )
     if args.json:
         print(json.dumps(result, allow_nan=False))

@@ -56,7 +56,7 @@ class RunResult:
 
 def _evaluate(folder: Path, tracks: tuple[str, ...]) -> None:
     """Drive the run's best on every entry of `tracks` into its evaluation.json."""
-    from symnav.app.setup.track_sets import evaluate_on
+    from symnav.app.replay.evaluation import evaluate_on
 
     result = {entry: evaluate_on(folder, entry) for entry in tracks}
     write_text_atomic(folder / EVALUATION, json.dumps(result, indent=1) + "\n")
@@ -67,7 +67,7 @@ def noise_check(folder: Path, tracks: tuple[str, ...], seed: int) -> dict:
     with CHECK_DRAWS evaluation noise seeds of the run's `seed` (spawn keys (k,), which no
     training or confirmation draw has); {"draws", "rate" (the share of drives that reached
     the goal), "needed", "holds"}."""
-    from symnav.app.setup.track_sets import evaluate_on
+    from symnav.app.replay.evaluation import evaluate_on
 
     drives = [evaluate_on(folder, entry, noise_seeds=CHECK_DRAWS, seed=seed) for entry in tracks]
     goals = sum(sum(row["success"] for row in d["per_track"]) for d in drives)

@@ -231,7 +231,8 @@ def plot_held_out(
 ) -> Path:
     """Drive the run's best on every track of the set `spec` and draw them all into
     `run_dir/held_out.png` (see `held_out_figure`); at most MAX_GRID_TRACKS tracks."""
-    from symnav.app.setup.track_sets import setups_on, track_loaders
+    from symnav.app.replay.evaluation import setups_on
+    from symnav.app.setup.track_sets import track_loaders
 
     folder = Path(run_dir)
     out = check_target(folder / "held_out.png")  # before the work: refused at once

@@ -10,7 +10,7 @@ from symnav.agents.network import forward
 from symnav.agents.seeding import evaluation_seeds
 from symnav.app import api
 from symnav.app.replay.controller import load_controller
-from symnav.app.setup.track_sets import evaluate_on
+from symnav.app.replay.evaluation import evaluate_on
 from symnav.app.training.train import build_setup
 from symnav.tracks import track_file
 from symnav.tracks.model import ParamError

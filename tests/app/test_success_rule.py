@@ -133,7 +133,7 @@ def test_the_rate_is_the_share_of_fresh_draws_that_reach_the_goal(lidar_run):
 def test_a_noisy_success_holds_on_other_noise_seeds(lidar_run):
     """The check of a noisy success: 20 draws neither training nor the confirmation used
     (evaluation spawn keys (k,)); at least 70 % reach the goal."""
-    from symnav.app.setup.track_sets import evaluate_on
+    from symnav.app.replay.evaluation import evaluate_on
 
     result = evaluate_on(lidar_run, "map6", noise_seeds=20, seed=0)
     assert result["drive_success_rate"] >= 0.7

@@ -7,7 +7,8 @@ import json
 import pytest
 
 from symnav.app.cli.main import main
-from symnav.app.setup.track_sets import HELD_OUT_SEED, TrackSetError, evaluate_on, track_loaders
+from symnav.app.replay.evaluation import evaluate_on
+from symnav.app.setup.track_sets import HELD_OUT_SEED, TrackSetError, track_loaders
 from symnav.tracks import builtin, track_file
 from symnav.tracks.model import CarFootprint
 

@@ -21,6 +21,7 @@ from symnav.agents.seeding import (
 )
 from symnav.agents.set_fitness import AGGREGATES, combine
 from symnav.app.cli.main import main
+from symnav.app.replay.evaluation import evaluate_on
 from symnav.app.runs.provenance import track_sha256
 from symnav.app.runs.run_folder import (
     PER_TRACK_HEADER,
@@ -38,7 +39,6 @@ from symnav.app.setup.track_sets import (
     GeneratedSet,
     TrackSetError,
     TrainingSet,
-    evaluate_on,
     parse_generated,
     track_loaders,
 )
