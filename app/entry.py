@@ -29,7 +29,7 @@ def main() -> int:
     try:
         from symnav.app.cli.main import main as run
     except ModuleNotFoundError as exc:  # a package the command line imports is not installed
-        from symnav.app.cli.crash_report import missing_package
+        from symnav.app.runs.crash_report import missing_package
 
         line = missing_package(exc)
         if line is None:

@@ -7,6 +7,7 @@ inspected: an import that some other test already made cannot hide a violation.
 
 from __future__ import annotations
 
+import ast
 import json
 import subprocess
 import sys
@@ -80,3 +81,120 @@ def test_lower_layers_never_import_upper_ones(layer, forbidden):
     assert "symnav.tracks" in loaded
     bad = sorted(loaded & set(forbidden))
     assert not bad, f"importing every symnav.{layer} module loaded {bad}"
+
+
+# ---- the rooms of the house (CONTRIBUTING.md) --------------------------------------------------
+# Each room may import the rooms listed, and nothing else of symnav; `symnav.app` itself (its
+# __init__: the version) is open to all. Imports inside functions count as much as those at the
+# top. The faces of app/ are its modules at the top: entry and __main__ start the command line,
+# which stands on api, bench and gym_env, which stand on the rooms.
+_LOWER = ("tracks.infra", "tracks", "physics", "agents")
+ALLOWED: dict[str, tuple[str, ...]] = {
+    "tracks.infra": (),
+    "tracks": ("tracks.infra",),
+    "physics": ("tracks.infra", "tracks"),
+    "agents": ("tracks.infra", "tracks", "physics"),
+    "app.runs": _LOWER,
+    "app.setup": _LOWER,
+    "app.replay": (*_LOWER, "app.runs", "app.setup"),
+    "app.media": (*_LOWER, "app.runs", "app.setup", "app.replay"),
+    "app.training": (*_LOWER, "app.runs", "app.setup", "app.replay", "app.media"),
+    "app.gui": (*_LOWER, "app.setup", "app.replay", "app.media"),
+    "app.experiments": (
+        *_LOWER,
+        "app.runs",
+        "app.setup",
+        "app.replay",
+        "app.media",
+        "app.training",
+    ),
+    "app.faces": (*_LOWER, "app.runs", "app.setup", "app.replay", "app.media", "app.training"),
+    "app.cli": (
+        *_LOWER,
+        *("app.runs", "app.setup", "app.replay", "app.media", "app.training", "app.gui"),
+        *("app.experiments", "app.faces"),
+    ),
+    "app.entry": ("app.cli", "app.runs", "tracks.infra"),
+}
+ENTRY_FACES = ("entry", "__main__")
+PACKAGES = {"app": "symnav.app", "agents": "symnav.agents", "physics": "symnav.physics"}
+PACKAGES["tracks"] = "symnav.tracks"
+
+
+def _modules() -> dict[str, Path]:
+    """Every module of symnav in the checkout: dotted name -> file."""
+    found = {}
+    for folder, package in PACKAGES.items():
+        for path in (ROOT / folder).rglob("*.py"):
+            parts = [p for p in path.relative_to(ROOT / folder).with_suffix("").parts]
+            found[".".join([package, *(p for p in parts if p != "__init__")])] = path
+    return found
+
+
+def _imports(modules: dict[str, Path]) -> dict[str, set[str]]:
+    """Module -> the symnav modules it imports anywhere in its file (functions included)."""
+    edges = {}
+    for name, path in modules.items():
+        out = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("symnav."):
+                for alias in node.names:
+                    child = f"{node.module}.{alias.name}"
+                    out.add(child if child in modules else node.module)
+            elif isinstance(node, ast.Import):
+                out |= {a.name for a in node.names if a.name.startswith("symnav.")}
+        edges[name] = {m for m in out if m in modules and m != name}
+    return edges
+
+
+def room_of(module: str) -> str | None:
+    """The room (ALLOWED's key) of a dotted module; None for symnav.app's own __init__."""
+    parts = module.split(".")[1:]
+    if parts == ["app"]:
+        return None
+    if parts[0] == "app":
+        if len(parts) == 2:
+            return "app.entry" if parts[1] in ENTRY_FACES else "app.faces"
+        return f"app.{parts[1]}"
+    if parts[:2] == ["tracks", "infra"]:
+        return "tracks.infra"
+    return parts[0]
+
+
+def test_every_import_follows_the_table_of_rooms():
+    modules = _modules()
+    assert {"symnav.app.cli.main", "symnav.tracks.infra.jit", "symnav.app.api"} <= set(modules)
+    rooms = {room_of(m) for m in modules} - {None}
+    assert rooms == set(ALLOWED), "a room without a row in ALLOWED, or a row without a room"
+    wrong = [
+        f"{source} imports {target}"
+        for source, targets in _imports(modules).items()
+        for target in sorted(targets)
+        if (room_of(target) is not None and room_of(target) != room_of(source)
+            and room_of(target) not in ALLOWED[room_of(source)])
+    ]  # fmt: skip
+    assert not wrong, "\n".join(wrong)
+
+
+def test_no_import_circle_even_through_functions():
+    edges = _imports(_modules())
+    state: dict[str, int] = {}  # 1: on the path being walked, 2: done
+
+    def walk(module: str, path: list[str]) -> list[str] | None:
+        state[module] = 1
+        for target in sorted(edges[module]):
+            if state.get(target) == 1:
+                return [*path[path.index(target) :], target] if target in path else [target]
+            if target not in state and (circle := walk(target, [*path, target])):
+                return circle
+        state[module] = 2
+        return None
+
+    for module in sorted(edges):
+        if module not in state and (circle := walk(module, [module])):
+            raise AssertionError("import circle: " + " -> ".join(circle))
+
+
+def test_app_keeps_at_most_eight_files_at_its_top():
+    top = sorted(p.name for p in (ROOT / "app").glob("*.py"))
+    assert len(top) <= 8, top

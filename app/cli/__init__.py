@@ -1,2 +1,1 @@
-"""The `symnav` command line: its parser and dispatch (main), and what it does with an
-unexpected error (crash_report)."""
+"""The `symnav` command line: its parser and the dispatch to each command (main)."""

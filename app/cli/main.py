@@ -1012,7 +1012,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return EXIT_FAILURE
     except Exception as exc:  # noqa: BLE001  the one place a bug becomes a report, not a traceback
-        from symnav.app.cli import crash_report
+        from symnav.app.runs import crash_report
 
         missing = crash_report.missing_package(exc)
         if missing is not None:

@@ -19,8 +19,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from symnav.app.cli import crash_report
-from symnav.app.runs import run_folder
+from symnav.app.runs import crash_report, run_folder
 from symnav.app.runs.run_folder import read_history
 from symnav.app.setup.config import Config, load_config, load_run_config
 from symnav.app.training.train import (

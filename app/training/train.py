@@ -30,7 +30,7 @@ from symnav.agents.ga import best_index, sanitize_fitness
 from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine
 from symnav.agents.success import Confirmation
-from symnav.app.cli import crash_report
+from symnav.app.runs import crash_report
 from symnav.app.runs.provenance import TRACK_COPY, provenance, track_sha256, track_text
 from symnav.app.runs.run_folder import (
     Checkpoint,
