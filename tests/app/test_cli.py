@@ -111,12 +111,13 @@ def test_bad_set_exits_2(capsys):
 def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, capsys):
     """A bug in symnav prints one line naming a log that holds the traceback; exit 70."""
     from symnav.app.cli import main as cli
+    from symnav.app.cli import tracks as cli_tracks
 
     def broken(args):
         raise ZeroDivisionError("division by zero\nsecond line")
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(cli, "cmd_tracks_list", broken)
+    monkeypatch.setattr(cli_tracks, "cmd_tracks_list", broken)
     assert cli.main(["tracks", "list"]) == 70
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
@@ -133,11 +134,12 @@ def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, ca
 @pytest.mark.parametrize("name", ["pymunk", "matplotlib.ticker"])
 def test_a_missing_package_is_named_not_reported_as_a_bug(monkeypatch, capsys, name):
     from symnav.app.cli import main as cli
+    from symnav.app.cli import tracks as cli_tracks
 
     def without(args):
         raise ModuleNotFoundError(f"No module named {name!r}", name=name)
 
-    monkeypatch.setattr(cli, "cmd_tracks_list", without)
+    monkeypatch.setattr(cli_tracks, "cmd_tracks_list", without)
     assert cli.main(["tracks", "list"]) == 1
     err = capsys.readouterr().err
     top = name.partition(".")[0]
@@ -148,12 +150,13 @@ def test_a_missing_package_is_named_not_reported_as_a_bug(monkeypatch, capsys, n
 
 def test_a_missing_module_of_symnav_itself_is_a_bug(tmp_path, monkeypatch, capsys):
     from symnav.app.cli import main as cli
+    from symnav.app.cli import tracks as cli_tracks
 
     def without(args):
         raise ModuleNotFoundError("No module named 'symnav.app.gone'", name="symnav.app.gone")
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(cli, "cmd_tracks_list", without)
+    monkeypatch.setattr(cli_tracks, "cmd_tracks_list", without)
     assert cli.main(["tracks", "list"]) == 70
     assert "internal error (ModuleNotFoundError" in capsys.readouterr().err
 
@@ -179,6 +182,7 @@ def test_a_temporary_file_a_stop_cut_short_is_gone_when_the_command_ends(tmp_pat
     """Ctrl-C between making a temporary file and the block that deletes it on failure: the
     command's end removes it (the stop itself is reported as ever, 130)."""
     from symnav.app.cli import main as cli
+    from symnav.app.cli import tracks as cli_tracks
     from symnav.tracks.infra import atomic_file
 
     def interrupted(args):
@@ -186,7 +190,7 @@ def test_a_temporary_file_a_stop_cut_short_is_gone_when_the_command_ends(tmp_pat
         os.close(fd)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "cmd_tracks_list", interrupted)
+    monkeypatch.setattr(cli_tracks, "cmd_tracks_list", interrupted)
     assert cli.main(["tracks", "list"]) == 130
     assert list(tmp_path.iterdir()) == []
 
