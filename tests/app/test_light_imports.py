@@ -54,7 +54,7 @@ _COMPILED = (
     "for sub in ('tracks', 'physics', 'agents', 'app'):\n"
     "    package = importlib.import_module('symnav.' + sub)\n"
     "    prefix = package.__name__ + '.'\n"
-    "    found = pkgutil.iter_modules(package.__path__, prefix)\n"
+    "    found = pkgutil.walk_packages(package.__path__, prefix)\n"
     "    names += [m.name for m in found if not m.name.endswith('__main__')]\n"
     "for name in names:\n"
     "    importlib.import_module(name)\n"
