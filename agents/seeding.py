@@ -5,7 +5,8 @@ A run has one root `SeedSequence(seed)`. Generation g's GA draws use the child w
 and from (1, g, i, t) on track t >= 1 of a training set; the generated tracks of epoch e (a
 set drawn afresh every K generations) take their generator seeds from (2, e, s) for the set's
 entry s; the fresh draws that confirm generation g's success with a noisy sensor
-(agents/success.py) use (3, g, k) for draw k, (3, g, k, t) on track t >= 1. `symnav evaluate
+(agents/success.py) use (3, g, k) for draw k, (3, g, k, t) on track t >= 1; the generated
+tracks the final driver is chosen on (track.validation) take theirs from (4, s). `symnav evaluate
 --noise-seeds K` drives draw k with spawn key (k,) of its seed, which none of these has. Any
 stream is rebuilt
 from (seed, generation, individual) alone, so results do not depend on worker count or order,
@@ -23,6 +24,7 @@ GA_STREAM = 0
 NOISE_STREAM = 1
 TRACK_STREAM = 2
 CONFIRMATION_STREAM = 3
+VALIDATION_STREAM = 4
 
 TRAINING_TRACK_SEEDS = 2**32
 """Generated training tracks draw generator seeds below this (32 bits); held-out sets start
@@ -70,7 +72,21 @@ def on_track(seed: np.random.SeedSequence, track: int) -> np.random.SeedSequence
 def training_track_seeds(seed: int, epoch: int, entry: int, n: int) -> list[int]:
     """`n` distinct generator seeds below TRAINING_TRACK_SEEDS for entry `entry` of a run's
     training set in epoch `epoch` (the set drawn afresh every K generations; 0 = the first)."""
-    stream = np.random.SeedSequence(seed, spawn_key=(TRACK_STREAM, epoch, entry))
+    return _distinct_track_seeds(
+        np.random.SeedSequence(seed, spawn_key=(TRACK_STREAM, epoch, entry)), n
+    )
+
+
+def validation_track_seeds(seed: int, entry: int, n: int) -> list[int]:
+    """`n` distinct generator seeds below TRAINING_TRACK_SEEDS for entry `entry` of a run's
+    validation set (track.validation): a stream apart from every training draw's, and below
+    the held-out sets' first seed."""
+    return _distinct_track_seeds(
+        np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, entry)), n
+    )
+
+
+def _distinct_track_seeds(stream: np.random.SeedSequence, n: int) -> list[int]:
     rng = np.random.default_rng(stream)
     drawn: list[int] = []
     seen: set[int] = set()

@@ -574,16 +574,12 @@ def _check_entry(r: _Reader, path: tuple, entry: str) -> None:
     """An `evaluate` entry names something to drive on: a well-formed generated:N set, a
     built-in track, a shipped set or an existing file or folder; checked before any run
     trains."""
-    from symnav.app.setup.track_sets import TrackSetError, parse_generated
-    from symnav.tracks import builtin
+    from symnav.app.setup.track_sets import TrackSetError, check_entry
 
-    if entry.startswith("generated:"):
-        try:
-            parse_generated(entry)
-        except TrackSetError as exc:
-            raise r.fail(path, exc.message) from None
-    elif not (builtin.is_builtin(entry) or builtin.set_folder(entry) or Path(entry).exists()):
-        raise r.fail(path, builtin.missing(entry))
+    try:
+        check_entry(entry)
+    except TrackSetError as exc:
+        raise r.fail(path, exc.message) from None
 
 
 def _abscissa(r: _Reader, path: tuple, value: Any) -> float | None:

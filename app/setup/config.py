@@ -110,6 +110,12 @@ class TrackSection:
         min=0,
         max=MAX_GENERATIONS,
     )
+    validation: tuple[str, ...] = text_list(
+        (),
+        "tracks the run's final driver is chosen on: when not empty, every generation's best "
+        "drives them once the run ends and the one that drives most becomes best.yaml (ties: "
+        "the later); entries as names' (docs/generalisation.md)",
+    )
     progress_cell: float = num(
         EpisodeParams.progress_cell, "px", "grid cell of the geodesic progress field"
     )
@@ -574,6 +580,7 @@ _DOMAIN: tuple[tuple[str, Callable[[Config], object], dict[str, tuple[str, str]]
         {"noise_seeds": ("run", "success_noise_seeds"), "rate": ("run", "success_rate")},
     ),
     ("track", lambda c: training_set_of(c), {"tracks": ("track", "names")}),
+    ("track", lambda c: validation_set_of(c), {"tracks": ("track", "validation")}),
 )
 
 
@@ -590,6 +597,15 @@ def training_set_of(config: Config):
             )
         return None
     return TrainingSet(t.names, config.run.seed, t.resample_every)
+
+
+def validation_set_of(config: Config):
+    """The ValidationSet (app/setup/track_sets.py) of `config`'s track.validation, or None
+    without one; its ParamError names what is wrong."""
+    from symnav.app.setup.track_sets import ValidationSet
+
+    specs = config.track.validation
+    return ValidationSet(specs, config.run.seed) if specs else None
 
 
 def _domain_checks(config: Config, locate: Locate) -> None:

@@ -23,7 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.seeding import TRAINING_TRACK_SEEDS, training_track_seeds
+from symnav.agents.seeding import (
+    TRAINING_TRACK_SEEDS,
+    training_track_seeds,
+    validation_track_seeds,
+)
 from symnav.tracks import builtin, track_file
 from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import CarFootprint, ParamError, Track
@@ -33,6 +37,7 @@ HELD_OUT_SEED = TRAINING_TRACK_SEEDS
 sets draw."""
 MAX_TRACKS = 10_000  # tracks in one set
 MAX_TRAINING_TRACKS = 256  # tracks a run trains on: each worker holds a world and a field each
+MAX_VALIDATION_TRACKS = 1000  # tracks a final driver is chosen on: one drive a generation each
 MAX_LIST_BYTES = 1_000_000  # a list file
 
 
@@ -138,6 +143,16 @@ def parse_generated(spec: str) -> GeneratedSet:
     return GeneratedSet(n, first, tuple(sorted(options.items())))
 
 
+def check_entry(spec: str) -> None:
+    """A set's entry names something to drive on: a well-formed generated:N set, a built-in
+    track, a shipped set or an existing file or folder; TrackSetError otherwise (cheap: nothing
+    is loaded)."""
+    if spec.startswith("generated:"):
+        parse_generated(spec)
+    elif not (builtin.is_builtin(spec) or builtin.set_folder(spec) or Path(spec).exists()):
+        raise TrackSetError(builtin.missing(spec))
+
+
 def track_loaders(spec: str) -> list[Loader]:
     """(name, load(footprint)) for every track of the set `spec`, loaded only when asked
     (`generated:N` without SEED: seeds from HELD_OUT_SEED)."""
@@ -215,3 +230,36 @@ class TrainingSet:
     def tracks(self, epoch: int, footprint: CarFootprint) -> list[Track]:
         """Every track of draw `epoch`, loaded (or generated) and checked for the car."""
         return [load(footprint) for _, load in self.loaders(epoch)]
+
+
+@dataclass(frozen=True)
+class ValidationSet:
+    """The tracks a run's final driver is chosen on, from its config's `track.validation`
+    (app/training/validation.py): entries as a training set's; a `generated:N` entry without
+    SEED draws its seeds from the run's root seed, from a stream apart from every training
+    draw's and below the held-out sets' (agents/seeding.py, `validation_track_seeds`)."""
+
+    specs: tuple[str, ...]
+    run_seed: int
+
+    def __post_init__(self) -> None:
+        for spec in self.specs:
+            check_entry(spec)
+        count = len(self.loaders())
+        if count > MAX_VALIDATION_TRACKS:
+            raise TrackSetError(
+                f"at most {MAX_VALIDATION_TRACKS} validation tracks, each driven once by every "
+                f"generation's best (got {count})"
+            )
+
+    def loaders(self) -> list[Loader]:
+        """(name, load) of every validation track, in the order of the entries."""
+        found: list[Loader] = []
+        for index, spec in enumerate(self.specs):
+            generated = parse_generated(spec) if spec.startswith("generated:") else None
+            if generated is not None and generated.first is None:
+                seeds = validation_track_seeds(self.run_seed, index, generated.n)
+                found += generated.loaders(seeds)
+            else:
+                found += track_loaders(spec)
+        return found

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Setup, progress_measure
-from symnav.agents.evaluate import BACKENDS, EvaluationError, make_evaluator
+from symnav.agents.evaluate import BACKENDS, EvaluationError, SerialEvaluator, make_evaluator
 from symnav.agents.ga import best_index, sanitize_fitness
 from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine
@@ -65,9 +65,11 @@ from symnav.app.setup.config import (
     sensor_spec,
     success_rule,
     training_set_of,
+    validation_set_of,
     vehicle_params,
 )
 from symnav.app.setup.track_sets import TrackSetError, TrainingSet
+from symnav.app.training import validation
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin, track_file
 from symnav.tracks.infra import signals
@@ -329,6 +331,7 @@ class Trainer:
         self.config, self.folder, self.reporter = config, folder, reporter
         self.backend, self.address = backend, address
         self.training_set = training_set(config)
+        self.validation = validation_set_of(config)
         vehicle = vehicle_params(config)
         if self.training_set is not None:
             tracks = self._load_set(0)
@@ -408,6 +411,9 @@ class Trainer:
             leaders = resume.leaders
             if resume.generation >= cfg.generations or (history and run_finished(cfg, history)):
                 self.reporter.line(f"run already finished at generation {resume.generation}")
+                chose = self._choose_final(leaders, history)  # (a signal cut it short)
+                if chose is not None:
+                    return chose
                 if self.recording_missing():  # a signal cut the recording short
                     return self._record(leaders)
                 return 0
@@ -509,9 +515,94 @@ class Trainer:
             + (" (its car-tick budget spent)" if _budget_spent(cfg, history) else "")
             + f"; run folder {self.folder}"
         )
+        chose = self._choose_final(leaders, history)
+        if chose is not None:
+            return chose
         if cfg.record:
             return self._record(leaders)
         return 0
+
+    def _choose_final(self, leaders: Leaders, history: list[HistoryRow]) -> int | None:
+        """With track.validation, once the run has ended: best.yaml becomes the generation
+        whose best reaches the most validation goals (app/training/validation.py), then the
+        film and plots are made of it. None when there is nothing to do (no validation set, or
+        validation.csv already covers every generation), else the exit status."""
+        if self.validation is None:
+            return None
+        done = validation.read_rows(self.folder)
+        if done is not None and len(done) == len(leaders.fitness):
+            return None
+        loaders = self.validation.loaders()
+        self.reporter.line(
+            f"validation: the best of each of {len(leaders.fitness)} generations drives "
+            f"{len(loaders)} validation tracks ..."
+        )
+
+        def progress(t: int, n: int) -> None:
+            if n >= 10 and t % max(1, n // 10) == 0 and t:
+                self.reporter.line(f"  validation track {t + 1}/{n}")
+
+        try:
+            candidates = [self._candidate(g, leaders) for g in range(1, len(leaders.fitness) + 1)]
+            footprint = vehicle_params(self.config).footprint
+            rows = validation.drive(candidates, loaders, footprint, progress)
+            chosen = validation.pick(rows)
+            self._write_chosen(chosen.generation, leaders, history)
+            validation.write_rows(self.folder, rows)
+        except KeyboardInterrupt as exc:
+            _say_always(
+                self.reporter,
+                f"validation stopped by {getattr(exc, 'name', 'Ctrl-C')}; the run is complete: "
+                f"symnav train --resume {self.folder} chooses its final driver",
+            )
+            return signals.exit_status(exc)
+        except ValueError as exc:  # a generated validation track without a layout
+            raise TrainingError(f"track.validation: {exc}") from None
+        ties = sum(r.driven == chosen.driven for r in rows)
+        self.reporter.line(
+            f"validation: generation {chosen.generation}'s best reached {chosen.driven} of "
+            f"{chosen.tracks} goals, the most"
+            + (f" ({ties} generations did; the latest wins)" if ties > 1 else "")
+            + f"; best.yaml is generation {chosen.generation}"
+        )
+        if self.config.run.record:
+            return self._record(leaders)
+        return 0
+
+    def _candidate(self, generation: int, leaders: Leaders) -> validation.Candidate:
+        """Generation `generation`'s best as best.yaml would hold it: the set-up of its first
+        training track, its genes, its training episode's noise seed."""
+        if self.training_set is None:
+            first = self.track
+        else:
+            _, load = self.training_set.loaders(self.training_set.epoch(generation))[0]
+            first = load(vehicle_params(self.config).footprint)
+        individual = int(leaders.individual[generation - 1])
+        return validation.Candidate(
+            generation,
+            build_setup(self.config, first),
+            leaders.genes[generation - 1],
+            noise_seed(self.config.run.seed, generation, individual),
+        )
+
+    def _write_chosen(self, generation: int, leaders: Leaders, history: list[HistoryRow]) -> None:
+        """best.yaml (and track.yaml) of generation `generation`'s best, which drives its
+        training tracks again, alone, with its training noise: the same facts as when that
+        generation wrote it."""
+        if self.training_set is not None:
+            epoch = self.training_set.epoch(generation)
+            if epoch != self.epoch:
+                self._use(self._load_set(epoch))
+                self.epoch = epoch
+                self.provenance = {**self.provenance, "track_sha256": track_sha256(self.track)}
+        individual = int(leaders.individual[generation - 1])
+        genes = leaders.genes[generation - 1]
+        seed = noise_seed(self.config.run.seed, generation, individual)
+        outcomes = SerialEvaluator(self.setups, 1).evaluate_tracks(genes[None, :], [seed])
+        step = self.setup.vehicle.speed * self.setup.vehicle.dt
+        outcome = combine(outcomes, self.totals, step, self.config.episode.aggregate)
+        row = history[generation - 1]
+        self._write_best(generation, individual, genes, outcome, row, at=0)
 
     def _draw_start(self, generation: int) -> int:
         """The first generation of the draw `generation` trains on: 1, or on a set drawn
@@ -561,33 +652,40 @@ class Trainer:
         return kept
 
     def _write_best(
-        self, g: int, i: int, genes: np.ndarray, outcome: SetOutcome, row: HistoryRow
+        self,
+        g: int,
+        i: int,
+        genes: np.ndarray,
+        outcome: SetOutcome,
+        row: HistoryRow,
+        at: int | None = None,
     ) -> None:
         """best.yaml: the chromosome and how it drove (its training episode), with its
         generation's success and success rate (`row`'s, agents/success.py's rule). Its track is
         the set's first; on a set it also lists every track's result. The run's track.yaml is
-        that track."""
+        that track. `at` is the chromosome's row in `outcome` (default: `i`)."""
         first = outcome.tracks[0]
-        facts: dict = {"generation": g, "individual": i, "fitness": float(outcome.fitness[i])}
+        i, k = (i, i) if at is None else (i, at)
+        facts: dict = {"generation": g, "individual": i, "fitness": float(outcome.fitness[k])}
         if len(outcome.tracks) == 1:
             facts |= {
-                "progress": float(first.progress[i]),
-                "progress_fraction": float(first.progress[i] / self.total),
-                "ticks": int(first.ticks[i]),
+                "progress": float(first.progress[k]),
+                "progress_fraction": float(first.progress[k] / self.total),
+                "ticks": int(first.ticks[k]),
                 "success": row.success,
                 "success_rate": row.success_rate,
             }
         else:
             facts |= {
-                "progress_fraction": float(outcome.mean_fraction[i]),
+                "progress_fraction": float(outcome.mean_fraction[k]),
                 "success": row.success,
                 "success_rate": row.success_rate,
                 "tracks": [
                     {
                         "track": track.name,
-                        "progress_fraction": float(outcome.fractions[i, t]),
-                        "success": bool(outcome.tracks[t].success[i]),
-                        "ticks": int(outcome.tracks[t].ticks[i]),
+                        "progress_fraction": float(outcome.fractions[k, t]),
+                        "success": bool(outcome.tracks[t].success[k]),
+                        "ticks": int(outcome.tracks[t].ticks[k]),
                     }
                     for t, track in enumerate(self.tracks)
                 ],

@@ -9,6 +9,15 @@ track:
     - generated:3,lane_widths=69-150,branches=2   # dead-end branches at T junctions
     - generated:3,lane_widths=69-150,both_sides   # obstacle pairs against both walls
   resample_every: 5
+  validation:  # the final driver: every generation's best drives these once the run ends, and
+    # the one that reaches most goals becomes best.yaml (docs/generalisation.md): 20 tracks of
+    # each held-out family, on generator seeds of their own (neither training's nor held-out's)
+    - generated:20
+    - generated:20,lane_widths=69-72
+    - generated:20,lane_widths=110-150
+    - generated:20,steps=2
+    - generated:20,branches=2
+    - generated:20,both_sides
 sensor:
   goal_bearing: true  # the route bearing at its default gain (16): junctions need it
   backend: batched    # the same readings as pymunk's, faster (docs/performance.md)

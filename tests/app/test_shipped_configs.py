@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from symnav.app.cli.main import CONFIG_HELP, main
+from symnav.app.cli.arguments import CONFIG_HELP
+from symnav.app.cli.main import main
 from symnav.app.experiments.suite import SuiteError, parse_suite
 from symnav.app.setup.config import builtin_configs, load_config
 from symnav.app.setup.track_sets import track_loaders

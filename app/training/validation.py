@@ -1,0 +1,134 @@
+"""Choosing a run's final driver on tracks it never trained on (`track.validation`).
+
+A run on a set drawn afresh every K generations ends with the best chromosome of its last draw,
+which depends on that draw as much as on the run. With `track.validation`, once the run ends,
+the best chromosome of every generation (the checkpoint's leaders) drives each validation track
+once, and the one that reaches the most goals becomes best.yaml; a tie goes to the later
+generation. Each candidate drives as `symnav evaluate` would drive it if it were best.yaml: with
+the set-up of its generation's first training track (the sensor range of that track's lane
+width) and its training episode's noise seed. The validation tracks are generated from the
+run's seed on a stream of their own (agents/seeding.py), so they are neither training tracks
+nor the held-out sets' (docs/generalisation.md).
+
+validation.csv keeps every generation's count. It is derived data: a missing, stale or damaged
+file is computed again, with the same result.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from symnav.agents.episode import Setup, Simulation
+from symnav.app.setup.track_sets import Loader
+from symnav.tracks.infra.atomic_file import write_text_atomic
+from symnav.tracks.infra.located_yaml import SourceError
+from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.model import CarFootprint
+
+VALIDATION_FILE = "validation.csv"
+VALIDATION_HEADER = ("generation", "driven", "tracks", "mean_progress_fraction")
+MAX_VALIDATION_BYTES = 100 * 2**20
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One generation's best: its set-up as best.yaml would hold it, genes and noise seed."""
+
+    generation: int
+    setup: Setup
+    genes: np.ndarray
+    noise: np.random.SeedSequence
+
+
+@dataclass(frozen=True)
+class ValidationRow:
+    """How generation `generation`'s best drove the validation set."""
+
+    generation: int
+    driven: int  # validation tracks whose goal it reached
+    tracks: int
+    mean_progress_fraction: float
+
+
+def drive(
+    candidates: list[Candidate],
+    loaders: list[Loader],
+    footprint: CarFootprint,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[ValidationRow]:
+    """Every candidate on every validation track, once; one row a candidate, in order.
+    Candidates that share a sensor are driven together, as the cars of one simulation."""
+    n = len(candidates)
+    driven, fractions = np.zeros(n, dtype=np.int64), np.zeros(n)
+    groups: dict[object, list[int]] = {}
+    for k, candidate in enumerate(candidates):
+        groups.setdefault(candidate.setup.sensor, []).append(k)
+    for t, (_, load) in enumerate(loaders):
+        if progress is not None:
+            progress(t, len(loaders))
+        track = load(footprint)
+        for members in groups.values():
+            setup = dataclasses.replace(candidates[members[0]].setup, track=track)
+            simulation = Simulation(setup, len(members))
+            genes = np.stack([candidates[k].genes for k in members])
+            outcome = simulation.run(genes, [candidates[k].noise for k in members])
+            total = simulation.total
+            for j, k in enumerate(members):
+                driven[k] += bool(outcome.success[j])
+                fractions[k] += float(outcome.progress[j] / total) if total > 0 else 1.0
+    tracks = len(loaders)
+    return [
+        ValidationRow(c.generation, int(driven[k]), tracks, float(fractions[k] / tracks))
+        for k, c in enumerate(candidates)
+    ]
+
+
+def pick(rows: list[ValidationRow]) -> ValidationRow:
+    """The row of the final driver: the most goals reached; a tie goes to the later generation."""
+    if not rows:
+        raise ValueError("no generation to choose from")
+    return max(rows, key=lambda r: (r.driven, r.generation))
+
+
+def write_rows(folder: Path, rows: list[ValidationRow]) -> None:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(VALIDATION_HEADER)
+    for r in rows:
+        writer.writerow([r.generation, r.driven, r.tracks, repr(r.mean_progress_fraction)])
+    write_text_atomic(folder / VALIDATION_FILE, buffer.getvalue())
+
+
+def read_rows(folder: Path) -> list[ValidationRow] | None:
+    """validation.csv's rows, or None when the file is missing or not one this module wrote
+    (it is then computed again)."""
+    path = folder / VALIDATION_FILE
+    if not path.is_file():
+        return None
+    try:
+        lines = read_text(path, MAX_VALIDATION_BYTES).splitlines()
+    except (OSError, SourceError):
+        return None
+    if not lines or lines[0] != ",".join(VALIDATION_HEADER):
+        return None
+    rows = []
+    for number, line in enumerate(lines[1:], start=1):
+        cells = line.split(",")
+        try:
+            generation, driven, tracks = (int(c) for c in cells[:3])
+            fraction = float(cells[3])
+        except (ValueError, IndexError):
+            return None
+        sane = len(cells) == 4 and generation == number and 0 <= driven <= tracks
+        if not sane or not math.isfinite(fraction):
+            return None
+        rows.append(ValidationRow(generation, driven, tracks, fraction))
+    return rows
