@@ -30,7 +30,9 @@ from symnav.agents.episode import Simulation
 from symnav.agents.ga import MAX_POPULATION
 from symnav.agents.seeding import MAX_SEED, evaluation_seeds
 from symnav.app.replay.controller import Controller, best_yaml_path, load_controller
-from symnav.app.runs.run_folder import HistoryRow, first_success, read_best, read_history
+from symnav.app.runs.best_file import read_best
+from symnav.app.runs.history import HistoryRow, first_success, read_history
+from symnav.app.runs.run_folder import HISTORY
 from symnav.app.setup import config as config_module
 from symnav.app.setup.config import Config, ConfigError
 from symnav.app.training.train import (
@@ -100,7 +102,7 @@ def load_run(folder: str | os.PathLike) -> Run:
     its `SourceError` (RunFileError, ControllerError), naming the file."""
     folder = Path(folder)
     best = read_best(best_yaml_path(folder))
-    history = tuple(read_history(folder / "history.csv"))
+    history = tuple(read_history(folder / HISTORY))
     found = first_success(history)
     return Run(folder, history, found, best.genes, best.fitness)
 

@@ -38,7 +38,9 @@ from hypothesis.extra import numpy as hnp
 
 from symnav.agents.network import NetworkSpec
 from symnav.app.replay.controller import load_controller
-from symnav.app.runs.run_folder import read_best, read_checkpoint, read_history
+from symnav.app.runs.best_file import read_best
+from symnav.app.runs.checkpoint import read_checkpoint
+from symnav.app.runs.history import read_history
 from symnav.app.setup.config import SECTIONS, load_config
 from symnav.tracks import builtin, track_file
 from symnav.tracks.infra.located_yaml import SourceError, parse

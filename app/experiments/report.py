@@ -46,13 +46,9 @@ from symnav.app.experiments.verdicts import (
     judge_rate,
     overall,
 )
-from symnav.app.runs.run_folder import (
-    RunFileError,
-    car_ticks_spent,
-    first_success,
-    read_best,
-    read_history,
-)
+from symnav.app.runs.best_file import read_best
+from symnav.app.runs.history import car_ticks_spent, first_success, read_history
+from symnav.app.runs.run_folder import BEST, BEST_FILM, HISTORY, RunFileError
 from symnav.app.setup.config import load_config
 from symnav.tracks.builtin import set_folder
 from symnav.tracks.infra.atomic_file import write_bytes_atomic, write_text_atomic
@@ -63,7 +59,7 @@ VIDEO_SIZE = (580, 380)  # [px] the report's films: half the world, a quarter of
 def _first_success(folder: Path, budget: int = 0) -> tuple[int | None, int, bool]:
     """(first successful generation or None, generations run, whether the run's car-tick
     `budget` is spent) of a run folder; (None, 0, False) for a run that has not started."""
-    path = folder / "history.csv"
+    path = folder / HISTORY
     if not path.is_file():
         return None, 0, False
     rows = read_history(path)
@@ -73,7 +69,7 @@ def _first_success(folder: Path, budget: int = 0) -> tuple[int | None, int, bool
 
 def _provenance(folder: Path) -> dict:
     """What made a run (its best.yaml's provenance: version, track hash, time); {} without."""
-    path = folder / "best.yaml"
+    path = folder / BEST
     if not path.is_file():
         return {}
     keep = ("symnav", "track_sha256", "created")
@@ -323,7 +319,7 @@ def _fitness_figure(exp: Experiment, out: Path, rows: list[dict]):
     ax = figure.add_subplot()
     for kind in exp.kinds:
         row = next(r for r in rows if r["setting"] == setting and r["kind"] == kind)
-        curves = [[h.best_fitness for h in read_history(out / rel / "history.csv")]
+        curves = [[h.best_fitness for h in read_history(out / rel / HISTORY)]
                   for rel in row["runs"]]  # fmt: skip
         curves = [c for c in curves if c]
         if not curves:
@@ -435,7 +431,7 @@ def _video(exp: Experiment, out: Path, rows: list[dict], videos: bool) -> str | 
         for rel, v in zip(row["runs"], row["generations_to_success"]):
             if v is None:
                 continue
-            mp4 = out / rel / "best.mp4"
+            mp4 = out / rel / BEST_FILM
             if not mp4.is_file():
                 if not videos:
                     return None

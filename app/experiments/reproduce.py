@@ -32,6 +32,7 @@ from symnav.agents.evaluate import (
     stop_signals_held,
 )
 from symnav.app.experiments.suite import RunSpec, Suite
+from symnav.app.runs.run_folder import BEST, HISTORY
 from symnav.tracks.infra import signals
 from symnav.tracks.infra.atomic_file import write_text_atomic
 from symnav.tracks.infra.located_yaml import SourceError
@@ -88,7 +89,7 @@ def train_one(out: str, spec: RunSpec, evaluate: tuple[str, ...] = ()) -> RunRes
     try:
         config = with_absolute_track(spec.load())
         status = run_or_continue(config, folder, Reporter(quiet=True))
-        if status == 0 and evaluate and (folder / "best.yaml").is_file():
+        if status == 0 and evaluate and (folder / BEST).is_file():
             if not (folder / EVALUATION).is_file():
                 _evaluate(folder, evaluate)
         noisy = not sensor_spec(config, 1.0).noise_free  # (noise does not depend on the lane)
@@ -154,7 +155,8 @@ class _Progress:
 
 
 def _describe(result: RunResult, out: Path) -> str:
-    from symnav.app.runs.run_folder import RunFileError, read_history
+    from symnav.app.runs.history import read_history
+    from symnav.app.runs.run_folder import RunFileError
     from symnav.app.training.compare import first_success
 
     if result.status >= 128:
@@ -164,7 +166,7 @@ def _describe(result: RunResult, out: Path) -> str:
     folder = out / result.folder
     try:
         found = first_success(folder)
-        ran = len(read_history(folder / "history.csv"))
+        ran = len(read_history(folder / HISTORY))
     except RunFileError as exc:
         return f"{result.folder}: {exc}"
     what = f"success at generation {found}" if found else f"no success in {ran} generations"

@@ -30,7 +30,16 @@ from symnav.app.replay.controller import (
     replay,
     result_label,
 )
-from symnav.app.runs.run_folder import HistoryRow, first_success, read_history, read_per_track
+from symnav.app.runs.history import HistoryRow, first_success, read_history, read_per_track
+from symnav.app.runs.run_folder import (
+    BEST,
+    FITNESS_PLOT,
+    HELD_OUT_PLOT,
+    HISTORY,
+    PER_TRACK,
+    STEERING_PLOT,
+    TRAJECTORY_PLOT,
+)
 from symnav.tracks.geometry import box_corners
 from symnav.tracks.infra.atomic_file import check_target, write_bytes_atomic
 from symnav.tracks.model import ParamError, Track
@@ -235,7 +244,7 @@ def plot_held_out(
     from symnav.app.setup.track_sets import track_loaders
 
     folder = Path(run_dir)
-    out = check_target(folder / "held_out.png")  # before the work: refused at once
+    out = check_target(folder / HELD_OUT_PLOT)  # before the work: refused at once
     controller = load_controller(folder, seed=seed, overrides=overrides)
     count = len(track_loaders(spec))
     if count > MAX_GRID_TRACKS:
@@ -260,23 +269,23 @@ def plot_run(
     run's track cannot be loaded.
     """
     folder = Path(run_dir)
-    history_path = folder / "history.csv"
+    history_path = folder / HISTORY
     if not history_path.is_file():
         raise ControllerError(str(folder), "not a run folder (no history.csv)")
     history = read_history(history_path)  # RunFileError names the file, line and field
-    has_best = os.path.lexists(folder / "best.yaml")  # (one that is no file is refused below)
-    names = ("fitness.png", "trajectory.png", "steering.png") if has_best else ("fitness.png",)
+    has_best = os.path.lexists(folder / BEST)  # (one that is no file is refused below)
+    names = (FITNESS_PLOT, TRAJECTORY_PLOT, STEERING_PLOT) if has_best else (FITNESS_PLOT,)
     for name in names:  # every output checked before the first is written
         check_target(folder / name)
-    per_track = folder / "per_track.csv"
+    per_track = folder / PER_TRACK
     on_set = os.path.lexists(per_track) and (
         len({r.track for r in read_per_track(per_track) if r.generation == 1}) > 1
     )
-    written = [_save(fitness_figure(history, on_set), folder / "fitness.png")]
+    written = [_save(fitness_figure(history, on_set), folder / FITNESS_PLOT)]
     if not has_best:
         return written
     controller = load_controller(folder, seed=seed, overrides=overrides)
     run = replay(Simulation(controller.setup, 1), controller.genes, controller.noise)
-    written.append(_save(trajectory_figure(controller, run), folder / "trajectory.png"))
-    written.append(_save(steering_figure(controller, run), folder / "steering.png"))
+    written.append(_save(trajectory_figure(controller, run), folder / TRAJECTORY_PLOT))
+    written.append(_save(steering_figure(controller, run), folder / STEERING_PLOT))
     return written

@@ -17,8 +17,9 @@ import numpy as np
 
 from symnav.agents.episode import Outcome, Setup, Simulation, Trace
 from symnav.agents.seeding import MAX_SEED
-from symnav.app.runs.provenance import TRACK_COPY, track_sha256
-from symnav.app.runs.run_folder import SavedController, read_best
+from symnav.app.runs.best_file import SavedController, read_best
+from symnav.app.runs.provenance import track_sha256
+from symnav.app.runs.run_folder import BEST, TRACK_COPY
 from symnav.app.setup.config import ConfigError, parse_replay_overrides, set_source
 from symnav.physics.sensors import SensorSpec
 from symnav.tracks import builtin, track_file
@@ -54,7 +55,7 @@ def best_yaml_path(path: str | os.PathLike) -> Path:
     except (OSError, ValueError):  # a name too long, or holding NUL: read_best says so
         folder = False
     if folder:
-        best = path / "best.yaml"
+        best = path / BEST
         if not best.is_file():
             raise ControllerError(str(path), "no best.yaml in this run folder")
         return best

@@ -27,8 +27,7 @@ try:
 except ImportError:  # Windows
     fcntl = None
 
-LOCK_NAME = ".symnav.lock"
-"""The lock file's name inside a run folder."""
+from symnav.app.runs.run_folder import LOCK_NAME  # noqa: E402  (after the fcntl guard)
 
 _HOLDER = re.compile(r"pid (?P<pid>\d+) host (?P<host>\S+) started (?P<since>\S+)")
 _ATTEMPTS = 20  # lock files replaced under us (released and made anew) before giving up

@@ -19,8 +19,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from symnav.app.runs import crash_report, run_folder
-from symnav.app.runs.run_folder import read_history
+from symnav.app.runs import crash_report, history
+from symnav.app.runs.history import read_history
+from symnav.app.runs.run_folder import CONFIG, HISTORY
 from symnav.app.setup.config import Config, load_config, load_run_config
 from symnav.app.training.train import (
     RESUMABLE,
@@ -64,8 +65,8 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def first_success(folder: Path) -> int | None:
-    """The first successful generation of the run in `folder` (run_folder.first_success)."""
-    return run_folder.first_success(read_history(folder / "history.csv"))
+    """The first successful generation of the run in `folder` (history.first_success)."""
+    return history.first_success(read_history(folder / HISTORY))
 
 
 @dataclass(frozen=True)
@@ -85,8 +86,8 @@ class Result:
 
     @classmethod
     def of(cls, folder: Path, track: str, optimizer: str, kind: str, seed: int) -> Result:
-        rows = read_history(folder / "history.csv")
-        found = run_folder.first_success(rows)
+        rows = read_history(folder / HISTORY)
+        found = history.first_success(rows)
         spent = rows[: found or len(rows)]
         ticks = [r.car_ticks for r in spent]
         return cls(
@@ -165,7 +166,7 @@ def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
     left the same experiment there; a folder holding another experiment is an error. The
     folder is locked while it trains (two commands never train it at once), and temporary
     files a killed process left are removed first."""
-    fresh = not (folder / "config.yaml").is_file()
+    fresh = not (folder / CONFIG).is_file()
     trainer = Trainer(config, None, folder, reporter) if fresh else None  # checks the set-up
     folder.mkdir(parents=True, exist_ok=True)
     lock = lock_run_folder(folder)
@@ -174,7 +175,7 @@ def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
             leftover.unlink(missing_ok=True)
         if trainer is not None:
             return start_run(trainer, folder)
-        saved = load_run_config(folder / "config.yaml")
+        saved = load_run_config(folder / CONFIG)
         config = _without_ignored(config, saved)
         if not _same_experiment(saved, config):
             raise TrainingError(

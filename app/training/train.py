@@ -31,25 +31,40 @@ from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, 
 from symnav.agents.set_fitness import SetOutcome, combine
 from symnav.agents.success import Confirmation
 from symnav.app.runs import crash_report
-from symnav.app.runs.provenance import TRACK_COPY, provenance, track_sha256, track_text
-from symnav.app.runs.run_folder import (
+from symnav.app.runs.best_file import write_best
+from symnav.app.runs.checkpoint import (
     Checkpoint,
-    HistoryRow,
     Leaders,
-    PerTrackRow,
-    RunFileError,
-    car_ticks_spent,
     check_checkpoint,
-    first_success,
     read_checkpoint,
+    write_checkpoint,
+)
+from symnav.app.runs.history import (
+    HistoryRow,
+    PerTrackRow,
+    car_ticks_spent,
+    first_success,
     read_history,
     read_per_track,
-    write_best,
-    write_checkpoint,
     write_history,
     write_per_track,
 )
-from symnav.app.runs.run_lock import LOCK_NAME, RunLock, RunLockError
+from symnav.app.runs.provenance import provenance, track_sha256, track_text
+from symnav.app.runs.run_folder import (
+    BEST,
+    BEST_FILM,
+    CHECKPOINT,
+    CONFIG,
+    FAILED_CHROMOSOMES,
+    FITNESS_PLOT,
+    HISTORY,
+    LOCK_NAME,
+    PER_TRACK,
+    PROGRESS_FILM,
+    TRACK_COPY,
+    RunFileError,
+)
+from symnav.app.runs.run_lock import RunLock, RunLockError
 from symnav.app.setup.config import (
     MAX_CONFIG_BYTES,
     SECTIONS,
@@ -82,7 +97,6 @@ from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import ParamError, Track
 
-PER_TRACK = "per_track.csv"
 """Each training track's best progress per generation (app/runs/run_folder.py, PerTrackRow)."""
 
 RESUMABLE = {
@@ -423,8 +437,7 @@ class Trainer:
                 )
             except ValueError as exc:
                 raise TrainingError(
-                    f"{self.folder / 'checkpoint.npz'}: {exc} "
-                    f"(optimizer.kind is {self.optimizer.kind})"
+                    f"{self.folder / CHECKPOINT}: {exc} (optimizer.kind is {self.optimizer.kind})"
                 ) from None
             state = self.optimizer.tell(
                 previous, resume.fitness, ga_rng(cfg.seed, resume.generation)
@@ -458,7 +471,7 @@ class Trainer:
                 leaders = leaders.append(population[i], outcome.fitness[i], i)
                 if improved:
                     self._write_best(g, i, population[i], outcome, row)
-                write_history(self.folder / "history.csv", history)
+                write_history(self.folder / HISTORY, history)
                 write_per_track(self.folder / PER_TRACK, per_track)
                 write_checkpoint(
                     self.folder,
@@ -496,7 +509,7 @@ class Trainer:
             )
             return signals.exit_status(exc)
         except EvaluationError as exc:
-            dump = self.folder / "failed_chromosomes.npz"
+            dump = self.folder / FAILED_CHROMOSOMES
             buffer = io.BytesIO()
             np.savez(buffer, indices=exc.indices, genes=exc.genes)
             write_bytes_atomic(dump, buffer.getvalue())
@@ -699,7 +712,7 @@ class Trainer:
             },
             "provenance": self.provenance,
         }
-        write_best(self.folder / "best.yaml", self.setup, genes, facts)
+        write_best(self.folder / BEST, self.setup, genes, facts)
 
     def _record(self, leaders: Leaders) -> int:
         """best.mp4, the plots and, with run.record_every, progress.mp4; failures are reported.
@@ -716,15 +729,15 @@ class Trainer:
                 self._warming.join()
             with ThreadPoolExecutor(1, thread_name_prefix="plots") as pool:
                 plotted = pool.submit(plots.plot_run, folder)
-                self.reporter.line(f"recording {folder / 'best.mp4'} ...")
-                summary = record.record_best(folder / "best.yaml", folder / "best.mp4")
+                self.reporter.line(f"recording {folder / BEST_FILM} ...")
+                summary = record.record_best(folder / BEST, folder / BEST_FILM)
                 self.reporter.line(f"  {summary.frames} frames in {summary.seconds:.1f} s")
                 if every:
                     items = leaders.every(every, self.config.run.seed)
                     self.reporter.line(
-                        f"recording {folder / 'progress.mp4'} ({len(items)} episodes) ..."
+                        f"recording {folder / PROGRESS_FILM} ({len(items)} episodes) ..."
                     )
-                    record.record_episodes(self.setup, items, folder / "progress.mp4")
+                    record.record_episodes(self.setup, items, folder / PROGRESS_FILM)
                 for path in plotted.result():
                     self.reporter.line(f"wrote {path}")
         except (SourceError, record.EncoderError, OSError) as exc:
@@ -749,8 +762,8 @@ class Trainer:
 
     def recording_missing(self) -> bool:
         """True when run.record is on and best.mp4 or a plot of a finished run is missing."""
-        names = ("best.mp4", "fitness.png") + (
-            ("progress.mp4",) if self.config.run.record_every else ()
+        names = (BEST_FILM, FITNESS_PLOT) + (
+            (PROGRESS_FILM,) if self.config.run.record_every else ()
         )
         return self.config.run.record and not all((self.folder / n).is_file() for n in names)
 
@@ -774,7 +787,7 @@ def start_run(trainer: Trainer, folder: Path) -> int:
     config = trainer.config
     crash_report.set_run_folder(folder)
     write_text_atomic(folder / TRACK_COPY, track_text(trainer.track))
-    write_text_atomic(folder / "config.yaml", RUN_CONFIG_HEADER + dumps_config(config))
+    write_text_atomic(folder / CONFIG, RUN_CONFIG_HEADER + dumps_config(config))
     tracks = trainer.tracks
     on = tracks[0].name if len(tracks) == 1 else f"{len(tracks)} tracks ({tracks[0].name}, ...)"
     trainer.reporter.line(
@@ -791,7 +804,7 @@ def continue_run(trainer: Trainer) -> int:
     config before anything is written; a mismatch is a TrainingError and changes nothing."""
     folder = trainer.folder
     crash_report.set_run_folder(folder)
-    if not os.path.lexists(folder / "checkpoint.npz"):  # (a folder or FIFO there: refused)
+    if not os.path.lexists(folder / CHECKPOINT):  # (a folder or FIFO there: refused)
         trainer.reporter.line(f"{folder} has no checkpoint yet: starting from generation 1")
         return start_run(trainer, folder)
     checkpoint = read_checkpoint(folder)
@@ -799,7 +812,7 @@ def continue_run(trainer: Trainer) -> int:
         checkpoint,
         trainer.config.ga.population,
         trainer.setup.network.n_genes,
-        folder / "checkpoint.npz",
+        folder / CHECKPOINT,
     )
     if checkpoint.seed_entropy != trainer.config.run.seed:
         raise TrainingError(
@@ -819,13 +832,13 @@ def continue_run(trainer: Trainer) -> int:
             f"{folder}: the track has changed since the checkpoint (its sha256 was "
             f"{checkpoint.track_sha256[:12]}..., {what} now {sha[:12]}...)"
         )
-    rows = read_history(folder / "history.csv")
+    rows = read_history(folder / HISTORY)
     # history.csv is written just before the checkpoint: it may hold one generation more.
     history = [r for r in rows if r.generation <= checkpoint.generation]
     if len(history) != checkpoint.generation:
         held = f"generations 1..{len(history)}" if history else "no generation"
         raise TrainingError(
-            f"{folder / 'history.csv'}: holds {held}, the checkpoint is at generation "
+            f"{folder / HISTORY}: holds {held}, the checkpoint is at generation "
             f"{checkpoint.generation}; the history cannot be continued"
         )
     trainer.reporter.line(f"resuming {folder} after generation {checkpoint.generation}")
@@ -835,7 +848,7 @@ def continue_run(trainer: Trainer) -> int:
 def _check_unchanged(folder: Path, saved_text: str, config: Config) -> None:
     """Refuse a config.yaml whose non-resumable values differ from the checkpoint's."""
     try:
-        saved = run_config_from_text(saved_text, f"{folder / 'checkpoint.npz'} (its config)")
+        saved = run_config_from_text(saved_text, f"{folder / CHECKPOINT} (its config)")
     except ConfigError as exc:  # an older symnav's config, no longer valid: nothing to compare
         raise TrainingError(
             f"{folder}: the checkpoint's own config cannot be read ({exc})"
@@ -852,7 +865,7 @@ def _check_unchanged(folder: Path, saved_text: str, config: Config) -> None:
                 changed.append(f"{key} was {old!r}, is now {new!r}")
     if changed:
         raise TrainingError(
-            f"{folder / 'config.yaml'} has changed since the checkpoint: {'; '.join(changed)} "
+            f"{folder / CONFIG} has changed since the checkpoint: {'; '.join(changed)} "
             f"(only {', '.join(sorted(RESUMABLE))} may change on --resume)"
         )
 
@@ -901,12 +914,12 @@ def resume(
             )
     if not folder.is_dir():
         raise TrainingError(f"{folder} is not a folder, so it holds no run to resume")
-    config_path = folder / "config.yaml"
+    config_path = folder / CONFIG
     if not os.path.lexists(config_path):
         raise TrainingError(f"{folder} holds no run to resume (no config.yaml)")
     lock = lock_run_folder(folder)
     try:
-        if not os.path.lexists(folder / "checkpoint.npz") and not _written_by_train(config_path):
+        if not os.path.lexists(folder / CHECKPOINT) and not _written_by_train(config_path):
             raise TrainingError(
                 f"{folder} holds no symnav run to resume: no checkpoint.npz, and its "
                 "config.yaml was not written by symnav train (start a run with --config "

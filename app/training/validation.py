@@ -27,13 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Setup, Simulation
+from symnav.app.runs.run_folder import VALIDATION
 from symnav.app.setup.track_sets import Loader
 from symnav.tracks.infra.atomic_file import write_text_atomic
 from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import CarFootprint
 
-VALIDATION_FILE = "validation.csv"
 VALIDATION_HEADER = ("generation", "driven", "tracks", "mean_progress_fraction")
 MAX_VALIDATION_BYTES = 100 * 2**20
 
@@ -104,13 +104,13 @@ def write_rows(folder: Path, rows: list[ValidationRow]) -> None:
     writer.writerow(VALIDATION_HEADER)
     for r in rows:
         writer.writerow([r.generation, r.driven, r.tracks, repr(r.mean_progress_fraction)])
-    write_text_atomic(folder / VALIDATION_FILE, buffer.getvalue())
+    write_text_atomic(folder / VALIDATION, buffer.getvalue())
 
 
 def read_rows(folder: Path) -> list[ValidationRow] | None:
     """validation.csv's rows, or None when the file is missing or not one this module wrote
     (it is then computed again)."""
-    path = folder / VALIDATION_FILE
+    path = folder / VALIDATION
     if not path.is_file():
         return None
     try:

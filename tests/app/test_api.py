@@ -12,7 +12,7 @@ import yaml
 
 from symnav.app import api
 from symnav.app.cli.main import main
-from symnav.app.runs.run_folder import HistoryRow
+from symnav.app.runs.history import HistoryRow
 from symnav.tracks.infra.located_yaml import SourceError
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from symnav.app.cli.main import main
-from symnav.app.runs.run_folder import read_checkpoint, read_history
+from symnav.app.runs.checkpoint import read_checkpoint
+from symnav.app.runs.history import read_history
 
 COMMON = [
     "--track",

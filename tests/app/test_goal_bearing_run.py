@@ -7,7 +7,7 @@ import json
 import yaml
 
 from symnav.app.cli.main import main
-from symnav.app.runs.run_folder import read_best
+from symnav.app.runs.best_file import read_best
 
 
 def test_a_goal_bearing_run_saves_and_replays_its_odd_input(tmp_path, capsys):

@@ -11,7 +11,8 @@ import pytest
 from symnav.app.cli.main import main
 from symnav.app.media.plots import fitness_figure, plot_held_out, plot_run
 from symnav.app.replay.controller import ControllerError
-from symnav.app.runs.run_folder import HistoryRow, RunFileError, read_history, write_history
+from symnav.app.runs.history import HistoryRow, read_history, write_history
+from symnav.app.runs.run_folder import RunFileError
 from symnav.tracks.model import ParamError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -100,7 +101,7 @@ def test_the_fitness_of_a_set_run_is_labelled_a_fraction_of_the_best_possible(tm
 
 
 def test_generation_axes_tick_whole_numbers_only():
-    from symnav.app.runs.run_folder import HistoryRow
+    from symnav.app.runs.history import HistoryRow
 
     rows = [HistoryRow(g, 10.0 * g, 5.0, 5.0, 0.5, g == 2, None, 100, 0.1) for g in (1, 2, 3)]
     ax = fitness_figure(rows).axes[0]

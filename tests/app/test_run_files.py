@@ -19,21 +19,11 @@ import yaml
 from symnav.agents.episode import EpisodeParams
 from symnav.agents.network import NetworkSpec
 from symnav.app.replay.controller import ControllerError, load_controller
+from symnav.app.runs.best_file import ADDED_FIELDS, MAX_BEST_BYTES, SavedController, read_best
+from symnav.app.runs.checkpoint import check_checkpoint, read_checkpoint, write_checkpoint
+from symnav.app.runs.history import HISTORY_HEADER, HistoryRow, read_history, write_history
 from symnav.app.runs.provenance import track_sha256
-from symnav.app.runs.run_folder import (
-    ADDED_FIELDS,
-    HISTORY_HEADER,
-    MAX_BEST_BYTES,
-    HistoryRow,
-    RunFileError,
-    SavedController,
-    check_checkpoint,
-    read_best,
-    read_checkpoint,
-    read_history,
-    write_checkpoint,
-    write_history,
-)
+from symnav.app.runs.run_folder import RunFileError
 from symnav.app.training.train import load_track
 from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import VehicleParams

@@ -16,7 +16,8 @@ from pathlib import Path
 import pytest
 
 from symnav.app.runs import run_lock
-from symnav.app.runs.run_lock import LOCK_NAME, RunLock, RunLockError
+from symnav.app.runs.run_folder import LOCK_NAME
+from symnav.app.runs.run_lock import RunLock, RunLockError
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="flock and POSIX permissions")
 

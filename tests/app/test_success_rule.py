@@ -17,7 +17,8 @@ from symnav.agents.seeding import (
 )
 from symnav.agents.success import SuccessRule
 from symnav.app.cli.main import main
-from symnav.app.runs.run_folder import read_best, read_history
+from symnav.app.runs.best_file import read_best
+from symnav.app.runs.history import read_history
 from symnav.app.setup.config import load_config, vehicle_params
 from symnav.app.training.train import build_setup, load_track
 

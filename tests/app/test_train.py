@@ -9,7 +9,9 @@ import pytest
 import yaml
 
 from symnav.app.cli.main import main
-from symnav.app.runs.run_folder import HISTORY_HEADER, read_best, read_checkpoint
+from symnav.app.runs.best_file import read_best
+from symnav.app.runs.checkpoint import read_checkpoint
+from symnav.app.runs.history import HISTORY_HEADER
 
 TINY = [
     "--set",

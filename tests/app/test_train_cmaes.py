@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 from symnav.app.cli.main import main
-from symnav.app.runs.run_folder import HISTORY_HEADER, read_checkpoint
+from symnav.app.runs.checkpoint import read_checkpoint
+from symnav.app.runs.history import HISTORY_HEADER
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 

@@ -22,17 +22,17 @@ from symnav.agents.seeding import (
 from symnav.agents.set_fitness import AGGREGATES, combine
 from symnav.app.cli.main import main
 from symnav.app.replay.evaluation import evaluate_on
-from symnav.app.runs.provenance import track_sha256
-from symnav.app.runs.run_folder import (
+from symnav.app.runs.best_file import read_best
+from symnav.app.runs.checkpoint import read_checkpoint
+from symnav.app.runs.history import (
     PER_TRACK_HEADER,
     PerTrackRow,
-    RunFileError,
-    read_best,
-    read_checkpoint,
     read_history,
     read_per_track,
     write_per_track,
 )
+from symnav.app.runs.provenance import track_sha256
+from symnav.app.runs.run_folder import RunFileError
 from symnav.app.setup.config import load_config, vehicle_params
 from symnav.app.setup.track_sets import (
     HELD_OUT_SEED,

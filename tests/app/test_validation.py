@@ -13,12 +13,13 @@ import yaml
 from symnav.agents.seeding import TRAINING_TRACK_SEEDS, training_track_seeds, validation_track_seeds
 from symnav.app.cli.main import main
 from symnav.app.replay.evaluation import evaluate_on
-from symnav.app.runs.run_folder import read_checkpoint, read_history
+from symnav.app.runs.checkpoint import read_checkpoint
+from symnav.app.runs.history import read_history
+from symnav.app.runs.run_folder import VALIDATION
 from symnav.app.setup.config import ConfigError, load_config, load_run_config
 from symnav.app.setup.track_sets import ValidationSet
 from symnav.app.training.train import Reporter, Trainer
 from symnav.app.training.validation import (
-    VALIDATION_FILE,
     VALIDATION_HEADER,
     ValidationRow,
     pick,
@@ -96,11 +97,11 @@ def test_validation_csv_round_trips_and_anything_else_reads_as_missing(tmp_path)
     header = ",".join(VALIDATION_HEADER)
     damages = ["", "a,b\n1,2", "2,1,3,0.5", "1,4,3,0.5", "1,1,3,nan", "1,1,3", "1,x,3,0.5"]
     for damaged in damages[:2] + [f"{header}\n{row}" for row in damages[2:]]:
-        (tmp_path / VALIDATION_FILE).write_text(damaged)
+        (tmp_path / VALIDATION).write_text(damaged)
         assert read_rows(tmp_path) is None, damaged
-    (tmp_path / VALIDATION_FILE).unlink()
+    (tmp_path / VALIDATION).unlink()
     assert read_rows(tmp_path) is None
-    (tmp_path / VALIDATION_FILE).mkdir()
+    (tmp_path / VALIDATION).mkdir()
     assert read_rows(tmp_path) is None
 
 
@@ -158,25 +159,25 @@ def _without_time(folder: Path) -> dict:
 
 def test_a_resumed_finished_run_computes_a_missing_validation_again_the_same(validated, tmp_path):
     again = _validated_run(tmp_path / "again")
-    rows, best = (again / VALIDATION_FILE).read_bytes(), _without_time(again)
-    assert rows == (validated / VALIDATION_FILE).read_bytes()
+    rows, best = (again / VALIDATION).read_bytes(), _without_time(again)
+    assert rows == (validated / VALIDATION).read_bytes()
     for damage in ("missing", "garbage"):
         if damage == "missing":
-            (again / VALIDATION_FILE).unlink()
+            (again / VALIDATION).unlink()
         else:
-            (again / VALIDATION_FILE).write_text("garbage")
+            (again / VALIDATION).write_text("garbage")
         assert main(["train", "--resume", str(again), "-q"]) == 0
-        assert (again / VALIDATION_FILE).read_bytes() == rows, damage
+        assert (again / VALIDATION).read_bytes() == rows, damage
         assert _without_time(again) == best, damage
 
 
 def test_a_finished_validated_run_resumes_without_driving_again(validated, capsys):
-    before = (validated / VALIDATION_FILE).stat().st_mtime_ns
+    before = (validated / VALIDATION).stat().st_mtime_ns
     assert main(["train", "--resume", str(validated)]) == 0
     err = capsys.readouterr()
     assert "run already finished at generation 5" in err.out + err.err
     assert "validation:" not in err.out + err.err
-    assert (validated / VALIDATION_FILE).stat().st_mtime_ns == before
+    assert (validated / VALIDATION).stat().st_mtime_ns == before
 
 
 def test_an_earlier_draws_generation_writes_the_best_yaml_training_wrote(tmp_path):

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from symnav.app.cli.main import main
-from symnav.app.runs.run_folder import read_best
+from symnav.app.runs.best_file import read_best
 from symnav.app.setup.config import load_config, run_config_from_text
 from symnav.tracks import track_file
 from symnav.tracks.generate import generate

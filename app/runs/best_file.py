@@ -1,0 +1,362 @@
+"""best.yaml: a chromosome with everything needed to drive it again, readable without symnav;
+read back with every field checked, an older symnav's file included."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import os
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from symnav.agents.episode import EpisodeParams, Setup
+from symnav.agents.network import NetworkSpec
+from symnav.app.runs.run_folder import RunFileError
+from symnav.physics.sensors import BEARING_BEFORE, SensorSpec
+from symnav.physics.vehicle import VehicleParams
+from symnav.tracks.infra import located_yaml
+from symnav.tracks.infra.atomic_file import write_text_atomic
+from symnav.tracks.infra.located_yaml import FieldPath, LocatedDocument, shown
+from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.model import ParamError
+
+ACTIVATION = "sigmoid(x) - 0.5"
+
+
+BEST_FORMAT = 1  # best.yaml's `format`
+
+
+MAX_BEST_BYTES = 50 * 2**20
+
+
+MAX_BEST_NODES = 3_000_000  # about what MAX_BEST_BYTES of YAML holds (one gene ~ 22 bytes)
+
+
+def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
+    """best.yaml as plain data, readable without this project."""
+    weights = setup.network.expand(genes[None, :])
+    layers_w = [w[0].tolist() for w in weights.matrices]
+    doc = {
+        "format": BEST_FORMAT,
+        "network": {
+            "layers": list(setup.network.layers),
+            "kind": setup.network.kind,
+            "bias": setup.network.bias,
+            **({"odd_inputs": setup.network.odd_inputs} if setup.network.odd_inputs else {}),
+            "activation": ACTIVATION,
+            "steering": "delta = clip(max_steer_deg * (o1 - o2), -max_steer_deg, max_steer_deg)",
+        },
+        "sensor": dataclasses.asdict(setup.sensor),
+        "vehicle": dataclasses.asdict(setup.vehicle),
+        "episode": dataclasses.asdict(setup.episode),
+        "track": {"name": setup.track.name, "source": setup.track.source},
+        **facts,
+        "genes": [float(g) for g in genes],
+        "weights": layers_w,
+    }
+    if weights.biases is not None:
+        doc["biases"] = [b[0].tolist() for b in weights.biases]
+    return doc
+
+
+def write_best(path: Path, setup: Setup, genes: np.ndarray, facts: dict) -> None:
+    text = yaml.safe_dump(best_document(setup, genes, facts), sort_keys=False, width=120)
+    write_text_atomic(path, text)
+
+
+@dataclass(frozen=True)
+class SavedController:
+    """A chromosome read back from best.yaml, with what it was trained with."""
+
+    genes: np.ndarray
+    network: NetworkSpec
+    sensor: SensorSpec
+    vehicle: VehicleParams
+    episode: EpisodeParams
+    track_name: str
+    track_source: str | None
+    generation: int | None = None  # the generation it came from, when saved
+    noise_entropy: int | None = None  # the training episode's noise SeedSequence, when saved
+    noise_spawn_key: tuple[int, ...] = ()
+    fitness: float = float("nan")  # [px^2/tick] its training episode's fitness, when saved
+    provenance: dict | None = None  # what made it (app/runs/provenance.py), when saved
+
+    def noise_seed(self, override: int | None = None) -> np.random.SeedSequence:
+        """`SeedSequence(override)`, or by default the one its training episode used."""
+        if override is not None or self.noise_entropy is None:
+            return np.random.SeedSequence(override or 0)
+        return np.random.SeedSequence(self.noise_entropy, spawn_key=self.noise_spawn_key)
+
+    def track_reference(self) -> str:
+        """The file it was trained on while that exists, else its name (a built-in's).
+
+        The file comes first: a track of one's own may carry a built-in's name."""
+        try:
+            if self.track_source and Path(self.track_source).is_file():
+                return self.track_source
+        except (OSError, ValueError):  # a name no file can have: the track loader says so
+            return self.track_source
+        return self.track_name
+
+
+_BEST_REQUIRED = ("format", "network", "sensor", "vehicle", "episode", "track", "genes")
+
+
+_BEST_OPTIONAL = (
+    "generation",
+    "fitness",
+    "noise_seed",
+    "provenance",
+    # descriptive, ignored: training's other facts and the weights the genes expand to
+    "individual",
+    "progress",
+    "progress_fraction",
+    "ticks",
+    "success",
+    "success_rate",
+    "tracks",
+    "weights",
+    "biases",
+)
+
+
+ADDED_FIELDS = frozenset(
+    {"tick_cap_factor", "goal_bearing", "odd_inputs", "noise_mean", "bearing", "bearing_gain"}
+)
+"""Fields of best.yaml's sections added after its format 1: optional, with their defaults, so
+an older best.yaml still reads (and replays as it trained: its max_ticks is a number)."""
+
+
+class _Checker:
+    """Type checks of the values of one parsed YAML document, each error located in it."""
+
+    def __init__(self, doc: LocatedDocument):
+        self.doc = doc
+
+    def fail(self, path: FieldPath, message: str) -> RunFileError:
+        return self.doc.error(path, message, RunFileError)
+
+    def mapping(
+        self,
+        path: FieldPath,
+        value: Any,
+        required: tuple[str, ...],
+        optional: tuple[str, ...] = (),
+    ) -> dict[str, Any]:
+        """`value` as a mapping whose keys are all of `required` and some of `optional`."""
+        return self.doc.mapping(path, value, required, optional, RunFileError)
+
+    def number(self, path: FieldPath, value: Any) -> float:
+        """A finite int or float (not a bool), as a float."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(path, f"expected a number (got {shown(value)})")
+        try:
+            number = float(value)
+        except OverflowError:  # an int beyond any float
+            raise self.fail(path, f"expected a finite number (got {shown(value)})") from None
+        if not math.isfinite(number):
+            raise self.fail(path, f"expected a finite number (got {shown(value)})")
+        return number
+
+    def whole(self, path: FieldPath, value: Any, minimum: int | None = None) -> int:
+        """A whole number (an int, or a float such as 3.0), optionally >= `minimum`."""
+        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+            value = int(value)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(path, f"expected a whole number (got {shown(value)})")
+        if minimum is not None and value < minimum:
+            raise self.fail(path, f"must be >= {minimum} (got {shown(value)})")
+        return value
+
+    def string(self, path: FieldPath, value: Any, *, empty: bool = True) -> str:
+        if not isinstance(value, str) or (not empty and not value):
+            kind = "a string" if empty else "a non-empty string"
+            raise self.fail(path, f"expected {kind} (got {shown(value)})")
+        return value
+
+    def boolean(self, path: FieldPath, value: Any) -> bool:
+        if not isinstance(value, bool):
+            raise self.fail(path, f"expected true or false (got {shown(value)})")
+        return value
+
+    def sequence(self, path: FieldPath, value: Any, what: str) -> list:
+        if not isinstance(value, list):
+            raise self.fail(path, f"expected a list of {what} (got {shown(value)})")
+        return value
+
+    def typed(self, path: FieldPath, value: Any, hint: Any) -> Any:
+        """`value` checked against a dataclass field's type: float, int, str, bool, X | None."""
+        args = typing.get_args(hint)
+        if type(None) in args:
+            if value is None:
+                return None
+            rest = [a for a in args if a is not type(None)]
+            hint = rest[0] if len(rest) == 1 else hint
+        if hint is float:
+            return self.number(path, value)
+        if hint is int:
+            return self.whole(path, value)
+        if hint is str:
+            return self.string(path, value)
+        if hint is bool:
+            return self.boolean(path, value)
+        return value  # another kind of field: its domain class judges it
+
+    def section(self, name: str, value: Any, cls: type) -> Any:
+        """The domain object `cls` built from the mapping `value`, whose keys are exactly the
+        fields of `cls`; a ParamError is located at the field it names."""
+        hints = _field_types(cls)
+        required = tuple(k for k in hints if k not in ADDED_FIELDS)
+        optional = tuple(k for k in hints if k in ADDED_FIELDS)
+        body = self.mapping((name,), value, required, optional)
+        values = {
+            key: self.typed((name, key), body[key], hint)
+            for key, hint in hints.items()
+            if key in body
+        }
+        if cls is SensorSpec:  # an older best.yaml: the bearing it trained with
+            values |= {k: v for k, v in BEARING_BEFORE.items() if k not in body}
+        return self.build(name, cls, **values)
+
+    def build(self, name: str, cls: type, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return cls(*args, **kwargs)
+        except ParamError as exc:
+            raise self.fail((name, exc.name), exc.message) from None
+
+
+_NAMED_TYPES = {"float": float, "int": int, "str": str, "bool": bool}
+
+
+@functools.cache
+def _field_types(cls: type) -> dict[str, Any]:
+    """{field name: its type} of the dataclass `cls`, in field order."""
+    try:
+        hints = typing.get_type_hints(cls)
+    except NameError:  # an annotation naming what only a type checker imports
+        hints = {}
+    return {
+        f.name: hints.get(f.name, _NAMED_TYPES.get(str(f.type), f.type))
+        for f in dataclasses.fields(cls)
+    }
+
+
+def read_best(path: str | os.PathLike) -> SavedController:
+    """Read best.yaml; anything wrong in it raises `RunFileError` at its line and field.
+
+    The document is a mapping: `format: 1`; `network` {layers: whole numbers, the first
+    sensor.beams, the last 2; kind; bias; the descriptive activation and steering};
+    `sensor`, `vehicle` and `episode` with exactly the fields of SensorSpec, VehicleParams
+    and EpisodeParams, whose rules they must pass; `track` {name, source: a path or null};
+    `genes`, network.n_genes finite numbers; optionally `generation` (>= 1), `fitness`
+    (finite), `noise_seed` {entropy, spawn_key} and `provenance` (a mapping). `weights` and
+    `biases` are derived from the genes and ignored, as are training's other facts
+    (individual, progress, progress_fraction, ticks, success).
+    """
+    source = str(path)
+    text = read_text(path, MAX_BEST_BYTES, RunFileError)
+    doc = located_yaml.parse(text, source, max_nodes=MAX_BEST_NODES, error=RunFileError)
+    check = _Checker(doc)
+    if doc.value is None:
+        raise check.fail((), "expected a symnav best.yaml (got an empty document)")
+    if not isinstance(doc.value, dict):
+        raise check.fail((), f"expected a symnav best.yaml, a mapping (got {shown(doc.value)})")
+    top = check.mapping((), doc.value, _BEST_REQUIRED, _BEST_OPTIONAL)
+    version = check.whole(("format",), top["format"])
+    if version != BEST_FORMAT:
+        message = f"unsupported format; this symnav reads {BEST_FORMAT} (got {version})"
+        raise check.fail(("format",), message)
+    network = _read_network(check, top["network"])
+    sensor = check.section("sensor", top["sensor"], SensorSpec)
+    if network.layers[0] != sensor.inputs:
+        bearing = " and one for the goal bearing" if sensor.goal_bearing else ""
+        raise check.fail(
+            ("network", "layers"),
+            f"the first layer must be {sensor.inputs}, one input a beam{bearing} "
+            f"(got layers {list(network.layers)})",
+        )
+    if network.odd_inputs != int(sensor.goal_bearing):
+        raise check.fail(
+            ("network", "odd_inputs"),
+            f"must be {int(sensor.goal_bearing)}, the goal bearing's inputs "
+            f"(got {network.odd_inputs})",
+        )
+    vehicle = check.section("vehicle", top["vehicle"], VehicleParams)
+    episode = check.section("episode", top["episode"], EpisodeParams)
+    track = check.mapping(("track",), top["track"], ("name", "source"))
+    name = check.string(("track", "name"), track["name"], empty=False)
+    track_source = track["source"]
+    if track_source is not None:
+        check.string(("track", "source"), track_source)
+    genes = _read_genes(check, top["genes"], network)
+    generation = top.get("generation")
+    if generation is not None:
+        generation = check.whole(("generation",), generation, minimum=1)
+    fitness = float("nan")
+    if "fitness" in top:
+        fitness = check.number(("fitness",), top["fitness"])
+    entropy, spawn_key = None, ()
+    if "noise_seed" in top:
+        seed = check.mapping(("noise_seed",), top["noise_seed"], ("entropy", "spawn_key"))
+        entropy = check.whole(("noise_seed", "entropy"), seed["entropy"], minimum=0)
+        keys = check.sequence(("noise_seed", "spawn_key"), seed["spawn_key"], "whole numbers")
+        spawn_key = tuple(
+            check.whole(("noise_seed", "spawn_key", i), k, minimum=0) for i, k in enumerate(keys)
+        )
+    provenance = None
+    if "provenance" in top:
+        provenance = top["provenance"]
+        if not isinstance(provenance, dict):
+            raise check.fail(("provenance",), f"expected a mapping (got {shown(provenance)})")
+        if "track_sha256" in provenance:
+            check.string(("provenance", "track_sha256"), provenance["track_sha256"])
+    return SavedController(
+        genes=genes,
+        network=network,
+        sensor=sensor,
+        vehicle=vehicle,
+        episode=episode,
+        track_name=name,
+        track_source=track_source,
+        generation=generation,
+        noise_entropy=entropy,
+        noise_spawn_key=spawn_key,
+        fitness=fitness,
+        provenance=provenance,
+    )
+
+
+def _read_network(check: _Checker, value: Any) -> NetworkSpec:
+    """best.yaml's `network`: its structure; the descriptive keys are not read."""
+    net = check.mapping(
+        ("network",), value, ("layers", "kind", "bias"), ("odd_inputs", "activation", "steering")
+    )
+    items = check.sequence(("network", "layers"), net["layers"], "whole numbers")
+    layers = tuple(check.whole(("network", "layers", i), n) for i, n in enumerate(items))
+    kind = check.string(("network", "kind"), net["kind"])
+    bias = check.boolean(("network", "bias"), net["bias"])
+    odd = check.whole(("network", "odd_inputs"), net.get("odd_inputs", 0), minimum=0)
+    network = check.build("network", NetworkSpec, layers, kind, bias, odd)
+    if network.layers[-1] != 2:
+        raise check.fail(
+            ("network", "layers"),
+            f"the last layer must be 2, the two steering outputs (got layers {list(layers)})",
+        )
+    return network
+
+
+def _read_genes(check: _Checker, value: Any, network: NetworkSpec) -> np.ndarray:
+    items = check.sequence(("genes",), value, "numbers")
+    if len(items) != network.n_genes:
+        raise check.fail(
+            ("genes",),
+            f"expected {network.n_genes} genes, the chromosome of a {network.kind} network "
+            f"{list(network.layers)}{' with biases' if network.bias else ''} (got {len(items)})",
+        )
+    return np.array([check.number(("genes", i), g) for i, g in enumerate(items)], dtype=float)
