@@ -14,8 +14,6 @@ from importlib import metadata
 from symnav.tracks import track_file
 from symnav.tracks.model import Track
 
-"""The run folder's copy of its track."""
-
 _PACKAGES = ("symnav", "numpy", "pymunk", "numba")
 
 
