@@ -35,12 +35,9 @@ from symnav.app.runs.history import HistoryRow, first_success, read_history
 from symnav.app.runs.run_folder import HISTORY
 from symnav.app.setup import config as config_module
 from symnav.app.setup.config import Config, ConfigError
-from symnav.app.training.train import (
-    Reporter,
-    TrainingError,
-    build_setup,
-    train_new,
-)
+from symnav.app.training.folders import train_new
+from symnav.app.training.reporter import Reporter
+from symnav.app.training.train import TrainingError, build_setup
 from symnav.app.training.train import load_track as _load_track
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin

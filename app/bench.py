@@ -23,7 +23,8 @@ from symnav.agents.episode import Simulation
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
 from symnav.app.setup.config import MAX_WORKERS, load_config
-from symnav.app.training.train import Reporter, Trainer, load_track, vehicle_params
+from symnav.app.training.reporter import Reporter
+from symnav.app.training.train import Trainer, load_track, vehicle_params
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World

@@ -16,7 +16,8 @@ from pathlib import Path
 from symnav.agents.evaluate import SerialEvaluator
 from symnav.agents.seeding import ga_rng, individual_seeds, on_track
 from symnav.app.setup.config import load_config
-from symnav.app.training.train import Reporter, Trainer
+from symnav.app.training.reporter import Reporter
+from symnav.app.training.train import Trainer
 
 REPEATS = 5
 

@@ -62,10 +62,11 @@ def _train_overrides(args: argparse.Namespace) -> list[str]:
 
 def cmd_train(args: argparse.Namespace) -> int:
     from symnav.app import api
-    from symnav.app.training import train
+    from symnav.app.training import folders, train
+    from symnav.app.training.reporter import Reporter
 
     overrides = _train_overrides(args)
-    reporter = train.Reporter(args.quiet)
+    reporter = Reporter(args.quiet)
     try:
         if args.address is not None and args.backend != "ray":
             raise UserError("--address names a Ray cluster: give it with --backend ray")
@@ -74,7 +75,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                 raise UserError("--resume takes the run's own config.yaml; drop --config")
             if args.out is not None:
                 raise UserError("--resume continues the run in its own folder; drop --out")
-            return train.resume(args.resume, overrides, reporter, args.backend, args.address)
+            return folders.resume(args.resume, overrides, reporter, args.backend, args.address)
         from symnav.app.setup.config import set_source
 
         try:
@@ -86,7 +87,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             if flag is None:
                 raise
             raise UserError(f"train: {flag}: {exc.message}") from None
-        status, _ = train.train_new(config, None, args.out, reporter, args.backend, args.address)
+        status, _ = folders.train_new(config, None, args.out, reporter, args.backend, args.address)
         return status
     except train.TrainingError as exc:
         raise UserError(f"train: {exc}") from None

@@ -82,7 +82,9 @@ def train_one(out: str, spec: RunSpec, evaluate: tuple[str, ...] = ()) -> RunRes
     (and check a noisy success on fresh noise seeds)."""
     from symnav.app.setup.config import sensor_spec
     from symnav.app.training.compare import first_success, run_or_continue
-    from symnav.app.training.train import Reporter, TrainingError, with_absolute_track
+    from symnav.app.training.folders import with_absolute_track
+    from symnav.app.training.reporter import Reporter
+    from symnav.app.training.train import TrainingError
 
     started = time.perf_counter()
     folder = Path(out) / spec.folder

@@ -23,17 +23,15 @@ from symnav.app.runs import crash_report, history
 from symnav.app.runs.history import read_history
 from symnav.app.runs.run_folder import CONFIG, HISTORY
 from symnav.app.setup.config import Config, load_config, load_run_config
-from symnav.app.training.train import (
+from symnav.app.training.folders import (
     RESUMABLE,
-    Reporter,
-    Trainer,
-    TrainingError,
     continue_run,
     lock_run_folder,
-    run_track,
     start_run,
     with_absolute_track,
 )
+from symnav.app.training.reporter import Reporter
+from symnav.app.training.train import Trainer, TrainingError, run_track
 from symnav.tracks import builtin
 from symnav.tracks.infra.atomic_file import leftover_temporaries, write_text_atomic
 
@@ -154,7 +152,7 @@ def _without_ignored(config: Config, saved: Config) -> Config:
 
 
 def _same_experiment(a: Config, b: Config) -> bool:
-    """Equal but for what may change on --resume (train.RESUMABLE: generations, workers,
+    """Equal but for what may change on --resume (folders.RESUMABLE: generations, workers,
     recording, the stop rules)."""
     kept = {key.split(".", 1)[1]: getattr(b.run, key.split(".", 1)[1])
             for key in RESUMABLE if key.startswith("run.")}  # fmt: skip

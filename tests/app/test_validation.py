@@ -18,7 +18,8 @@ from symnav.app.runs.history import read_history
 from symnav.app.runs.run_folder import VALIDATION
 from symnav.app.setup.config import ConfigError, load_config, load_run_config
 from symnav.app.setup.track_sets import ValidationSet
-from symnav.app.training.train import Reporter, Trainer
+from symnav.app.training.reporter import Reporter
+from symnav.app.training.train import Trainer
 from symnav.app.training.validation import (
     VALIDATION_HEADER,
     ValidationRow,
