@@ -34,7 +34,8 @@ from symnav.app.runs.best_file import read_best
 from symnav.app.runs.history import HistoryRow, first_success, read_history
 from symnav.app.runs.run_folder import HISTORY
 from symnav.app.setup import config as config_module
-from symnav.app.setup.config import Config, ConfigError
+from symnav.app.setup.config import ConfigError
+from symnav.app.setup.sections import Config
 from symnav.app.training.folders import train_new
 from symnav.app.training.reporter import Reporter
 from symnav.app.training.train import TrainingError, build_setup

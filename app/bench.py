@@ -22,7 +22,8 @@ import numpy as np
 from symnav.agents.episode import Simulation
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
-from symnav.app.setup.config import MAX_WORKERS, load_config
+from symnav.app.setup.config import load_config
+from symnav.app.setup.sections import MAX_WORKERS
 from symnav.app.training.reporter import Reporter
 from symnav.app.training.train import Trainer, load_track, vehicle_params
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure

@@ -41,7 +41,8 @@ from symnav.app.replay.controller import load_controller
 from symnav.app.runs.best_file import read_best
 from symnav.app.runs.checkpoint import read_checkpoint
 from symnav.app.runs.history import read_history
-from symnav.app.setup.config import SECTIONS, load_config
+from symnav.app.setup.config import load_config
+from symnav.app.setup.sections import SECTIONS
 from symnav.tracks import builtin, track_file
 from symnav.tracks.infra.located_yaml import SourceError, parse
 from symnav.tracks.infra.param_error import ParamError

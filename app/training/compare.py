@@ -22,7 +22,8 @@ from pathlib import Path
 from symnav.app.runs import crash_report, history
 from symnav.app.runs.history import read_history
 from symnav.app.runs.run_folder import CONFIG, HISTORY
-from symnav.app.setup.config import Config, load_config, load_run_config
+from symnav.app.setup.config import load_config, load_run_config
+from symnav.app.setup.sections import Config
 from symnav.app.training.folders import (
     RESUMABLE,
     continue_run,

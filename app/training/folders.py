@@ -28,13 +28,12 @@ from symnav.app.runs.run_folder import (
 from symnav.app.runs.run_lock import RunLock, RunLockError
 from symnav.app.setup.config import (
     MAX_CONFIG_BYTES,
-    SECTIONS,
-    Config,
     ConfigError,
     dumps_config,
     load_run_config,
     run_config_from_text,
 )
+from symnav.app.setup.sections import SECTIONS, Config
 from symnav.app.training.reporter import Reporter
 from symnav.app.training.train import Trainer, TrainingError, run_track
 from symnav.tracks import builtin

@@ -57,8 +57,6 @@ from symnav.app.runs.run_folder import (
     RunFileError,
 )
 from symnav.app.setup.config import (
-    Config,
-    RunSection,
     dumps_config,
     episode_params,
     network_spec,
@@ -69,6 +67,7 @@ from symnav.app.setup.config import (
     validation_set_of,
     vehicle_params,
 )
+from symnav.app.setup.sections import Config, RunSection
 from symnav.app.setup.track_sets import TrackSetError, TrainingSet
 from symnav.app.training import validation
 from symnav.app.training.reporter import Reporter, say_always

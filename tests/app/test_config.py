@@ -10,8 +10,6 @@ from symnav.agents.episode import EpisodeParams
 from symnav.agents.ga import GAParams
 from symnav.agents.network import DEFAULT_HIDDEN, NetworkSpec
 from symnav.app.setup.config import (
-    SECTIONS,
-    Config,
     ConfigError,
     dumps_config,
     episode_params,
@@ -21,6 +19,7 @@ from symnav.app.setup.config import (
     sensor_spec,
     vehicle_params,
 )
+from symnav.app.setup.sections import SECTIONS, Config
 from symnav.physics.sensors import DEFAULT_BEAMS, DEFAULT_MODEL, SensorSpec
 from symnav.physics.vehicle import VehicleParams
 
