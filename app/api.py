@@ -34,12 +34,13 @@ from symnav.app.runs.best_file import read_best
 from symnav.app.runs.history import HistoryRow, first_success, read_history
 from symnav.app.runs.run_folder import HISTORY
 from symnav.app.setup import config as config_module
+from symnav.app.setup.build import build_setup
+from symnav.app.setup.build import load_track as _load_track
 from symnav.app.setup.config import ConfigError
 from symnav.app.setup.sections import Config
 from symnav.app.training.folders import train_new
 from symnav.app.training.reporter import Reporter
-from symnav.app.training.train import TrainingError, build_setup
-from symnav.app.training.train import load_track as _load_track
+from symnav.app.training.train import TrainingError
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import builtin
 from symnav.tracks.model import ParamError, Track

@@ -22,10 +22,11 @@ import numpy as np
 from symnav.agents.episode import Simulation
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
+from symnav.app.setup.build import load_track
 from symnav.app.setup.config import load_config
 from symnav.app.setup.sections import MAX_WORKERS
 from symnav.app.training.reporter import Reporter
-from symnav.app.training.train import Trainer, load_track, vehicle_params
+from symnav.app.training.train import Trainer, vehicle_params
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World

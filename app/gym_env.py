@@ -53,10 +53,11 @@ from gymnasium import spaces
 from symnav.agents.episode import Episode, Setup, Simulation
 from symnav.agents.ga import MAX_POPULATION
 from symnav.agents.seeding import training_track_seeds
+from symnav.app.setup.build import build_setup, load_track
 from symnav.app.setup.config import load_config
 from symnav.app.setup.sections import Config
 from symnav.app.setup.track_sets import Loader, TrackSetError, parse_generated, track_loaders
-from symnav.app.training.train import build_setup, load_track, vehicle_params
+from symnav.app.training.train import vehicle_params
 from symnav.tracks.builtin import DEFAULT_TRACK
 from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.model import ParamError

@@ -13,8 +13,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from symnav.app.runs.run_folder import RunFileError
-from symnav.tracks.infra.atomic_file import write_text_atomic
+import numpy as np
+
+from symnav.agents.ga import best_index, sanitize_fitness
+from symnav.agents.set_fitness import SetOutcome
+from symnav.app.runs.run_folder import (
+    RunFileError,
+)
+from symnav.tracks.infra.atomic_file import (
+    write_text_atomic,
+)
 from symnav.tracks.infra.located_yaml import shown
 from symnav.tracks.infra.source_file import read_text
 
@@ -259,3 +267,39 @@ def car_ticks_spent(history: Sequence[HistoryRow]) -> int:
     """The car-ticks of every generation of `history`, summed (a row an older symnav wrote
     without them counts 0): what `run.car_tick_budget` is compared with."""
     return sum(row.car_ticks or 0 for row in history)
+
+
+def summarise(
+    generation: int, outcome: SetOutcome, seconds: float, success: bool, rate: float
+) -> HistoryRow:
+    """history.csv's row: the fitness is the set's, best_progress the best chromosome's mean
+    progress fraction over the tracks; `success` and its `rate` as agents/success.py's rule
+    found them (Trainer._success)."""
+    best = best_index(outcome.fitness)
+    return HistoryRow(
+        generation=generation,
+        best_fitness=float(sanitize_fitness(outcome.fitness)[best]),
+        mean_fitness=float(np.mean(outcome.fitness)),
+        median_fitness=float(np.median(outcome.fitness)),
+        best_progress=float(outcome.mean_fraction[best]),
+        success=success,
+        seconds=seconds,
+        car_ticks=sum(int(np.sum(track.ticks)) for track in outcome.tracks),
+        success_rate=rate,
+    )
+
+
+def per_track_rows(generation: int, outcome: SetOutcome, names: list[str]) -> list[PerTrackRow]:
+    """per_track.csv's rows of one generation: each track's best progress fraction, and the
+    generation's best chromosome's there."""
+    leader = best_index(outcome.fitness)
+    return [
+        PerTrackRow(
+            generation,
+            name,
+            float(outcome.fractions[:, t].max()),
+            float(outcome.fractions[leader, t]),
+            bool(outcome.tracks[t].success[leader]),
+        )
+        for t, name in enumerate(names)
+    ]

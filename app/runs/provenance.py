@@ -46,3 +46,12 @@ def provenance(track: Track) -> dict[str, str]:
         "track_sha256": track_sha256(track),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }
+
+
+def set_sha256(tracks: list[Track]) -> str:
+    """What identifies a run's tracks: the track's sha256 for one, for a set the sha256 of its
+    tracks' sha256s, one a line in order."""
+    shas = [track_sha256(t) for t in tracks]
+    if len(shas) == 1:
+        return shas[0]
+    return hashlib.sha256("\n".join(shas).encode("ascii")).hexdigest()

@@ -11,7 +11,6 @@ worker count, and a resumed run continues exactly where it stopped.
 
 from __future__ import annotations
 
-import hashlib
 import io
 import os
 import sys
@@ -21,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.episode import Setup, progress_measure
+from symnav.agents.episode import progress_measure
 from symnav.agents.evaluate import EvaluationError, SerialEvaluator, make_evaluator
 from symnav.agents.ga import best_index, sanitize_fitness
 from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
@@ -39,11 +38,13 @@ from symnav.app.runs.history import (
     PerTrackRow,
     car_ticks_spent,
     first_success,
+    per_track_rows,
     read_per_track,
+    summarise,
     write_history,
     write_per_track,
 )
-from symnav.app.runs.provenance import provenance, track_sha256, track_text
+from symnav.app.runs.provenance import provenance, set_sha256, track_sha256, track_text
 from symnav.app.runs.run_folder import (
     BEST,
     BEST_FILM,
@@ -56,12 +57,10 @@ from symnav.app.runs.run_folder import (
     TRACK_COPY,
     RunFileError,
 )
+from symnav.app.setup.build import build_setup, load_track
 from symnav.app.setup.config import (
     dumps_config,
-    episode_params,
-    network_spec,
     optimizer_of,
-    sensor_spec,
     success_rule,
     training_set_of,
     validation_set_of,
@@ -71,7 +70,6 @@ from symnav.app.setup.sections import Config, RunSection
 from symnav.app.setup.track_sets import TrackSetError, TrainingSet
 from symnav.app.training import validation
 from symnav.app.training.reporter import Reporter, say_always
-from symnav.physics.vehicle import VehicleParams
 from symnav.tracks import track_file
 from symnav.tracks.infra import signals
 from symnav.tracks.infra.atomic_file import (
@@ -103,10 +101,6 @@ def _budget_spent(run: RunSection, history: list[HistoryRow]) -> bool:
     return 0 < run.car_tick_budget <= car_ticks_spent(history)
 
 
-def load_track(name: str, vehicle: VehicleParams) -> Track:
-    return track_file.load(name, vehicle.footprint)
-
-
 def run_track(config: Config, folder: Path, say=None) -> Track:
     """The track a run folder trained on: its copy `track.yaml` (`say(note)` is told when the
     track its config names has changed since), or, in a folder older than copies, the one
@@ -125,63 +119,6 @@ def run_track(config: Config, folder: Path, say=None) -> Track:
             what = "cannot be read" if named is None else "has changed since the run began"
             say(f"{config.track.name} {what}; using the run's own copy {copy}")
     return track
-
-
-def build_setup(config: Config, track: Track) -> Setup:
-    """The simulation pieces a config describes, for one track."""
-    return Setup(
-        track,
-        vehicle_params(config),
-        sensor_spec(config, track.lane_width),
-        network_spec(config),
-        episode_params(config),
-        backend=config.sensor.backend,
-    )
-
-
-def summarise(
-    generation: int, outcome: SetOutcome, seconds: float, success: bool, rate: float
-) -> HistoryRow:
-    """history.csv's row: the fitness is the set's, best_progress the best chromosome's mean
-    progress fraction over the tracks; `success` and its `rate` as agents/success.py's rule
-    found them (Trainer._success)."""
-    best = best_index(outcome.fitness)
-    return HistoryRow(
-        generation=generation,
-        best_fitness=float(sanitize_fitness(outcome.fitness)[best]),
-        mean_fitness=float(np.mean(outcome.fitness)),
-        median_fitness=float(np.median(outcome.fitness)),
-        best_progress=float(outcome.mean_fraction[best]),
-        success=success,
-        seconds=seconds,
-        car_ticks=sum(int(np.sum(track.ticks)) for track in outcome.tracks),
-        success_rate=rate,
-    )
-
-
-def per_track_rows(generation: int, outcome: SetOutcome, names: list[str]) -> list[PerTrackRow]:
-    """per_track.csv's rows of one generation: each track's best progress fraction, and the
-    generation's best chromosome's there."""
-    leader = best_index(outcome.fitness)
-    return [
-        PerTrackRow(
-            generation,
-            name,
-            float(outcome.fractions[:, t].max()),
-            float(outcome.fractions[leader, t]),
-            bool(outcome.tracks[t].success[leader]),
-        )
-        for t, name in enumerate(names)
-    ]
-
-
-def set_sha256(tracks: list[Track]) -> str:
-    """What identifies a run's tracks: the track's sha256 for one, for a set the sha256 of its
-    tracks' sha256s, one a line in order."""
-    shas = [track_sha256(t) for t in tracks]
-    if len(shas) == 1:
-        return shas[0]
-    return hashlib.sha256("\n".join(shas).encode("ascii")).hexdigest()
 
 
 def training_set(config: Config) -> TrainingSet | None:

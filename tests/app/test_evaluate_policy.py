@@ -11,7 +11,7 @@ from symnav.agents.seeding import evaluation_seeds
 from symnav.app import api
 from symnav.app.replay.controller import load_controller
 from symnav.app.replay.evaluation import evaluate_on
-from symnav.app.training.train import build_setup
+from symnav.app.setup.build import build_setup
 from symnav.tracks import track_file
 from symnav.tracks.model import ParamError
 

@@ -24,7 +24,7 @@ from symnav.app.runs.checkpoint import check_checkpoint, read_checkpoint, write_
 from symnav.app.runs.history import HISTORY_HEADER, HistoryRow, read_history, write_history
 from symnav.app.runs.provenance import track_sha256
 from symnav.app.runs.run_folder import RunFileError
-from symnav.app.training.train import load_track
+from symnav.app.setup.build import load_track
 from symnav.physics.sensors import SensorSpec
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.infra.located_yaml import SourceError

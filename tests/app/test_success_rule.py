@@ -19,8 +19,8 @@ from symnav.agents.success import SuccessRule
 from symnav.app.cli.main import main
 from symnav.app.runs.best_file import read_best
 from symnav.app.runs.history import read_history
+from symnav.app.setup.build import build_setup, load_track
 from symnav.app.setup.config import load_config, vehicle_params
-from symnav.app.training.train import build_setup, load_track
 
 # The history of these two runs as the version before the success rule wrote it (measured
 # with that version: `symnav train --set ga.population=40 --generations 4 --keep-going

@@ -31,7 +31,7 @@ from symnav.app.runs.history import (
     read_per_track,
     write_per_track,
 )
-from symnav.app.runs.provenance import track_sha256
+from symnav.app.runs.provenance import set_sha256, track_sha256
 from symnav.app.runs.run_folder import RunFileError
 from symnav.app.setup.config import load_config, vehicle_params
 from symnav.app.setup.track_sets import (
@@ -42,7 +42,6 @@ from symnav.app.setup.track_sets import (
     parse_generated,
     track_loaders,
 )
-from symnav.app.training.train import set_sha256
 from symnav.tracks import builtin, track_file
 from symnav.tracks.model import ParamError
 
