@@ -20,32 +20,24 @@ start-footprint and reachability checks: `generate` runs each one through
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from symnav.tracks.corridor import _DIRECTIONS, DEFAULT_MARGIN, Cell, corridor_track, split_walls
 from symnav.tracks.model import (
     DEFAULT_LANE_WIDTH,
     MAX_AREA,
     MAX_SEGMENTS,
     CarFootprint,
-    Goal,
     Obstacle,
     ParamError,
-    Point,
-    Start,
     Track,
 )
 
-Cell = tuple[int, int]  # (column, row) on the lattice
-
-_DIRECTIONS = ((1, 0), (0, 1), (-1, 0), (0, -1))  # +x, +y (down), -x, -y: a right turn is +1
-
 DEFAULT_COLS = 14
 DEFAULT_ROWS = 9
-DEFAULT_MARGIN = 20.0  # [px] between the lattice and the world border
-GOAL_RADIUS = 30.0  # [px]
 DEFAULT_OBSTACLE_RATE = 0.6  # share of the cells that may hold an obstacle and get one
 DEFAULT_GAP_MARGIN = 35.0  # [px] beyond the car's width left free beside an obstacle
 MAX_LATTICE = 60  # bound of cols and rows: 60 x 60 lanes of 80 px fill the largest world
@@ -58,81 +50,6 @@ MAX_FEATURES = 50  # bound of `branches` and `steps`
 MAX_LAYOUTS = 1000  # layouts drawn for one track before giving up
 MAX_REJECTED = 20  # drawn layouts that may fail validation before giving up
 _CAR = CarFootprint()
-
-
-def cell_centre(cell: Cell, size: float, margin: float) -> Point:
-    """Centre [px] of a lattice cell `size` px wide; the lattice starts `margin` px from 0."""
-    return (margin + (cell[0] + 0.5) * size, margin + (cell[1] + 0.5) * size)
-
-
-def corridor_walls(
-    path: Sequence[Cell],
-    rooms: Iterable[Iterable[Cell]] = (),
-    size: float = DEFAULT_LANE_WIDTH,
-    margin: float = DEFAULT_MARGIN,
-    *,
-    branches: Iterable[Sequence[Cell]] = (),
-) -> tuple[tuple[Point, Point], ...]:
-    """Walls [px] around a corridor that passes through `path` cell by cell.
-
-    Consecutive path cells are open to each other; so are consecutive cells of each branch (a
-    side corridor, from its junction cell on `path` to its dead end) and adjacent cells of one
-    room (a set of cells, for wider areas). Every other edge of a used cell is a wall. Collinear
-    edges are merged, so each returned wall is one straight two-point polyline, in a fixed order.
-    """
-    open_pairs = {frozenset(pair) for pair in zip(path[:-1], path[1:])}
-    used = set(path)
-    for branch in branches:
-        open_pairs.update(frozenset(pair) for pair in zip(branch[:-1], branch[1:]))
-        used.update(branch)
-    for room in rooms:
-        room = set(room)
-        used |= room
-        for c, r in room:
-            for n in ((c + 1, r), (c, r + 1)):
-                if n in room:
-                    open_pairs.add(frozenset(((c, r), n)))
-    horizontal: set[tuple[int, int]] = set()  # (lattice line y, column) of a unit edge
-    vertical: set[tuple[int, int]] = set()  # (lattice line x, row)
-    for c, r in used:
-        for dc, dr in _DIRECTIONS:
-            if frozenset(((c, r), (c + dc, r + dr))) in open_pairs:
-                continue
-            if dr:
-                horizontal.add((r + (dr > 0), c))
-            else:
-                vertical.add((c + (dc > 0), r))
-    walls = []
-    for line, start, end in _runs(horizontal):
-        walls.append(
-            (
-                (margin + start * size, margin + line * size),
-                (margin + end * size, margin + line * size),
-            )
-        )
-    for line, start, end in _runs(vertical):
-        walls.append(
-            (
-                (margin + line * size, margin + start * size),
-                (margin + line * size, margin + end * size),
-            )
-        )
-    return tuple(walls)
-
-
-def _runs(edges: set[tuple[int, int]]) -> list[tuple[int, int, int]]:
-    """Merge unit edges (line, index) into maximal runs (line, first index, last index + 1)."""
-    runs = []
-    for line, index in sorted(edges):
-        if runs and runs[-1][0] == line and runs[-1][2] == index:
-            runs[-1][2] = index + 1
-        else:
-            runs.append([line, index, index + 1])
-    return [tuple(run) for run in runs]
-
-
-def _heading_deg(a: Cell, b: Cell) -> float:
-    return math.degrees(math.atan2(b[1] - a[1], b[0] - a[0])) % 360.0
 
 
 def _walk(
@@ -378,37 +295,6 @@ def _branch_cells(
     return cells
 
 
-def corridor_track(
-    name: str,
-    path: Sequence[Cell],
-    *,
-    rooms: Iterable[Iterable[Cell]] = (),
-    branches: Iterable[Sequence[Cell]] = (),
-    obstacles: Sequence[Obstacle] = (),
-    lane_width: float = DEFAULT_LANE_WIDTH,
-    margin: float = DEFAULT_MARGIN,
-    lattice: tuple[int, int] | None = None,
-    description: str = "",
-) -> Track:
-    """A track whose corridor follows `path`: start at the centre of the first cell facing the
-    second, goal at the centre of the last; `branches` and `rooms` as in `corridor_walls`.
-    `lattice` (cols, rows) sets the world size; by default it just holds the used cells."""
-    branches = [tuple(branch) for branch in branches]
-    rooms = [tuple(room) for room in rooms]
-    cells = [*path, *(c for room in rooms for c in room), *(c for b in branches for c in b)]
-    cols, rows = lattice or (max(c for c, _ in cells) + 1, max(r for _, r in cells) + 1)
-    return Track(
-        name=name,
-        size=(2 * margin + cols * lane_width, 2 * margin + rows * lane_width),
-        start=Start(cell_centre(path[0], lane_width, margin), _heading_deg(path[0], path[1])),
-        goal=Goal(cell_centre(path[-1], lane_width, margin), GOAL_RADIUS),
-        walls=corridor_walls(path, rooms, lane_width, margin, branches=branches),
-        obstacles=tuple(obstacles),
-        lane_width=lane_width,
-        description=description,
-    )
-
-
 def generate(
     seed: int,
     *,
@@ -562,24 +448,6 @@ class _Options:
         if self.both_sides:
             parts.append("obstacles_both_sides=True")
         return "".join(f", {part}" for part in parts)
-
-
-def split_walls(track: Track, min_segments: int) -> Track:
-    """The same track with every wall cut into equal collinear pieces, so that
-    `track.segments()` has at least `min_segments` rows (obstacle and border edges stay whole).
-    Walls already in several pieces are split piece by piece."""
-    pieces = sum(len(line) - 1 for line in track.walls)
-    fixed = len(track.segments()) - pieces
-    if not track.walls or fixed + pieces >= min_segments:
-        return track
-    k = math.ceil((min_segments - fixed) / pieces)
-    walls = []
-    for line in track.walls:
-        points = [line[0]]
-        for (ax, ay), (bx, by) in zip(line[:-1], line[1:]):
-            points.extend((ax + (bx - ax) * i / k, ay + (by - ay) * i / k) for i in range(1, k + 1))
-        walls.append(tuple(points))
-    return replace(track, walls=tuple(walls))
 
 
 def _generate(

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import pytest
 
 from symnav.tracks import track_file
-from symnav.tracks.generate import DEFAULT_GAP_MARGIN, DEFAULT_MARGIN, corridor_track, generate
+from symnav.tracks.corridor import DEFAULT_MARGIN, corridor_track
+from symnav.tracks.generate import DEFAULT_GAP_MARGIN, generate
 from symnav.tracks.model import CarFootprint, Obstacle, Point, Track
 
 LEAST_GAP = CarFootprint().width + DEFAULT_GAP_MARGIN  # [px] free beside every obstacle: 55

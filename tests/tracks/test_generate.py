@@ -10,13 +10,8 @@ import numpy as np
 import pytest
 
 from symnav.tracks import builtin, track_file
-from symnav.tracks.generate import (
-    corridor_track,
-    corridor_walls,
-    generate,
-    narrowest_lane,
-    split_walls,
-)
+from symnav.tracks.corridor import corridor_track, corridor_walls, split_walls
+from symnav.tracks.generate import generate, narrowest_lane
 from symnav.tracks.model import CarFootprint, Obstacle, ParamError, Track
 from symnav.tracks.progress import is_reachable
 
