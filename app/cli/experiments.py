@@ -11,13 +11,13 @@ from symnav.app.cli.arguments import UserError, add_command, int_between, non_ne
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from symnav.app.experiments import report, reproduce, suite
+    from symnav.app.experiments import report, reproduce, suite_file
 
     if args.address is not None and args.backend != "ray":
         raise UserError("reproduce: --address names a Ray cluster: give it with --backend ray")
     if args.out.exists() and not args.out.is_dir():
         raise UserError(f"reproduce: --out {args.out} is a file, not a folder")
-    chosen = suite.load_suite(args.suite)
+    chosen = suite_file.load_suite(args.suite)
     if args.only:
         chosen = chosen.only(args.only)
     if args.seeds is not None:
@@ -25,7 +25,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     chosen.with_readings(args.readings)  # an unknown reading is refused before anything runs
     copy = args.out / "suite.yaml"
     if copy.is_file():
-        before = suite.load_suite(copy)
+        before = suite_file.load_suite(copy)
         if before.name != chosen.name:
             raise UserError(
                 f"reproduce: {args.out} holds the suite {before.name!r}; give another --out"
@@ -68,7 +68,7 @@ def _suite_text(chosen, args: argparse.Namespace) -> str:
     covers every experiment the folder holds)."""
     import yaml
 
-    from symnav.app.experiments.suite import load_suite
+    from symnav.app.experiments.suite_file import load_suite
     from symnav.tracks.infra.source_file import read_text
 
     document = yaml.safe_load(read_text(chosen.source, 1_000_000, UserError))

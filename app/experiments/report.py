@@ -35,10 +35,10 @@ from symnav.app.experiments.suite import (
     Experiment,
     Reading,
     Suite,
-    load_suite,
     run_folder,
     run_overrides,
 )
+from symnav.app.experiments.suite_file import load_suite
 from symnav.app.experiments.suite_stats import Summary, mean_interval, summarise, to_json
 from symnav.app.experiments.verdicts import (
     FAILS,

@@ -10,7 +10,8 @@ import pytest
 from symnav.app.cli.main import main
 from symnav.app.experiments.report_render import render_markdown, render_tables
 from symnav.app.experiments.report_tables import _curve_table
-from symnav.app.experiments.suite import SuiteError, load_suite, parse_suite
+from symnav.app.experiments.suite import SuiteError
+from symnav.app.experiments.suite_file import load_suite, parse_suite
 from symnav.app.experiments.suite_stats import mean_interval
 
 CURVE = """\

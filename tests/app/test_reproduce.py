@@ -21,7 +21,7 @@ import pytest
 import yaml
 
 from symnav.app.cli.main import main
-from symnav.app.experiments.suite import load_suite, parse_suite, resolve
+from symnav.app.experiments.suite_file import load_suite, parse_suite, resolve
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 

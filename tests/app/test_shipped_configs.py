@@ -7,7 +7,8 @@ import pytest
 
 from symnav.app.cli.arguments import CONFIG_HELP
 from symnav.app.cli.main import main
-from symnav.app.experiments.suite import SuiteError, parse_suite
+from symnav.app.experiments.suite import SuiteError
+from symnav.app.experiments.suite_file import parse_suite
 from symnav.app.setup.config import builtin_configs, load_config
 from symnav.app.setup.track_sets import track_loaders
 from symnav.tracks import builtin
@@ -93,7 +94,7 @@ def test_a_suite_with_a_config_takes_its_generation_limit():
 
 
 def test_the_all_terrain_suite_is_the_config_on_three_seeds():
-    from symnav.app.experiments.suite import load_suite
+    from symnav.app.experiments.suite_file import load_suite
 
     suite = load_suite("all-terrain")
     assert suite.config == "all-terrain" and suite.seeds == (0, 1, 2)

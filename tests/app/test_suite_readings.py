@@ -8,7 +8,8 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from symnav.app.experiments.suite import DEFAULT, SuiteError, load_suite, parse_suite
+from symnav.app.experiments.suite import DEFAULT, SuiteError
+from symnav.app.experiments.suite_file import load_suite, parse_suite
 from symnav.app.setup.config import load_config, sensor_spec
 
 SUITE = """\
