@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import difflib
 import os
 from importlib import resources
 from pathlib import Path
+
+from symnav.tracks.infra.suggest import did_you_mean
 
 DEFAULT_TRACK = "map6"
 """The track a run trains on when none is named: the paper's training track."""
@@ -64,6 +65,5 @@ def missing(name_or_path: str | os.PathLike) -> str:
     if looks_like_path(name_or_path):
         return "cannot read: the file does not exist"
     listed = ", ".join(names())
-    close = difflib.get_close_matches(str(name_or_path), names(), n=1)
-    hint = f"; did you mean {close[0]}?" if close else ""
+    hint = did_you_mean(str(name_or_path), names())
     return f"no built-in track or file named {str(name_or_path)!r}{hint} (built-ins: {listed})"

@@ -70,6 +70,7 @@ from symnav.app.setup.config import (
     load_config,
 )
 from symnav.tracks.infra.located_yaml import SourceError
+from symnav.tracks.infra.suggest import did_you_mean
 
 MAX_SEEDS = 100
 MAX_RUNS = 10_000
@@ -222,7 +223,8 @@ class Suite:
             if id_ not in known:
                 raise SuiteError(
                     self.source, 0, 0, ("readings",),
-                    f"no reading {id_!r} (the suite has {', '.join(known)}, or all)",
+                    f"no reading {id_!r}{did_you_mean(id_, [*known, 'all'])} (the suite has "
+                    f"{', '.join(known)}, or all)",
                 )  # fmt: skip
         return dataclasses.replace(self, chosen=tuple(i for i in ids if i != DEFAULT))
 

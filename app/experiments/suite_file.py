@@ -4,6 +4,7 @@ checked and located (SuiteError names the file, line and field)."""
 from __future__ import annotations
 
 import math
+import os
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,7 @@ from symnav.app.setup.config import (
 from symnav.tracks.infra import located_yaml
 from symnav.tracks.infra.located_yaml import LocatedDocument, SourceError, shown
 from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.infra.suggest import did_you_mean
 
 
 def _suites() -> Path:
@@ -54,6 +56,15 @@ def resolve(name_or_path: str | Path) -> Path:
 def load_suite(name_or_path: str | Path) -> Suite:
     """Read and check a suite (SuiteError, located, for anything wrong)."""
     path = resolve(name_or_path)
+    given = str(name_or_path)
+    plain = "/" not in given and not given.lower().endswith((".yaml", ".yml"))
+    if plain and not os.path.lexists(path):
+        shipped = sorted(p.stem for p in _suites().glob("*.yaml"))
+        raise SuiteError(
+            given, 0, 0, (),
+            f"no shipped suite or file named {given!r}{did_you_mean(given, shipped)} (shipped: "
+            f"{', '.join(shipped)})",
+        )  # fmt: skip
     text = read_text(path, MAX_SUITE_BYTES, SuiteError)
     return parse_suite(text, str(path))
 
@@ -234,7 +245,10 @@ def _experiment(
     for k, reading in enumerate(listed):
         if reading not in readings:
             known = ", ".join(readings) or "none"
-            raise r.fail((*path, "readings", k), f"no reading {reading!r} (the suite's: {known})")
+            raise r.fail(
+                (*path, "readings", k),
+                f"no reading {reading!r}{did_you_mean(reading, readings)} (the suite's: {known})",
+            )
         if reading in listed[:k]:
             raise r.fail((*path, "readings", k), f"{reading!r} is listed twice")
     kinds = r.strings((*path, "kinds"), body["kinds"])

@@ -37,6 +37,7 @@ from symnav.physics.sensors import (
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.infra.located_yaml import LocatedDocument, SourceError, parse, shown
 from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.infra.suggest import did_you_mean
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
 
 
@@ -81,7 +82,8 @@ def _check(value: Any, meta: dict, fail) -> Any:
         return value
     if kind == "choice":
         if not isinstance(value, str) or value not in meta["choices"]:
-            raise fail(f"must be one of {', '.join(meta['choices'])} (got {shown(value)})")
+            hint = did_you_mean(value, meta["choices"])
+            raise fail(f"must be one of {', '.join(meta['choices'])} (got {shown(value)}){hint}")
         return value
     if kind == "str_list":
         items = value if isinstance(value, list | tuple) else None
@@ -373,8 +375,15 @@ def resolve_config(path: str | Path) -> Path:
     .yaml suffix), else the path as given."""
     text_ = str(path)
     plain = "/" not in text_ and not text_.lower().endswith((".yaml", ".yml"))
-    if plain and not Path(text_).exists() and text_ in builtin_configs():
-        return _configs() / f"{text_}.yaml"
+    if plain and not os.path.lexists(text_):
+        shipped = builtin_configs()
+        if text_ in shipped:
+            return _configs() / f"{text_}.yaml"
+        raise ConfigError(
+            text_, 0, 0, (),
+            f"no shipped config or file named {text_!r}{did_you_mean(text_, shipped)} (shipped: "
+            f"{', '.join(shipped)})",
+        )  # fmt: skip
     return Path(path)
 
 
