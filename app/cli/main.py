@@ -77,7 +77,54 @@ class _ClosedOutput(io.TextIOBase):
     with one line (the OSError branch of `main`), a command that prints nothing runs."""
 
     def write(self, text: str) -> int:
-        raise OSError(errno.EBADF, "cannot write standard output: it is closed")
+        raise OSError(errno.EBADF, "it is closed")
+
+
+STANDARD_OUTPUT = "standard output"
+
+
+class _GuardedOutput:
+    """Standard output whose failures (a full disk, /dev/full, an I/O error) are a WriteError
+    naming it: `cannot write standard output: No space left on device`."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.failed: WriteError | None = None  # the first failure, even one a caller swallowed
+
+    def _failure(self, exc: OSError) -> WriteError:
+        self.failed = self.failed or WriteError(exc.errno, exc.strerror, STANDARD_OUTPUT)
+        return self.failed
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise self._failure(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise self._failure(exc) from None
+        if self.failed is not None:  # (argparse's --help and --version swallow write errors)
+            raise self.failed
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def _quiet_stdout() -> None:
+    """Point the standard output's descriptor at /dev/null, so that Python's own flush at exit
+    does not fail again on what could not be written."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no descriptor (a test's capture): nothing
+        pass
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -93,9 +140,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     signals.install()
     if sys.stdout is None:  # started with its standard output closed (`symnav ... >&-`)
         sys.stdout = _ClosedOutput()
+    given = sys.stdout
+    sys.stdout = _GuardedOutput(given)
     try:
-        args = build_parser().parse_args(argv)
-        return args.handler(args)
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit:  # --help, --version or a usage error: printed, then flushed here
+            sys.stdout.flush()
+            raise
+        status = args.handler(args)
+        sys.stdout.flush()
+        return status
     except (SourceError, UserError, ParamError, OutputPathError) as exc:
         shown = str(exc) if isinstance(exc, SourceError) else f"symnav: {exc}"
         _say(shown)
@@ -112,13 +167,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError:
         _say("symnav: out of memory; see docs/limits.md for what each setting costs")
         return EXIT_FAILURE
+    except WriteError as exc:
+        if exc.filename == STANDARD_OUTPUT:
+            _quiet_stdout()
+        _say(f"symnav: {exc}")
+        return EXIT_FAILURE
     except OSError as exc:  # the machine: a full disk, a permission, a vanished folder
-        where = f"{exc.filename}: " if exc.filename and str(exc.filename) not in str(exc) else ""
-        _say(
-            f"symnav: {where}{exc.strerror or exc}"
-            if not isinstance(exc, WriteError)
-            else f"symnav: {exc}"
-        )
+        where = f"{exc.filename}: " if exc.filename else ""
+        _say(f"symnav: {where}{exc.strerror or exc}")
         return EXIT_FAILURE
     except Exception as exc:  # noqa: BLE001  the one place a bug becomes a report, not a traceback
         from symnav.app.runs import crash_report
@@ -130,6 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(crash_report.report(exc, argv))
         return EXIT_BUG
     finally:
+        sys.stdout = given
         # A write that a stop or an error cut short between making its temporary file and
         # the block that deletes it on failure: the command is over, nothing writes now.
         atomic_file.remove_pending()

@@ -78,7 +78,7 @@ def new_folder(out: Path | None) -> tuple[Path, RunLock]:
             raise TrainingError(f"{out} is a file, not a folder; give a new folder's name")
         try:
             out.mkdir(parents=True, exist_ok=True)
-        except FileExistsError:  # a parent is a file
+        except (FileExistsError, NotADirectoryError):  # a parent is a file
             raise TrainingError(f"cannot make {out}: a parent is not a folder") from None
         lock = lock_run_folder(out)
         if any(p.name != LOCK_NAME for p in out.iterdir()):

@@ -238,3 +238,41 @@ def test_a_closed_standard_output_is_one_line_not_an_internal_error(tmp_path):
     )  # fmt: skip
     assert done.returncode == 1
     assert done.stderr == "symnav: cannot write standard output: it is closed\n"
+
+
+def _symnav(args: list[str], stdout):
+    """`symnav ARGS` in a subprocess, its standard output `stdout`."""
+    import subprocess
+    import sys
+
+    code = "import sys; from symnav.app.cli.main import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.run(
+        [sys.executable, "-c", code, *args],
+        stdout=stdout, stderr=subprocess.PIPE, text=True, timeout=120,
+    )  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "args", [["tracks", "list"], ["--version"], ["--help"], ["config", "show"]]
+)
+def test_a_full_standard_output_is_one_line_naming_it(args):
+    with open("/dev/full", "w") as full:
+        done = _symnav(args, full)
+    assert done.returncode == 1
+    assert done.stderr == "symnav: cannot write standard output: No space left on device\n"
+
+
+def test_a_name_too_long_is_named_in_the_message(tmp_path, capsys):
+    path = tmp_path / ("a" * 300 + ".yaml")
+    assert main(["tracks", "generate", "--seed", "1", "-o", str(path)]) == 1
+    assert capsys.readouterr().err == f"symnav: cannot write {path}: File name too long\n"
+
+
+def test_a_run_folder_under_a_file_is_bad_input(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    out = tmp_path / "file" / "run"
+    assert main(["train", "--track", "map1", "--out", str(out), "-q", "--no-record"]) == 2
+    assert capsys.readouterr().err == (
+        f"symnav: train: cannot make {out}: a parent is not a folder\n"
+    )

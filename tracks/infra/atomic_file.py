@@ -59,7 +59,11 @@ def check_target(path: str | os.PathLike) -> Path:
     saying why `path` must not be written."""
     path = Path(path)
     target = path
-    if path.is_symlink():
+    try:
+        link = path.is_symlink()
+    except OSError as exc:  # a name too long, a loop in a parent: the machine's answer
+        raise WriteError(exc.errno, exc.strerror, str(path)) from None
+    if link:
         try:
             target = path.resolve(strict=True)
         except FileNotFoundError:
