@@ -36,12 +36,16 @@ MAX_BEST_BYTES = 50 * 2**20
 
 
 MAX_BEST_NODES = 3_000_000  # about what MAX_BEST_BYTES of YAML holds (one gene ~ 22 bytes)
+MAX_WRITTEN_WEIGHTS = 100_000  # best.yaml writes `weights` (the genes expanded) up to this many
 
 
 def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
     """best.yaml as plain data, readable without this project."""
     weights = setup.network.expand(genes[None, :])
-    layers_w = [w[0].tolist() for w in weights.matrices]
+    count = sum(w[0].size for w in weights.matrices)
+    if weights.biases is not None:
+        count += sum(b[0].size for b in weights.biases)
+    written = count <= MAX_WRITTEN_WEIGHTS
     doc = {
         "format": BEST_FORMAT,
         "network": {
@@ -58,15 +62,22 @@ def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
         "track": {"name": setup.track.name, "source": setup.track.source},
         **facts,
         "genes": [float(g) for g in genes],
-        "weights": layers_w,
     }
+    if not written:  # (a network of 1024 x 1024 would double a 20 MB file every improvement)
+        doc["weights_omitted"] = (
+            f"{count} weights, more than {MAX_WRITTEN_WEIGHTS}: the genes alone are kept; "
+            "NetworkSpec.expand(genes) gives them (docs/limits.md)"
+        )
+        return doc
+    doc["weights"] = [w[0].tolist() for w in weights.matrices]
     if weights.biases is not None:
         doc["biases"] = [b[0].tolist() for b in weights.biases]
     return doc
 
 
 def write_best(path: Path, setup: Setup, genes: np.ndarray, facts: dict) -> None:
-    text = yaml.safe_dump(best_document(setup, genes, facts), sort_keys=False, width=120)
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: the same text, faster
+    text = yaml.dump(best_document(setup, genes, facts), Dumper=dumper, sort_keys=False, width=120)
     write_text_atomic(path, text)
 
 
@@ -123,6 +134,7 @@ _BEST_OPTIONAL = (
     "tracks",
     "weights",
     "biases",
+    "weights_omitted",
 )
 
 
@@ -261,7 +273,9 @@ def read_best(path: str | os.PathLike) -> SavedController:
     """
     source = str(path)
     text = read_text(path, MAX_BEST_BYTES, RunFileError)
-    doc = located_yaml.parse(text, source, max_nodes=MAX_BEST_NODES, error=RunFileError)
+    doc = located_yaml.parse(
+        text, source, max_nodes=MAX_BEST_NODES, error=RunFileError, aliases=False
+    )
     check = _Checker(doc)
     if doc.value is None:
         raise check.fail((), "expected a symnav best.yaml (got an empty document)")

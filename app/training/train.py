@@ -21,7 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import progress_measure
-from symnav.agents.evaluate import EvaluationError, SerialEvaluator, make_evaluator
+from symnav.agents.evaluate import (
+    EvaluationError,
+    SerialEvaluator,
+    default_workers,
+    make_evaluator,
+)
 from symnav.agents.ga import best_index, sanitize_fitness
 from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine
@@ -352,6 +357,7 @@ class Trainer:
         if done is not None and len(done) == len(leaders.fitness):
             return None
         loaders = self.validation.loaders()
+        workers = self.config.run.workers or default_workers()
         self.reporter.line(
             f"validation: the best of each of {len(leaders.fitness)} generations drives "
             f"{len(loaders)} validation tracks ..."
@@ -364,7 +370,7 @@ class Trainer:
         try:
             candidates = [self._candidate(g, leaders) for g in range(1, len(leaders.fitness) + 1)]
             footprint = vehicle_params(self.config).footprint
-            rows = validation.drive(candidates, loaders, footprint, progress)
+            rows = validation.drive(candidates, self.validation, footprint, workers, progress)
             chosen = validation.pick(rows)
             self._write_chosen(chosen.generation, leaders, history)
             validation.write_rows(self.folder, rows)

@@ -20,15 +20,19 @@ import csv
 import dataclasses
 import io
 import math
+import multiprocessing
+import os
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from symnav.agents.episode import Setup, Simulation
+from symnav.agents.evaluate import Parent, detach_worker, stop_signals_held
 from symnav.app.runs.run_folder import VALIDATION
-from symnav.app.setup.track_sets import Loader
+from symnav.app.setup.track_sets import ValidationSet
 from symnav.tracks.infra.atomic_file import write_text_atomic
 from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.infra.source_file import read_text
@@ -60,21 +64,75 @@ class ValidationRow:
 
 def drive(
     candidates: list[Candidate],
-    loaders: list[Loader],
+    validation: ValidationSet,
     footprint: CarFootprint,
+    workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[ValidationRow]:
     """Every candidate on every validation track, once; one row a candidate, in order.
-    Candidates that share a sensor are driven together, as the cars of one simulation."""
-    n = len(candidates)
-    driven, fractions = np.zeros(n, dtype=np.int64), np.zeros(n)
+
+    Candidates that share a sensor are driven together, as the cars of one simulation. With
+    `workers` > 1 the tracks are shared among that many spawned processes (track t to worker
+    t mod workers); each track's results are summed in track order, so the rows are the same
+    whatever the number of workers."""
+    n_tracks = len(validation.loaders())
+    workers = max(1, min(workers, n_tracks))
+    parts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    if workers == 1:
+        for t in range(n_tracks):
+            if progress is not None:
+                progress(t, n_tracks)
+            parts |= _drive_tracks(candidates, validation, footprint, [t])
+    else:
+        parent = Parent(os.getpid())
+        with stop_signals_held():  # (as the training's pool: workers deaf to Ctrl-C)
+            pool = ProcessPoolExecutor(
+                max_workers=workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=detach_worker,
+                initargs=(parent,),
+            )
+        try:
+            with stop_signals_held():
+                futures = [
+                    pool.submit(_drive_tracks, candidates, validation, footprint,
+                                list(range(w, n_tracks, workers)))
+                    for w in range(workers)
+                ]  # fmt: skip
+            for future in futures:
+                parts |= future.result()
+                if progress is not None:
+                    progress(len(parts), n_tracks)
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+    driven = np.zeros(len(candidates), dtype=np.int64)
+    fractions = np.zeros(len(candidates))
+    for t in range(n_tracks):  # (in track order: the same sums whatever the workers)
+        success, fraction = parts[t]
+        driven += success
+        fractions += fraction
+    return [
+        ValidationRow(c.generation, int(driven[k]), n_tracks, float(fractions[k] / n_tracks))
+        for k, c in enumerate(candidates)
+    ]
+
+
+def _drive_tracks(
+    candidates: list[Candidate],
+    validation: ValidationSet,
+    footprint: CarFootprint,
+    tracks: list[int],
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Track index -> (whether each candidate reached its goal, its progress fraction)."""
+    loaders = validation.loaders()
     groups: dict[object, list[int]] = {}
     for k, candidate in enumerate(candidates):
         groups.setdefault(candidate.setup.sensor, []).append(k)
-    for t, (_, load) in enumerate(loaders):
-        if progress is not None:
-            progress(t, len(loaders))
-        track = load(footprint)
+    found = {}
+    for t in tracks:
+        track = loaders[t][1](footprint)
+        success = np.zeros(len(candidates), dtype=np.int64)
+        fraction = np.zeros(len(candidates))
         for members in groups.values():
             setup = dataclasses.replace(candidates[members[0]].setup, track=track)
             simulation = Simulation(setup, len(members))
@@ -82,13 +140,10 @@ def drive(
             outcome = simulation.run(genes, [candidates[k].noise for k in members])
             total = simulation.total
             for j, k in enumerate(members):
-                driven[k] += bool(outcome.success[j])
-                fractions[k] += float(outcome.progress[j] / total) if total > 0 else 1.0
-    tracks = len(loaders)
-    return [
-        ValidationRow(c.generation, int(driven[k]), tracks, float(fractions[k] / tracks))
-        for k, c in enumerate(candidates)
-    ]
+                success[k] = bool(outcome.success[j])
+                fraction[k] = float(outcome.progress[j] / total) if total > 0 else 1.0
+        found[t] = (success, fraction)
+    return found
 
 
 def pick(rows: list[ValidationRow]) -> ValidationRow:

@@ -764,3 +764,37 @@ def test_a_best_yaml_older_than_the_tick_cap_factor_reads_with_its_default(tmp_p
     saved = read_best(path)
     assert saved.episode.tick_cap_factor == EpisodeParams.tick_cap_factor
     assert saved.episode.max_ticks == best_doc["episode"]["max_ticks"]
+
+
+def test_an_anchor_or_alias_in_best_yaml_is_refused_at_once(tmp_path, run_dir):
+    """symnav never writes one, and a few nested aliases would expand to millions of values."""
+    text = (run_dir / "best.yaml").read_text(encoding="utf-8")
+    levels = ["a: &a [x, x, x, x, x, x, x, x, x, x]"]
+    levels += [f"{n}: &{n} [{', '.join([f'*{p}'] * 10)}]" for p, n in zip("abcde", "bcdef")]
+    path = tmp_path / "best.yaml"
+    path.write_text(text + "\n".join(levels) + "\n", encoding="utf-8")
+    line = len(text.splitlines()) + 1
+    assert _raises(read_best, path) == (
+        f"{path}:{line}:4: an anchor or alias (& or *): this file never holds one"
+    )
+
+
+def test_best_yaml_keeps_the_weights_of_a_small_network_and_only_the_genes_of_a_big_one(
+    tmp_path, run_dir
+):
+    from symnav.app.runs.best_file import MAX_WRITTEN_WEIGHTS, best_document
+    from symnav.app.setup.build import build_setup
+    from symnav.app.setup.config import load_config, vehicle_params
+
+    for hidden, kept in (("8", True), ("1024,100", False)):  # 25 x 1024 + 1024 x 100 + 100 x 2
+        config = load_config(None, [f"network.hidden=[{hidden}]"])
+        setup = build_setup(config, load_track("map1", vehicle_params(config)))
+        genes = np.linspace(-1, 1, setup.network.n_genes)
+        doc = best_document(setup, genes, {})
+        count = sum(w[0].size for w in setup.network.expand(genes[None, :]).matrices)
+        assert ("weights" in doc) is kept and ("weights_omitted" in doc) is (not kept)
+        assert (count <= MAX_WRITTEN_WEIGHTS) is kept
+        path = tmp_path / f"best-{kept}.yaml"
+        path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+        assert read_best(path).genes.tolist() == genes.tolist()
+    assert doc["weights_omitted"].startswith(f"{count} weights, more than {MAX_WRITTEN_WEIGHTS}")

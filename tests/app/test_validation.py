@@ -201,3 +201,17 @@ def test_an_earlier_draws_generation_writes_the_best_yaml_training_wrote(tmp_pat
     assert again["provenance"]["track_sha256"] == written["provenance"]["track_sha256"]
     assert (folder / "track.yaml").read_text() == track_copy
     assert _table(folder / "history.csv")[0][0] == "generation"
+
+
+@pytest.mark.slow
+def test_validation_on_two_workers_gives_the_same_rows(validated, tmp_path):
+    folder = tmp_path / "two"
+    tiny = [
+        a if a != "1" or i == 0 or TINY[i - 1] != "--workers" else "2" for i, a in enumerate(TINY)
+    ]
+    assert "2" in tiny
+    status = main(["train", "--track", "map2", "--seed", "3", "--generations", "5",
+                   "--out", str(folder), *tiny, *VALIDATE])  # fmt: skip
+    assert status == 0
+    assert (folder / VALIDATION).read_bytes() == (validated / VALIDATION).read_bytes()
+    assert _without_time(folder) == _without_time(validated) | {"track": "map2"}

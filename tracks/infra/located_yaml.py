@@ -243,10 +243,13 @@ def _line_column(text: str, offset: int) -> tuple[int, int]:
 _NODE_EVENTS = (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEvent, yaml.AliasEvent)
 
 
-def _count_first(text: str, source: str, max_nodes: int, error: type[SourceError]) -> None:
+def _count_first(
+    text: str, source: str, max_nodes: int, error: type[SourceError], aliases: bool = True
+) -> None:
     """Refuse a document of more than `max_nodes` values in one pass of libyaml's C parser
-    (about 0.2 s for 80,000 values), before the located parse builds anything; a document
-    libyaml cannot parse is left to that parse, whose errors are located."""
+    (about 0.2 s for 80,000 values), before the located parse builds anything, and without
+    `aliases` any anchor or alias; a document libyaml cannot parse is left to that parse,
+    whose errors are located."""
     if not yaml.__with_libyaml__:
         return  # the composer's own count (_DepthLimitedLoader) still bounds it
     count = 0
@@ -256,6 +259,10 @@ def _count_first(text: str, source: str, max_nodes: int, error: type[SourceError
             if isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
                 open_.pop()
                 continue
+            if not aliases and getattr(event, "anchor", None) is not None:
+                mark = event.start_mark
+                message = "an anchor or alias (& or *): this file never holds one"
+                raise error(source, mark.line + 1, mark.column + 1, (), message)
             if isinstance(event, _NODE_EVENTS):
                 key = bool(open_) and open_[-1][0] and open_[-1][1] % 2 == 0
                 if open_:
@@ -276,11 +283,17 @@ def _count_first(text: str, source: str, max_nodes: int, error: type[SourceError
 
 
 def parse(
-    text: str, source: str, *, max_nodes: int = MAX_NODES, error: type[SourceError] = SourceError
+    text: str,
+    source: str,
+    *,
+    max_nodes: int = MAX_NODES,
+    error: type[SourceError] = SourceError,
+    aliases: bool = True,
 ) -> LocatedDocument:
     """Parse one YAML document; syntax errors and unsafe tags raise `error` with a location.
-    More than `max_nodes` values are refused before any is built."""
-    _count_first(text, source, max_nodes, error)
+    More than `max_nodes` values are refused before any is built; without `aliases`, so is
+    any anchor or alias (a file symnav writes, which a few aliases could make cost seconds)."""
+    _count_first(text, source, max_nodes, error, aliases)
     try:
         loader = _DepthLimitedLoader(text)  # checks every character first
         loader.max_nodes = max_nodes
