@@ -24,6 +24,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         chosen = chosen.with_seeds(args.seeds)
     chosen.with_readings(args.readings)  # an unknown reading is refused before anything runs
     copy = args.out / "suite.yaml"
+    if args.out.is_dir() and not copy.is_file():
+        others = sorted(p.name for p in args.out.iterdir() if p.name != "runs")
+        if others:  # (runs/ alone: runs trained for this suite beforehand, which it reuses)
+            shown_ = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
+            raise UserError(
+                f"reproduce: --out {args.out} is not empty and not a suite's folder (it holds "
+                f"{shown_}); give a new folder, or the folder a suite was reproduced into"
+            )
     if copy.is_file():
         before = suite_file.load_suite(copy)
         if before.name != chosen.name:

@@ -1,5 +1,5 @@
 # One driver for the generator's whole range (docs/generalisation.md, "An all-terrain driver"):
-#   symnav train --config all-terrain --seed S        (about 6 minutes on 2 cores)
+#   symnav train --config all-terrain --seed S        (about 8 minutes on 2 cores)
 # Each choice below and what it measured to buy is in docs/generalisation.md.
 track:
   names:  # 16 tracks, drawn afresh every 5 generations from the run's seed

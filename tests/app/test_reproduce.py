@@ -546,3 +546,17 @@ def test_a_folder_without_reproduce_json_reports_the_readings_it_holds(quick, tm
     assert main(["report", str(out), "--no-videos"]) == 0
     doc = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert [r["id"] for r in doc["readings"]] == ["default", "elitism_fill"]
+
+
+def test_a_non_empty_out_that_is_no_suite_folder_is_refused_before_any_run(tmp_path, capsys):
+    from symnav.app.cli.main import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main(["reproduce", "--suite", "quick", "--out", str(out), "-q"]) == 2
+    assert capsys.readouterr().err == (
+        f"symnav: reproduce: --out {out} is not empty and not a suite's folder (it holds "
+        "notes.txt); give a new folder, or the folder a suite was reproduced into\n"
+    )
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
