@@ -114,6 +114,35 @@ def test_a_second_ctrl_c_stops_at_once_without_a_traceback(tmp_path):
     assert _leftovers(folder) == []
 
 
+@pytest.mark.parametrize("gap_s", [0.02, 0.2])
+def test_a_second_ctrl_c_leaves_no_leaked_semaphore(tmp_path, gap_s):
+    """Two Ctrl-C's on a run with a pool of two workers: the second stops at once (or finds the
+    run stopped); either way the pool's semaphores are released, and multiprocessing's resource
+    tracker, which outlives the process, has none to warn about."""
+    folder = tmp_path / "run"
+    child = subprocess.Popen(
+        _symnav("train", "--track", "map6", "--workers", "2", "--generations", "1000",
+                "--keep-going", "--no-record", "-q", "--out", str(folder)),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    _wait_for(folder / "checkpoint.npz", child)
+    os.killpg(child.pid, signal.SIGINT)
+    time.sleep(gap_s)
+    try:
+        os.killpg(child.pid, signal.SIGINT)
+    except ProcessLookupError:
+        pass  # the graceful stop was over already
+    _, err = child.communicate(timeout=60)
+    time.sleep(1.5)  # the tracker writes its warning to the same stderr once it sees the end
+    assert child.returncode == 130, err
+    lines = set(err.splitlines())
+    assert lines <= {
+        f"stopped by Ctrl-C: checkpoint of generation {g} kept; continue with symnav train "
+        f"--resume {folder}"
+        for g in range(1, 1000)
+    } | {"symnav: stopped at once by a second Ctrl-C; the last checkpoint is kept"}, err
+
+
 def test_sigkill_at_random_moments_never_breaks_a_run(tmp_path, uninterrupted):
     """The out-of-memory killer's SIGKILL gives no warning: every moment must be safe."""
     moments = random.Random(9).sample(range(5, 60), 5)  # [x 20 ms] after the first checkpoint

@@ -126,6 +126,7 @@ def _hard_stop(signum: int) -> None:
     """Kill the children, delete the pending temporary files, say so in one line, exit."""
     for child in multiprocessing.active_children():
         _kill(child.pid)
+    _release_semaphores()
     atomic_file.remove_pending()  # after the children: none of them is still writing
     for stream in (sys.stdout, sys.stderr):
         try:  # what was printed before (the graceful path's lines) is kept; a stream that
@@ -140,6 +141,23 @@ def _hard_stop(signum: int) -> None:
     except OSError:
         pass  # stderr is closed: exit all the same
     os._exit(128 + signum)
+
+
+def _release_semaphores() -> None:
+    """Unlink the named semaphores of this process's worker pools, as their finalizers would
+    at a normal exit, so that multiprocessing's resource tracker has none left to warn about
+    ("There appear to be 5 leaked semaphore objects"). Only those finalizers run: the others
+    (a queue's) could wait on a lock the interrupted main thread holds."""
+    from multiprocessing import synchronize, util
+
+    registry = getattr(util, "_finalizer_registry", {})
+    for key, finalizer in list(registry.items()):
+        if getattr(finalizer, "_callback", None) is synchronize.SemLock._cleanup:
+            try:
+                finalizer()
+            except (OSError, ValueError):
+                pass  # already gone
+            registry.pop(key, None)
 
 
 def _kill(pid: int | None) -> None:
