@@ -461,8 +461,11 @@ def test_the_set_is_drawn_afresh_every_k_generations(resampled_run):
     # best.yaml is the best since the draw began (fitness on another draw is another scale)
     best = yaml.safe_load((resampled_run / "best.yaml").read_text())
     history = read_history(resampled_run / "history.csv")
-    assert best["generation"] in (3, 4)
-    assert best["fitness"] == max(r.best_fitness for r in history[2:])
+    draw = history[2:4]  # generations 3 and 4: a success wins, then the fitter, then the first
+    kept = [r for r in draw if r.success] or draw
+    expected = max(kept, key=lambda r: (r.best_fitness, -r.generation))
+    assert best["generation"] == expected.generation
+    assert best["fitness"] == expected.best_fitness
     assert [t["track"] for t in best["tracks"]] == second
 
 

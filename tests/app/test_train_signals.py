@@ -84,21 +84,25 @@ def uninterrupted(tmp_path_factory) -> list[list[str]]:
 def test_a_signal_keeps_the_checkpoint_and_resume_continues(
     tmp_path, uninterrupted, signum, name, status
 ):
+    """A run far longer than the test (it cannot end before the signal) is stopped after its
+    first checkpoint, then resumed to the reference's length: its first generations are the
+    uninterrupted run's, bit for bit (a later generation never changes an earlier one)."""
     folder = tmp_path / "run"
-    child = _start(folder, "--generations", str(GENERATIONS), "-q", "--no-record")
+    child = _start(folder, "--generations", "1000", "-q", "--no-record")
     _wait_for(folder / "checkpoint.npz", child)
     os.killpg(child.pid, signum)  # as a terminal or `docker stop` sends it: the whole group
     _, err = child.communicate(timeout=120)
-    if child.returncode == 0:  # the run ended before the signal came: nothing to test here
-        pytest.skip("the run finished before the signal")
     assert child.returncode == status, err
     assert "Traceback" not in err
     assert f"stopped by {name}: checkpoint of generation " in err
     assert f"continue with symnav train --resume {folder}" in err
     assert _leftovers(folder) == []
-    done = _finish(folder)
+    done = subprocess.run(
+        _symnav("train", "--resume", str(folder), "-q", "--generations", str(GENERATIONS)),
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert _history(folder) == uninterrupted
+    assert _history(folder)[: GENERATIONS + 1] == uninterrupted
 
 
 def test_a_second_ctrl_c_stops_at_once_without_a_traceback(tmp_path):
@@ -193,10 +197,8 @@ def test_a_recording_cut_short_by_sigterm_is_redone_by_resume(tmp_path):
         if line.startswith("recording "):
             break
         assert time.monotonic() < end
-    os.killpg(child.pid, signal.SIGTERM)
+    os.killpg(child.pid, signal.SIGTERM)  # within a millisecond of the line: a film takes longer
     _, err = child.communicate(timeout=60)
-    if child.returncode == 0:
-        pytest.skip("the recording finished before the signal")
     assert child.returncode == 143, err
     assert "Traceback" not in err
     assert _leftovers(folder) == []
