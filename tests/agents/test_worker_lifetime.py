@@ -225,6 +225,7 @@ def test_ctrl_c_during_evaluation_shuts_the_pool_down_without_a_traceback(tmp_pa
 
 def test_ray_that_cannot_start_is_one_readable_runtime_error(monkeypatch):
     import ray  # a test dependency (pyproject.toml [test]): never skipped
+
     from symnav.agents.evaluate import RayEvaluator
 
     def refuse(**options):
