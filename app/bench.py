@@ -22,11 +22,9 @@ import numpy as np
 from symnav.agents.episode import Simulation
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
-from symnav.app.setup.build import load_track
-from symnav.app.setup.config import load_config
+from symnav.app.setup.build import build_setup, load_track
+from symnav.app.setup.config import load_config, optimizer_of, vehicle_params
 from symnav.app.setup.sections import MAX_WORKERS
-from symnav.app.training.reporter import Reporter
-from symnav.app.training.train import Trainer, vehicle_params
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from symnav.physics.vehicle import VehicleParams, front_centres
 from symnav.physics.world import World
@@ -89,13 +87,12 @@ def ray_rates(track: Track, cars: int, beams: int, repeats: int, seed: int) -> d
 
 def _generation(config_overrides: list[str], track_name: str):
     config = load_config(None, [f"track.name={json.dumps(track_name)}", *config_overrides])
-    track = load_track(config.track.name, vehicle_params(config))
-    trainer = Trainer(config, track, Path("."), Reporter(quiet=True))
-    optimizer = trainer.optimizer
-    n_genes = trainer.setup.network.n_genes
+    setup = build_setup(config, load_track(config.track.name, vehicle_params(config)))
+    optimizer = optimizer_of(config)
+    n_genes = setup.network.n_genes
     population = optimizer.ask(optimizer.initialize(ga_rng(config.run.seed, 0), n_genes))
     seeds = individual_seeds(config.run.seed, 1, len(population))
-    return trainer.setup, population, seeds
+    return setup, population, seeds
 
 
 RECORD_EPISODES = 20

@@ -173,7 +173,7 @@ def run_or_continue(config: Config, folder: Path, reporter: Reporter) -> int:
         for leftover in leftover_temporaries(folder):
             leftover.unlink(missing_ok=True)
         if trainer is not None:
-            return start_run(trainer, folder)
+            return start_run(trainer)
         saved = load_run_config(folder / CONFIG)
         config = _without_ignored(config, saved)
         if not _same_experiment(saved, config):

@@ -70,30 +70,33 @@ def lock_run_folder(folder: Path) -> RunLock:
         raise TrainingError(str(exc)) from None
 
 
-def new_folder(out: Path | None) -> tuple[Path, RunLock]:
-    """A new, empty run folder, locked for this process: `out`, or a fresh one under runs/.
-    The lock is taken before anything is written, so two runs never share a folder."""
+def planned_folder(out: Path | None) -> Path:
+    """The folder a new run will train in, not made yet: `out`, or the first name under runs/
+    (the time, then -1, -2, ...) that no folder has."""
     if out is not None:
-        if out.exists() and not out.is_dir():
-            raise TrainingError(f"{out} is a file, not a folder; give a new folder's name")
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except (FileExistsError, NotADirectoryError):  # a parent is a file
-            raise TrainingError(f"cannot make {out}: a parent is not a folder") from None
-        lock = lock_run_folder(out)
-        if any(p.name != LOCK_NAME for p in out.iterdir()):
-            lock.release()
-            raise TrainingError(f"{out} exists and is not empty; use --resume {out} to continue it")
-        return out, lock
+        return out
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     for n in range(1000):
         folder = Path("runs") / (stamp if n == 0 else f"{stamp}-{n}")
-        try:
-            folder.mkdir(parents=True)
-        except FileExistsError:
-            continue
-        return folder, lock_run_folder(folder)
+        if not os.path.lexists(folder):
+            return folder
     raise TrainingError("cannot create a new folder under runs/")
+
+
+def new_folder(out: Path) -> RunLock:
+    """Make `out` a new, empty run folder, locked for this process (its lock is taken before
+    anything is written, so two runs never share a folder)."""
+    if out.exists() and not out.is_dir():
+        raise TrainingError(f"{out} is a file, not a folder; give a new folder's name")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):  # a parent is a file
+        raise TrainingError(f"cannot make {out}: a parent is not a folder") from None
+    lock = lock_run_folder(out)
+    if any(p.name != LOCK_NAME for p in out.iterdir()):
+        lock.release()
+        raise TrainingError(f"{out} exists and is not empty; use --resume {out} to continue it")
+    return lock
 
 
 def _absolute(name: str) -> str:
@@ -118,10 +121,10 @@ def with_absolute_track(config: Config) -> Config:
     return dataclasses.replace(config, track=section)
 
 
-def start_run(trainer: Trainer, folder: Path) -> int:
-    """Write the resolved config and the track's copy into a new run folder and train from
-    generation 1."""
-    trainer.folder = folder
+def start_run(trainer: Trainer) -> int:
+    """Write the resolved config and the track's copy into the trainer's new run folder and
+    train from generation 1."""
+    folder = trainer.folder
     config = trainer.config
     crash_report.set_run_folder(folder)
     write_text_atomic(folder / TRACK_COPY, track_text(trainer.track))
@@ -144,7 +147,7 @@ def continue_run(trainer: Trainer) -> int:
     crash_report.set_run_folder(folder)
     if not os.path.lexists(folder / CHECKPOINT):  # (a folder or FIFO there: refused)
         trainer.reporter.line(f"{folder} has no checkpoint yet: starting from generation 1")
-        return start_run(trainer, folder)
+        return start_run(trainer)
     checkpoint = read_checkpoint(folder)
     check_checkpoint(
         checkpoint,
@@ -222,11 +225,12 @@ def train_new(
     config = with_absolute_track(config)
     if backend not in BACKENDS:
         raise TrainingError(f"backend must be one of {', '.join(BACKENDS)} (got {backend!r})")
-    # Building the trainer validates the set-up before a folder is made.
-    trainer = Trainer(config, track, Path("."), reporter, backend, address)
-    folder, lock = new_folder(out)
+    # Building the trainer validates the set-up before its folder is made.
+    folder = planned_folder(out)
+    trainer = Trainer(config, track, folder, reporter, backend, address)
+    lock = new_folder(folder)
     try:
-        return start_run(trainer, folder), folder
+        return start_run(trainer), folder
     finally:
         lock.release()
         crash_report.set_run_folder(None)
