@@ -420,7 +420,12 @@ def test_unknown_only_names_the_known_experiments(tmp_path, capsys):
 def test_a_missing_suite_file(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     line = _fails(capsys, ["reproduce", "--suite", "nosuch", "--out", "out"])
-    assert line == "nosuch: cannot read: the file does not exist"
+    assert line == (
+        "nosuch: no shipped suite or file named 'nosuch' (shipped: all-terrain, generalisation, "
+        "paper, quick)"
+    )
+    line = _fails(capsys, ["reproduce", "--suite", "nosuch.yaml", "--out", "out"])
+    assert line == "nosuch.yaml: cannot read: the file does not exist"
     assert not (tmp_path / "out").exists()
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -14,7 +13,6 @@ from symnav.app.cli.main import main
 from symnav.app.runs.best_file import read_best
 from symnav.app.setup.config import load_config, run_config_from_text
 from symnav.tracks import track_file
-from symnav.tracks.generate import generate
 from symnav.tracks.model import Goal, Start, Track, mirrored
 from symnav.tracks.progress import progress_field
 from symnav.tracks.route import RouteField, route_field
@@ -150,17 +148,6 @@ def test_route_field_is_cached_per_track():
 
 
 @pytest.mark.slow
-def test_build_times(capsys):
-    """Measures the pass (reported in the run's output with -s)."""
-    route_field(track_file.load("map6"))  # compile
-    lattice = generate(seed=3, cols=60, rows=60)
-    for name, track in (("map6", track_file.load("map6")), ("60x60 lattice", lattice)):
-        start = time.perf_counter()
-        RouteField.build(track)
-        with capsys.disabled():
-            print(f"\nroute field of {name} {track.size}: {time.perf_counter() - start:.3f} s")
-
-
 @pytest.mark.parametrize(
     ("item", "message"),
     [
