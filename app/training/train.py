@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.episode import progress_measure
+from symnav.agents.episode import Setup, progress_measure
 from symnav.agents.evaluate import (
     EvaluationError,
     SerialEvaluator,
@@ -368,7 +368,9 @@ class Trainer:
                 self.reporter.line(f"  validation track {t + 1}/{n}")
 
         try:
-            candidates = [self._candidate(g, leaders) for g in range(1, len(leaders.fitness) + 1)]
+            firsts: dict[int, Setup] = {}  # a draw's first track's set-up, built once a draw
+            generations = range(1, len(leaders.fitness) + 1)
+            candidates = [self._candidate(g, leaders, firsts) for g in generations]
             footprint = vehicle_params(self.config).footprint
             rows = validation.drive(candidates, self.validation, footprint, workers, progress)
             chosen = validation.pick(rows)
@@ -394,18 +396,24 @@ class Trainer:
             return self._record(leaders)
         return 0
 
-    def _candidate(self, generation: int, leaders: Leaders) -> validation.Candidate:
+    def _candidate(
+        self, generation: int, leaders: Leaders, firsts: dict[int, Setup]
+    ) -> validation.Candidate:
         """Generation `generation`'s best as best.yaml would hold it: the set-up of its first
-        training track, its genes, its training episode's noise seed."""
-        if self.training_set is None:
-            first = self.track
-        else:
-            _, load = self.training_set.loaders(self.training_set.epoch(generation))[0]
-            first = load(vehicle_params(self.config).footprint)
+        training track (`firsts`, by draw, fills as it goes), its genes, its training
+        episode's noise seed."""
+        epoch = self.training_set.epoch(generation) if self.training_set is not None else 0
+        if epoch not in firsts:
+            if self.training_set is None:
+                first = self.track
+            else:
+                _, load = self.training_set.loaders(epoch)[0]
+                first = load(vehicle_params(self.config).footprint)
+            firsts[epoch] = build_setup(self.config, first)
         individual = int(leaders.individual[generation - 1])
         return validation.Candidate(
             generation,
-            build_setup(self.config, first),
+            firsts[epoch],
             leaders.genes[generation - 1],
             noise_seed(self.config.run.seed, generation, individual),
         )
