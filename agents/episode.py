@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -139,6 +140,27 @@ class Trace:
     states: list[np.ndarray] = field(default_factory=list)  # per tick (cars, 4), NaN when done
     ranges: list[np.ndarray] = field(default_factory=list)  # per tick (cars, beams) [px]
     progress: list[np.ndarray] = field(default_factory=list)  # per tick (cars,) [px]
+
+
+TICK_PARTS = ("sense", "network", "vehicle", "collision", "bookkeeping")
+"""The parts of a tick, in order, as `TickClock` times them."""
+
+
+class TickClock:
+    """Wall time spent in each part of `Simulation.tick` (TICK_PARTS), summed over the ticks
+    of a simulation whose `clock` it is (`symnav bench`); None there costs one test a part."""
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(TICK_PARTS, 0.0)
+        self._last = 0.0
+
+    def start(self) -> None:
+        self._last = time.perf_counter()
+
+    def lap(self, part: str) -> None:
+        now = time.perf_counter()
+        self.seconds[part] += now - self._last
+        self._last = now
 
 
 def fitness(distance: np.ndarray, ticks: np.ndarray) -> np.ndarray:
@@ -284,6 +306,8 @@ class Simulation:
         """[ticks] This track's tick cap (EpisodeParams.tick_cap)."""
         start = setup.track.start
         self.start_state = np.array([start.position[0], start.position[1], start.heading, 0.0])
+        self.clock: TickClock | None = None
+        """When set, each tick's parts are timed into it (`symnav bench`)."""
 
     def begin(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Episode:
         """Place one car per chromosome (row of `genes`) on the start pose; noise from `seeds`."""
@@ -388,12 +412,16 @@ class Simulation:
         """
         if episode.done:
             raise ValueError("the episode has ended: no car is active")
-        setup, params = self.setup, self.setup.vehicle
+        setup, params, clock = self.setup, self.setup.vehicle, self.clock
+        if clock is not None:
+            clock.start()
         active = episode.active
         tick = episode.tick + 1
         current = episode.states[active]
         if ranges is None:
             ranges = self.sense(episode, current)
+        if clock is not None:
+            clock.lap("sense")
         if steering is None:
             if episode.live_weights is None:  # (a vector environment's steering never needs them)
                 episode.live_weights = subset(episode.weights, episode.active)
@@ -407,8 +435,14 @@ class Simulation:
             steering = np.clip(
                 np.asarray(steering, dtype=float), -params.max_steer, params.max_steer
             )
+        if clock is not None:
+            clock.lap("network")
         new = bicycle_step(current, steering, params, clipped=True)
+        if clock is not None:
+            clock.lap("vehicle")
         hit = self.world.step(new, active, checked=False)  # (active: distinct and active)
+        if clock is not None:
+            clock.lap("collision")
         episode.states[active] = new
         # Each car counts its own ticks (equal to the batch's for cars that began together;
         # a car started again mid-episode, as a vector environment does, counts from 0).
@@ -432,6 +466,8 @@ class Simulation:
             episode.active = active[~done]
             episode.live_weights = None
         episode.tick = tick
+        if clock is not None:
+            clock.lap("bookkeeping")
         return result
 
     def run(

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from symnav.agents.episode import Simulation
+from symnav.agents.episode import Simulation, TickClock
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
 from symnav.app.setup.build import build_setup, load_track
@@ -146,6 +146,24 @@ def tick_rates(track_name: str, cars: int, beams: int, repeats: int) -> dict:
     return rates
 
 
+def tick_parts(track_name: str, cars: int, beams: int) -> dict:
+    """Per sensor path, the microseconds a car-tick spends in each part of the tick
+    (agents/episode.py TICK_PARTS), from one timed episode of the seeded initial population;
+    "total" is their sum, which the clock's own reads make a little larger than a plain run."""
+    parts = {}
+    for backend in ("pymunk", "batched"):
+        settings = [f"ga.population={cars}", f"ga.tournament_size={min(10, cars)}",
+                    f"sensor.beams={beams}", f"sensor.backend={backend}"]  # fmt: skip
+        setup, population, seeds = _generation(settings, track_name)
+        simulation = Simulation(setup, cars)
+        simulation.run(population, seeds)  # kernels compiled, caches warm
+        simulation.clock = clock = TickClock()
+        car_ticks = int(simulation.run(population, seeds).ticks.sum())
+        micro = {part: 1e6 * s / car_ticks for part, s in clock.seconds.items()}
+        parts[backend] = {**micro, "total": sum(micro.values())}
+    return parts
+
+
 def generation_seconds(track_name: str, workers: int, repeats: int, backend: str) -> dict:
     setup, population, seeds = _generation([f"sensor.backend={backend}"], track_name)
     serial = SerialEvaluator(setup, len(population))
@@ -259,6 +277,7 @@ def measure(
     }
     result.update(ray_rates(track, cars, beams, repeats, seed))
     result["car_ticks_per_s"] = tick_rates(track_name, cars, beams, max(1, repeats // 4))
+    result["tick_parts_us"] = tick_parts(track_name, cars, beams)
     result.update(generation_seconds(track_name, workers or default_workers(), 7, backend))
     result["env_steps_per_s"] = env_step_rates(track_name, backend)
     with tempfile.TemporaryDirectory(prefix="symnav-bench-") as folder:
@@ -276,6 +295,9 @@ def print_report(r: dict) -> None:
         print(f"  rays/s {name:>8}: {rate / 1e6:8.2f} M{extra}")
     for name, rate in r["car_ticks_per_s"].items():
         print(f"  car-ticks/s {name:>8}: {rate / 1e3:8.1f} k")
+    for name, parts in r["tick_parts_us"].items():
+        shown = ", ".join(f"{part} {us:.2f}" for part, us in parts.items() if part != "total")
+        print(f"  a car-tick {name:>9}: {parts['total']:.2f} us = {shown}")
     for name, rate in r["env_steps_per_s"].items():
         print(f"  env-steps/s {name:>13}: {rate / 1e3:8.1f} k  ({ENV_CARS} envs for the vectors)")
     width, height = r["record_size"]

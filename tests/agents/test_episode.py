@@ -355,3 +355,20 @@ def test_a_long_track_is_not_cut_short_by_a_fixed_cap():
     fixed = Setup(track, VehicleParams(), sensor, network, EpisodeParams(max_ticks=3000))
     capped = Simulation(fixed, 1).run(genes, seeds)
     assert not capped.success[0] and capped.ticks[0] == 3000 and not capped.collided[0]
+
+
+def test_a_tick_clock_times_every_part_and_changes_nothing(corridor):
+    """A simulation with a clock drives the same episode as one without; the clock has a
+    positive time for every part of the tick."""
+    from symnav.agents.episode import TICK_PARTS, TickClock
+
+    setup = _setup(corridor, SYMMETRIC, sensor="lidar")  # (noisy: the draws must match too)
+    genes = np.random.default_rng(0).uniform(-1, 1, (4, SYMMETRIC.n_genes))
+    plain = Simulation(setup, 4).run(genes, _seeds(4))
+    timed = Simulation(setup, 4)
+    timed.clock = TickClock()
+    outcome = timed.run(genes, _seeds(4))
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(outcome, name), getattr(plain, name))
+    assert list(timed.clock.seconds) == list(TICK_PARTS)
+    assert all(s > 0 for s in timed.clock.seconds.values())

@@ -11,6 +11,7 @@ import math
 
 import pytest
 
+from symnav.agents.episode import TICK_PARTS
 from symnav.app.cli.main import main
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
@@ -22,6 +23,7 @@ EXPECTED = {
     "generation_s": {"one_worker", "all_workers"},
     "workers": None,
     "car_ticks_per_s": {"pymunk", "batched"},
+    "tick_parts_us": {"pymunk", "batched"},
     "env_steps_per_s": {"single", "sync_vector", "native_vector"},
     "worker_peak_rss_mb": None,
     "record_fps": None,
@@ -61,6 +63,10 @@ def _check(result: dict, cars: int) -> None:
         result["record_mb"],
     ]
     assert all(isinstance(r, float) and math.isfinite(r) and r > 0 for r in rates), rates
+    for name, parts in result["tick_parts_us"].items():  # every part, in the tick's order
+        assert list(parts) == [*TICK_PARTS, "total"], name
+        assert parts["total"] == sum(parts[p] for p in TICK_PARTS), name
+        assert all(math.isfinite(us) and us > 0 for us in parts.values()), parts
 
 
 def test_bench_json_small_run(capsys, monkeypatch, tmp_path):
