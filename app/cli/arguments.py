@@ -64,6 +64,7 @@ def int_between(minimum: int, maximum: int) -> Callable[[str], int]:
             )
         return value
 
+    parse.bounds = (minimum, maximum)  # (what tests/app/test_cli_choices.py holds to the domain)
     return parse
 
 

@@ -72,7 +72,7 @@ from symnav.app.setup.config import (
 from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.infra.suggest import did_you_mean
 
-MAX_SEEDS = 100
+MAX_SUITE_SEEDS = 100  # seeds of a suite, and `reproduce --seeds` (compare's: MAX_COMPARE_SEEDS)
 MAX_RUNS = 10_000
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # experiment and setting names: folders
 

@@ -14,7 +14,7 @@ from symnav.app.experiments.suite import (
     _NAME,
     DEFAULT,
     MAX_RUNS,
-    MAX_SEEDS,
+    MAX_SUITE_SEEDS,
     Claim,
     Experiment,
     Reading,
@@ -142,7 +142,7 @@ def parse_suite(text: str, source: str) -> Suite:
     else:
         raise r.fail(("generations",), "missing (required without a config:, whose limit it is)")
     title = r.text(("title",), top.get("title", name))
-    seeds = r.whole(("seeds",), top["seeds"], 1, MAX_SEEDS)
+    seeds = r.whole(("seeds",), top["seeds"], 1, MAX_SUITE_SEEDS)
     shared = r.strings(("set",), top.get("set", []))
     _check_items(r, ("set",), shared, ())
     readings = _readings(r, top.get("readings", []), shared)

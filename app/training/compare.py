@@ -36,7 +36,7 @@ from symnav.app.training.train import Trainer, TrainingError, run_track
 from symnav.tracks import builtin
 from symnav.tracks.infra.atomic_file import leftover_temporaries, write_text_atomic
 
-MAX_SEEDS = 10_000
+MAX_COMPARE_SEEDS = 10_000  # seeds one `symnav compare` runs (a suite's have MAX_SUITE_SEEDS)
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -49,15 +49,15 @@ def parse_seeds(text: str) -> list[int]:
             lo, hi = (int(t) for t in text.split("-"))
             if hi < lo:
                 raise ValueError(rule)
-            seeds = list(range(lo, min(hi, lo + MAX_SEEDS) + 1))
+            seeds = list(range(lo, min(hi, lo + MAX_COMPARE_SEEDS) + 1))
         else:
-            seeds = list(range(min(int(text), MAX_SEEDS + 1)))
+            seeds = list(range(min(int(text), MAX_COMPARE_SEEDS + 1)))
     except ValueError:
         raise ValueError(rule) from None
     if not seeds or min(seeds) < 0:
         raise ValueError(rule)
-    if len(seeds) > MAX_SEEDS:
-        raise ValueError(f"at most {MAX_SEEDS} seeds (got {text!r})")
+    if len(seeds) > MAX_COMPARE_SEEDS:
+        raise ValueError(f"at most {MAX_COMPARE_SEEDS} seeds (got {text!r})")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"each seed at most once (got {text!r})")
     return seeds

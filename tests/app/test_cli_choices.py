@@ -32,3 +32,9 @@ def test_the_sense_and_bench_choices_are_the_domains():
     assert tuple(bench["--backend"].choices) == SENSOR_BACKENDS
     assert bench["--track"].default == DEFAULT_TRACK
     assert bench["--beams"].default == DEFAULT_BEAMS
+
+
+def test_reproduce_seeds_are_bounded_as_a_suites():
+    from symnav.app.experiments.suite import MAX_SUITE_SEEDS
+
+    assert _options("reproduce")["--seeds"].type.bounds == (1, MAX_SUITE_SEEDS)
