@@ -57,6 +57,7 @@ from symnav.app.experiments.report_tables import (
     _text,
     _timing,
     _verdict_class,
+    _verdicts_table,
 )
 from symnav.tracks.infra.atomic_file import write_text_atomic
 
@@ -184,6 +185,13 @@ def _md_readings(model: Mapping[str, Any], level: str) -> list[str]:
     return out
 
 
+def _md_verdicts(model: Mapping[str, Any]) -> list[str]:
+    """Every claim and its verdict, for a model of one reading; [] without claims."""
+    if not _has_claims(model):
+        return []
+    return ["## Claims", "", *_md_table(_verdicts_table(model))]
+
+
 def _md_claims(claims: Sequence[Mapping[str, Any]], heading: str) -> list[str]:
     """The claims table, and the claims by reading when any claim has another reading."""
     out = [*_md_table(_claims_table(claims))]
@@ -225,7 +233,11 @@ def render_tables(model: Mapping[str, Any]) -> str:
 def render_markdown(model: Mapping[str, Any]) -> str:
     """report.md of the report model; figure and video paths are relative to its folder."""
     out = [f"# {_md(_text(model.get('title') or 'symnav reproduction'))}", ""]
+    out += _md_readings(model, "##") or _md_verdicts(model)
+    out += ["## Experiments", "", *_md_table(_summary_table(model))]
     out += [
+        "## This run",
+        "",
         f"- Suite: {_md(_text(model.get('suite')))}",
         f"- Command: {_md_code(_text(model.get('command')))}",
         f"- Created: {_md(_text(model.get('created')))}",
@@ -234,8 +246,7 @@ def render_markdown(model: Mapping[str, Any]) -> str:
     machine = _machine_items(model)
     if machine:
         out.append("- Machine: " + ", ".join(f"{_md(k)} {_md(v)}" for k, v in machine))
-    out += ["", *_md_readings(model, "##")]
-    out += ["## Experiments", "", *_md_table(_summary_table(model))]
+    out.append("")
     readings = _reading_ids(model)
 
     for experiment in model.get("experiments", []):
@@ -362,6 +373,13 @@ def _html_readings(model: Mapping[str, Any]) -> list[str]:
     return out
 
 
+def _html_verdicts(model: Mapping[str, Any]) -> list[str]:
+    """Every claim and its verdict, for a model of one reading; [] without claims."""
+    if not _has_claims(model):
+        return []
+    return ["<h2>Claims</h2>", _html_table(_verdicts_table(model))]
+
+
 def render_html(model: Mapping[str, Any], folder: Path) -> str:
     """report.html of the report model: one self-contained page (inline style, figures read
     from `folder` and embedded as base64, videos referenced relative to `folder`)."""
@@ -375,6 +393,10 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
         f"<style>{_CSS}</style>",
         "</head><body>",
         f"<h1>{_e(title)}</h1>",
+        *(_html_readings(model) or _html_verdicts(model)),
+        "<h2>Experiments</h2>",
+        _html_table(_summary_table(model), "summary"),
+        "<h2>This run</h2>",
         '<dl class="facts">',
         f"<dt>Suite</dt><dd>{_e(_text(model.get('suite')))}</dd>",
         f"<dt>Command</dt><dd><code>{_e(_text(model.get('command')))}</code></dd>",
@@ -385,8 +407,7 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
     if machine:
         text = ", ".join(f"{key} {value}" for key, value in machine)
         out.append(f"<dt>Machine</dt><dd>{_e(text)}</dd>")
-    out += ["</dl>", *_html_readings(model)]
-    out += ["<h2>Experiments</h2>", _html_table(_summary_table(model), "summary")]
+    out.append("</dl>")
     readings = _reading_ids(model)
 
     for experiment in model.get("experiments", []):

@@ -317,6 +317,27 @@ def _matrix_table(model: Mapping[str, Any]) -> Table:
     )
 
 
+def _verdicts_table(model: Mapping[str, Any]) -> Table:
+    """Every claim of a model of one reading, one row each: experiment, section, the paper's
+    claim, measured, verdict (what the report's first screen shows)."""
+    rows = [
+        [
+            _text(experiment.get("id")),
+            _text(claim.get("section") or experiment.get("section")),
+            _text(claim.get("quote")),
+            _text(claim.get("measured")),
+            _text(claim.get("verdict")),
+        ]
+        for experiment in model.get("experiments", [])
+        for claim in experiment.get("claims") or []
+    ]
+    return Table(
+        ["Experiment", "Section", "The paper's claim", "Measured", "Verdict"],
+        rows,
+        verdict_columns=frozenset({4}),
+    )
+
+
 def _claims_hold(number: int) -> str:
     """'1 claim holds', '3 claims hold'."""
     return "1 claim holds" if number == 1 else f"{number} claims hold"

@@ -27,7 +27,7 @@ from symnav.app.experiments.report_render import VERDICT_COLOURS, write_report
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
-WIDTH, HEIGHT = 1200, 2400
+WIDTH, HEIGHT = 1200, 2800
 HEADER = (31, 78, 121)
 LINE = (31, 119, 180)  # matplotlib's C0, the first plotted line
 TOLERANCE = 2  # per channel, for anti-aliasing
@@ -264,7 +264,7 @@ def test_report_renders_in_chromium(tmp_path):
     sizes = [_plot(tmp_path / path, size) for path, size in FIGURES.items()]
     _, page = write_report(_model(), tmp_path)
     tables = page.read_text(encoding="utf-8").count('<table class="results">')
-    assert tables == 4  # three claims or results tables and the evaluations
+    assert tables == 5  # the first screen's claims, three claims or results, the evaluations
 
     pixels = _screenshot(browser, page, tmp_path)
     assert pixels.shape == (HEIGHT, WIDTH, 3)

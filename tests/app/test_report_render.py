@@ -165,8 +165,10 @@ def test_markdown_content():
 def test_markdown_neutralises_markup():
     text = render_markdown(_model())
     assert r"a \<script>alert(1)\</script> \| & friends" in text  # shown, never a tag
-    row = next(line for line in text.splitlines() if "friends" in line)
-    assert row.count(" | ") == 5  # six cells: the quote's `|` is escaped, it splits nothing
+    rows = [line for line in text.splitlines() if "friends" in line]
+    # the first screen's claims (5 cells), the experiment's claims (6 cells): the quote's `|`
+    # is escaped, it splits nothing
+    assert [row.count(" | ") for row in rows] == [4, 5]
 
 
 def test_html_escapes_and_is_self_contained(folder):
@@ -180,7 +182,8 @@ def test_html_escapes_and_is_self_contained(folder):
     assert "&gt;20" in page
     assert 'class="verdict verdict-partly"' in page
     assert 'class="verdict verdict-does-not-hold"' in page
-    assert page.count('<table class="results">') == 4  # two claims, one results, evaluations
+    # the first screen's claims, two experiments' claims, one results, evaluations
+    assert page.count('<table class="results">') == 5
 
 
 def test_html_embeds_the_figure(folder):
@@ -378,10 +381,11 @@ def _block(text: str, lines: list[str]) -> int:
 
 def test_markdown_readings_matrix_findings_legend_first():
     text = render_markdown(_readings_model())
-    head = text.split("## Experiments\n")[0].split("\n\n", 1)[1]  # after the title
-    facts, matrix = head.split("\n\n", 1)
-    assert facts.startswith("- Suite: quick\n")  # the header facts, then the matrix
+    matrix = text.split("## Experiments\n")[0].split("\n\n", 1)[1]  # the matrix after the title
+    facts = text.split("## This run\n\n")[1].split("\n\n")[0]  # after the experiments
+    assert facts.startswith("- Suite: quick\n")
     assert facts.endswith("- Machine: cores 2, backend local, jobs 2, symnav 0.1.0")
+    assert text.index("## Experiments\n") < text.index("## This run\n") < text.index("## exp1")
     expected = [
         "## Claims under each reading",
         "",
@@ -492,9 +496,8 @@ def test_html_readings(folder):
     )
     matrix = f'<h2>Claims under each reading</h2>\n<table class="results matrix">{head}<tbody>{row}'
     assert matrix in page
-    assert page.index("</dl>\n<h2>Claims under each reading</h2>") < page.index(
-        "<h2>Experiments</h2>"
-    )
+    first = page.index("</h1>\n<h2>Claims under each reading</h2>")  # right after the title
+    assert first < page.index("<h2>Experiments</h2>") < page.index("<h2>This run</h2>")
     assert (
         "<p>Under the paper&#x27;s most literal readings, 1 of 2 claims holds: "
         "exp1 §5.1: within 8 generations.</p>\n"
@@ -543,7 +546,11 @@ def test_an_old_model_has_no_readings_sections(folder):
         assert "reading" not in rendered.lower() and "Noise check" not in rendered
     assert tables.startswith("| Experiment | Section | Title | Time | Share | Claims' verdicts |")
     assert "| Setting | Kind | Generations to success (seed: generation) |" in text
-    assert "\n\n## Experiments\n" in text and "</dl>\n<h2>Experiments</h2>" in page
+    claims = "## Claims\n\n| Experiment | Section | The paper's claim | Measured | Verdict |\n"
+    assert text.split("\n\n", 1)[1].startswith(claims)  # the claims, right after the title
+    assert text.index("## Experiments\n") < text.index("## This run\n") < text.index("## exp1")
+    assert "</h1>\n<h2>Claims</h2>\n<table" in page
+    assert page.index("<h2>Experiments</h2>") < page.index("<h2>This run</h2>")
 
 
 def test_a_default_only_results_table_keeps_its_columns():
