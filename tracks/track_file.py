@@ -57,6 +57,8 @@ class TrackFormatError(SourceError):
 class TrackNotFoundError(TrackFormatError):
     """A name that is no built-in track and no file: the message alone, nothing to locate."""
 
+    located = False
+
     def __str__(self) -> str:
         return self.message
 

@@ -13,7 +13,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-from symnav.tracks.infra.located_yaml import shown
+from symnav.tracks.infra.located_yaml import SourceError, shown
 
 EXIT_USAGE = 2  # bad input
 EXIT_FAILURE = 1  # the machine failed
@@ -31,6 +31,13 @@ MAX_COUNT = 1_000_000  # bound of cars, repeats and the like that have no bound 
 
 
 CONFIG_HELP = "YAML config file, or a shipped config: all-terrain (default: the built-in defaults)"
+
+
+def error_line(exc: Exception) -> str:
+    """The one line a bad input shows: a located error as it reads (`FILE:LINE:COLUMN: ...`),
+    anything else after `symnav: `."""
+    located = isinstance(exc, SourceError) and exc.located
+    return str(exc) if located else f"symnav: {exc}"
 
 
 def size_wxh(text: str) -> tuple[int, int]:

@@ -24,6 +24,7 @@ from symnav.app.cli.arguments import (
     HelpFormatter,
     Parser,
     UserError,
+    error_line,
 )
 from symnav.tracks.infra import atomic_file
 from symnav.tracks.infra.atomic_file import OutputPathError, WriteError
@@ -152,8 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()
         return status
     except (SourceError, UserError, ParamError, OutputPathError) as exc:
-        shown = str(exc) if isinstance(exc, SourceError) else f"symnav: {exc}"
-        _say(shown)
+        _say(error_line(exc))
         return EXIT_USAGE
     except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP outside a command's own care
         _say(f"symnav: stopped by {getattr(exc, 'name', 'Ctrl-C')}")

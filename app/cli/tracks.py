@@ -13,6 +13,7 @@ from symnav.app.cli.arguments import (
     UserError,
     add_command,
     check_suffix,
+    error_line,
     finite,
     int_between,
     non_negative_int,
@@ -43,7 +44,7 @@ def cmd_tracks_validate(args: argparse.Namespace) -> int:
         try:
             track = track_file.load(item)
         except SourceError as exc:
-            print(exc, file=sys.stderr)
+            print(error_line(exc), file=sys.stderr)
             status = EXIT_USAGE
         else:
             segments = len(track.segments())

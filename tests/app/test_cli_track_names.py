@@ -15,7 +15,7 @@ def _empty_cwd(tmp_path, monkeypatch):
 def test_validate_misspelt_name(capsys):
     assert main(["tracks", "validate", "nope"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("no built-in track or file named 'nope' (built-ins: map1, ")
+    assert err.startswith("symnav: no built-in track or file named 'nope' (built-ins: map1, ")
     assert err.endswith("map9, map10, map10-tight)") and "\n" not in err
 
 
@@ -26,7 +26,7 @@ def test_validate_missing_file(capsys):
 
 def test_show_misspelt_name(tmp_path, capsys):
     assert main(["tracks", "show", "mapp6", "-o", str(tmp_path / "t.png")]) == 2
-    assert capsys.readouterr().err.startswith("no built-in track or file named 'mapp6'")
+    assert capsys.readouterr().err.startswith("symnav: no built-in track or file named 'mapp6'")
 
 
 @pytest.mark.parametrize(

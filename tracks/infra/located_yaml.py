@@ -115,6 +115,8 @@ class SourceError(ValueError):
     a problem of no field (a syntax error, an unreadable file) leaves the field out.
     """
 
+    located = True  # the message starts with its source; False: a bare message (no file)
+
     def __init__(self, source: str, line: int, column: int, path: FieldPath, message: str):
         self.source, self.line, self.column = source, line, column
         self.path, self.message = path, message
