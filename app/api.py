@@ -36,7 +36,7 @@ from symnav.app.runs.run_folder import HISTORY
 from symnav.app.setup import config as config_module
 from symnav.app.setup.build import build_setup
 from symnav.app.setup.build import load_track as _load_track
-from symnav.app.setup.config import ConfigError
+from symnav.app.setup.config import ConfigError, Override
 from symnav.app.setup.sections import Config
 from symnav.app.training.folders import train_new
 from symnav.app.training.reporter import Reporter
@@ -129,16 +129,19 @@ def train(
     last finished generation's checkpoint is written (resume it with `symnav train --resume`).
     """
     _check_types(config, track)
-    changes = {
-        "run.seed": seed,
-        "run.generations": generations,
-        "run.stop_on_success": not keep_going,
-        "run.record": record,
-        "track.name": _track_name(track),
-    }
+    changes = [
+        ("seed", "run", "seed", seed),
+        ("generations", "run", "generations", generations),
+        ("keep_going", "run", "stop_on_success", not keep_going),
+        ("record", "run", "record", record),
+        ("track", "track", "name", _track_name(track)),
+    ]
     if workers is not None:
-        changes["run.workers"] = workers
-    config = _changed(config, changes)
+        changes.append(("workers", "run", "workers", workers))
+    config = config_module.with_overrides(
+        config,
+        [Override(s, k, value, f"train({keyword}=...)") for keyword, s, k, value in changes],
+    )
     status, folder = train_new(
         config, track, None if out is None else Path(out), Reporter(quiet), backend, address
     )
@@ -156,17 +159,6 @@ def _track_name(track: Track) -> str:
         if Path(track.source).resolve() == builtin.resolve(track.name).resolve():
             return track.name
     return track.source or track.name
-
-
-def _changed(config: Config, changes: dict[str, object]) -> Config:
-    """`config` with `section.key` values changed, every value validated as config's are."""
-    items = []
-    for section in dataclasses.fields(config):
-        values = dataclasses.asdict(getattr(config, section.name))
-        for key, value in values.items():
-            value = changes.get(f"{section.name}.{key}", value)
-            items.append(f"{section.name}.{key}={config_module.yaml_scalar(value)}")
-    return config_module.load_config(None, items)
 
 
 def evaluate(

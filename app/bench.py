@@ -11,7 +11,6 @@ The best of several repeats is reported, since other load on the machine only sl
 
 from __future__ import annotations
 
-import json
 import sys
 import tempfile
 import time
@@ -23,7 +22,7 @@ from symnav.agents.episode import Simulation, TickClock
 from symnav.agents.evaluate import ProcessEvaluator, SerialEvaluator, default_workers
 from symnav.agents.seeding import ga_rng, individual_seeds
 from symnav.app.setup.build import build_setup, load_track
-from symnav.app.setup.config import load_config, optimizer_of, vehicle_params
+from symnav.app.setup.config import Override, load_config, optimizer_of, vehicle_params
 from symnav.app.setup.sections import MAX_WORKERS
 from symnav.physics.sensors import PymunkRangefinder, SensorSpec, make_rangefinder, naive_measure
 from symnav.physics.vehicle import VehicleParams, front_centres
@@ -86,7 +85,9 @@ def ray_rates(track: Track, cars: int, beams: int, repeats: int, seed: int) -> d
 
 
 def _generation(config_overrides: list[str], track_name: str):
-    config = load_config(None, [f"track.name={json.dumps(track_name)}", *config_overrides])
+    config = load_config(
+        None, [Override("track", "name", track_name, "--track"), *config_overrides]
+    )
     setup = build_setup(config, load_track(config.track.name, vehicle_params(config)))
     optimizer = optimizer_of(config)
     n_genes = setup.network.n_genes

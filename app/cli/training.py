@@ -28,44 +28,41 @@ def cmd_config_show(args: argparse.Namespace) -> int:
     return 0
 
 
-_FLAG_ITEMS: dict[str, str] = {}
-"""The `--set` items `_train_overrides` made from flags, each with the flags it stands for (so
-that an error names what the user typed)."""
+def _train_overrides(args: argparse.Namespace) -> list:
+    """`--set` items (text), then the typed overrides of the flags that stand for config keys,
+    each naming its flag (later ones win)."""
+    from symnav.app.setup.config import Override
 
-
-def _train_overrides(args: argparse.Namespace) -> list[str]:
-    """`--set` items, then the flags that stand for config keys (later ones win)."""
-    items = list(args.set)
+    items: list = list(args.set)
     tracks = list(args.track or ())
     if len(tracks) == 1 and args.tracks is None:
-        items.append(f"track.name={json.dumps(tracks[0])}")
-        _FLAG_ITEMS[items[-1]] = "--track"
+        items.append(Override("track", "name", tracks[0], "--track"))
     elif tracks or args.tracks is not None:
         names = tracks + ([args.tracks] if args.tracks is not None else [])
-        items.append(f"track.names={json.dumps(names)}")
-        _FLAG_ITEMS[items[-1]] = "/".join(
-            f for f, given in (("--track", tracks), ("--tracks", args.tracks)) if given
-        )
-    for flag_value, key in (
-        (args.seed, "run.seed"),
-        (args.generations, "run.generations"),
-        (args.workers, "run.workers"),
+        given = (("--track", bool(tracks)), ("--tracks", args.tracks is not None))
+        flags = "/".join(flag for flag, used in given if used)
+        items.append(Override("track", "names", names, flags))
+    for flag_value, key, flag in (
+        (args.seed, "seed", "--seed"),
+        (args.generations, "generations", "--generations"),
+        (args.workers, "workers", "--workers"),
     ):
         if flag_value is not None:
-            items.append(f"{key}={json.dumps(flag_value)}")
+            items.append(Override("run", key, flag_value, flag))
     if args.keep_going:
-        items.append("run.stop_on_success=false")
+        items.append(Override("run", "stop_on_success", False, "--keep-going"))
     if args.no_record:
-        items.append("run.record=false")
+        items.append(Override("run", "record", False, "--no-record"))
     return items
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from symnav.app import api
+    from symnav.app.setup.config import ConfigError, Override, load_config
     from symnav.app.training import folders, train
     from symnav.app.training.reporter import Reporter
 
     overrides = _train_overrides(args)
+    flags = {item.source for item in overrides if isinstance(item, Override)}
     reporter = Reporter(args.quiet)
     try:
         if args.address is not None and args.backend != "ray":
@@ -76,19 +73,13 @@ def cmd_train(args: argparse.Namespace) -> int:
             if args.out is not None:
                 raise UserError("--resume continues the run in its own folder; drop --out")
             return folders.resume(args.resume, overrides, reporter, args.backend, args.address)
-        from symnav.app.setup.config import set_source
-
-        try:
-            config = api.load_config(args.config, overrides)
-        except api.ConfigError as exc:
-            flag = next(
-                (f for item, f in _FLAG_ITEMS.items() if exc.source == set_source(item)), None
-            )
-            if flag is None:
-                raise
-            raise UserError(f"train: {flag}: {exc.message}") from None
+        config = load_config(args.config, overrides)
         status, _ = folders.train_new(config, None, args.out, reporter, args.backend, args.address)
         return status
+    except ConfigError as exc:
+        if exc.source not in flags:
+            raise
+        raise UserError(f"train: {exc.source}: {exc.message}") from None
     except train.TrainingError as exc:
         raise UserError(f"train: {exc}") from None
 

@@ -15,9 +15,9 @@ vehicle.speed, which a run needs > 0 where VehicleParams allows a parked car.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,15 +29,16 @@ from symnav.agents.ga import MAX_POPULATION, GAParams
 from symnav.agents.network import NetworkSpec
 from symnav.agents.optimizer import Optimizer, make_optimizer
 from symnav.agents.success import SuccessRule
-from symnav.app.setup.sections import MAX_LIST, MAX_TEXT, SECTIONS, Config
+from symnav.app.setup.sections import MAX_LIST, SECTIONS, Config
 from symnav.physics.sensors import (
     BEARING_BEFORE,
     SensorSpec,
 )
 from symnav.physics.vehicle import VehicleParams
-from symnav.tracks.infra.located_yaml import LocatedDocument, SourceError, parse, shown
+from symnav.tracks.infra.located_yaml import FieldPath, LocatedDocument, SourceError, parse, shown
 from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.infra.suggest import did_you_mean
+from symnav.tracks.infra.typed_reader import TypedReader
 from symnav.tracks.model import DEFAULT_LANE_WIDTH, ParamError
 
 
@@ -48,59 +49,27 @@ class ConfigError(SourceError):
 MAX_CONFIG_BYTES = 1_000_000  # bound of a config file
 
 
-def _check(value: Any, meta: dict, fail) -> Any:
-    """Coerce and check one value against its field's rules; `fail(msg)` builds the error."""
+def _check(r: TypedReader, path: FieldPath, value: Any, meta: dict) -> Any:
+    """`value` (at `path`) coerced to its field's kind and checked against its rules."""
     kind = meta["kind"]
     if value is None and meta.get("optional"):
         return None
-    if kind in ("float", "int"):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise fail(f"expected a number (got {shown(value)})")
-        if isinstance(value, float) and not math.isfinite(value):
-            raise fail(f"expected a finite number (got {value!r})")
-        if kind == "int" and not (isinstance(value, int) or value.is_integer()):
-            raise fail(f"expected a whole number (got {value!r})")
-        if kind == "float" and isinstance(value, int) and abs(value) > 1e300:
-            raise fail(f"expected a finite number (got {shown(value)})")
-        value = int(value) if kind == "int" else float(value)
-        if "min" in meta and value < meta["min"]:
-            raise fail(f"must be >= {meta['min']} (got {shown(value)})")
-        if "above" in meta and value <= meta["above"]:
-            raise fail(f"must be > {meta['above']} (got {shown(value)})")
-        if "max" in meta and value > meta["max"]:
-            raise fail(f"must be <= {meta['max']} (got {shown(value)})")
-        return value
+    bounds = {"minimum": meta.get("min"), "maximum": meta.get("max")}
+    if kind == "float":
+        return r.number(path, value, above=meta.get("above"), **bounds)
+    if kind == "int":
+        return r.whole(path, value, **bounds)
     if kind == "bool":
-        if not isinstance(value, bool):
-            raise fail(f"expected true or false (got {shown(value)})")
-        return value
+        return r.boolean(path, value)
     if kind == "str":
-        if not isinstance(value, str) or not value:
-            raise fail(f"expected a non-empty string (got {shown(value)})")
-        if len(value) > MAX_TEXT:
-            raise fail(f"must be at most {MAX_TEXT} characters (got {len(value)})")
-        return value
+        return r.string(path, value)
     if kind == "choice":
-        if not isinstance(value, str) or value not in meta["choices"]:
-            hint = did_you_mean(value, meta["choices"])
-            raise fail(f"must be one of {', '.join(meta['choices'])} (got {shown(value)}){hint}")
-        return value
+        return r.choice(path, value, meta["choices"])
     if kind == "str_list":
-        items = value if isinstance(value, list | tuple) else None
-        if items is None or any(not isinstance(v, str) or not v for v in items):
-            raise fail(f"expected a list of non-empty strings (got {shown(value)})")
-        if any(len(v) > MAX_TEXT for v in items):
-            raise fail(f"every entry must be at most {MAX_TEXT} characters")
-        if len(items) > MAX_LIST:
-            raise fail(f"at most {MAX_LIST} entries (got {len(items)})")
-        return tuple(items)
+        return r.strings(path, value, max_items=MAX_LIST)
     if kind == "int_list":
-        items = value if isinstance(value, list | tuple) else None
-        if items is None or any(isinstance(v, bool) or not isinstance(v, int) for v in items):
-            raise fail(f"expected a list of whole numbers (got {shown(value)})")
-        if any(v < meta.get("min", -math.inf) for v in items):
-            raise fail(f"every entry must be >= {meta['min']} (got {shown(value)})")
-        return tuple(items)
+        items = r.sequence(path, value, "whole numbers", max_items=MAX_LIST)
+        return tuple(r.whole((*path, i), v, minimum=meta.get("min")) for i, v in enumerate(items))
     raise AssertionError(f"unknown field kind {kind}")
 
 
@@ -111,31 +80,45 @@ def _field_meta(section: str, key: str) -> dict | None:
     return None
 
 
-def _apply(values: dict[str, dict[str, Any]], section: str, key: str, value: Any, fail) -> None:
+def _apply(values: dict[str, dict[str, Any]], r: TypedReader, section: Any, key: Any, value: Any):
+    """values[section][key] = `value` checked, or the error of an unknown section or key."""
     if section not in SECTIONS:
-        raise fail(f"unknown section (allowed: {', '.join(SECTIONS)})", (section,), True)
+        hint = did_you_mean(section, SECTIONS) if isinstance(section, str) else ""
+        raise r.key_fail((section,), f"unknown section (allowed: {', '.join(SECTIONS)}){hint}")
     meta = _field_meta(section, key)
     if meta is None:
-        names = ", ".join(f.name for f in dataclasses.fields(SECTIONS[section]))
-        raise fail(f"unknown key (allowed: {names})", (section, key), True)
-    values.setdefault(section, {})[key] = _check(value, meta, lambda m: fail(m, (section, key)))
+        names = [f.name for f in dataclasses.fields(SECTIONS[section])]
+        hint = did_you_mean(key, names) if isinstance(key, str) else ""
+        raise r.key_fail((section, key), f"unknown key (allowed: {', '.join(names)}){hint}")
+    values.setdefault(section, {})[key] = _check(r, (section, key), value, meta)
 
 
 def _apply_document(values: dict, doc: LocatedDocument) -> None:
-    def fail(message: str, path: tuple, at_key: bool = False) -> ConfigError:
-        return (doc.key_error if at_key else doc.error)(path, message, ConfigError)
-
     if doc.value is None:
         return
+    r = TypedReader.of(doc, ConfigError)
     if not isinstance(doc.value, dict):
-        raise fail(f"expected a mapping of sections (got {doc.value!r})", ())
+        raise r.fail((), f"expected a mapping of sections (got {shown(doc.value)})")
     for section, body in doc.value.items():
         if section not in SECTIONS:
-            raise fail(f"unknown section (allowed: {', '.join(SECTIONS)})", (section,), True)
-        if not isinstance(body, dict):
-            raise fail(f"expected a mapping (got {body!r})", (section,))
-        for key, value in body.items():
-            _apply(values, section, key, value, fail)
+            _apply(values, r, section, None, None)  # (raises: an unknown section)
+        for key, value in r.mapping((section,), body, closed=False).items():
+            _apply(values, r, section, key, value)
+
+
+@dataclass(frozen=True)
+class Override:
+    """One typed change of a config: `section.key` becomes `value` (plain YAML values: a
+    number, a string, a list...), checked as a config file's value is. `source` is what an
+    error names: `--set ga.population=5`, or the flag that stands for the key (`--track`)."""
+
+    section: str
+    key: str
+    value: Any
+    source: str
+
+    def reader(self) -> TypedReader:
+        return TypedReader(lambda path, message: ConfigError(self.source, 0, 0, path, message))
 
 
 def set_source(item: str) -> str:
@@ -144,8 +127,9 @@ def set_source(item: str) -> str:
     return text_ if len(text_) <= 80 else text_[:77] + "..."
 
 
-def parse_override(text_: str) -> tuple[str, str, Any]:
-    """`ga.population=50` -> ('ga', 'population', 50); the value is read as YAML."""
+def parse_override(text_: str) -> Override:
+    """`ga.population=50` -> Override('ga', 'population', 50, '--set ga.population=50'); the
+    value is read as YAML."""
     source = set_source(text_)
     name, sep, raw = text_.partition("=")
     section, dot, key = name.strip().partition(".")
@@ -158,18 +142,23 @@ def parse_override(text_: str) -> tuple[str, str, Any]:
     except ConfigError as exc:
         message = f"cannot read the value: {exc.message}"
         raise ConfigError(source, 0, 0, (section, key), message) from None
-    return section, key, value
+    return Override(section, key, value, source)
+
+
+def as_override(item: str | Override) -> Override:
+    """`item` typed: an `Override` as it is, a `section.key=value` text parsed."""
+    if isinstance(item, Override):
+        return item
+    if not isinstance(item, str):
+        raise TypeError(f"overrides must be 'section.key=value' strings (got {item!r})")
+    return parse_override(item)
 
 
 def check_item(item: str) -> None:
     """ConfigError for a `--set` item whose key is unknown or whose value is not of its
     field's kind; the rules between fields (checked when a whole config is built) are not."""
-    section, key, value = parse_override(item)
-
-    def fail(message: str, field_path: tuple, at_key: bool = False) -> ConfigError:
-        return ConfigError(set_source(item), 0, 0, field_path, message)
-
-    _apply({}, section, key, value, fail)
+    change = parse_override(item)
+    _apply({}, change.reader(), change.section, change.key, change.value)
 
 
 REPLAY_KEYS = (
@@ -196,18 +185,15 @@ def parse_replay_overrides(overrides: list[str] | tuple[str, ...]) -> dict[str, 
     values: dict[str, dict[str, Any]] = {}
     result: dict[str, Any] = {}
     for item in overrides:
-        section, key, value = parse_override(item)
-
-        def fail(message: str, field_path: tuple, at_key: bool = False, item=item) -> ConfigError:
-            return ConfigError(set_source(item), 0, 0, field_path, message)
-
-        if f"{section}.{key}" not in REPLAY_KEYS:
-            raise fail(
+        change = parse_override(item)
+        name = f"{change.section}.{change.key}"
+        if name not in REPLAY_KEYS:
+            raise change.reader().fail(
+                (change.section, change.key),
                 f"cannot change when replaying a saved controller (only {', '.join(REPLAY_KEYS)})",
-                (section, key),
             )
-        _apply(values, section, key, value, fail)
-        result[f"{section}.{key}"] = values[section][key]
+        _apply(values, change.reader(), change.section, change.key, change.value)
+        result[name] = values[change.section][change.key]
     return result
 
 
@@ -387,9 +373,7 @@ def resolve_config(path: str | Path) -> Path:
     return Path(path)
 
 
-def load_config(
-    path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()
-) -> Config:
+def load_config(path: str | Path | None = None, overrides: Sequence[str | Override] = ()) -> Config:
     """Defaults, then the YAML file at `path` (or the shipped config of that name, see
     `resolve_config`), then `--set` overrides; validated once."""
     if path is not None and not isinstance(path, (str, os.PathLike)):
@@ -400,7 +384,7 @@ def load_config(
     return config_from_text(text_, str(path) if path is not None else None, overrides)
 
 
-def load_run_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Config:
+def load_run_config(path: str | Path, overrides: Sequence[str | Override] = ()) -> Config:
     """A run folder's config.yaml (`run_config_from_text`), then `overrides`."""
     return run_config_from_text(
         read_text(path, MAX_CONFIG_BYTES, ConfigError), str(path), overrides
@@ -408,7 +392,7 @@ def load_run_config(path: str | Path, overrides: list[str] | tuple[str, ...] = (
 
 
 def run_config_from_text(
-    text_: str, source: str, overrides: list[str] | tuple[str, ...] = ()
+    text_: str, source: str, overrides: Sequence[str | Override] = ()
 ) -> Config:
     """The config a run was trained with, from the text its symnav version wrote (its
     config.yaml, or its checkpoint's copy): a field that version did not write yet takes the
@@ -417,7 +401,7 @@ def run_config_from_text(
     doc = parse(text_, source, error=ConfigError)
     sensor = doc.value.get("sensor") if isinstance(doc.value, dict) else None
     before = tuple(
-        f"sensor.{key}={value}"
+        Override("sensor", key, value, source)
         for key, value in BEARING_BEFORE.items()
         if isinstance(sensor, dict) and key not in sensor
     )
@@ -425,37 +409,48 @@ def run_config_from_text(
 
 
 def config_from_text(
-    text_: str | None, source: str | None, overrides: list[str] | tuple[str, ...] = ()
+    text_: str | None, source: str | None, overrides: Sequence[str | Override] = ()
 ) -> Config:
     """`load_config` of YAML text read from `source` (None: the defaults alone)."""
-    path = source
     values: dict[str, dict[str, Any]] = {}
     doc: LocatedDocument | None = None
-    origin: dict[tuple, str] = {}
     if text_ is not None:
         doc = parse(text_, str(source), error=ConfigError)
         _apply_document(values, doc)
+    return _built(values, doc, str(source) if source else "<defaults>", overrides)
+
+
+def with_overrides(config: Config, overrides: Sequence[Override]) -> Config:
+    """`config` with `overrides` applied, each checked as a config's value is, and the whole
+    validated again (what `api.train` does with its keywords)."""
+    values = {name: dataclasses.asdict(getattr(config, name)) for name in SECTIONS}
+    return _built(values, None, "<config>", overrides)
+
+
+def _built(
+    values: dict[str, dict[str, Any]],
+    doc: LocatedDocument | None,
+    source: str,
+    overrides: Sequence[str | Override],
+) -> Config:
+    """The Config of checked `values` (from `doc`, read from `source`) after `overrides`,
+    validated by its domain objects; an error names the override or the file's line."""
+    origin: dict[tuple, str] = {}
     for item in overrides:
-        if not isinstance(item, str):
-            raise TypeError(f"overrides must be 'section.key=value' strings (got {item!r})")
-        section, key, value = parse_override(item)
-
-        def fail(message: str, field_path: tuple, at_key: bool = False, item=item) -> ConfigError:
-            return ConfigError(set_source(item), 0, 0, field_path, message)
-
-        _apply(values, section, key, value, fail)
-        origin[(section, key)] = item
+        change = as_override(item)
+        _apply(values, change.reader(), change.section, change.key, change.value)
+        origin[(change.section, change.key)] = change.source
     config = Config(**{name: SECTIONS[name](**values.get(name, {})) for name in SECTIONS})
 
     def locate(fields: tuple[tuple[str, str], ...], message: str) -> ConfigError:
         named = fields[0]
         for field_path in fields:
             if field_path in origin:
-                return ConfigError(set_source(origin[field_path]), 0, 0, named, message)
+                return ConfigError(origin[field_path], 0, 0, named, message)
             if doc is not None and field_path in doc.locations:
                 line, column = doc.locations[field_path]
                 return ConfigError(doc.source, line, column, named, message)
-        return ConfigError(str(path) if path else "<defaults>", 0, 0, named, message)
+        return ConfigError(source, 0, 0, named, message)
 
     _domain_checks(config, locate)
     return config

@@ -65,9 +65,6 @@ def int_list(default: tuple[int, ...], unit: str, doc: str, **rules: Any):
 SENSOR_MODELS = tuple(MODELS)
 
 
-MAX_TEXT = 4096  # [characters] bound of a string value (a track path)
-
-
 MAX_LIST = 10_000  # [entries] bound of a list value (track.names)
 
 

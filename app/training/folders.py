@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
 
@@ -29,6 +30,8 @@ from symnav.app.runs.run_lock import RunLock, RunLockError
 from symnav.app.setup.config import (
     MAX_CONFIG_BYTES,
     ConfigError,
+    Override,
+    as_override,
     dumps_config,
     load_run_config,
     run_config_from_text,
@@ -238,7 +241,7 @@ def train_new(
 
 def resume(
     folder: Path,
-    overrides: list[str] | tuple[str, ...],
+    overrides: Sequence[str | Override],
     reporter: Reporter,
     backend: str = "local",
     address: str | None = None,
@@ -249,7 +252,8 @@ def resume(
     that is not a run (no checkpoint and a config.yaml symnav train did not write) is refused
     and left as it was."""
     for item in overrides:
-        key = item.partition("=")[0].strip()
+        change = as_override(item)
+        key = f"{change.section}.{change.key}"
         if key not in RESUMABLE:
             raise TrainingError(
                 f"{key} cannot change on --resume (only {', '.join(sorted(RESUMABLE))})"

@@ -185,7 +185,7 @@ def test_every_number_has_a_unit_in_the_dump():
         ("ga.colour=1", "ga.colour: unknown key (allowed: population"),
         ("gaa.population=1", "gaa: unknown section (allowed: track, vehicle"),
         ("vehicle.speed=.nan", "vehicle.speed: expected a finite number (got nan)"),
-        ("vehicle.speed=0", "vehicle.speed: must be > 0 (got 0.0)"),
+        ("vehicle.speed=0", "vehicle.speed: must be > 0 (got 0)"),
         (
             "network.hidden=[8, 0]",
             "network.hidden: every layer size must be >= 1 (got layers (25, 8, 0, 2))",

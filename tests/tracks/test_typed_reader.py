@@ -62,8 +62,8 @@ def test_strings_booleans_choices():
     assert _message(lambda: r.boolean(("b",), 0)).endswith("expected true or false (got 0)")
     assert r.choice(("c",), "ga", ("ga", "cmaes")) == "ga"
     text = _message(lambda: r.choice(("c",), "cmaez", ("ga", "cmaes")))
-    assert text == "f.csv:3:1: c: expected one of ga, cmaes (got 'cmaez'); did you mean cmaes?"
-    assert _message(lambda: r.choice(("c",), 1, ("ga",))).endswith("expected one of ga (got 1)")
+    assert text == "f.csv:3:1: c: must be one of ga, cmaes (got 'cmaez'); did you mean cmaes?"
+    assert _message(lambda: r.choice(("c",), 1, ("ga",))).endswith("must be one of ga (got 1)")
 
 
 def test_sequences():

@@ -9,9 +9,9 @@ returns the value in its type, or raises `fail(path, message)`. The wordings, ea
 - `expected a number (got X)`, `expected a finite number (got X)`, `expected a whole number
   (got X)`, `expected a string (got X)`, `expected a non-empty string (got X)`, `expected true
   or false (got X)`, `expected 0 or 1 (got X)`, `expected a list of WHAT (got X)`, `expected a
-  mapping (got X)`, `expected one of A, B (got X)`;
-- `must be >= N (got X)`, `must be > N (got X)`, `must be <= N (got X)`, `must be at most N
-  characters (got M)`, `at most N entries (got M)`;
+  mapping (got X)`;
+- `must be one of A, B (got X)`, `must be >= N (got X)`, `must be > N (got X)`, `must be <= N
+  (got X)`, `must be at most N characters (got M)`, `at most N entries (got M)`;
 - `unknown key (allowed: A, B)` (at the key), `missing (required: A, B)`.
 
 Text cells (CSV) are read by the `*_cell` methods: the text becomes a value, then the same
@@ -51,6 +51,10 @@ class TypedReader:
     def fail(self, path: FieldPath, message: str) -> Exception:
         """The error `message` located at `path` (to raise)."""
         return self._fail(path, message)
+
+    def key_fail(self, path: FieldPath, message: str) -> Exception:
+        """The error `message` located at the key of the mapping entry `path` (to raise)."""
+        return self._key_fail(path, message)
 
     # -- scalars --------------------------------------------------------------------------
 
@@ -123,7 +127,7 @@ class TypedReader:
         if not isinstance(value, str) or value not in choices:
             hint = did_you_mean(value, choices) if isinstance(value, str) else ""
             listed = ", ".join(choices)
-            raise self.fail(path, f"expected one of {listed} (got {shown(value)}){hint}")
+            raise self.fail(path, f"must be one of {listed} (got {shown(value)}){hint}")
         return value
 
     # -- containers -----------------------------------------------------------------------
@@ -175,7 +179,7 @@ class TypedReader:
                 if key not in allowed:
                     hint = did_you_mean(key, allowed) if isinstance(key, str) else ""
                     message = f"unknown key (allowed: {', '.join(allowed)}){hint}"
-                    raise self._key_fail((*path, key), message)
+                    raise self.key_fail((*path, key), message)
         for key in required:
             if key not in value:
                 raise self.fail((*path, key), f"missing (required: {', '.join(required)})")
