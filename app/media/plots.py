@@ -261,8 +261,12 @@ def plot_run(
     *,
     seed: int | None = None,
     overrides: list[str] | tuple[str, ...] = (),
+    replayed: tuple[Controller, Replay] | None = None,
 ) -> list[Path]:
     """Write fitness.png, and with a best.yaml trajectory.png and steering.png, into `run_dir`.
+
+    `replayed` is the best's controller and its episode when the caller drove it already (a
+    run's end, which films the same episode): best.yaml is then not read again.
 
     Returns the paths written. Raises `ControllerError` when the folder has no history.csv,
     `RunFileError` for a damaged history.csv or best.yaml, and `TrackFormatError` when the
@@ -284,8 +288,11 @@ def plot_run(
     written = [_save(fitness_figure(history, on_set), folder / FITNESS_PLOT)]
     if not has_best:
         return written
-    controller = load_controller(folder, seed=seed, overrides=overrides)
-    run = replay(Simulation(controller.setup, 1), controller.genes, controller.noise)
+    if replayed is None:
+        controller = load_controller(folder, seed=seed, overrides=overrides)
+        run = replay(Simulation(controller.setup, 1), controller.genes, controller.noise)
+    else:
+        controller, run = replayed
     written.append(_save(trajectory_figure(controller, run), folder / TRAJECTORY_PLOT))
     written.append(_save(steering_figure(controller, run), folder / STEERING_PLOT))
     return written

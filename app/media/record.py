@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,12 @@ from symnav.agents.episode import Outcome, Setup, Simulation
 from symnav.app.media import display, yuv420
 from symnav.app.media.h264 import CRF, PRESET, TUNE
 from symnav.app.media.render import Beams, Renderer, Snapshot
-from symnav.app.replay.controller import load_controller, measure_at, result_label
+from symnav.app.replay.controller import (
+    Replay,
+    load_controller,
+    replay,
+    result_label,
+)
 from symnav.physics.sensors import beam_angles
 from symnav.physics.vehicle import front_centres
 from symnav.tracks.infra import atomic_file
@@ -111,35 +117,31 @@ def film_episode(
     framer: Framer,
     emit: Callable[[Snapshot], None],
 ) -> Outcome:
-    """Drive one episode of `genes` and `emit` a snapshot per pose while it runs.
+    """Drive one episode of `genes` and `emit` a snapshot per pose (`film_replay`)."""
+    run = replay(simulation, genes, seed)
+    film_replay(run, framer, emit)
+    return run.outcome
 
-    Emits ticks + 1 snapshots; the last one carries the result and the crash colour.
-    """
-    trail = np.empty((simulation.max_ticks + 1, 2))
-    trail[0] = simulation.start_state[:2]
-    last = {"pose": simulation.start_state.copy(), "best": 0.0}
 
-    def on_tick(tick: int, states: np.ndarray, ranges: np.ndarray, progress: np.ndarray) -> None:
-        # `ranges` were measured at the previous pose: that pose's frame is complete now
-        emit(framer.snapshot(tick - 1, last["pose"], ranges[0], last["best"], trail[:tick]))
-        last["pose"] = states[0].copy()
-        last["best"] = max(last["best"], float(progress[0]))
-        trail[tick] = states[0, :2]
-
-    outcome = simulation.run(np.atleast_2d(genes)[:1], [seed], on_tick=on_tick)
-    pose, ticks = last["pose"], int(outcome.ticks[0])
+def film_replay(run: Replay, framer: Framer, emit: Callable[[Snapshot], None]) -> None:
+    """`emit` a snapshot per pose of a driven episode: ticks + 1 of them, each pose with the
+    readings taken there and the best progress before it; the last one carries the result
+    and the crash colour."""
+    ticks, outcome = run.ticks, run.outcome
+    for tick in range(ticks):
+        emit(framer.snapshot(tick, run.poses[tick], run.ranges[tick], run.best[tick],
+                             run.poses[: tick + 1, :2]))  # fmt: skip
     emit(
         framer.snapshot(
             ticks,
-            pose,
-            measure_at(simulation, pose),
+            run.poses[ticks],
+            run.ranges[ticks],
             float(outcome.progress[0]),
-            trail[: ticks + 1],
-            result=result_label(outcome, simulation.max_ticks),
+            run.poses[: ticks + 1, :2],
+            result=result_label(outcome, run.max_ticks),
             crashed=bool(outcome.collided[0]),
         )
     )
-    return outcome
 
 
 # ---------------------------------------------------------------- the encoder
@@ -420,30 +422,47 @@ def record_episodes(
     items: Sequence[tuple[int | None, np.ndarray]],
     out: str | os.PathLike,
     *,
+    seed: int = 0,
+    **film: Any,
+) -> RecordSummary:
+    """Film one episode per (generation, genes[, noise SeedSequence]) item into one MP4
+    (`record_replays`, whose keywords `film` takes). An item without its own SeedSequence
+    drives with `SeedSequence(seed)`."""
+    simulation = Simulation(setup, 1)
+    runs = [
+        (generation, replay(simulation, np.asarray(genes, float),
+                            noise[0] if noise else np.random.SeedSequence(seed)))
+        for generation, genes, *noise in items
+    ]  # fmt: skip
+    return record_replays(setup, runs, out, **film)
+
+
+def record_replays(
+    setup: Setup,
+    runs: Sequence[tuple[int | None, Replay]],
+    out: str | os.PathLike,
+    *,
     fps: int = DEFAULT_FPS,
     size: tuple[int, int] | None = None,
-    seed: int = 0,
     hold: float = DEFAULT_HOLD,
     preset: str = PRESET,
     tune: str | None = TUNE,
 ) -> RecordSummary:
-    """Film one episode per (generation, genes[, noise SeedSequence]) item into one MP4.
-
-    An item without its own SeedSequence drives with `SeedSequence(seed)`; `preset` and
-    `tune` are libx264's (`tune` None or "none": none).
-    """
+    """Film episodes already driven on `setup` ((generation, Replay) items) into one MP4:
+    `size` the frame (width, height) [px] (default: the world at one pixel per px), `hold`
+    [s] the last frame's pause; `preset` and `tune` are libx264's (`tune` None or "none":
+    none)."""
     if fps < 1:
         raise ValueError(f"fps must be >= 1 (got {fps})")
     started = time.perf_counter()
     display.ensure_video_driver()
-    simulation = Simulation(setup, 1)
     renderer = Renderer(setup.track, size=size, exclusive=True)
-    framer = Framer(setup, simulation.total)
+    framer = Framer(setup, runs[0][1].total if runs else 0.0)
     held = max(0, round(hold * fps))
     episodes = []
     tune = None if tune in (None, "none") else tune
     with Mp4Writer(out, renderer.size, fps, preset=preset, tune=tune) as writer:
-        for generation, genes, *noise in items:
+        for generation, run in runs:
             framer.generation = generation
             first = writer.frames
 
@@ -451,26 +470,19 @@ def record_episodes(
                 surface = renderer.draw(snapshot)
                 writer.write_surface(surface, renderer.changed)
 
-            outcome = film_episode(
-                simulation,
-                np.asarray(genes, float),
-                noise[0] if noise else np.random.SeedSequence(seed),
-                framer,
-                emit,
-            )
+            film_replay(run, framer, emit)
             writer.repeat(held)
+            outcome = run.outcome
             episodes.append(
                 EpisodeResult(
                     generation=generation,
                     ticks=int(outcome.ticks[0]),
                     frames=writer.frames - first,
-                    result=result_label(outcome, simulation.max_ticks),
+                    result=result_label(outcome, run.max_ticks),
                     success=bool(outcome.success[0]),
                     collided=bool(outcome.collided[0]),
                     fitness=float(outcome.fitness[0]),
-                    progress=float(outcome.progress[0] / simulation.total)
-                    if simulation.total > 0
-                    else 1.0,
+                    progress=float(outcome.progress[0] / run.total) if run.total > 0 else 1.0,
                 )
             )
         frames = writer.frames
@@ -499,9 +511,10 @@ def record_best(
     the training episode's own sensor noise.
     """
     controller = load_controller(best_yaml, track, seed, overrides)
-    return record_episodes(
+    run = replay(Simulation(controller.setup, 1), controller.genes, controller.noise)
+    return record_replays(
         controller.setup,
-        [(controller.generation, controller.genes, controller.noise)],
+        [(controller.generation, run)],
         out,
         fps=fps,
         size=size,

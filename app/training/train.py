@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import io
 import os
-import sys
 import threading
 import time
 from pathlib import Path
@@ -28,9 +27,11 @@ from symnav.agents.evaluate import (
     make_evaluator,
 )
 from symnav.agents.ga import best_index, sanitize_fitness
+from symnav.agents.optimizer import State
 from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine
 from symnav.agents.success import Confirmation
+from symnav.app.replay.controller import Controller
 from symnav.app.runs.best_file import write_best
 from symnav.app.runs.checkpoint import (
     Checkpoint,
@@ -52,13 +53,10 @@ from symnav.app.runs.history import (
 from symnav.app.runs.provenance import provenance, set_sha256, track_sha256, track_text
 from symnav.app.runs.run_folder import (
     BEST,
-    BEST_FILM,
     CHECKPOINT,
     FAILED_CHROMOSOMES,
-    FITNESS_PLOT,
     HISTORY,
     PER_TRACK,
-    PROGRESS_FILM,
     TRACK_COPY,
     RunFileError,
 )
@@ -73,7 +71,7 @@ from symnav.app.setup.config import (
 )
 from symnav.app.setup.sections import Config, RunSection
 from symnav.app.setup.track_sets import TrackSetError, TrainingSet
-from symnav.app.training import validation
+from symnav.app.training import run_end, validation
 from symnav.app.training.reporter import Reporter, say_always
 from symnav.tracks import track_file
 from symnav.tracks.infra import signals
@@ -177,6 +175,8 @@ class Trainer:
         self.tracks_sha256 = set_sha256(tracks)
         self.provenance = provenance(self.track)
         self.config_text = dumps_config(config)  # what each checkpoint keeps, made once
+        self.best_driver: Controller | None = None
+        """best.yaml's driver as `load_controller` reads it back, for the run's end."""
 
     def _load_set(self, epoch: int) -> list[Track]:
         assert self.training_set is not None
@@ -228,31 +228,10 @@ class Trainer:
     def run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
         """Train from generation 1 (`resume` None) or after a checkpoint; returns an exit code."""
         cfg = self.config.run
-        n_genes = self.setup.network.n_genes
-        if resume is None:
-            state = self.optimizer.initialize(ga_rng(cfg.seed, 0), n_genes)
-            leaders = Leaders(np.empty((0, n_genes)), np.empty(0), np.empty(0, dtype=np.int64))
-        else:
-            leaders = resume.leaders
-            if resume.generation >= cfg.generations or (history and run_finished(cfg, history)):
-                self.reporter.line(f"run already finished at generation {resume.generation}")
-                chose = self._choose_final(leaders, history)  # (a signal cut it short)
-                if chose is not None:
-                    return chose
-                if self.recording_missing():  # a signal cut the recording short
-                    return self._record(leaders)
-                return 0
-            try:
-                previous = self.optimizer.load(
-                    resume.generation, resume.population, resume.optimizer
-                )
-            except ValueError as exc:
-                raise TrainingError(
-                    f"{self.folder / CHECKPOINT}: {exc} (optimizer.kind is {self.optimizer.kind})"
-                ) from None
-            state = self.optimizer.tell(
-                previous, resume.fitness, ga_rng(cfg.seed, resume.generation)
-            )
+        started = self._start(resume, history)
+        if isinstance(started, int):  # a finished run: what its end had left undone, done
+            return started
+        state, leaders = started
         written = resume.generation if resume is not None else 0  # last checkpoint on disk
         per_track = self._per_track_kept(written, history)
         try:
@@ -262,54 +241,14 @@ class Trainer:
         except RuntimeError as exc:
             raise TrainingError(str(exc)) from exc
         self._warming: threading.Thread | None = None
-        step = self.setup.vehicle.speed * self.setup.vehicle.dt
         try:
             while True:
-                g = state.generation
-                started = time.perf_counter()
-                self._resample(g, evaluator)
-                population = self.optimizer.ask(state)
-                outcomes = evaluator.evaluate_tracks(
-                    population, individual_seeds(cfg.seed, g, len(population))
-                )
-                outcome = combine(outcomes, self.totals, step, self.config.episode.aggregate)
-                i = best_index(outcome.fitness)
-                success, rate = self._success(g, population[i], bool(outcome.success[i]))
-                row = summarise(g, outcome, time.perf_counter() - started, success, rate)
-                history.append(row)
-                per_track += per_track_rows(g, outcome, [t.name for t in self.tracks])
-                improved = self._replaces_best(leaders, history, g, outcome.fitness[i])
-                leaders = leaders.append(population[i], outcome.fitness[i], i)
-                if improved:
-                    self._write_best(g, i, population[i], outcome, row)
-                write_history(self.folder / HISTORY, history)
-                write_per_track(self.folder / PER_TRACK, per_track)
-                write_checkpoint(
-                    self.folder,
-                    Checkpoint(
-                        g,
-                        population,
-                        outcome.fitness,
-                        leaders,
-                        cfg.seed,
-                        config_text=self.config_text,
-                        track_sha256=self.tracks_sha256,
-                        optimizer=self.optimizer.save(state),
-                    ),
-                    self.provenance,
-                )
-                written = g
-                self.reporter.generation(row, cfg.generations)
-                if cfg.record and self._warming is None:
-                    # While the workers evaluate, this process has time to spare (from the
-                    # second generation on: the workers' start takes both cores).
-                    self._warming = threading.Thread(
-                        target=_warm_up_recording, name="warm-up", daemon=True
-                    )
-                    self._warming.start()
+                leaders, fitness = self._generation(state, evaluator, leaders, history, per_track)
+                written = state.generation
+                self._start_warm_up()
                 if run_finished(cfg, history):
                     break
-                state = self.optimizer.tell(state, outcome.fitness, ga_rng(cfg.seed, g))
+                state = self.optimizer.tell(state, fitness, ga_rng(cfg.seed, state.generation))
         except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP (tracks/infra/signals.py)
             written = self._kept_generation(written)
             kept = f"checkpoint of generation {written} kept" if written else "no generation done"
@@ -320,16 +259,109 @@ class Trainer:
             )
             return signals.exit_status(exc)
         except EvaluationError as exc:
-            dump = self.folder / FAILED_CHROMOSOMES
-            buffer = io.BytesIO()
-            np.savez(buffer, indices=exc.indices, genes=exc.genes)
-            write_bytes_atomic(dump, buffer.getvalue())
-            raise TrainingError(
-                f"{exc}; their chromosomes are in {dump}; the checkpoint of the "
-                "last finished generation is intact"
-            ) from exc
+            raise self._evaluation_failed(exc) from exc
         finally:
             evaluator.close()
+        return self._finish(leaders, history)
+
+    def _start(
+        self, resume: Checkpoint | None, history: list[HistoryRow]
+    ) -> tuple[State, Leaders] | int:
+        """The optimiser's state and the leaders to go on from: generation 1's, or the
+        checkpoint's. A run that had finished gets what its end left undone (validation,
+        the film) and its exit status instead."""
+        cfg = self.config.run
+        n_genes = self.setup.network.n_genes
+        if resume is None:
+            state = self.optimizer.initialize(ga_rng(cfg.seed, 0), n_genes)
+            return state, Leaders(np.empty((0, n_genes)), np.empty(0), np.empty(0, dtype=np.int64))
+        leaders = resume.leaders
+        if resume.generation >= cfg.generations or (history and run_finished(cfg, history)):
+            self.reporter.line(f"run already finished at generation {resume.generation}")
+            chose = self._choose_final(leaders, history)  # (a signal cut it short)
+            if chose is not None:
+                return chose
+            if self.recording_missing():  # a signal cut the recording short
+                return self._record(leaders)
+            return 0
+        try:
+            previous = self.optimizer.load(resume.generation, resume.population, resume.optimizer)
+        except ValueError as exc:
+            raise TrainingError(
+                f"{self.folder / CHECKPOINT}: {exc} (optimizer.kind is {self.optimizer.kind})"
+            ) from None
+        return self.optimizer.tell(
+            previous, resume.fitness, ga_rng(cfg.seed, resume.generation)
+        ), leaders
+
+    def _generation(
+        self,
+        state: State,
+        evaluator,
+        leaders: Leaders,
+        history: list[HistoryRow],
+        per_track: list[PerTrackRow],
+    ) -> tuple[Leaders, np.ndarray]:
+        """Evaluate generation `state.generation`, append its rows to `history` and
+        `per_track`, write them, best.yaml (when it improved) and the checkpoint; returns the
+        leaders with it and its fitness."""
+        cfg, g = self.config.run, state.generation
+        started = time.perf_counter()
+        self._resample(g, evaluator)
+        population = self.optimizer.ask(state)
+        outcomes = evaluator.evaluate_tracks(
+            population, individual_seeds(cfg.seed, g, len(population))
+        )
+        step = self.setup.vehicle.speed * self.setup.vehicle.dt
+        outcome = combine(outcomes, self.totals, step, self.config.episode.aggregate)
+        i = best_index(outcome.fitness)
+        success, rate = self._success(g, population[i], bool(outcome.success[i]))
+        row = summarise(g, outcome, time.perf_counter() - started, success, rate)
+        history.append(row)
+        per_track += per_track_rows(g, outcome, [t.name for t in self.tracks])
+        improved = self._replaces_best(leaders, history, g, outcome.fitness[i])
+        leaders = leaders.append(population[i], outcome.fitness[i], i)
+        if improved:
+            self._write_best(g, i, population[i], outcome, row)
+        write_history(self.folder / HISTORY, history)
+        write_per_track(self.folder / PER_TRACK, per_track)
+        checkpoint = Checkpoint(
+            g,
+            population,
+            outcome.fitness,
+            leaders,
+            cfg.seed,
+            config_text=self.config_text,
+            track_sha256=self.tracks_sha256,
+            optimizer=self.optimizer.save(state),
+        )
+        write_checkpoint(self.folder, checkpoint, self.provenance)
+        self.reporter.generation(row, cfg.generations)
+        return leaders, outcome.fitness
+
+    def _start_warm_up(self) -> None:
+        """With run.record, once: import and compile the recording's code on a thread while
+        the workers evaluate (from the second generation on: their start takes both cores)."""
+        if self.config.run.record and self._warming is None:
+            self._warming = threading.Thread(
+                target=run_end.warm_up_recording, name="warm-up", daemon=True
+            )
+            self._warming.start()
+
+    def _evaluation_failed(self, exc: EvaluationError) -> TrainingError:
+        """The TrainingError of chromosomes that failed to evaluate, dumped to a file."""
+        dump = self.folder / FAILED_CHROMOSOMES
+        buffer = io.BytesIO()
+        np.savez(buffer, indices=exc.indices, genes=exc.genes)
+        write_bytes_atomic(dump, buffer.getvalue())
+        return TrainingError(
+            f"{exc}; their chromosomes are in {dump}; the checkpoint of the "
+            "last finished generation is intact"
+        )
+
+    def _finish(self, leaders: Leaders, history: list[HistoryRow]) -> int:
+        """The run's last line, then its final choice (validation), film and plots."""
+        cfg = self.config.run
         success = first_success(history)
         best = leaders.best_generation
         self.reporter.line(
@@ -533,44 +565,27 @@ class Trainer:
             "provenance": self.provenance,
         }
         write_best(self.folder / BEST, self.setup, genes, facts)
+        s = self.setup  # (a replay's backend is the default one, as for a best.yaml read back)
+        self.best_driver = Controller(
+            Setup(s.track, s.vehicle, s.sensor, s.network, s.episode),
+            np.array(genes, dtype=float),
+            g,
+            self.folder / BEST,
+            noise_seed(self.config.run.seed, g, i),
+        )
 
     def _record(self, leaders: Leaders) -> int:
-        """best.mp4, the plots and, with run.record_every, progress.mp4; failures are reported.
-
-        The plots are drawn on a second thread while the videos are filmed: matplotlib's
-        drawing and the H.264 encoder's thread share the two cores the filming leaves."""
-        from concurrent.futures import ThreadPoolExecutor
-
-        from symnav.app.media import plots, record
-
-        folder, every = self.folder, self.config.run.record_every
-        try:
-            if getattr(self, "_warming", None) is not None:
-                self._warming.join()
-            with ThreadPoolExecutor(1, thread_name_prefix="plots") as pool:
-                plotted = pool.submit(plots.plot_run, folder)
-                self.reporter.line(f"recording {folder / BEST_FILM} ...")
-                summary = record.record_best(folder / BEST, folder / BEST_FILM)
-                self.reporter.line(f"  {summary.frames} frames in {summary.seconds:.1f} s")
-                if every:
-                    items = leaders.every(every, self.config.run.seed)
-                    self.reporter.line(
-                        f"recording {folder / PROGRESS_FILM} ({len(items)} episodes) ..."
-                    )
-                    record.record_episodes(self.setup, items, folder / PROGRESS_FILM)
-                for path in plotted.result():
-                    self.reporter.line(f"wrote {path}")
-        except (SourceError, record.EncoderError, OSError) as exc:
-            print(f"symnav train: the run is complete but recording failed: {exc}", file=sys.stderr)
-            return 1
-        except KeyboardInterrupt as exc:
-            say_always(
-                self.reporter,
-                f"recording stopped by {getattr(exc, 'name', 'Ctrl-C')}; the run is complete: "
-                f"symnav train --resume {folder} records it",
-            )
-            return signals.exit_status(exc)
-        return 0
+        """best.mp4, the plots and, with run.record_every, progress.mp4 (run_end.record_run)."""
+        warming = getattr(self, "_warming", None)
+        return run_end.record_run(
+            self.folder,
+            self.config.run,
+            self.setup,
+            self.best_driver,
+            leaders,
+            self.reporter,
+            warming,
+        )
 
     def _kept_generation(self, known: int) -> int:
         """The generation of the checkpoint on disk: `known`, or one later when a signal
@@ -582,19 +597,4 @@ class Trainer:
 
     def recording_missing(self) -> bool:
         """True when run.record is on and best.mp4 or a plot of a finished run is missing."""
-        names = (BEST_FILM, FITNESS_PLOT) + (
-            (PROGRESS_FILM,) if self.config.run.record_every else ()
-        )
-        return self.config.run.record and not all((self.folder / n).is_file() for n in names)
-
-
-def _warm_up_recording() -> None:
-    """Import and compile what the recording and the plots at a run's end need. A failure
-    is left for the recording itself to meet and report (it does the same work again)."""
-    try:
-        from symnav.app.media import plots, record
-
-        record.warm_up()
-        plots.warm_up()
-    except Exception:  # noqa: BLE001  (reported by _record, which imports the same again)
-        pass
+        return run_end.recording_missing(self.config.run, self.folder)
