@@ -167,7 +167,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="JSONL",
         help="train nothing: print the per-track medians of the JSON lines in these files",
     )
-    compare = parser.add_argument_group("PPO against a GA driver on held-out tracks")
+    _add_held_out(parser.add_argument_group("PPO against a GA driver on held-out tracks"))
+    return parser
+
+
+def _add_held_out(compare: argparse._ArgumentGroup) -> None:
+    """The options of --held-out: PPO against a GA driver on held-out tracks."""
     compare.add_argument(
         "--held-out",
         metavar="SET",
@@ -189,7 +194,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--eval-seed", type=seed_int, default=0, help="noise seed of the held-out drives"
     )
     compare.add_argument("--no-ppo", action="store_true", help="drive the GA alone (no SB3)")
-    return parser
 
 
 @dataclass

@@ -346,41 +346,9 @@ def generate(
     valid layout is found, and a ParamError naming `lane_width` or `lane_widths` for a lane
     narrower than `narrowest_lane(footprint, gap_margin)`.
     """
-    if cols < 4 or rows < 4:
-        raise ValueError(f"the lattice needs at least 4 x 4 cells (got {cols} x {rows})")
-    if cols > MAX_LATTICE or rows > MAX_LATTICE:
-        raise ValueError(
-            f"the lattice has at most {MAX_LATTICE} cells a side (got {cols} x {rows})"
-        )
-    if lane_widths is not None:
-        if lane_width != DEFAULT_LANE_WIDTH:
-            raise ValueError("give lane_width or lane_widths, not both")
-        low, high = _lane_range(lane_widths)
-    else:
-        low = high = lane_width
-    side = DEFAULT_MARGIN * 2
-    if (cols * high + side) * (rows * high + side) > MAX_AREA:
-        raise ValueError(
-            f"a {cols} x {rows} lattice of {high:g} px lanes is larger than the largest "
-            f"world ({MAX_AREA:g} px^2)"
-        )
-    if not 0 <= min_segments <= MAX_SEGMENTS:
-        raise ValueError(f"min_segments must be between 0 and {MAX_SEGMENTS} (got {min_segments})")
-    if _no_room(low, footprint, gap_margin):
-        given = ("lane_width", "") if lane_widths is None else ("lane_widths", "the low end ")
-        field_, what = given
-        raise ParamError(
-            field_,
-            f"{what}{low:g} px leaves no room for obstacles; the narrowest lane the generator "
-            f"can use is {narrowest_lane(footprint, gap_margin):.10g} px (a gap of the car's "
-            f"width {footprint.width:g} px + gap_margin {gap_margin:g} px beside an obstacle "
-            f"{100 * MIN_DEPTH_SHARE:g} % of the lane deep)",
-        )
-    for option, value in (("branches", branches), ("steps", steps)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ValueError(f"{option} must be a whole number (got {value!r})")
-        if not 0 <= value <= MAX_FEATURES:
-            raise ValueError(f"{option} must be between 0 and {MAX_FEATURES} (got {value})")
+    low, high = _checked(
+        cols, rows, lane_width, lane_widths, min_segments, footprint, gap_margin, branches, steps
+    )
     options = _Options(
         lane_widths=(low, high) if lane_widths is not None else None,
         branches=int(branches),
@@ -450,6 +418,57 @@ class _Options:
         return "".join(f", {part}" for part in parts)
 
 
+def _checked(
+    cols: int,
+    rows: int,
+    lane_width: float,
+    lane_widths: tuple[float, float] | None,
+    min_segments: int,
+    footprint: CarFootprint,
+    gap_margin: float,
+    branches: int,
+    steps: int,
+) -> tuple[float, float]:
+    """`generate`'s arguments checked (ValueError, or ParamError naming the lane option);
+    returns the lanes' (narrowest, widest) width [px]."""
+    if cols < 4 or rows < 4:
+        raise ValueError(f"the lattice needs at least 4 x 4 cells (got {cols} x {rows})")
+    if cols > MAX_LATTICE or rows > MAX_LATTICE:
+        raise ValueError(
+            f"the lattice has at most {MAX_LATTICE} cells a side (got {cols} x {rows})"
+        )
+    if lane_widths is not None:
+        if lane_width != DEFAULT_LANE_WIDTH:
+            raise ValueError("give lane_width or lane_widths, not both")
+        low, high = _lane_range(lane_widths)
+    else:
+        low = high = lane_width
+    side = DEFAULT_MARGIN * 2
+    if (cols * high + side) * (rows * high + side) > MAX_AREA:
+        raise ValueError(
+            f"a {cols} x {rows} lattice of {high:g} px lanes is larger than the largest "
+            f"world ({MAX_AREA:g} px^2)"
+        )
+    if not 0 <= min_segments <= MAX_SEGMENTS:
+        raise ValueError(f"min_segments must be between 0 and {MAX_SEGMENTS} (got {min_segments})")
+    if _no_room(low, footprint, gap_margin):
+        given = ("lane_width", "") if lane_widths is None else ("lane_widths", "the low end ")
+        field_, what = given
+        raise ParamError(
+            field_,
+            f"{what}{low:g} px leaves no room for obstacles; the narrowest lane the generator "
+            f"can use is {narrowest_lane(footprint, gap_margin):.10g} px (a gap of the car's "
+            f"width {footprint.width:g} px + gap_margin {gap_margin:g} px beside an obstacle "
+            f"{100 * MIN_DEPTH_SHARE:g} % of the lane deep)",
+        )
+    for option, value in (("branches", branches), ("steps", steps)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"{option} must be a whole number (got {value!r})")
+        if not 0 <= value <= MAX_FEATURES:
+            raise ValueError(f"{option} must be between 0 and {MAX_FEATURES} (got {value})")
+    return low, high
+
+
 def _generate(
     seed: int,
     cols: int,
@@ -501,25 +520,10 @@ def _generate(
             if found is None:
                 continue
             side_ways = found
-        call = f"seed={seed}"
-        if (cols, rows) != (DEFAULT_COLS, DEFAULT_ROWS):
-            call += f", cols={cols}, rows={rows}"
-        if lane_width != DEFAULT_LANE_WIDTH and options.lane_widths is None:
-            call += f", lane_width={lane_width:g}"
-        if obstacle_rate != DEFAULT_OBSTACLE_RATE:
-            call += f", obstacle_rate={obstacle_rate:g}"
-        if footprint != _CAR or gap_margin != DEFAULT_GAP_MARGIN:
-            call += f", footprint={footprint}, gap_margin={gap_margin:g}"
-        call += options.call()
-        features = [_count(left, "left turn"), _count(right, "right turn")]
-        features.append(_count(len(obstacles), "obstacle"))
-        if options.lane_widths is not None:
-            features.insert(0, f"lane {lane_width:g} px")
-        if options.branches:
-            features.append(_count(len(side_ways), "dead end"))
-        if options.steps:
-            features.append(_count(options.steps, "one-cell step"))
-        description = f"Random track: tracks.generate.generate({call}); {', '.join(features)}."
+        description = _description(
+            seed, cols, rows, lane_width, obstacle_rate, footprint, gap_margin, options,
+            (left, right, len(obstacles), len(side_ways)),
+        )  # fmt: skip
         track = corridor_track(
             f"random-{seed}",
             path,
@@ -540,6 +544,41 @@ def _generate(
         f"no valid track found for seed {seed} on a {cols} x {rows} lattice with these options "
         f"after {attempt + 1} layouts{why}"
     )
+
+
+def _description(
+    seed: int,
+    cols: int,
+    rows: int,
+    lane_width: float,
+    obstacle_rate: float,
+    footprint: CarFootprint,
+    gap_margin: float,
+    options: _Options,
+    counts: tuple[int, int, int, int],
+) -> str:
+    """A generated track's description: the call that makes it again and what it holds
+    (`counts`: left turns, right turns, obstacles, dead ends)."""
+    left, right, obstacles, dead_ends = counts
+    call = f"seed={seed}"
+    if (cols, rows) != (DEFAULT_COLS, DEFAULT_ROWS):
+        call += f", cols={cols}, rows={rows}"
+    if lane_width != DEFAULT_LANE_WIDTH and options.lane_widths is None:
+        call += f", lane_width={lane_width:g}"
+    if obstacle_rate != DEFAULT_OBSTACLE_RATE:
+        call += f", obstacle_rate={obstacle_rate:g}"
+    if footprint != _CAR or gap_margin != DEFAULT_GAP_MARGIN:
+        call += f", footprint={footprint}, gap_margin={gap_margin:g}"
+    call += options.call()
+    features = [_count(left, "left turn"), _count(right, "right turn")]
+    features.append(_count(obstacles, "obstacle"))
+    if options.lane_widths is not None:
+        features.insert(0, f"lane {lane_width:g} px")
+    if options.branches:
+        features.append(_count(dead_ends, "dead end"))
+    if options.steps:
+        features.append(_count(options.steps, "one-cell step"))
+    return f"Random track: tracks.generate.generate({call}); {', '.join(features)}."
 
 
 def _draw_lane(rng: np.random.Generator, low: float, high: float) -> float:
