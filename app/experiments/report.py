@@ -26,6 +26,7 @@ from symnav.app.experiments.report_figures import (
 )
 from symnav.app.experiments.report_files import (
     ReportError,
+    ReportReader,
     read_json,
     read_timings,
 )
@@ -187,23 +188,13 @@ def _evaluations(exp: Experiment, rows: list[dict], out: Path) -> list[dict]:
 def _read_evaluation(path: Path) -> dict:
     """A run's evaluation.json, {entry: {"tracks", "success_rate", "mean_progress_fraction",
     ...}}, checked; ReportError naming the file and the field otherwise."""
-    data = read_json(path, "an evaluation")
-    if not isinstance(data, dict):
-        raise ReportError(f"{path}: expected an object of track entries")
+    f = ReportReader(path)
+    data = f.mapping((), read_json(path, "an evaluation"), closed=False)
     for entry, result in data.items():
-        if not isinstance(result, dict):
-            raise ReportError(f"{path}: {entry}: expected an object")
-        tracks = result.get("tracks")
-        if isinstance(tracks, bool) or not isinstance(tracks, int) or tracks < 1:
-            raise ReportError(f"{path}: {entry}.tracks: expected a whole number >= 1")
+        f.mapping((entry,), result, closed=False)
+        result["tracks"] = f.whole((entry, "tracks"), result.get("tracks"), minimum=1)
         for key in ("success_rate", "mean_progress_fraction"):
-            value = result.get(key)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not (0.0 <= value <= 1.0)
-            ):
-                raise ReportError(f"{path}: {entry}.{key}: expected a number from 0 to 1")
+            f.number((entry, key), result.get(key), minimum=0, maximum=1)
     return data
 
 
@@ -296,34 +287,7 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
         found = {r.id: _evaluations(exp, used[exp.id][r.id], out) for r in readings}
         evaluations += [e for r in readings for e in found[r.id]
                         if r.id == DEFAULT or e["reading"] == r.id]  # fmt: skip
-        claims = []
-        for claim in exp.claims:
-            try:
-                judged = {r.id: _judge(claim.rule, tables[exp.id][r.id], found[r.id])
-                          for r in readings}  # fmt: skip
-            except RuleError as exc:
-                raise ReportError(
-                    f"{out / 'runs' / exp.id}: {exp.id}'s claim {claim.quote!r} cannot be "
-                    f"judged ({exc}): its runs are missing or unfinished; run the suite again"
-                ) from None
-            claims.append(
-                {
-                    "section": claim.section,
-                    "quote": claim.quote,
-                    "paper": claim.paper,
-                    "measured": judged[DEFAULT].measured,
-                    "verdict": judged[DEFAULT].verdict,
-                    "rule": describe(claim.rule),
-                    "readings": [
-                        {
-                            "reading": r.id,
-                            "verdict": judged[r.id].verdict,
-                            "measured": judged[r.id].measured,
-                        }
-                        for r in readings
-                    ],  # fmt: skip
-                }
-            )
+        claims = _claims(exp, readings, tables[exp.id], found, out)
         mine = [r for r in rows if r["experiment"] == exp.id]  # every reading's own runs
         spent = sum(seconds_of.get(rel, 0.0) for r in mine for rel in r["runs"])
         verdicts = {r.id: overall([c["readings"][k]["verdict"] for c in claims])
@@ -331,34 +295,7 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
         for row in mine:
             row["verdict"] = verdicts[row["reading"]]
         mine = used[exp.id][DEFAULT]  # the figures below show the suite's own settings
-        drawn = [
-            ("generations", _generations_figure(exp, mine, suite.generations),
-             "Generations to success per setting and network, one point a seed"),
-            ("fitness", _fitness_figure(exp, out, mine),
-             "Best fitness per generation, median and quartiles over seeds"),
-        ]  # fmt: skip
-        curve = _curve(exp, mine, out, failures) if exp.curve else []
-        if curve:
-            drawn.insert(
-                0,
-                (
-                    "curve",
-                    _curve_figure(exp, curve),
-                    f"Held-out success against {exp.curve}, per family and network",
-                ),
-            )
-        if exp.evaluate and not exp.curve:
-            trajectory, steering = _drive_figures(exp, out, mine)
-            drawn += [
-                ("trajectories", trajectory, "A winning chromosome on its track and the others"),
-                ("steering", steering, "Its steering angle against tick on each track"),
-            ]
-        figures = []
-        for name, figure, caption in drawn:
-            if figure is not None:
-                path = f"figures/{exp.id}-{name}.png"
-                write_bytes_atomic(out / path, _png(figure))
-                figures.append({"path": path, "caption": caption})
+        figures, curve = _figures(suite, exp, mine, out, failures)
         experiments.append(
             {
                 "id": exp.id,
@@ -373,6 +310,90 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
                 "video": _video(exp, out, mine, videos),
             }
         )
+    return _model(suite, timings, out, experiments, rows, evaluations, failures)
+
+
+def _claims(
+    exp: Experiment,
+    readings: list[Reading],
+    tables: dict,
+    found: dict[str, list[dict]],
+    out: Path,
+) -> list[dict]:
+    """Every claim of `exp` judged under each of its `readings`, on that reading's table of
+    summaries and `found` evaluations; ReportError for a claim its runs cannot judge."""
+    claims = []
+    for claim in exp.claims:
+        try:
+            judged = {r.id: _judge(claim.rule, tables[r.id], found[r.id]) for r in readings}
+        except RuleError as exc:
+            raise ReportError(
+                f"{out / 'runs' / exp.id}: {exp.id}'s claim {claim.quote!r} cannot be "
+                f"judged ({exc}): its runs are missing or unfinished; run the suite again"
+            ) from None
+        claims.append(
+            {
+                "section": claim.section,
+                "quote": claim.quote,
+                "paper": claim.paper,
+                "measured": judged[DEFAULT].measured,
+                "verdict": judged[DEFAULT].verdict,
+                "rule": describe(claim.rule),
+                "readings": [
+                    {
+                        "reading": r.id,
+                        "verdict": judged[r.id].verdict,
+                        "measured": judged[r.id].measured,
+                    }
+                    for r in readings
+                ],  # fmt: skip
+            }
+        )
+    return claims
+
+
+def _figures(
+    suite: Suite, exp: Experiment, mine: list[dict], out: Path, failures: list[dict]
+) -> tuple[list[dict], list[dict]]:
+    """The figures of `exp` drawn from the rows `mine` (the suite's own settings), written
+    under out/figures/ ({"path", "caption"} each), and its curve's lines ([] but for a curve
+    experiment, whose runs without an evaluation are listed in `failures`)."""
+    drawn = [
+        ("generations", _generations_figure(exp, mine, suite.generations),
+         "Generations to success per setting and network, one point a seed"),
+        ("fitness", _fitness_figure(exp, out, mine),
+         "Best fitness per generation, median and quartiles over seeds"),
+    ]  # fmt: skip
+    curve = _curve(exp, mine, out, failures) if exp.curve else []
+    if curve:
+        caption = f"Held-out success against {exp.curve}, per family and network"
+        drawn.insert(0, ("curve", _curve_figure(exp, curve), caption))
+    if exp.evaluate and not exp.curve:
+        trajectory, steering = _drive_figures(exp, out, mine)
+        drawn += [
+            ("trajectories", trajectory, "A winning chromosome on its track and the others"),
+            ("steering", steering, "Its steering angle against tick on each track"),
+        ]
+    figures = []
+    for name, figure, caption in drawn:
+        if figure is not None:
+            path = f"figures/{exp.id}-{name}.png"
+            write_bytes_atomic(out / path, _png(figure))
+            figures.append({"path": path, "caption": caption})
+    return figures, curve
+
+
+def _model(
+    suite: Suite,
+    timings: dict,
+    out: Path,
+    experiments: list[dict],
+    rows: list[dict],
+    evaluations: list[dict],
+    failures: list[dict],
+) -> dict:
+    """results.json's content: the suite, the run's facts, the findings, every experiment,
+    result, evaluation and noise check, and the failures."""
     jobs, backend = timings.get("jobs", "?"), timings.get("backend", "local")
     return {
         "suite": suite.name,
@@ -443,11 +464,10 @@ def _noise_checks(rows: list[dict], out: Path) -> dict:
             if not path.is_file():
                 continue
             check = read_json(path, "a noise check")
-            rate = check.get("rate") if isinstance(check, dict) else None
-            if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 0 <= rate <= 1:
-                raise ReportError(f"{path}: rate: expected a number from 0 to 1")
-            if not isinstance(check.get("holds"), bool):
-                raise ReportError(f"{path}: holds: expected true or false")
+            f = ReportReader(path)
+            f.number(("rate",), check.get("rate") if isinstance(check, dict) else None,
+                     minimum=0, maximum=1)  # fmt: skip
+            f.boolean(("holds",), check.get("holds"))
             runs.append(
                 {"run": rel, "experiment": row["experiment"], "reading": row["reading"],
                  "setting": row["setting"], "kind": row["kind"], "rate": float(check["rate"]),

@@ -9,8 +9,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from symnav.tracks.infra.located_yaml import SourceError, shown
+from symnav.tracks.infra.located_yaml import FieldPath, SourceError, format_path
 from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.infra.typed_reader import TypedReader
 
 MAX_RESULTS_BYTES = 50 * 2**20
 MAX_DEPTH = 64  # [levels] of nested arrays and objects, as YAML files are bounded
@@ -56,30 +57,25 @@ def read_json(path: Path, what: str) -> Any:
         raise ReportError(f"{path}: not {what} ({exc})") from None
 
 
-class _Fields:
-    """Type checks of one document, each failure naming the file and the field."""
+class ReportReader(TypedReader):
+    """The typed checks of one JSON document, each failure a ReportError `PATH: field:
+    message` (`PATH: message` for the document itself)."""
 
     def __init__(self, path: Path):
-        self.path = path
+        def fail(field: FieldPath, message: str) -> ReportError:
+            where = f"{path}: {format_path(field)}" if field else str(path)
+            return ReportError(f"{where}: {message}")
 
-    def fail(self, field: str, message: str) -> ReportError:
-        return ReportError(f"{self.path}: {field}: {message}")
+        super().__init__(fail)
 
-    def mapping(self, field: str, value: Any) -> dict:
-        if not isinstance(value, dict):
-            raise self.fail(field, f"expected an object (got {shown(value)})")
-        return value
+    def items(self, path: FieldPath, value: Any) -> list[dict]:
+        """A list of mappings (JSON objects), each checked at its index."""
+        items = self.sequence(path, value, "mappings")
+        return [self.mapping((*path, i), item, closed=False) for i, item in enumerate(items)]
 
-    def items(self, field: str, value: Any) -> list[dict]:
-        """A list of objects."""
-        if not isinstance(value, list):
-            raise self.fail(field, f"expected a list (got {shown(value)})")
-        return [self.mapping(f"{field}[{i}]", v) for i, v in enumerate(value)]
-
-    def text(self, field: str, value: Any) -> str:
-        if not isinstance(value, str):
-            raise self.fail(field, f"expected a string (got {shown(value)})")
-        return value
+    def text(self, path: FieldPath, value: Any) -> str:
+        """A string, empty or not."""
+        return self.string(path, value, empty=True)
 
 
 def read_results(folder: Path) -> dict:
@@ -87,35 +83,34 @@ def read_results(folder: Path) -> dict:
     tables use checked (ReportError naming the file and field otherwise)."""
     path = folder / "results.json" if folder.is_dir() else folder
     model = read_json(path, "a report's results.json")
-    f = _Fields(path)
+    f = ReportReader(path)
     if not isinstance(model, dict) or "experiments" not in model or "results" not in model:
         raise ReportError(f"{path} is not a report's results.json (no experiments and results)")
-    for i, experiment in enumerate(f.items("experiments", model["experiments"])):
-        where = f"experiments[{i}]"
-        if "id" not in experiment:
-            raise f.fail(where, "missing id")
-        f.text(f"{where}.id", experiment["id"])
-        for k, claim in enumerate(f.items(f"{where}.claims", experiment.get("claims", []))):
+    for i, experiment in enumerate(f.items(("experiments",), model["experiments"])):
+        where = ("experiments", i)
+        f.mapping(where, experiment, ("id",), closed=False)
+        f.text((*where, "id"), experiment["id"])
+        for k, claim in enumerate(f.items((*where, "claims"), experiment.get("claims", []))):
             if "verdict" in claim:
-                f.text(f"{where}.claims[{k}].verdict", claim["verdict"])
-            for j, by in enumerate(f.items(f"{where}.claims[{k}].readings",
+                f.text((*where, "claims", k, "verdict"), claim["verdict"])
+            for j, by in enumerate(f.items((*where, "claims", k, "readings"),
                                            claim.get("readings", []))):  # fmt: skip
-                f.text(f"{where}.claims[{k}].readings[{j}].verdict", by.get("verdict", ""))
-        f.items(f"{where}.figures", experiment.get("figures", []))
+                f.text((*where, "claims", k, "readings", j, "verdict"), by.get("verdict", ""))
+        f.items((*where, "figures"), experiment.get("figures", []))
         if experiment.get("curve") is not None:
-            curve = f.mapping(f"{where}.curve", experiment["curve"])
-            for k, line in enumerate(f.items(f"{where}.curve.lines", curve.get("lines", []))):
-                f.items(f"{where}.curve.lines[{k}].points", line.get("points", []))
-    for i, row in enumerate(f.items("results", model["results"])):
+            curve = f.mapping((*where, "curve"), experiment["curve"], closed=False)
+            for k, line in enumerate(f.items((*where, "curve", "lines"), curve.get("lines", []))):
+                f.items((*where, "curve", "lines", k, "points"), line.get("points", []))
+    for i, row in enumerate(f.items(("results",), model["results"])):
         if "verdict" in row:
-            f.text(f"results[{i}].verdict", row["verdict"])
+            f.text(("results", i, "verdict"), row["verdict"])
     for key in ("evaluations", "failures", "readings"):
-        f.items(key, model.get(key, []))
+        f.items((key,), model.get(key, []))
     for key in ("noise_check", "findings", "machine"):
         if key in model:
-            f.mapping(key, model[key])
+            f.mapping((key,), model[key], closed=False)
     if "noise_check" in model:
-        f.items("noise_check.runs", model["noise_check"].get("runs", []))
+        f.items(("noise_check", "runs"), model["noise_check"].get("runs", []))
     return model
 
 
@@ -123,13 +118,11 @@ def read_timings(path: Path) -> dict:
     """A suite folder's reproduce.json: its `runs` ({"folder", "seconds"} each), `readings`
     (a string) and the rest as written, checked; ReportError naming the file otherwise."""
     timings = read_json(path, "a suite's reproduce.json")
-    f = _Fields(path)
-    f.mapping("(the document)", timings)
-    for i, run in enumerate(f.items("runs", timings.get("runs", []))):
-        f.text(f"runs[{i}].folder", run.get("folder"))
-        seconds = run.get("seconds")
-        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)):
-            raise f.fail(f"runs[{i}].seconds", f"expected a number (got {shown(seconds)})")
+    f = ReportReader(path)
+    f.mapping((), timings, closed=False)
+    for i, run in enumerate(f.items(("runs",), timings.get("runs", []))):
+        f.text(("runs", i, "folder"), run.get("folder"))
+        f.number(("runs", i, "seconds"), run.get("seconds"))
     if timings.get("readings") is not None:
-        f.text("readings", timings["readings"])
+        f.text(("readings",), timings["readings"])
     return timings

@@ -384,6 +384,17 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
     """report.html of the report model: one self-contained page (inline style, figures read
     from `folder` and embedded as base64, videos referenced relative to `folder`)."""
     folder = Path(folder)
+    readings = _reading_ids(model)
+    out = _html_header(model)
+    for experiment in model.get("experiments", []):
+        out += _html_experiment(model, experiment, readings, folder)
+    out += _html_tail(model, readings)
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+def _html_header(model: Mapping[str, Any]) -> list[str]:
+    """The page's head, title, verdicts, summary table and the facts of this run."""
     title = _text(model.get("title") or "symnav reproduction")
     out = [
         "<!DOCTYPE html>",
@@ -408,38 +419,48 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
         text = ", ".join(f"{key} {value}" for key, value in machine)
         out.append(f"<dt>Machine</dt><dd>{_e(text)}</dd>")
     out.append("</dl>")
-    readings = _reading_ids(model)
+    return out
 
-    for experiment in model.get("experiments", []):
-        anchor = _e(re.sub(r"[^A-Za-z0-9_-]+", "-", _text(experiment.get("id"))))
+
+def _html_experiment(
+    model: Mapping[str, Any], experiment: Mapping[str, Any], readings: list[str], folder: Path
+) -> list[str]:
+    """One experiment's section: its claims, results, curve, figures and video."""
+    anchor = _e(re.sub(r"[^A-Za-z0-9_-]+", "-", _text(experiment.get("id"))))
+    out = [
+        f'<section id="{anchor}"><h2>{_e(_heading(experiment))}</h2>',
+        f'<p class="note">{_e(_timing(experiment))}</p>',
+    ]
+    claims = experiment.get("claims") or []
+    if claims:
+        out += ["<h3>Claims</h3>", _html_table(_claims_table(claims))]
+        if any(_has_readings(claim) for claim in claims):
+            out += ["<h3>Claims by reading</h3>", _html_table(_claims_by_reading_table(claims))]
+    results = _results_of(model, str(experiment.get("id")))
+    if results:
         out += [
-            f'<section id="{anchor}"><h2>{_e(_heading(experiment))}</h2>',
-            f'<p class="note">{_e(_timing(experiment))}</p>',
+            "<h3>Results</h3>",
+            _html_table(_results_table(results, readings)),
+            f'<p class="note">{_e(CENSORED_NOTE.replace("`", ""))}</p>',
         ]
-        claims = experiment.get("claims") or []
-        if claims:
-            out += ["<h3>Claims</h3>", _html_table(_claims_table(claims))]
-            if any(_has_readings(claim) for claim in claims):
-                out += ["<h3>Claims by reading</h3>", _html_table(_claims_by_reading_table(claims))]
-        results = _results_of(model, str(experiment.get("id")))
-        if results:
-            out += [
-                "<h3>Results</h3>",
-                _html_table(_results_table(results, readings)),
-                f'<p class="note">{_e(CENSORED_NOTE.replace("`", ""))}</p>',
-            ]
-        curve = _curve_table(experiment.get("curve") or {})
-        if curve:
-            out += ["<h3>Held-out success</h3>", _html_table(curve),
-                    f'<p class="note">{_e(CURVE_NOTE)}</p>']  # fmt: skip
-        figures = experiment.get("figures") or []
-        media = [_html_figure(figure, folder) for figure in figures]
-        if experiment.get("video"):
-            media.append(_html_video(str(experiment["video"]), folder))
-        if media:
-            out += ["<h3>Figures</h3>", '<div class="figures">', *media, "</div>"]
-        out.append("</section>")
+    curve = _curve_table(experiment.get("curve") or {})
+    if curve:
+        out += ["<h3>Held-out success</h3>", _html_table(curve),
+                f'<p class="note">{_e(CURVE_NOTE)}</p>']  # fmt: skip
+    figures = experiment.get("figures") or []
+    media = [_html_figure(figure, folder) for figure in figures]
+    if experiment.get("video"):
+        media.append(_html_video(str(experiment["video"]), folder))
+    if media:
+        out += ["<h3>Figures</h3>", '<div class="figures">', *media, "</div>"]
+    out.append("</section>")
+    return out
 
+
+def _html_tail(model: Mapping[str, Any], readings: list[str]) -> list[str]:
+    """The sections after the experiments: other results, the noise check, evaluations,
+    failures and provenance (each only when there is something to show)."""
+    out: list[str] = []
     orphans = _orphan_results(model)
     if orphans:
         out += ["<h2>Other results</h2>", _html_table(_results_table(orphans, readings))]
@@ -470,8 +491,7 @@ def render_html(model: Mapping[str, Any], folder: Path) -> str:
             suffix = f' <span class="note">({_e(provenance)})</span>' if provenance else ""
             out.append(f"<li>{_e(what)}: <code>{_e(runs)}</code>{suffix}</li>")
         out.append("</ul>")
-    out.append("</body></html>")
-    return "\n".join(out) + "\n"
+    return out
 
 
 def write_report(model: Mapping[str, Any], folder: Path) -> tuple[Path, Path]:

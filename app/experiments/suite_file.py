@@ -3,7 +3,6 @@ checked and located (SuiteError names the file, line and field)."""
 
 from __future__ import annotations
 
-import math
 import os
 from importlib import resources
 from pathlib import Path
@@ -32,9 +31,10 @@ from symnav.app.setup.config import (
     resolve_config,
 )
 from symnav.tracks.infra import located_yaml
-from symnav.tracks.infra.located_yaml import LocatedDocument, SourceError, shown
+from symnav.tracks.infra.located_yaml import FieldPath, LocatedDocument, SourceError, shown
 from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.infra.suggest import did_you_mean
+from symnav.tracks.infra.typed_reader import TypedReader
 
 
 def _suites() -> Path:
@@ -69,9 +69,15 @@ def load_suite(name_or_path: str | Path) -> Suite:
     return parse_suite(text, str(path))
 
 
-class _Reader:
+class _Reader(TypedReader):
+    """The typed checks of one suite file, each failure a SuiteError located in it, and the
+    config every run of the suite starts from."""
+
     def __init__(self, doc: LocatedDocument):
-        self.doc = doc
+        super().__init__(
+            lambda path, message: doc.error(path, message, SuiteError),
+            lambda path, message: doc.key_error(path, message, SuiteError),
+        )
         self.base: tuple[str, str] | None = None  # (text, source) of the suite's `config`
 
     def config(self, items: tuple[str, ...]):
@@ -80,36 +86,21 @@ class _Reader:
         text_, source = self.base or (None, None)
         return config_from_text(text_, source, items)
 
-    def fail(self, path: tuple, message: str) -> SuiteError:
-        return self.doc.error(path, message, SuiteError)
-
-    def mapping(self, path: tuple, value: Any, required: tuple, optional: tuple = ()) -> dict:
-        return self.doc.mapping(path, value, required, optional, SuiteError)
-
-    def text(self, path: tuple, value: Any) -> str:
-        if not isinstance(value, str) or not value.strip():
-            raise self.fail(path, f"expected a non-empty string (got {shown(value)})")
-        return value
-
-    def name(self, path: tuple, value: Any) -> str:
-        value = self.text(path, value)
+    def name(self, path: FieldPath, value: Any) -> str:
+        """A name of an experiment, setting or reading (a folder's name: `_NAME`)."""
+        value = self.string(path, value)
         if not _NAME.fullmatch(value):
             raise self.fail(
                 path, f"expected a name of letters, digits, '_', '.', '-' (got {shown(value)})"
             )
         return value
 
-    def whole(self, path: tuple, value: Any, low: int, high: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-            raise self.fail(
-                path, f"expected a whole number from {low} to {high} (got {shown(value)})"
-            )
-        return value
-
-    def strings(self, path: tuple, value: Any) -> tuple[str, ...]:
-        if not isinstance(value, list):
-            raise self.fail(path, f"expected a list of strings (got {shown(value)})")
-        return tuple(self.text((*path, i), v) for i, v in enumerate(value))
+    def kinds(self, path: FieldPath, value: Any) -> tuple[str, ...]:
+        """A list of network kinds (KINDS)."""
+        kinds = self.strings(path, value)
+        for k, kind in enumerate(kinds):
+            self.choice((*path, k), kind, KINDS)
+        return kinds
 
 
 def parse_suite(text: str, source: str) -> Suite:
@@ -121,7 +112,7 @@ def parse_suite(text: str, source: str) -> Suite:
     name = r.name(("suite",), top["suite"])
     config = None
     if "config" in top:
-        config = r.text(("config",), top["config"])
+        config = r.string(("config",), top["config"])
         if config not in builtin_configs():
             known = ", ".join(builtin_configs())
             raise r.fail(
@@ -136,19 +127,17 @@ def parse_suite(text: str, source: str) -> Suite:
         except (ConfigError, SourceError) as exc:
             raise r.fail(("config",), str(exc)) from None
     if "generations" in top:
-        generations = r.whole(("generations",), top["generations"], 1, 1_000_000)
+        generations = r.whole(("generations",), top["generations"], minimum=1, maximum=1_000_000)
     elif config is not None:
         generations = r.config(()).run.generations  # the config's own limit
     else:
         raise r.fail(("generations",), "missing (required without a config:, whose limit it is)")
-    title = r.text(("title",), top.get("title", name))
-    seeds = r.whole(("seeds",), top["seeds"], 1, MAX_SUITE_SEEDS)
+    title = r.string(("title",), top.get("title", name))
+    seeds = r.whole(("seeds",), top["seeds"], minimum=1, maximum=MAX_SUITE_SEEDS)
     shared = r.strings(("set",), top.get("set", []))
     _check_items(r, ("set",), shared, ())
     readings = _readings(r, top.get("readings", []), shared)
-    items = top["experiments"]
-    if not isinstance(items, list) or not items:
-        raise r.fail(("experiments",), f"expected a non-empty list (got {shown(items)})")
+    items = r.sequence(("experiments",), top["experiments"], "experiments", non_empty=True)
     experiments = []
     for i, item in enumerate(items):
         experiments.append(_experiment(r, ("experiments", i), item, shared, readings))
@@ -169,7 +158,7 @@ def parse_suite(text: str, source: str) -> Suite:
 def _readings(r: _Reader, value: Any, shared: tuple[str, ...]) -> dict[str, Reading]:
     """The suite's `readings`, by id, each `set` item checked after the suite's."""
     found: dict[str, Reading] = {}
-    for i, item in enumerate(_list(r, ("readings",), value)):
+    for i, item in enumerate(r.sequence(("readings",), value, "readings")):
         where = ("readings", i)
         body = r.mapping(where, item, ("id", "title", "quote", "set"),
                          ("literal", "settings", "kinds"))  # fmt: skip
@@ -178,12 +167,9 @@ def _readings(r: _Reader, value: Any, shared: tuple[str, ...]) -> dict[str, Read
             raise r.fail((*where, "id"), f"{id_!r} is reserved (the suite's own settings, or all)")
         if id_ in found:
             raise r.fail((*where, "id"), f"a second reading {id_!r}")
-        literal = body.get("literal", False)
-        if not isinstance(literal, bool):
-            raise r.fail((*where, "literal"), f"expected true or false (got {shown(literal)})")
+        literal = r.boolean((*where, "literal"), body.get("literal", False))
         overrides = r.strings((*where, "set"), body["set"])
-        if not overrides:
-            raise r.fail((*where, "set"), "expected at least one --set item (got none)")
+        r.sequence((*where, "set"), overrides, "--set items", non_empty=True)
         for k, item in enumerate(overrides):  # alone; with each run's settings in _experiment
             try:
                 check_item(item)
@@ -191,16 +177,11 @@ def _readings(r: _Reader, value: Any, shared: tuple[str, ...]) -> dict[str, Read
                 field_ = ".".join(str(p) for p in exc.path)
                 message = f"{field_}: {exc.message}" if field_ else f"{exc.message} (got {item!r})"
                 raise r.fail((*where, "set", k), message) from None
-        kinds = r.strings((*where, "kinds"), body.get("kinds", []))
-        for k, kind in enumerate(kinds):
-            if kind not in KINDS:
-                raise r.fail(
-                    (*where, "kinds", k), f"must be one of {', '.join(KINDS)} (got {kind!r})"
-                )
+        kinds = r.kinds((*where, "kinds"), body.get("kinds", []))
         found[id_] = Reading(
             id_,
-            r.text((*where, "title"), body["title"]),
-            r.text((*where, "quote"), body["quote"]),
+            r.string((*where, "title"), body["title"]),
+            r.string((*where, "quote"), body["quote"]),
             overrides,
             literal,
             tuple(r.name((*where, "settings", k), v)
@@ -233,55 +214,96 @@ def _check_scopes(r: _Reader, readings: dict[str, Reading], experiments: list[Ex
 
 
 def _experiment(
-    r: _Reader, path: tuple, value: Any, shared: tuple[str, ...], readings: dict[str, Reading]
+    r: _Reader, path: FieldPath, value: Any, shared: tuple[str, ...], readings: dict[str, Reading]
 ) -> Experiment:
+    """One entry of `experiments`, every field checked (and every run it makes a config)."""
     body = r.mapping(path, value, ("id", "title", "kinds", "settings", "claims"),
                      ("section", "evaluate", "set", "readings", "curve"))  # fmt: skip
     id_ = r.name((*path, "id"), body["id"])
     own = r.strings((*path, "set"), body.get("set", []))
     _check_items(r, (*path, "set"), own, shared)
     shared = (*shared, *own)
-    listed = r.strings((*path, "readings"), body.get("readings", []))
+    listed = _listed_readings(r, (*path, "readings"), body.get("readings", []), readings)
+    kinds = r.kinds((*path, "kinds"), body["kinds"])
+    settings = _settings(r, path, body["settings"], shared, [readings[i] for i in listed], kinds)
+    claims = _claims(r, path, body, [s.name for s in settings], kinds)
+    evaluate = r.strings((*path, "evaluate"), body.get("evaluate", []))
+    for k, entry in enumerate(evaluate):
+        _check_entry(r, (*path, "evaluate", k), entry)
+    curve = r.string((*path, "curve"), body["curve"]) if "curve" in body else ""
+    _check_abscissas(r, path, settings)
+    _check_budget(r, path, shared, settings, claims)
+    _check_curve(r, path, settings, curve, bool(body.get("evaluate")))
+    return Experiment(
+        id_,
+        r.string((*path, "title"), body["title"]),
+        r.string((*path, "section"), body.get("section", "-")),
+        kinds,
+        tuple(settings),
+        tuple(claims),
+        evaluate,
+        own,
+        listed,
+        curve,
+    )
+
+
+def _listed_readings(
+    r: _Reader, path: FieldPath, value: Any, readings: dict[str, Reading]
+) -> tuple[str, ...]:
+    """An experiment's `readings`: each one of the suite's, none listed twice."""
+    listed = r.strings(path, value)
     for k, reading in enumerate(listed):
         if reading not in readings:
             known = ", ".join(readings) or "none"
             raise r.fail(
-                (*path, "readings", k),
+                (*path, k),
                 f"no reading {reading!r}{did_you_mean(reading, readings)} (the suite's: {known})",
             )
         if reading in listed[:k]:
-            raise r.fail((*path, "readings", k), f"{reading!r} is listed twice")
-    kinds = r.strings((*path, "kinds"), body["kinds"])
-    for k, kind in enumerate(kinds):
-        if kind not in KINDS:
-            raise r.fail((*path, "kinds", k), f"must be one of {', '.join(KINDS)} (got {kind!r})")
-    raw = body["settings"]
-    if not isinstance(raw, list) or not raw:
-        raise r.fail((*path, "settings"), f"expected a non-empty list (got {shown(raw)})")
-    settings = []
-    for s, item in enumerate(raw):
+            raise r.fail((*path, k), f"{reading!r} is listed twice")
+    return listed
+
+
+def _settings(
+    r: _Reader,
+    path: FieldPath,
+    value: Any,
+    shared: tuple[str, ...],
+    readings: list[Reading],
+    kinds: tuple[str, ...],
+) -> list[Setting]:
+    """An experiment's `settings`, each a valid config after `shared`, alone and with each
+    of the experiment's `readings` that changes it, for each of its `kinds`."""
+    settings: list[Setting] = []
+    for s, item in enumerate(r.sequence((*path, "settings"), value, "settings", non_empty=True)):
         where = (*path, "settings", s)
         entry = r.mapping(where, item, ("name",), ("set", "x"))
+        x = entry.get("x")
         setting = Setting(r.name((*where, "name"), entry["name"]),
                           r.strings((*where, "set"), entry.get("set", [])),
-                          _abscissa(r, (*where, "x"), entry.get("x")))  # fmt: skip
+                          None if x is None else r.number((*where, "x"), x))  # fmt: skip
         if setting.name in [x.name for x in settings]:
             raise r.fail((*where, "name"), f"a second setting {setting.name!r}")
         _check_items(r, (*where, "set"), setting.overrides, shared)
-        for reading in listed:  # each run of the reading is a valid config
+        for reading in readings:  # each run of the reading is a valid config
             for kind in kinds:
-                if readings[reading].changes(setting.name, kind):
-                    items = (
-                        *setting.overrides,
-                        *readings[reading].overrides,
-                        f"network.kind={kind}",
-                    )
+                if reading.changes(setting.name, kind):
+                    items = (*setting.overrides, *reading.overrides, f"network.kind={kind}")
                     _check_items(r, (*where, "set"), items, shared,
-                                 f"with the reading {reading!r}, {kind}")  # fmt: skip
+                                 f"with the reading {reading.id!r}, {kind}")  # fmt: skip
         settings.append(setting)
+    return settings
+
+
+def _claims(
+    r: _Reader, path: FieldPath, body: dict, names: list[str], kinds: tuple[str, ...]
+) -> list[Claim]:
+    """An experiment's `claims`, each rule checked against its settings `names` and `kinds`,
+    and every track a rule drives among the experiment's `evaluate` entries."""
     claims = []
-    names = [s.name for s in settings]
-    for c, item in enumerate(_list(r, (*path, "claims"), body["claims"])):
+    evaluated = body.get("evaluate", [])
+    for c, item in enumerate(r.sequence((*path, "claims"), body["claims"], "claims")):
         where = (*path, "claims", c)
         entry = r.mapping(where, item, ("quote", "paper", "rule"), ("section",))
         rule = entry["rule"]
@@ -289,7 +311,6 @@ def _experiment(
             check_rule(rule, names, kinds)
         except RuleError as exc:
             raise r.fail((*where, "rule"), str(exc)) from None
-        evaluated = body.get("evaluate", [])
         for track in rule.get("tracks", []) if isinstance(rule, dict) else []:
             if track not in evaluated:
                 raise r.fail(
@@ -299,19 +320,31 @@ def _experiment(
                 )
         claims.append(
             Claim(
-                r.text((*where, "section"), entry.get("section", body.get("section", "-"))),
-                r.text((*where, "quote"), entry["quote"]),
-                r.text((*where, "paper"), str(entry["paper"])),
+                r.string((*where, "section"), entry.get("section", body.get("section", "-"))),
+                r.string((*where, "quote"), entry["quote"]),
+                r.string((*where, "paper"), str(entry["paper"])),
                 rule,
             )
         )
-    for k, entry in enumerate(r.strings((*path, "evaluate"), body.get("evaluate", []))):
-        _check_entry(r, (*path, "evaluate", k), entry)
-    curve = r.text((*path, "curve"), body["curve"]) if "curve" in body else ""
+    return claims
+
+
+def _check_abscissas(r: _Reader, path: FieldPath, settings: list[Setting]) -> None:
+    """No two settings at the same x."""
     xs = [setting.x for setting in settings]
     for s, x in enumerate(xs):
         if x is not None and x in xs[:s]:
             raise r.fail((*path, "settings", s, "x"), f"a second setting at x = {x:g}")
+
+
+def _check_budget(
+    r: _Reader,
+    path: FieldPath,
+    shared: tuple[str, ...],
+    settings: list[Setting],
+    claims: list[Claim],
+) -> None:
+    """Runs a car-tick budget stops are judged by success rate only."""
     budget = any(r.config((*shared, *st.overrides)).run.car_tick_budget for st in settings)
     for c, claim in enumerate(claims):
         if budget and claim.rule.get("test") != "success_rate_at_least":
@@ -320,28 +353,22 @@ def _experiment(
                 "runs a car-tick budget ends stop at different generations: judge them with "
                 "success_rate_at_least",
             )
+
+
+def _check_curve(
+    r: _Reader, path: FieldPath, settings: list[Setting], curve: str, evaluates: bool
+) -> None:
+    """A curve experiment gives every setting an x and evaluates; no other gives an x."""
     for s, setting in enumerate(settings):
         if curve and setting.x is None:
             raise r.fail((*path, "settings", s), "a curve experiment's settings each need an x")
         if not curve and setting.x is not None:
             raise r.fail((*path, "settings", s, "x"), "x is drawn only by a curve: experiment")
-    if curve and not body.get("evaluate"):
+    if curve and not evaluates:
         raise r.fail((*path, "curve"), "a curve draws held-out success: give evaluate entries")
-    return Experiment(
-        id_,
-        r.text((*path, "title"), body["title"]),
-        r.text((*path, "section"), body.get("section", "-")),
-        kinds,
-        tuple(settings),
-        tuple(claims),
-        r.strings((*path, "evaluate"), body.get("evaluate", [])),
-        own,
-        listed,
-        curve,
-    )
 
 
-def _check_entry(r: _Reader, path: tuple, entry: str) -> None:
+def _check_entry(r: _Reader, path: FieldPath, entry: str) -> None:
     """An `evaluate` entry names something to drive on: a well-formed generated:N set, a
     built-in track, a shipped set or an existing file or folder; checked before any run
     trains."""
@@ -353,17 +380,8 @@ def _check_entry(r: _Reader, path: tuple, entry: str) -> None:
         raise r.fail(path, exc.message) from None
 
 
-def _abscissa(r: _Reader, path: tuple, value: Any) -> float | None:
-    """A setting's x: a finite number, or None when not given."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise r.fail(path, f"expected a finite number (got {shown(value)})")
-    return float(value)
-
-
 def _check_items(
-    r: _Reader, path: tuple, items: tuple[str, ...], shared: tuple[str, ...], context: str = ""
+    r: _Reader, path: FieldPath, items: tuple[str, ...], shared: tuple[str, ...], context: str = ""
 ) -> None:
     """Each item at `path` is a valid `--set` on its own, and after `shared` they make a valid
     config; the error names the item's place (or the list's, for a rule two items break).
@@ -381,9 +399,3 @@ def _check_items(
     except ConfigError as exc:
         field_ = ".".join(str(p) for p in exc.path)
         raise r.fail(path, f"{field_}: {exc.message}{after}") from None
-
-
-def _list(r: _Reader, path: tuple, value: Any) -> list:
-    if not isinstance(value, list):
-        raise r.fail(path, f"expected a list (got {shown(value)})")
-    return value

@@ -24,7 +24,8 @@ from typing import Any
 
 from symnav.app.experiments.suite_stats import Summary, format_value
 from symnav.app.experiments.survival import ALPHA, Comparison, holm, logrank
-from symnav.tracks.infra.located_yaml import shown
+from symnav.tracks.infra.located_yaml import format_path, shown
+from symnav.tracks.infra.typed_reader import TypedReader
 
 Table = Mapping[tuple[str, str], Summary]
 VERDICTS = ("holds", "partly", "inconclusive", "does not hold")
@@ -37,6 +38,10 @@ _Names = Sequence[str]  # the experiment's settings or kinds
 
 class RuleError(ValueError):
     """A rule that cannot be used, read `field: what is wrong (got ...)`."""
+
+
+_READ = TypedReader(lambda path, message: RuleError(f"{format_path(path)}: {message}"))
+"""A rule's values, read: each failure a RuleError `key: what is wrong (got ...)`."""
 
 
 @dataclass(frozen=True)
@@ -130,25 +135,19 @@ def _tracks(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
 
 
 def _flag(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
-    if not isinstance(value, bool):
-        raise RuleError(f"{key}: expected true or false (got {shown(value)})")
+    _READ.boolean((key,), value)
 
 
 def _number(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
-    number = isinstance(value, int) and not isinstance(value, bool) and abs(value) < 10**300
-    if not (number or (isinstance(value, float) and math.isfinite(value))):
-        raise RuleError(f"{key}: expected a finite number (got {shown(value)})")
+    _READ.number((key,), value)
 
 
 def _factor(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
-    _number(key, value, settings, kinds)
-    if value <= 0:
-        raise RuleError(f"{key}: must be > 0 (got {shown(value)})")
+    _READ.number((key,), value, above=0)
 
 
 def _count(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise RuleError(f"{key}: expected a whole number >= 1 (got {shown(value)})")
+    _READ.whole((key,), value, minimum=1)
 
 
 def _rules(key: str, value: Any, settings: _Names, kinds: _Names) -> None:
@@ -196,10 +195,10 @@ def _check_test(test: str, rule: Mapping) -> None:
         if rule["at_least"] > len(rule["settings"]):
             raise RuleError(
                 f"at_least: must be at most the {len(rule['settings'])} settings listed "
-                f"(got {rule['at_least']})"
+                f"(got {_num(rule['at_least'])})"
             )
-    if test == RATE_TEST and not 0 <= rule["value"] <= 1:
-        raise RuleError(f"value: must be from 0 to 1 (got {shown(rule['value'])})")
+    if test == RATE_TEST:
+        _READ.number(("value",), rule["value"], minimum=0, maximum=1)
 
 
 # ---- describing -------------------------------------------------------------------------
@@ -219,9 +218,8 @@ def _where(rule: Mapping) -> str:
 def _words_at_most(rule: Mapping) -> str:
     if "at_least" in rule:
         where = f"of {', '.join(rule['settings'])}" if rule.get("settings") else "of the settings"
-        return (
-            f"{rule['kind']} median <= {_num(rule['value'])} on at least {rule['at_least']} {where}"
-        )
+        at_most, at_least = _num(rule["value"]), _num(rule["at_least"])
+        return f"{rule['kind']} median <= {at_most} on at least {at_least} {where}"
     return f"{rule['kind']} median <= {_num(rule['value'])} {_where(rule)}"
 
 
@@ -369,7 +367,7 @@ def _judge_at_most(rule: Mapping, table: Table) -> Judgement:
     measured = (
         f"{rule['kind']} medians: {_shown_medians(settings, summaries)}; "
         f"{passed} of {len(settings)} at most {_num(rule['value'])}"
-        + (f" (needed {needed})" if needed is not None else "")
+        + (f" (needed {_num(needed)})" if needed is not None else "")
     )
     if needed is not None:
         return Judgement(HOLDS if passed >= needed else FAILS, measured)

@@ -48,7 +48,7 @@ def test_a_curve_experiment_is_parsed_with_its_x_values():
             "x: .inf,",
             "curve.yaml:13:23: experiments[0].settings[1].x: expected a finite number (got inf)",
         ),
-        ("x: 2,", "x: two,", "experiments[0].settings[1].x: expected a finite number (got 'two')"),
+        ("x: 2,", "x: two,", "experiments[0].settings[1].x: expected a number (got 'two')"),
         ("    curve: training tracks\n", "", "x is drawn only by a curve: experiment"),
         ('    evaluate: ["generated:2:7"]\n', "", "a curve draws held-out success"),
         ("x: 2,", "x: 1,", "experiments[0].settings[1].x: a second setting at x = 1"),
@@ -160,19 +160,30 @@ def test_a_damaged_or_missing_evaluation_is_one_line_or_a_failure(tmp_path, caps
     assert [p["setting"] for p in line["points"]] == ["n1"]
     capsys.readouterr()
     good = json.loads(n1.read_text())
+    n1.write_text("{")
+    assert main(["report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"symnav: report: {n1}: not an evaluation (") and err.count("\n") == 1
     for damaged, field in [
-        ("{", "not an evaluation"),
-        ("[1]", "expected an object of track entries"),
+        ("[1]", "expected a mapping (got [1])"),
+        (json.dumps({"generated:2:7": 3}), "generated:2:7: expected a mapping (got 3)"),
         (json.dumps({"generated:2:7": {**good["generated:2:7"], "success_rate": float("nan")}}),
-         "generated:2:7.success_rate: expected a number from 0 to 1"),
+         "generated:2:7.success_rate: expected a finite number (got nan)"),
+        (json.dumps({"generated:2:7": {**good["generated:2:7"], "success_rate": 1.5}}),
+         "generated:2:7.success_rate: must be <= 1 (got 1.5)"),
+        (json.dumps({"generated:2:7": {**good["generated:2:7"], "mean_progress_fraction": -1}}),
+         "generated:2:7.mean_progress_fraction: must be >= 0 (got -1)"),
         (json.dumps({"generated:2:7": {"tracks": 2}}),
-         "generated:2:7.success_rate: expected a number from 0 to 1"),
+         "generated:2:7.success_rate: expected a number (got None)"),
+        (json.dumps({"generated:2:7": {**good["generated:2:7"], "tracks": 0}}),
+         "generated:2:7.tracks: must be >= 1 (got 0)"),
+        (json.dumps({"generated:2:7": {**good["generated:2:7"], "tracks": True}}),
+         "generated:2:7.tracks: expected a whole number (got True)"),
     ]:  # fmt: skip
         n1.write_text(damaged)
         assert main(["report", str(out)]) == 2
         err = capsys.readouterr().err
-        assert err.startswith(f"symnav: report: {n1}: ") and field in err, err
-        assert len(err.strip().splitlines()) == 1
+        assert err == f"symnav: report: {n1}: {field}\n", err
 
 
 @pytest.mark.parametrize(

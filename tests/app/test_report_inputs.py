@@ -13,17 +13,19 @@ from symnav.app.cli.main import main
 @pytest.mark.parametrize(
     ("document", "message"),
     [
-        ({"experiments": "hello", "results": []}, "experiments: expected a list (got 'hello')"),
-        ({"experiments": ["a"], "results": []}, "experiments[0]: expected an object (got 'a')"),
+        ({"experiments": "hello", "results": []},
+         "experiments: expected a list of mappings (got 'hello')"),
+        ({"experiments": ["a"], "results": []}, "experiments[0]: expected a mapping (got 'a')"),
         ({"experiments": [{"id": "e", "claims": "x"}], "results": []},
-         "experiments[0].claims: expected a list (got 'x')"),
-        ({"experiments": [], "results": ["a"]}, "results[0]: expected an object (got 'a')"),
-        ({"experiments": [], "results": 5}, "results: expected a list (got 5)"),
+         "experiments[0].claims: expected a list of mappings (got 'x')"),
+        ({"experiments": [], "results": ["a"]}, "results[0]: expected a mapping (got 'a')"),
+        ({"experiments": [], "results": 5}, "results: expected a list of mappings (got 5)"),
         ({"experiments": [{"id": "e", "claims": [{"verdict": 5}]}], "results": []},
          "experiments[0].claims[0].verdict: expected a string (got 5)"),
-        ({"experiments": [{"claims": []}], "results": []}, "experiments[0]: missing id"),
+        ({"experiments": [{"claims": []}], "results": []},
+         "experiments[0].id: missing (required: id)"),
         ({"experiments": [], "results": [], "evaluations": 3},
-         "evaluations: expected a list (got 3)"),
+         "evaluations: expected a list of mappings (got 3)"),
     ],
 )  # fmt: skip
 def test_a_damaged_results_json_is_one_line_naming_the_field(tmp_path, capsys, document, message):
@@ -61,7 +63,44 @@ def test_a_suite_folder_without_runs_or_with_a_garbage_reproduce_json(tmp_path, 
     (out / "reproduce.json").write_text('{"runs": [{"folder": 3}]}')
     assert main(["report", str(out)]) == 2
     assert "runs[0].folder: expected a string (got 3)" in capsys.readouterr().err
+    timings = out / "reproduce.json"
+    for document, message in [
+        ("[]", "expected a mapping (got [])"),
+        ('{"runs": 3}', "runs: expected a list of mappings (got 3)"),
+        ('{"runs": [{"folder": "f", "seconds": "1"}]}',
+         "runs[0].seconds: expected a number (got '1')"),
+        ('{"runs": [{"folder": "f", "seconds": NaN}]}',
+         "runs[0].seconds: expected a finite number (got nan)"),
+        ('{"readings": 5}', "readings: expected a string (got 5)"),
+    ]:  # fmt: skip
+        timings.write_text(document)
+        assert main(["report", str(out)]) == 2
+        assert capsys.readouterr().err == f"symnav: report: {timings}: {message}\n"
     (out / "reproduce.json").unlink()
     assert main(["report", str(out)]) == 2  # no run of the setting: the claim cannot be judged
     err = capsys.readouterr().err
     assert "cannot be judged" in err and "run the suite again" in err and err.count("\n") == 1
+
+
+def test_a_damaged_noise_check_names_the_file_and_the_field(tmp_path):
+    from symnav.app.experiments.report import _noise_checks
+    from symnav.app.experiments.report_files import ReportError
+    from symnav.app.experiments.reproduce import NOISE_CHECK
+
+    row = {"experiment": "e", "reading": "default", "setting": "a", "kind": "symmetric",
+           "runs": ["runs/r"]}  # fmt: skip
+    path = tmp_path / "runs/r" / NOISE_CHECK
+    path.parent.mkdir(parents=True)
+    path.write_text('{"rate": 1, "holds": true}')
+    assert _noise_checks([row], tmp_path)["passed"] == 1
+    for document, message in [
+        ("[]", "rate: expected a number (got None)"),
+        ('{"rate": 1.5, "holds": true}', "rate: must be <= 1 (got 1.5)"),
+        ('{"rate": -0.5, "holds": true}', "rate: must be >= 0 (got -0.5)"),
+        ('{"rate": true, "holds": true}', "rate: expected a number (got True)"),
+        ('{"rate": 0.5, "holds": 1}', "holds: expected true or false (got 1)"),
+    ]:
+        path.write_text(document)
+        with pytest.raises(ReportError) as caught:
+            _noise_checks([row], tmp_path)
+        assert str(caught.value) == f"{path}: {message}"

@@ -21,6 +21,7 @@ import pytest
 import yaml
 
 from symnav.app.cli.main import main
+from symnav.app.experiments.suite import SuiteError
 from symnav.app.experiments.suite_file import load_suite, parse_suite, resolve
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
@@ -363,6 +364,56 @@ def test_the_mini_suite_itself_is_valid():
         "runs/e1/default/a/symmetric/seed-0",
         "runs/e1/default/b/symmetric/seed-0",
     ]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        ("seeds: 1", "seeds: 0", "mini.yaml:2:8: seeds: must be >= 1 (got 0)"),
+        ("seeds: 1", "seeds: 1.5", "mini.yaml:2:8: seeds: expected a whole number (got 1.5)"),
+        ("generations: 3", "generations: 1000001",
+         "mini.yaml:3:14: generations: must be <= 1000000 (got 1000001)"),
+        ("experiments:\n", "experiments: []\nx:\n",
+         "mini.yaml:6:1: x: unknown key (allowed: suite, seeds, experiments, title, set, "
+         "readings, config, generations)"),
+        ("kinds: [symmetric]", "kinds: [symetric]",
+         "mini.yaml:8:13: experiments[0].kinds[0]: must be one of symmetric, unconstrained "
+         "(got 'symetric'); did you mean symmetric?"),
+        ("    settings:\n", "    settings: []\n    x:\n",
+         "mini.yaml:10:5: experiments[0].x: unknown key (allowed: id, title, kinds, settings, "
+         "claims, section, evaluate, set, readings, curve)"),
+        ("{name: a, set: [track.name=map1]}", "{name: a, set: [track.name=map1], x: true}",
+         "mini.yaml:10:46: experiments[0].settings[0].x: expected a number (got True)"),
+    ],
+)  # fmt: skip
+def test_a_suites_values_are_read_with_the_typed_readers_wordings(old, new, expected):
+    with pytest.raises(SuiteError) as caught:
+        parse_suite(MINI.replace(old, new, 1), "mini.yaml")
+    assert str(caught.value) == expected
+
+
+def test_a_suites_whole_numbers_may_be_written_as_floats():
+    suite = parse_suite(MINI.replace("seeds: 1", "seeds: 2.0").replace("s: 3", "s: 3.0"), "m.yaml")
+    assert suite.seeds == (0, 1) and suite.generations == 3 and type(suite.generations) is int
+
+
+def test_a_suites_lists_must_not_be_empty():
+    empty = MINI[: MINI.index("experiments:")] + "experiments: []\n"
+    with pytest.raises(SuiteError) as caught:
+        parse_suite(empty, "mini.yaml")
+    assert str(caught.value) == (
+        "mini.yaml:5:14: experiments: expected a non-empty list of experiments (got [])"
+    )
+    no_settings = MINI.replace(
+        "    settings:\n      - {name: a, set: [track.name=map1]}\n"
+        "      - {name: b, set: [track.name=map2]}\n",
+        "    settings: []\n",
+    )
+    with pytest.raises(SuiteError) as caught:
+        parse_suite(no_settings, "mini.yaml")
+    assert str(caught.value) == (
+        "mini.yaml:9:15: experiments[0].settings: expected a non-empty list of settings (got [])"
+    )
 
 
 @pytest.mark.parametrize(

@@ -135,11 +135,12 @@ def test_readings_are_chosen():
          "tiny.yaml:15:13: readings[1].kinds[0]: must be one of symmetric, unconstrained "
          "(got 'odd')"),
         ("set: [ga.elite_children=8]", "set: []",
-         "tiny.yaml:19:10: readings[2].set: expected at least one --set item (got none)"),
+         "tiny.yaml:19:10: readings[2].set: expected a non-empty list of --set items (got [])"),
         ("set: [ga.elite_children=8]", "set: [ga.elite_kids=8]",
          "tiny.yaml:19:11: readings[2].set[0]: ga.elite_kids: unknown key (allowed: population, "
          "crossover_probability, mutation_probability, selection, tournament_size, elite_count, "
-         "elite_children, crossover_cut_mean, crossover_cut_std, gene_low, gene_high)"),
+         "elite_children, crossover_cut_mean, crossover_cut_std, gene_low, gene_high); "
+         "did you mean elite_children?"),
         ("set: [ga.elite_children=8]", "set: [ga.elite_children=11]",
          "tiny.yaml:39:30: experiments[1].settings[0].set: ga.elite_children: must be <= "
          "population - elite_count = 10 (got 11) (with the reading 'fill', symmetric)"),

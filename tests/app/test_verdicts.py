@@ -351,7 +351,7 @@ def test_judge_rate_never_rounds_across_the_threshold():
             2,
             "test: judge_rate judges success_rate_at_least only (got 'median_at_most')",
         ),
-        ({**RATE, "value": 2}, 0.5, 2, "value: must be from 0 to 1 (got 2)"),
+        ({**RATE, "value": 2}, 0.5, 2, "value: must be <= 1 (got 2)"),
         (RATE, 1.5, 2, "rate: expected a number from 0 to 1 (got 1.5)"),
         (RATE, float("nan"), 2, "rate: expected a number from 0 to 1 (got nan)"),
         (RATE, 0.5, -1, "count: expected a whole number >= 0 (got -1)"),
@@ -438,8 +438,8 @@ def test_every_test_is_covered():
          "experiment: map1, map2, map3 (got 'map9')"),
         ({**AT_MOST, "settings": ["map1", None]}, "settings[1]: must be a setting of the "
          "experiment: map1, map2, map3 (got None)"),
-        ({**AT_MOST, "value": "8"}, "value: expected a finite number (got '8')"),
-        ({**AT_MOST, "value": True}, "value: expected a finite number (got True)"),
+        ({**AT_MOST, "value": "8"}, "value: expected a number (got '8')"),
+        ({**AT_MOST, "value": True}, "value: expected a number (got True)"),
         ({**AT_MOST, "value": float("inf")}, "value: expected a finite number (got inf)"),
         ({**AT_MOST, "value": 10**400}, "value: expected a finite number (got an integer of "
          "about 401 digits)"),
@@ -458,8 +458,8 @@ def test_every_test_is_covered():
          "expected a mapping with a test (got 'x')"),
         ({"test": "all_of", "rules": [RATE]}, "rules[0]: success_rate_at_least is judged on "
          "evaluations, not in all_of"),
-        ({**RATE, "value": 1.5}, "value: must be from 0 to 1 (got 1.5)"),
-        ({**RATE, "value": -0.1}, "value: must be from 0 to 1 (got -0.1)"),
+        ({**RATE, "value": 1.5}, "value: must be <= 1 (got 1.5)"),
+        ({**RATE, "value": -0.1}, "value: must be >= 0 (got -0.1)"),
         ({"test": "success_rate_at_least", "value": 1}, "tracks: missing (required for "
          "success_rate_at_least: value, tracks)"),
         ({**RATE, "tracks": "map7"}, "tracks: expected a non-empty list of track entries "
@@ -542,8 +542,14 @@ def test_median_at_most_on_at_least_some_settings():
     assert judge({**rule, "at_least": 3}, t).verdict == FAILS
     with pytest.raises(RuleError, match=r"^at_least: must be at most the 2 settings listed"):
         check_rule({**rule, "at_least": 3, "settings": ["map1", "map2"]}, SETTINGS, KINDS)
-    with pytest.raises(RuleError, match=r"^at_least: expected a whole number >= 1 \(got 0\)"):
+    with pytest.raises(RuleError, match=r"^at_least: must be >= 1 \(got 0\)$"):
         check_rule({**rule, "at_least": 0}, SETTINGS, KINDS)
+    with pytest.raises(RuleError, match=r"^at_least: expected a whole number \(got 2\.5\)$"):
+        check_rule({**rule, "at_least": 2.5}, SETTINGS, KINDS)
+    whole = {**rule, "at_least": 2.0}  # a whole number written as 2.0 reads as 2
+    check_rule(whole, SETTINGS, KINDS)
+    assert describe(whole) == "symmetric median <= 5 on at least 2 of the settings"
+    assert judge(whole, t).measured.endswith("2 of 3 at most 5 (needed 2)")
 
 
 def test_all_of_combines_the_four_verdicts():
