@@ -198,3 +198,38 @@ def test_no_import_circle_even_through_functions():
 def test_app_keeps_at_most_eight_files_at_its_top():
     top = sorted(p.name for p in (ROOT / "app").glob("*.py"))
     assert len(top) <= 8, top
+
+
+MAX_FILE_LINES = 600
+MAX_FUNCTION_LINES = 80
+MAX_LONG_FUNCTIONS = 3
+LONG_REASON = f"Longer than {MAX_FUNCTION_LINES} lines"
+
+
+def _source_files() -> list[Path]:
+    return [
+        path
+        for folder in ("app", "agents", "physics", "tracks", "examples")
+        for path in sorted((ROOT / folder).rglob("*.py"))
+    ]
+
+
+def test_no_source_file_is_over_600_lines():
+    long = {
+        str(path.relative_to(ROOT)): lines
+        for path in _source_files()
+        if (lines := len(path.read_text(encoding="utf-8").splitlines())) > MAX_FILE_LINES
+    }
+    assert long == {}
+
+
+def test_at_most_three_long_functions_each_saying_why():
+    long = {}
+    for path in _source_files():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    long[f"{path.relative_to(ROOT)}:{node.name}"] = ast.get_docstring(node) or ""
+    assert len(long) <= MAX_LONG_FUNCTIONS, sorted(long)
+    assert [name for name, doc in long.items() if LONG_REASON not in doc] == []
