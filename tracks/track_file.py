@@ -5,7 +5,6 @@ The format is documented in docs/tracks.md and as a JSON Schema in assets/schema
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ from symnav.tracks.geometry import (
 from symnav.tracks.infra.atomic_file import write_text_atomic
 from symnav.tracks.infra.located_yaml import FieldPath, LocatedDocument, SourceError, parse, shown
 from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.infra.typed_reader import TypedReader
 from symnav.tracks.model import (
     DEFAULT_LANE_WIDTH,
     MAX_AREA,
@@ -45,9 +45,8 @@ MAX_TRACK_NODES = 80_000
 """Values a track file may hold: the largest legal track is MAX_SEGMENTS two-point walls,
 7 values each ([[x, y], [x, y]]), about 70,000; counted while the YAML is composed, so a huge
 file is refused after that many values, not after building them all."""
-_TOP_KEYS = {"format", "name", "description", "size", "lane_width", "start", "goal", "walls",
-             "obstacles"}  # fmt: skip
 _REQUIRED = ("format", "size", "start", "goal", "walls")
+_OPTIONAL = ("name", "description", "lane_width", "obstacles")
 
 
 class TrackFormatError(SourceError):
@@ -63,108 +62,56 @@ class TrackNotFoundError(TrackFormatError):
         return self.message
 
 
-class _Reader:
-    """Typed, located access to the parsed document."""
-
-    def __init__(self, doc: LocatedDocument):
-        self.doc = doc
-
-    def fail(self, path: FieldPath, message: str) -> TrackFormatError:
-        return self.doc.error(path, message, TrackFormatError)
-
-    def mapping(self, value: Any, path: FieldPath, required: tuple, optional: tuple = ()) -> dict:
-        if not isinstance(value, dict):
-            raise self.fail(path, f"expected a mapping (got {shown(value)})")
-        for key in value:
-            if key not in required and key not in optional:
-                allowed = ", ".join(sorted((*required, *optional)))
-                raise self.doc.key_error(
-                    (*path, key), f"unknown key (allowed: {allowed})", TrackFormatError
-                )
-        for key in required:
-            if key not in value:
-                raise self.fail(path, f"missing required key '{key}'")
-        return value
-
-    def number(self, value: Any, path: FieldPath, *, positive: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(path, f"expected a number (got {shown(value)})")
-        try:
-            finite = math.isfinite(value)
-        except OverflowError:  # an integer too large for a float
-            finite = False
-        if not finite:
-            raise self.fail(path, f"expected a finite number (got {shown(value)})")
-        if positive and value <= 0:
-            raise self.fail(path, f"must be positive (got {value})")
-        return float(value)
-
-    def string(self, value: Any, path: FieldPath) -> str:
-        if not isinstance(value, str):
-            raise self.fail(path, f"expected a string (got {shown(value)})")
-        if len(value) > MAX_TEXT:
-            raise self.fail(path, f"must be at most {MAX_TEXT} characters (got {len(value)})")
-        return value
-
-    def sequence(self, value: Any, path: FieldPath) -> list:
-        if not isinstance(value, list):
-            raise self.fail(path, f"expected a list (got {shown(value)})")
-        return value
-
-    def point(self, value: Any, path: FieldPath, size: tuple[float, float] | None) -> tuple:
-        items = self.sequence(value, path)
-        if len(items) != 2:
-            raise self.fail(path, f"expected a point [x, y] (got {shown(value)})")
-        x, y = (self.number(v, (*path, i)) for i, v in enumerate(items))
-        if size is not None and not (0 <= x <= size[0] and 0 <= y <= size[1]):
-            raise self.fail(path, f"point outside the world 0..{size[0]:g} x 0..{size[1]:g} "
-                                  f"(got [{x:g}, {y:g}])")  # fmt: skip
-        return (x, y)
+def _point(
+    r: TypedReader, path: FieldPath, value: Any, size: tuple[float, float] | None
+) -> tuple[float, float]:
+    """A point [x, y] of finite numbers, inside the world `size` when given."""
+    items = r.sequence(path, value, "numbers", length=2)
+    x, y = (r.number((*path, i), v) for i, v in enumerate(items))
+    if size is not None and not (0 <= x <= size[0] and 0 <= y <= size[1]):
+        raise r.fail(path, f"point outside the world 0..{size[0]:g} x 0..{size[1]:g} "
+                           f"(got [{x:g}, {y:g}])")  # fmt: skip
+    return (x, y)
 
 
 def _read(doc: LocatedDocument, default_name: str) -> Track:
-    r = _Reader(doc)
-    top = r.mapping(doc.value, (), _REQUIRED, tuple(sorted(_TOP_KEYS - set(_REQUIRED))))
+    r = TypedReader.of(doc, TrackFormatError)
+    top = r.mapping((), doc.value, _REQUIRED, _OPTIONAL)
     version = top["format"]
     if isinstance(version, bool) or not isinstance(version, int):
         raise r.fail(("format",), f"the version must be the number 1 (got {shown(version)})")
     if version != FORMAT_VERSION:
         raise r.fail(("format",), f"unsupported format version (expected 1, got {shown(version)})")
-    name = r.string(top.get("name", default_name), ("name",))
-    description = r.string(top.get("description", ""), ("description",))
+    name = r.string(("name",), top.get("name", default_name), empty=True, max_length=MAX_TEXT)
+    description = r.string(("description",), top.get("description", ""), empty=True,
+                           max_length=MAX_TEXT)  # fmt: skip
 
-    size_items = r.sequence(top["size"], ("size",))
-    if len(size_items) != 2:
-        raise r.fail(("size",), f"expected [width, height] (got {shown(top['size'])})")
-    size = tuple(r.number(v, ("size", i), positive=True) for i, v in enumerate(size_items))
-    for i, side in enumerate(size):
-        if side > MAX_SIDE:
-            raise r.fail(("size", i), f"must be <= {MAX_SIDE:g} px (got {side:g})")
+    size_items = r.sequence(("size",), top["size"], "numbers", length=2)
+    size = tuple(r.number(("size", i), v, above=0, maximum=MAX_SIDE, unit=" px")
+                 for i, v in enumerate(size_items))  # fmt: skip
     if size[0] * size[1] > MAX_AREA:
         raise r.fail(("size",), f"the world may cover at most {MAX_AREA:g} px^2, e.g. 5000 x "
                                 f"5000 (got {size[0]:g} x {size[1]:g})")  # fmt: skip
-    lane_width = r.number(top.get("lane_width", DEFAULT_LANE_WIDTH), ("lane_width",),
-                          positive=True)  # fmt: skip
-    if lane_width < MIN_LANE:
-        raise r.fail(("lane_width",), f"must be >= {MIN_LANE:g} px (got {lane_width:g})")
+    lane_width = r.number(("lane_width",), top.get("lane_width", DEFAULT_LANE_WIDTH),
+                          minimum=MIN_LANE, unit=" px")  # fmt: skip
     if lane_width > max(size):
         raise r.fail(("lane_width",), f"must be <= the world's larger side {max(size):g} px "
                                       f"(got {lane_width:g})")  # fmt: skip
 
-    start_map = r.mapping(top["start"], ("start",), ("position", "heading"))
-    start = Start(r.point(start_map["position"], ("start", "position"), size),
-                  r.number(start_map["heading"], ("start", "heading")))  # fmt: skip
-    goal_map = r.mapping(top["goal"], ("goal",), ("position", "radius"))
-    goal = Goal(r.point(goal_map["position"], ("goal", "position"), size),
-                r.number(goal_map["radius"], ("goal", "radius"), positive=True))  # fmt: skip
+    start_map = r.mapping(("start",), top["start"], ("position", "heading"))
+    start = Start(_point(r, ("start", "position"), start_map["position"], size),
+                  r.number(("start", "heading"), start_map["heading"]))  # fmt: skip
+    goal_map = r.mapping(("goal",), top["goal"], ("position", "radius"))
+    goal = Goal(_point(r, ("goal", "position"), goal_map["position"], size),
+                r.number(("goal", "radius"), goal_map["radius"], above=0))  # fmt: skip
 
     walls = []
     count = 0
-    for i, line in enumerate(r.sequence(top["walls"], ("walls",))):
-        points = r.sequence(line, ("walls", i))
+    for i, line in enumerate(r.sequence(("walls",), top["walls"], "walls")):
+        points = r.sequence(("walls", i), line, "points")
         if len(points) < 2:
             raise r.fail(("walls", i), f"a wall needs at least two points (got {len(points)})")
-        pts = tuple(r.point(p, ("walls", i, j), size) for j, p in enumerate(points))
+        pts = tuple(_point(r, ("walls", i, j), p, size) for j, p in enumerate(points))
         for j in range(1, len(pts)):
             if pts[j] == pts[j - 1]:
                 raise r.fail(("walls", i, j), f"zero-length segment (got {list(pts[j])} twice)")
@@ -174,14 +121,14 @@ def _read(doc: LocatedDocument, default_name: str) -> Track:
         walls.append(pts)
 
     obstacles = []
-    for i, item in enumerate(r.sequence(top.get("obstacles", []), ("obstacles",))):
+    for i, item in enumerate(r.sequence(("obstacles",), top.get("obstacles", []), "obstacles")):
         path = ("obstacles", i)
-        m = r.mapping(item, path, ("x", "y", "width", "height"))
+        m = r.mapping(path, item, ("x", "y", "width", "height"))
         ob = Obstacle(
-            r.number(m["x"], (*path, "x")),
-            r.number(m["y"], (*path, "y")),
-            r.number(m["width"], (*path, "width"), positive=True),
-            r.number(m["height"], (*path, "height"), positive=True),
+            r.number((*path, "x"), m["x"]),
+            r.number((*path, "y"), m["y"]),
+            r.number((*path, "width"), m["width"], above=0),
+            r.number((*path, "height"), m["height"], above=0),
         )
         if ob.x < 0 or ob.y < 0 or ob.x + ob.width > size[0] or ob.y + ob.height > size[1]:
             raise r.fail(path, f"obstacle outside the world (got x={ob.x:g}, y={ob.y:g}, "

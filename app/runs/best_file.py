@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 import os
 import typing
 from dataclasses import dataclass
@@ -22,8 +21,9 @@ from symnav.physics.sensors import BEARING_BEFORE, SensorSpec
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.infra import located_yaml
 from symnav.tracks.infra.atomic_file import write_text_atomic
-from symnav.tracks.infra.located_yaml import FieldPath, LocatedDocument, shown
+from symnav.tracks.infra.located_yaml import FieldPath, shown
 from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.infra.typed_reader import TypedReader
 from symnav.tracks.model import ParamError
 
 ACTIVATION = "sigmoid(x) - 0.5"
@@ -145,62 +145,15 @@ ADDED_FIELDS = frozenset(
 an older best.yaml still reads (and replays as it trained: its max_ticks is a number)."""
 
 
-class _Checker:
-    """Type checks of the values of one parsed YAML document, each error located in it."""
+_ANY_LENGTH = MAX_BEST_BYTES  # [characters] best.yaml's strings: bounded by the file alone
 
-    def __init__(self, doc: LocatedDocument):
-        self.doc = doc
 
-    def fail(self, path: FieldPath, message: str) -> RunFileError:
-        return self.doc.error(path, message, RunFileError)
+class _BestReader(TypedReader):
+    """TypedReader with best.yaml's domain checks: a dataclass field's type, a section."""
 
-    def mapping(
-        self,
-        path: FieldPath,
-        value: Any,
-        required: tuple[str, ...],
-        optional: tuple[str, ...] = (),
-    ) -> dict[str, Any]:
-        """`value` as a mapping whose keys are all of `required` and some of `optional`."""
-        return self.doc.mapping(path, value, required, optional, RunFileError)
-
-    def number(self, path: FieldPath, value: Any) -> float:
-        """A finite int or float (not a bool), as a float."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(path, f"expected a number (got {shown(value)})")
-        try:
-            number = float(value)
-        except OverflowError:  # an int beyond any float
-            raise self.fail(path, f"expected a finite number (got {shown(value)})") from None
-        if not math.isfinite(number):
-            raise self.fail(path, f"expected a finite number (got {shown(value)})")
-        return number
-
-    def whole(self, path: FieldPath, value: Any, minimum: int | None = None) -> int:
-        """A whole number (an int, or a float such as 3.0), optionally >= `minimum`."""
-        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
-            value = int(value)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(path, f"expected a whole number (got {shown(value)})")
-        if minimum is not None and value < minimum:
-            raise self.fail(path, f"must be >= {minimum} (got {shown(value)})")
-        return value
-
-    def string(self, path: FieldPath, value: Any, *, empty: bool = True) -> str:
-        if not isinstance(value, str) or (not empty and not value):
-            kind = "a string" if empty else "a non-empty string"
-            raise self.fail(path, f"expected {kind} (got {shown(value)})")
-        return value
-
-    def boolean(self, path: FieldPath, value: Any) -> bool:
-        if not isinstance(value, bool):
-            raise self.fail(path, f"expected true or false (got {shown(value)})")
-        return value
-
-    def sequence(self, path: FieldPath, value: Any, what: str) -> list:
-        if not isinstance(value, list):
-            raise self.fail(path, f"expected a list of {what} (got {shown(value)})")
-        return value
+    def text(self, path: FieldPath, value: Any, *, empty: bool = True) -> str:
+        """A string of any length; non-blank unless `empty`."""
+        return self.string(path, value, empty=empty, max_length=_ANY_LENGTH)
 
     def typed(self, path: FieldPath, value: Any, hint: Any) -> Any:
         """`value` checked against a dataclass field's type: float, int, str, bool, X | None."""
@@ -215,7 +168,7 @@ class _Checker:
         if hint is int:
             return self.whole(path, value)
         if hint is str:
-            return self.string(path, value)
+            return self.text(path, value)
         if hint is bool:
             return self.boolean(path, value)
         return value  # another kind of field: its domain class judges it
@@ -276,60 +229,33 @@ def read_best(path: str | os.PathLike) -> SavedController:
     doc = located_yaml.parse(
         text, source, max_nodes=MAX_BEST_NODES, error=RunFileError, aliases=False
     )
-    check = _Checker(doc)
+    r = _BestReader.of(doc, RunFileError)
     if doc.value is None:
-        raise check.fail((), "expected a symnav best.yaml (got an empty document)")
+        raise r.fail((), "expected a symnav best.yaml (got an empty document)")
     if not isinstance(doc.value, dict):
-        raise check.fail((), f"expected a symnav best.yaml, a mapping (got {shown(doc.value)})")
-    top = check.mapping((), doc.value, _BEST_REQUIRED, _BEST_OPTIONAL)
-    version = check.whole(("format",), top["format"])
+        raise r.fail((), f"expected a symnav best.yaml, a mapping (got {shown(doc.value)})")
+    top = r.mapping((), doc.value, _BEST_REQUIRED, _BEST_OPTIONAL)
+    version = r.whole(("format",), top["format"])
     if version != BEST_FORMAT:
         message = f"unsupported format; this symnav reads {BEST_FORMAT} (got {version})"
-        raise check.fail(("format",), message)
-    network = _read_network(check, top["network"])
-    sensor = check.section("sensor", top["sensor"], SensorSpec)
-    if network.layers[0] != sensor.inputs:
-        bearing = " and one for the goal bearing" if sensor.goal_bearing else ""
-        raise check.fail(
-            ("network", "layers"),
-            f"the first layer must be {sensor.inputs}, one input a beam{bearing} "
-            f"(got layers {list(network.layers)})",
-        )
-    if network.odd_inputs != int(sensor.goal_bearing):
-        raise check.fail(
-            ("network", "odd_inputs"),
-            f"must be {int(sensor.goal_bearing)}, the goal bearing's inputs "
-            f"(got {network.odd_inputs})",
-        )
-    vehicle = check.section("vehicle", top["vehicle"], VehicleParams)
-    episode = check.section("episode", top["episode"], EpisodeParams)
-    track = check.mapping(("track",), top["track"], ("name", "source"))
-    name = check.string(("track", "name"), track["name"], empty=False)
-    track_source = track["source"]
-    if track_source is not None:
-        check.string(("track", "source"), track_source)
-    genes = _read_genes(check, top["genes"], network)
+        raise r.fail(("format",), message)
+    network = _read_network(r, top["network"])
+    sensor = r.section("sensor", top["sensor"], SensorSpec)
+    _check_inputs(r, network, sensor)
+    vehicle = r.section("vehicle", top["vehicle"], VehicleParams)
+    episode = r.section("episode", top["episode"], EpisodeParams)
+    name, track_source = _read_track(r, top["track"])
+    genes = _read_genes(r, top["genes"], network)
     generation = top.get("generation")
     if generation is not None:
-        generation = check.whole(("generation",), generation, minimum=1)
-    fitness = float("nan")
-    if "fitness" in top:
-        fitness = check.number(("fitness",), top["fitness"])
-    entropy, spawn_key = None, ()
-    if "noise_seed" in top:
-        seed = check.mapping(("noise_seed",), top["noise_seed"], ("entropy", "spawn_key"))
-        entropy = check.whole(("noise_seed", "entropy"), seed["entropy"], minimum=0)
-        keys = check.sequence(("noise_seed", "spawn_key"), seed["spawn_key"], "whole numbers")
-        spawn_key = tuple(
-            check.whole(("noise_seed", "spawn_key", i), k, minimum=0) for i, k in enumerate(keys)
-        )
+        generation = r.whole(("generation",), generation, minimum=1)
+    fitness = r.number(("fitness",), top["fitness"]) if "fitness" in top else float("nan")
+    entropy, spawn_key = _read_noise_seed(r, top)
     provenance = None
     if "provenance" in top:
-        provenance = top["provenance"]
-        if not isinstance(provenance, dict):
-            raise check.fail(("provenance",), f"expected a mapping (got {shown(provenance)})")
+        provenance = r.mapping(("provenance",), top["provenance"], closed=False)
         if "track_sha256" in provenance:
-            check.string(("provenance", "track_sha256"), provenance["track_sha256"])
+            r.text(("provenance", "track_sha256"), provenance["track_sha256"])
     return SavedController(
         genes=genes,
         network=network,
@@ -346,31 +272,71 @@ def read_best(path: str | os.PathLike) -> SavedController:
     )
 
 
-def _read_network(check: _Checker, value: Any) -> NetworkSpec:
+def _check_inputs(r: _BestReader, network: NetworkSpec, sensor: SensorSpec) -> None:
+    """The network's first layer and odd inputs are the sensor's."""
+    if network.layers[0] != sensor.inputs:
+        bearing = " and one for the goal bearing" if sensor.goal_bearing else ""
+        raise r.fail(
+            ("network", "layers"),
+            f"the first layer must be {sensor.inputs}, one input a beam{bearing} "
+            f"(got layers {list(network.layers)})",
+        )
+    if network.odd_inputs != int(sensor.goal_bearing):
+        raise r.fail(
+            ("network", "odd_inputs"),
+            f"must be {int(sensor.goal_bearing)}, the goal bearing's inputs "
+            f"(got {network.odd_inputs})",
+        )
+
+
+def _read_track(r: _BestReader, value: Any) -> tuple[str, str | None]:
+    """best.yaml's `track`: its name and its source (a path, or None)."""
+    track = r.mapping(("track",), value, ("name", "source"))
+    name = r.text(("track", "name"), track["name"], empty=False)
+    source = track["source"]
+    if source is not None:
+        r.text(("track", "source"), source)
+    return name, source
+
+
+def _read_noise_seed(r: _BestReader, top: dict) -> tuple[int | None, tuple[int, ...]]:
+    """best.yaml's optional `noise_seed`: (entropy, spawn_key), or (None, ()) without one."""
+    if "noise_seed" not in top:
+        return None, ()
+    seed = r.mapping(("noise_seed",), top["noise_seed"], ("entropy", "spawn_key"))
+    entropy = r.whole(("noise_seed", "entropy"), seed["entropy"], minimum=0)
+    keys = r.sequence(("noise_seed", "spawn_key"), seed["spawn_key"], "whole numbers")
+    spawn_key = tuple(
+        r.whole(("noise_seed", "spawn_key", i), k, minimum=0) for i, k in enumerate(keys)
+    )
+    return entropy, spawn_key
+
+
+def _read_network(r: _BestReader, value: Any) -> NetworkSpec:
     """best.yaml's `network`: its structure; the descriptive keys are not read."""
-    net = check.mapping(
+    net = r.mapping(
         ("network",), value, ("layers", "kind", "bias"), ("odd_inputs", "activation", "steering")
     )
-    items = check.sequence(("network", "layers"), net["layers"], "whole numbers")
-    layers = tuple(check.whole(("network", "layers", i), n) for i, n in enumerate(items))
-    kind = check.string(("network", "kind"), net["kind"])
-    bias = check.boolean(("network", "bias"), net["bias"])
-    odd = check.whole(("network", "odd_inputs"), net.get("odd_inputs", 0), minimum=0)
-    network = check.build("network", NetworkSpec, layers, kind, bias, odd)
+    items = r.sequence(("network", "layers"), net["layers"], "whole numbers")
+    layers = tuple(r.whole(("network", "layers", i), n) for i, n in enumerate(items))
+    kind = r.text(("network", "kind"), net["kind"])
+    bias = r.boolean(("network", "bias"), net["bias"])
+    odd = r.whole(("network", "odd_inputs"), net.get("odd_inputs", 0), minimum=0)
+    network = r.build("network", NetworkSpec, layers, kind, bias, odd)
     if network.layers[-1] != 2:
-        raise check.fail(
+        raise r.fail(
             ("network", "layers"),
             f"the last layer must be 2, the two steering outputs (got layers {list(layers)})",
         )
     return network
 
 
-def _read_genes(check: _Checker, value: Any, network: NetworkSpec) -> np.ndarray:
-    items = check.sequence(("genes",), value, "numbers")
+def _read_genes(r: _BestReader, value: Any, network: NetworkSpec) -> np.ndarray:
+    items = r.sequence(("genes",), value, "numbers")
     if len(items) != network.n_genes:
-        raise check.fail(
+        raise r.fail(
             ("genes",),
             f"expected {network.n_genes} genes, the chromosome of a {network.kind} network "
             f"{list(network.layers)}{' with biases' if network.bias else ''} (got {len(items)})",
         )
-    return np.array([check.number(("genes", i), g) for i, g in enumerate(items)], dtype=float)
+    return np.array([r.number(("genes", i), g) for i, g in enumerate(items)], dtype=float)

@@ -24,8 +24,10 @@ from symnav.app.runs.run_folder import CHECKPOINT, CHECKPOINT_META, RunFileError
 from symnav.tracks.infra.atomic_file import write_bytes_atomic, write_text_atomic
 from symnav.tracks.infra.located_yaml import shown
 from symnav.tracks.infra.source_file import read_bytes
+from symnav.tracks.infra.typed_reader import TypedReader
 
 MAX_CHECKPOINT_BYTES = 2 * 2**30
+MAX_ENTROPY_DIGITS = 4000  # the decimal digits of a seed_entropy (a SeedSequence's: 39)
 
 
 @dataclass(frozen=True)
@@ -231,25 +233,12 @@ def read_checkpoint(folder: str | os.PathLike) -> Checkpoint:
     path = Path(folder) / CHECKPOINT
     source = str(path)
     arrays = _load_arrays(read_bytes(path, MAX_CHECKPOINT_BYTES, RunFileError), source)
+    r = TypedReader(lambda path, message: RunFileError(source, 0, 0, path, message))
 
     def fail(name: str, message: str) -> RunFileError:
-        return RunFileError(source, 0, 0, (name,), message)
+        return r.fail((name,), message)
 
-    optimizer = {}
-    for name in arrays:
-        if name.startswith(OPTIMIZER_PREFIX) and len(name) > len(OPTIMIZER_PREFIX):
-            if arrays[name].dtype.kind not in "biuf":
-                raise fail(name, f"expected numbers (got {arrays[name].dtype})")
-            optimizer[name[len(OPTIMIZER_PREFIX) :]] = arrays[name]
-        elif name not in (*_CHECKPOINT_ARRAYS, *_CHECKPOINT_OPTIONAL):
-            known = ", ".join((*_CHECKPOINT_ARRAYS, *_CHECKPOINT_OPTIONAL, "optimizer.NAME"))
-            raise RunFileError(source, 0, 0, (), f"unknown array {name!r} (known: {known})")
-    if len(optimizer) > MAX_OPTIMIZER_ARRAYS:
-        many = f"more than {MAX_OPTIMIZER_ARRAYS} optimizer arrays ({len(optimizer)})"
-        raise RunFileError(source, 0, 0, (), many)
-    for name in _CHECKPOINT_ARRAYS:
-        if name not in arrays:
-            raise RunFileError(source, 0, 0, (), f"damaged (no {name} array)")
+    optimizer = _optimizer_state(arrays, source, r)
 
     def array(name: str, kinds: str, shape: tuple[int | None, ...], what: str) -> np.ndarray:
         value = arrays[name]
@@ -261,8 +250,7 @@ def read_checkpoint(folder: str | os.PathLike) -> Checkpoint:
         return value
 
     generation = int(array("generation", "iu", (), "a whole number"))
-    if generation < 1:
-        raise fail("generation", f"must be >= 1 (got {generation})")
+    generation = r.whole(("generation",), generation, minimum=1)
     population = array("population", "f", (None, None), "a 2-D array of floats (P, G)")
     size, n_genes = population.shape
     if size < 1 or n_genes < 1:
@@ -296,9 +284,9 @@ def read_checkpoint(folder: str | os.PathLike) -> Checkpoint:
             leader_fitness.astype(np.float64, copy=False),
             individual.astype(np.int64, copy=False),
         ),
-        seed_entropy=_seed_entropy(array("seed_entropy", "U", (), "a string"), fail),
-        config_text=_optional_text(arrays, "config_text", fail),
-        track_sha256=_track_sha256(arrays, fail),
+        seed_entropy=_seed_entropy(array("seed_entropy", "U", (), "a string"), r),
+        config_text=_optional_text(arrays, "config_text", r),
+        track_sha256=_track_sha256(arrays, r),
         optimizer=optimizer,
     )
 
@@ -309,35 +297,56 @@ def _first_bad(values: np.ndarray) -> str:
     return f"{float(values[index])!r} at [{', '.join(str(int(i)) for i in index)}]"
 
 
-def _text_of(value: np.ndarray, name: str, fail) -> str:
+def _optimizer_state(
+    arrays: dict[str, np.ndarray], source: str, r: TypedReader
+) -> dict[str, np.ndarray]:
+    """The optimiser's state arrays (`optimizer.NAME`) by NAME; RunFileError for an unknown
+    array, too many optimiser arrays or a missing array training writes."""
+    optimizer = {}
+    for name in arrays:
+        if name.startswith(OPTIMIZER_PREFIX) and len(name) > len(OPTIMIZER_PREFIX):
+            if arrays[name].dtype.kind not in "biuf":
+                raise r.fail((name,), f"expected numbers (got {arrays[name].dtype})")
+            optimizer[name[len(OPTIMIZER_PREFIX) :]] = arrays[name]
+        elif name not in (*_CHECKPOINT_ARRAYS, *_CHECKPOINT_OPTIONAL):
+            known = ", ".join((*_CHECKPOINT_ARRAYS, *_CHECKPOINT_OPTIONAL, "optimizer.NAME"))
+            raise RunFileError(source, 0, 0, (), f"unknown array {name!r} (known: {known})")
+    if len(optimizer) > MAX_OPTIMIZER_ARRAYS:
+        many = f"more than {MAX_OPTIMIZER_ARRAYS} optimizer arrays ({len(optimizer)})"
+        raise RunFileError(source, 0, 0, (), many)
+    for name in _CHECKPOINT_ARRAYS:
+        if name not in arrays:
+            raise RunFileError(source, 0, 0, (), f"damaged (no {name} array)")
+    return optimizer
+
+
+def _text_of(value: np.ndarray, name: str, r: TypedReader) -> str:
     """The string in a 0-d text array; numpy raises SystemError for a code point above
     U+10FFFF, which only a damaged file holds."""
     try:
         return str(value.item())
     except (SystemError, ValueError, UnicodeError):
-        raise fail(name, "damaged: not a valid string") from None
+        raise r.fail((name,), "damaged: not a valid string") from None
 
 
-def _seed_entropy(value: np.ndarray, fail) -> int:
-    text = _text_of(value, "seed_entropy", fail)
-    if not re.fullmatch(r"[0-9]{1,4000}", text):
-        raise fail("seed_entropy", f"expected a whole number >= 0 (got {shown(text)})")
-    return int(text)
+def _seed_entropy(value: np.ndarray, r: TypedReader) -> int:
+    text = _text_of(value, "seed_entropy", r)
+    return r.whole_cell(("seed_entropy",), text, minimum=0, max_digits=MAX_ENTROPY_DIGITS)
 
 
-def _optional_text(arrays: dict[str, np.ndarray], name: str, fail) -> str | None:
+def _optional_text(arrays: dict[str, np.ndarray], name: str, r: TypedReader) -> str | None:
     value = arrays.get(name)
     if value is None:
         return None
     if value.dtype.kind != "U" or value.ndim != 0:
-        raise fail(name, f"expected a string (got shape {value.shape} of {value.dtype})")
-    return _text_of(value, name, fail)
+        raise r.fail((name,), f"expected a string (got shape {value.shape} of {value.dtype})")
+    return _text_of(value, name, r)
 
 
-def _track_sha256(arrays: dict[str, np.ndarray], fail) -> str | None:
-    text = _optional_text(arrays, "track_sha256", fail)
+def _track_sha256(arrays: dict[str, np.ndarray], r: TypedReader) -> str | None:
+    text = _optional_text(arrays, "track_sha256", r)
     if text is not None and not re.fullmatch(r"[0-9a-f]{64}", text):
-        raise fail("track_sha256", f"expected 64 hexadecimal digits (got {shown(text)})")
+        raise r.fail(("track_sha256",), f"expected 64 hexadecimal digits (got {shown(text)})")
     return text
 
 

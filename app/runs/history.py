@@ -6,9 +6,7 @@ from __future__ import annotations
 import csv
 import io
 import itertools
-import math
 import os
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,8 +21,9 @@ from symnav.app.runs.run_folder import (
 from symnav.tracks.infra.atomic_file import (
     write_text_atomic,
 )
-from symnav.tracks.infra.located_yaml import shown
+from symnav.tracks.infra.located_yaml import FieldPath, shown
 from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.infra.typed_reader import TypedReader
 
 HISTORY_HEADER = (
     "generation",
@@ -94,9 +93,6 @@ def write_history(path: Path, rows: list[HistoryRow]) -> None:
     _write_csv(path, HISTORY_HEADER, rows)
 
 
-_WHOLE_TEXT = re.compile(r"[0-9]{1,18}")
-
-
 def read_history(path: str | os.PathLike) -> list[HistoryRow]:
     """Read history.csv: the header HISTORY_HEADER, then one row a generation, 1, 2, 3, ...
 
@@ -151,36 +147,25 @@ def _history_row(source: str, number: int, values: list[str]) -> HistoryRow:
     """One data row of history.csv (line `number`), each value checked."""
     columns = list(itertools.accumulate((len(v) + 1 for v in values), initial=1))
 
-    def fail(i: int, message: str) -> RunFileError:
-        return RunFileError(source, number, columns[i], (HISTORY_HEADER[i],), message)
+    def fail(path: FieldPath, message: str) -> RunFileError:
+        return RunFileError(source, number, columns[HISTORY_HEADER.index(path[0])], path, message)
 
-    if not _WHOLE_TEXT.fullmatch(values[0]):
-        raise fail(0, f"expected a whole number (got {shown(values[0])})")
-    numbers = []
-    for i in (1, 2, 3, 4, 8):
-        try:
-            value = float(values[i])
-        except ValueError:
-            raise fail(i, f"expected a number (got {shown(values[i])})") from None
-        if not math.isfinite(value):
-            raise fail(i, f"expected a finite number (got {shown(values[i])})")
-        numbers.append(value)
-    if numbers[4] < 0:
-        raise fail(8, f"must be >= 0 [s] (got {shown(values[8])})")
-    if values[5] not in ("0", "1"):
-        raise fail(5, f"expected 0 or 1 (got {shown(values[5])})")
+    r = TypedReader(fail)
+    cell = dict(zip(HISTORY_HEADER, values))
+    generation = r.whole_cell(("generation",), cell["generation"], minimum=0)
+    numbers = [
+        r.number_cell((name,), cell[name])
+        for name in ("best_fitness", "mean_fitness", "median_fitness", "best_progress")
+    ]
+    seconds = r.number_cell(("seconds",), cell["seconds"], minimum=0, unit=" [s]")
+    success = r.flag_cell(("success",), cell["success"])
     rate = None
-    if values[6]:
-        try:
-            rate = float(values[6])
-        except ValueError:
-            rate = math.nan
-        if not 0 <= rate <= 1:  # (NaN too)
-            raise fail(6, f"expected a number from 0 to 1 or nothing (got {shown(values[6])})")
-    if values[7] and not _WHOLE_TEXT.fullmatch(values[7]):
-        raise fail(7, f"expected a whole number of ticks or nothing (got {shown(values[7])})")
-    car_ticks = int(values[7]) if values[7] else None
-    return HistoryRow(int(values[0]), *numbers[:4], values[5] == "1", numbers[4], car_ticks, rate)
+    if cell["success_rate"]:
+        rate = r.number_cell(("success_rate",), cell["success_rate"], minimum=0, maximum=1)
+    car_ticks = None
+    if cell["car_ticks"]:
+        car_ticks = r.whole_cell(("car_ticks",), cell["car_ticks"], minimum=0)
+    return HistoryRow(generation, *numbers, success, seconds, car_ticks, rate)
 
 
 PER_TRACK_HEADER = ("generation", "track", "best_progress", "leader_progress", "leader_success")
@@ -224,36 +209,31 @@ def read_per_track(path: str | os.PathLike) -> list[PerTrackRow]:
     seen: set[str] = set()
     for number, values in enumerate(lines[1:], start=2):
 
-        def fail(field_: str, message: str, number=number) -> RunFileError:
-            return RunFileError(source, number, 1, (field_,), message)
+        def fail(path: FieldPath, message: str, number: int = number) -> RunFileError:
+            return RunFileError(source, number, 1, path, message)
 
         if len(values) != len(PER_TRACK_HEADER):
             raise RunFileError(
                 source, number, 1, (), f"expected {len(PER_TRACK_HEADER)} values, {header} "
                 f"(got {len(values)})"
             )  # fmt: skip
-        if not _WHOLE_TEXT.fullmatch(values[0]) or int(values[0]) < 1:
-            raise fail("generation", f"expected a whole number >= 1 (got {shown(values[0])})")
-        generation = int(values[0])
+        r = TypedReader(fail)
+        generation = r.whole_cell(("generation",), values[0], minimum=1)
         if rows and generation < rows[-1].generation:
-            raise fail("generation", f"goes back to {generation} after {rows[-1].generation}")
+            raise fail(("generation",), f"goes back to {generation} after {rows[-1].generation}")
         if not rows or generation != rows[-1].generation:
             seen = set()  # the tracks of this generation so far
         if values[1] in seen:
-            raise fail("track", f"a second row of generation {generation} for {shown(values[1])}")
+            raise fail(
+                ("track",), f"a second row of generation {generation} for {shown(values[1])}"
+            )
         seen.add(values[1])
-        fractions = []
-        for name, value in zip(PER_TRACK_HEADER[2:4], values[2:4]):
-            try:
-                fraction = float(value)
-            except ValueError:
-                raise fail(name, f"expected a number (got {shown(value)})") from None
-            if not math.isfinite(fraction) or fraction < 0:
-                raise fail(name, f"expected a finite number >= 0 (got {shown(value)})")
-            fractions.append(fraction)
-        if values[4] not in ("0", "1"):
-            raise fail("leader_success", f"expected 0 or 1 (got {shown(values[4])})")
-        rows.append(PerTrackRow(generation, values[1], *fractions, values[4] == "1"))
+        fractions = [
+            r.number_cell((name,), value, minimum=0)
+            for name, value in zip(PER_TRACK_HEADER[2:4], values[2:4])
+        ]
+        success = r.flag_cell(("leader_success",), values[4])
+        rows.append(PerTrackRow(generation, values[1], *fractions, success))
     return rows
 
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import math
 import multiprocessing
 import os
 from collections.abc import Callable
@@ -36,6 +35,7 @@ from symnav.app.setup.track_sets import ValidationSet
 from symnav.tracks.infra.atomic_file import write_text_atomic
 from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.infra.typed_reader import TypedReader
 from symnav.tracks.model import CarFootprint
 
 VALIDATION_HEADER = ("generation", "driven", "tracks", "mean_progress_fraction")
@@ -177,13 +177,23 @@ def read_rows(folder: Path) -> list[ValidationRow] | None:
     rows = []
     for number, line in enumerate(lines[1:], start=1):
         cells = line.split(",")
+        if len(cells) != len(VALIDATION_HEADER):
+            return None
         try:
-            generation, driven, tracks = (int(c) for c in cells[:3])
-            fraction = float(cells[3])
-        except (ValueError, IndexError):
+            row = _row(str(path), number + 1, cells)
+        except SourceError:
             return None
-        sane = len(cells) == 4 and generation == number and 0 <= driven <= tracks
-        if not sane or not math.isfinite(fraction):
+        if row.generation != number or not 0 <= row.driven <= row.tracks:
             return None
-        rows.append(ValidationRow(generation, driven, tracks, fraction))
+        rows.append(row)
     return rows
+
+
+def _row(source: str, line: int, cells: list[str]) -> ValidationRow:
+    """The row of validation.csv's line `line`, each cell checked (SourceError otherwise)."""
+    r = TypedReader(lambda path, message: SourceError(source, line, 1, path, message))
+    generation, driven, tracks = (
+        r.whole_cell((name,), cell) for name, cell in zip(VALIDATION_HEADER[:3], cells)
+    )
+    fraction = r.number_cell((VALIDATION_HEADER[3],), cells[3])
+    return ValidationRow(generation, driven, tracks, fraction)

@@ -25,7 +25,7 @@ def test_validate_ok_and_bad(tmp_path, capsys):
     captured = capsys.readouterr()
     line = next(n for n, t in enumerate(bad.read_text().splitlines(), 1) if "radius" in t)
     assert captured.err.strip().startswith(f"{bad}:{line}:")
-    assert "goal.radius: must be positive (got -3)" in captured.err
+    assert "goal.radius: must be > 0 (got -3)" in captured.err
     assert "Traceback" not in captured.err
 
 

@@ -506,15 +506,15 @@ def test_a_non_number(tmp_path):
         ("1.0,10.5,5.0,4.0,0.25,0,0,9,0.5", "2:1: generation: expected a whole number (got '1.0')"),
         (
             "1,10.5,5.0,4.0,0.25,0,0,-9,0.5",
-            "2:25: car_ticks: expected a whole number of ticks or nothing (got '-9')",
+            "2:25: car_ticks: must be >= 0 (got '-9')",
         ),
         (
             "1,10.5,5.0,4.0,0.25,0,1.5,9,0.5",
-            "2:23: success_rate: expected a number from 0 to 1 or nothing (got '1.5')",
+            "2:23: success_rate: must be <= 1 (got '1.5')",
         ),
         (
             "1,10.5,5.0,4.0,0.25,0,nan,9,0.5",
-            "2:23: success_rate: expected a number from 0 to 1 or nothing (got 'nan')",
+            "2:23: success_rate: expected a finite number (got 'nan')",
         ),
         (
             "1,10.5,5.0,4.0,0.25,0,0.5",
@@ -700,7 +700,7 @@ def test_a_leader_outside_the_population(tmp_path, run_dir):
 def test_a_bad_seed_entropy(tmp_path, run_dir):
     path = _save(tmp_path / "cp", {**_arrays(run_dir), "seed_entropy": np.str_("-1")})
     assert _raises(read_checkpoint, path.parent) == (
-        f"{path}: seed_entropy: expected a whole number >= 0 (got '-1')"
+        f"{path}: seed_entropy: must be >= 0 (got '-1')"
     )
 
 

@@ -368,6 +368,25 @@ def test_per_track_csv_round_trips(tmp_path):
         read_per_track(path)
 
 
+@pytest.mark.parametrize(
+    ("row", "message"),
+    [
+        ("0,map1,1.0,1.0,1", "generation: must be >= 1 (got '0')"),
+        ("1.5,map1,1.0,1.0,1", "generation: expected a whole number (got '1.5')"),
+        ("1,map1,-0.5,1.0,1", "best_progress: must be >= 0 (got '-0.5')"),
+        ("1,map1,1.0,inf,1", "leader_progress: expected a finite number (got 'inf')"),
+        ("1,map1,1.0,x,1", "leader_progress: expected a number (got 'x')"),
+        ("1,map1,1.0,1.0,yes", "leader_success: expected 0 or 1 (got 'yes')"),
+    ],
+)
+def test_a_bad_per_track_value(tmp_path, row, message):
+    path = tmp_path / "per_track.csv"
+    path.write_text(",".join(PER_TRACK_HEADER) + "\n" + row + "\n")
+    with pytest.raises(RunFileError) as info:
+        read_per_track(path)
+    assert str(info.value) == f"{path}:2:1: {message}"
+
+
 # ---------------------------------------------------------------- runs on a set
 
 

@@ -97,6 +97,7 @@ def test_validation_csv_round_trips_and_anything_else_reads_as_missing(tmp_path)
     assert read_rows(tmp_path) == rows
     header = ",".join(VALIDATION_HEADER)
     damages = ["", "a,b\n1,2", "2,1,3,0.5", "1,4,3,0.5", "1,1,3,nan", "1,1,3", "1,x,3,0.5"]
+    damages += ["1,+1,3,0.5", "1,1,3,0.5,"]  # a whole number is digits alone; four cells
     for damaged in damages[:2] + [f"{header}\n{row}" for row in damages[2:]]:
         (tmp_path / VALIDATION).write_text(damaged)
         assert read_rows(tmp_path) is None, damaged

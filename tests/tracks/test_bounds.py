@@ -292,16 +292,16 @@ def track_error(text: str, **options) -> TrackFormatError:
 @pytest.mark.parametrize(
     ("size", "index", "column", "side"),
     [
-        ("[1e6, 1e6]", 0, 8, 1e6),
-        ("[1e7, 280]", 0, 8, 1e7),  # past MAX_SIDE before its area is looked at
-        ("[400, 1e6]", 1, 13, 1e6),
-        ("[50001, 200]", 0, 8, 50001.0),
+        ("[1e6, 1e6]", 0, 8, "1000000.0"),
+        ("[1e7, 280]", 0, 8, "10000000.0"),  # past MAX_SIDE before its area is looked at
+        ("[400, 1e6]", 1, 13, "1000000.0"),
+        ("[50001, 200]", 0, 8, "50001"),
     ],
 )
 def test_track_side_bound(size, index, column, side):
     error = track_error(with_size(size))
     assert error.path == ("size", index)
-    message = f"size[{index}]: must be <= {MAX_SIDE:g} px (got {side:g})"
+    message = f"size[{index}]: must be <= {MAX_SIDE:g} px (got {side})"
     assert str(error) == f"bad.yaml:3:{column}: {message}"
 
 

@@ -85,12 +85,12 @@ BAD = [
     ("unknown nested key", edit("radius: 30}", "radius: 30, r: 1}"), 5,
      "goal.r: unknown key (allowed: position, radius)"),
     ("missing key", edit("goal: {position: [340, 100], radius: 30}\n", ""), 1,
-     "missing required key 'goal'"),
+     "goal: missing (required: format, size, start, goal, walls)"),
     ("missing nested key", edit("{x: 200, y: 60, width: 20, height: 20}",
                                 "{x: 200, y: 60, width: 20}"), 10,
-     "obstacles[0]: missing required key 'height'"),
+     "obstacles[0].height: missing (required: x, y, width, height)"),
     ("wrong type", edit("size: [400, 200]", "size: big"), 3,
-     "size: expected a list (got 'big')"),
+     "size: expected a list of numbers (got 'big')"),
     ("wrong type number", edit("radius: 30", "radius: '30'"), 5,
      "goal.radius: expected a number (got '30')"),
     ("boolean is not a number", edit("heading: 0", "heading: true"), 4,
@@ -108,17 +108,17 @@ BAD = [
     ("polyline of one point", edit("[[20, 140], [380, 140]]", "[[20, 140]]"), 8,
      "walls[1]: a wall needs at least two points (got 1)"),
     ("point of three numbers", edit("[[20, 60], [380, 60]]", "[[20, 60, 0], [380, 60]]"), 7,
-     "walls[0][0]: expected a point [x, y] (got [20, 60, 0])"),
+     "walls[0][0]: expected a list of 2 numbers (got [20, 60, 0])"),
     ("zero-length segment", edit("[[20, 140], [380, 140]]", "[[20, 140], [20, 140]]"), 8,
      "walls[1][1]: zero-length segment (got [20.0, 140.0] twice)"),
     ("zero obstacle size", edit("width: 20", "width: 0"), 10,
-     "obstacles[0].width: must be positive (got 0)"),
+     "obstacles[0].width: must be > 0 (got 0)"),
     ("negative obstacle size", edit("height: 20", "height: -5"), 10,
-     "obstacles[0].height: must be positive (got -5)"),
+     "obstacles[0].height: must be > 0 (got -5)"),
     ("obstacle outside the world", edit("{x: 200, y: 60,", "{x: 390, y: 60,"), 10,
      "obstacles[0]: obstacle outside the world (got x=390, y=60, width=20, height=20)"),
     ("non-positive world size", edit("size: [400, 200]", "size: [400, 0]"), 3,
-     "size[1]: must be positive (got 0)"),
+     "size[1]: must be > 0 px (got 0)"),
     ("unsupported format version", edit("format: 1", "format: 2"), 1,
      "format: unsupported format version (expected 1, got 2)"),
     ("format version as a string", edit("format: 1", "format: !!str 1"), 1,
@@ -251,7 +251,7 @@ def test_playable_false_skips_only_the_playability_checks():
     with pytest.raises(TrackFormatError, match="start: the car's 40x20 px footprint"):
         loads(text)
     assert loads(text, playable=False).start.position == (60.0, 105.0)
-    with pytest.raises(TrackFormatError, match="radius: must be positive"):
+    with pytest.raises(TrackFormatError, match=r"radius: must be > 0 \(got 0\)$"):
         loads(text.replace("radius: 30", "radius: 0"), playable=False)
 
 

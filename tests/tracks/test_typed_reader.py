@@ -118,4 +118,12 @@ def test_cells():
         "expected a whole number (got '1.5')"
     )
     assert _message(lambda: r.whole_cell(("g",), "0", minimum=1)).endswith("must be >= 1 (got '0')")
+    assert r.whole_cell(("g",), "-" + "9" * 18) == -(10**18 - 1)
+    assert _message(lambda: r.whole_cell(("g",), "1" * 19)).endswith(
+        f"expected a whole number (got '{'1' * 19}')"
+    )
+    assert r.whole_cell(("e",), "7" * 40, minimum=0, max_digits=4000) == int("7" * 40)
+    assert _message(lambda: r.whole_cell(("e",), "7" * 41, max_digits=40)).endswith(
+        f"expected a whole number (got '{'7' * 41}')"
+    )
     assert _message(lambda: r.flag_cell(("s",), "yes")).endswith("expected 0 or 1 (got 'yes')")

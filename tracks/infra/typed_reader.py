@@ -30,7 +30,7 @@ from symnav.tracks.infra.suggest import did_you_mean
 
 Fail = Callable[[FieldPath, str], Exception]
 MAX_TEXT = 4096  # [characters] the default bound of a string value (a path, a name)
-_WHOLE_TEXT = re.compile(r"-?[0-9]{1,18}")  # a whole number as a cell holds it
+_WHOLE_TEXT = re.compile(r"-?[0-9]+")  # a whole number as a cell holds it
 
 
 class TypedReader:
@@ -214,9 +214,10 @@ class TypedReader:
         minimum: int | None = None,
         maximum: int | None = None,
         unit: str = "",
+        max_digits: int = 18,
     ) -> int:
-        """A cell's text as a whole number of at most 18 digits (bounds as `whole`)."""
-        if not _WHOLE_TEXT.fullmatch(text):
+        """A cell's text as a whole number of at most `max_digits` digits (bounds as `whole`)."""
+        if len(text.removeprefix("-")) > max_digits or not _WHOLE_TEXT.fullmatch(text):
             raise self.fail(path, f"expected a whole number (got {shown(text)})")
         value = int(text)
         self._bounds(path, value, text, minimum, None, maximum, unit)
