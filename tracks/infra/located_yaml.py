@@ -154,28 +154,6 @@ class LocatedDocument:
         line, column = self.key_locations.get(path) or self.where(path)
         return error(self.source, line, column, path, message)
 
-    def mapping(
-        self,
-        path: FieldPath,
-        value: Any,
-        required: tuple[str, ...],
-        optional: tuple[str, ...] = (),
-        error: type[SourceError] = SourceError,
-    ) -> dict[str, Any]:
-        """`value` (at `path`) as a mapping whose keys are all of `required` and some of
-        `optional`; an `error` at the offending key or value otherwise."""
-        if not isinstance(value, dict):
-            raise self.error(path, f"expected a mapping (got {shown(value)})", error)
-        allowed = (*required, *optional)
-        for key in value:
-            if key not in allowed:
-                message = f"unknown key (allowed: {', '.join(allowed)})"
-                raise self.key_error((*path, key), message, error)
-        for key in required:
-            if key not in value:
-                raise self.error((*path, key), f"missing (required: {', '.join(required)})", error)
-        return value
-
 
 class _Builder:
     def __init__(self, source: str, loader: yaml.SafeLoader, max_nodes: int, error: type):
