@@ -100,6 +100,18 @@ _DepthLimitedLoader.add_implicit_resolver(
 )
 
 
+_CLoader = getattr(yaml, "CSafeLoader", None)
+
+
+class _FastLoader(*((_CLoader,) if _CLoader is not None else (yaml.SafeLoader,))):  # type: ignore[misc]
+    """libyaml's parser and composer (C) with _DepthLimitedLoader's resolvers: the same
+    nodes, marks and values, about ten times faster. Used only for a document libyaml has
+    already parsed whole within MAX_DEPTH and the node bound (`_count_first`); any error
+    is left to _DepthLimitedLoader, whose messages are the located ones."""
+
+    yaml_implicit_resolvers = _DepthLimitedLoader.yaml_implicit_resolvers
+
+
 def format_path(path: FieldPath) -> str:
     """('walls', 0, 1) -> 'walls[0][1]'; () -> '<document>'."""
     text = ""
@@ -215,6 +227,17 @@ class _Builder:
         raise self.fail(node, path, f"unsupported YAML node (got {node.tag})")
 
 
+def _fast_node(text: str) -> tuple[yaml.Node | None, yaml.BaseLoader] | None:
+    """The document's node composed by libyaml, and its loader (to construct scalars and
+    then dispose of); None when libyaml refuses it (the Python composer then says why)."""
+    loader = _FastLoader(text)
+    try:
+        return loader.get_single_node(), loader
+    except yaml.YAMLError:
+        loader.dispose()
+        return None
+
+
 def _line_column(text: str, offset: int) -> tuple[int, int]:
     line = text.count("\n", 0, offset) + 1
     return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
@@ -225,13 +248,13 @@ _NODE_EVENTS = (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEven
 
 def _count_first(
     text: str, source: str, max_nodes: int, error: type[SourceError], aliases: bool = True
-) -> None:
+) -> bool:
     """Refuse a document of more than `max_nodes` values in one pass of libyaml's C parser
     (about 0.2 s for 80,000 values), before the located parse builds anything, and without
     `aliases` any anchor or alias; a document libyaml cannot parse is left to that parse,
-    whose errors are located."""
+    whose errors are located. True when libyaml parsed it whole within MAX_DEPTH."""
     if not yaml.__with_libyaml__:
-        return  # the composer's own count (_DepthLimitedLoader) still bounds it
+        return False  # the composer's own count (_DepthLimitedLoader) still bounds it
     count = 0
     open_: list[list] = []  # [is a mapping, nodes in it so far] of each open collection
     try:
@@ -250,7 +273,7 @@ def _count_first(
                 if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
                     open_.append([isinstance(event, yaml.MappingStartEvent), 0])
                     if len(open_) > MAX_DEPTH:
-                        return  # too deep: the located parse says so, at once
+                        return False  # too deep: the located parse says so, at once
                 if key:  # a mapping's key is no value (as _Builder counts)
                     continue
                 count += 1
@@ -259,7 +282,8 @@ def _count_first(
                     message = f"document too large (more than {max_nodes} values)"
                     raise error(source, mark.line + 1, mark.column + 1, (), message)
     except yaml.YAMLError:
-        return
+        return False
+    return True
 
 
 def parse(
@@ -273,7 +297,7 @@ def parse(
     """Parse one YAML document; syntax errors and unsafe tags raise `error` with a location.
     More than `max_nodes` values are refused before any is built; without `aliases`, so is
     any anchor or alias (a file symnav writes, which a few aliases could make cost seconds)."""
-    _count_first(text, source, max_nodes, error, aliases)
+    parsed = _count_first(text, source, max_nodes, error, aliases)
     try:
         loader = _DepthLimitedLoader(text)  # checks every character first
         loader.max_nodes = max_nodes
@@ -286,6 +310,18 @@ def parse(
             (),
             f"YAML syntax error: character U+{exc.character:04X} is not allowed in YAML",
         ) from None
+    fast = _fast_node(text) if parsed and _CLoader is not None else None
+    if fast is not None:
+        node, fast_loader = fast
+        try:
+            if node is None:
+                return LocatedDocument(source, None, {(): (1, 1)})
+            builder = _Builder(source, fast_loader, max_nodes, error)
+            value = builder.build(node, ())
+            return LocatedDocument(source, value, builder.locations, builder.key_locations)
+        finally:
+            fast_loader.dispose()
+            loader.dispose()
     try:
         try:
             node = loader.get_single_node()
