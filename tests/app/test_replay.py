@@ -92,7 +92,7 @@ def test_replay_overrides_change_the_sensor_and_episode(run_dir):
         ("sensor.noise_std=0.1", "sensor.noise_std: the basic sensor is noise-free"),
         ("sensor.max_range=0.1", "sensor.max_range: must be between 1 and 1e+06 px (got 0.1)"),
         ("episode.max_ticks=0", "episode.max_ticks: must be between 1 and 1000000 (got 0)"),
-        ("episode.max_ticks=abc", "episode.max_ticks: expected a number (got 'abc')"),
+        ("episode.max_ticks=abc", "episode.max_ticks: expected a whole number (got 'abc')"),
     ],
 )
 def test_replay_overrides_are_checked(run_dir, item, message):

@@ -98,15 +98,11 @@ def _result(setting: str, counts: list[int | None], median: float | None) -> dic
     }
 
 
-def _model() -> dict[str, Any]:
+def _model(facts: dict[str, Any]) -> dict[str, Any]:
+    """A report model headed by `facts` (the `report_facts` fixture), with FIGURES."""
     paths = list(FIGURES)
     return {
-        "suite": "quick",
-        "title": "symnav reproduction: quick suite",
-        "created": "2026-12-15T16:00:00+00:00",
-        "command": "symnav reproduce --suite quick --out runs/quick",
-        "wall_seconds": 61.2,
-        "machine": {"cores": 2, "backend": "local", "jobs": 2, "symnav": "0.1.0"},
+        **facts,
         "experiments": [
             {
                 "id": "exp1",
@@ -259,10 +255,10 @@ def _find(pixels: np.ndarray, picture: np.ndarray) -> list[tuple[int, int]]:
     return found
 
 
-def test_report_renders_in_chromium(tmp_path):
+def test_report_renders_in_chromium(tmp_path, report_facts):
     browser = _browser()
     sizes = [_plot(tmp_path / path, size) for path, size in FIGURES.items()]
-    _, page = write_report(_model(), tmp_path)
+    _, page = write_report(_model(report_facts), tmp_path)
     tables = page.read_text(encoding="utf-8").count('<table class="results">')
     assert tables == 5  # the first screen's claims, three claims or results, the evaluations
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import re
+from copy import deepcopy
 from pathlib import Path
 from typing import Any
 
@@ -37,15 +38,11 @@ def _png(path: Path) -> bytes:
     return path.read_bytes()
 
 
-def _model() -> dict[str, Any]:
-    """Two experiments, a censored result, an evaluation and a failure."""
+def _model(facts: dict[str, Any]) -> dict[str, Any]:
+    """A fresh report model headed by `facts` (the `report_facts` fixture): two experiments,
+    a censored result, an evaluation and a failure."""
     return {
-        "suite": "quick",
-        "title": "symnav reproduction: quick suite",
-        "created": "2026-12-15T16:00:00+00:00",
-        "command": "symnav reproduce --suite quick --out runs/quick",
-        "wall_seconds": 61.2,
-        "machine": {"cores": 2, "backend": "local", "jobs": 2, "symnav": "0.1.0"},
+        **deepcopy(facts),
         "experiments": [
             {
                 "id": "exp1",
@@ -142,8 +139,8 @@ def folder(tmp_path: Path) -> Path:
     return tmp_path
 
 
-def test_markdown_content():
-    text = render_markdown(_model())
+def test_markdown_content(report_facts):
+    text = render_markdown(_model(report_facts))
     assert "# symnav reproduction: quick suite" in text
     assert "symnav reproduce --suite quick --out runs/quick" in text
     assert "2026-12-15T16:00:00+00:00" in text
@@ -162,8 +159,8 @@ def test_markdown_content():
     assert "track_sha256 ef34ab" in text
 
 
-def test_markdown_neutralises_markup():
-    text = render_markdown(_model())
+def test_markdown_neutralises_markup(report_facts):
+    text = render_markdown(_model(report_facts))
     assert r"a \<script>alert(1)\</script> \| & friends" in text  # shown, never a tag
     rows = [line for line in text.splitlines() if "friends" in line]
     # the first screen's claims (5 cells), the experiment's claims (6 cells): the quote's `|`
@@ -171,8 +168,8 @@ def test_markdown_neutralises_markup():
     assert [row.count(" | ") for row in rows] == [4, 5]
 
 
-def test_html_escapes_and_is_self_contained(folder):
-    page = render_html(_model(), folder)
+def test_html_escapes_and_is_self_contained(folder, report_facts):
+    page = render_html(_model(report_facts), folder)
     assert (
         "<script>" not in page and "&lt;script&gt;alert(1)&lt;/script&gt; | &amp; friends" in page
     )
@@ -186,8 +183,8 @@ def test_html_escapes_and_is_self_contained(folder):
     assert page.count('<table class="results">') == 5
 
 
-def test_html_embeds_the_figure(folder):
-    page = render_html(_model(), folder)
+def test_html_embeds_the_figure(folder, report_facts):
+    page = render_html(_model(report_facts), folder)
     encoded = re.findall(r'<img class="figure" src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
     assert len(encoded) == 1
     assert (
@@ -196,21 +193,21 @@ def test_html_embeds_the_figure(folder):
     assert "figure missing: figures/exp2-missing.png" in page
 
 
-def test_html_video_relative_only_when_present(folder):
-    page = render_html(_model(), folder)
+def test_html_video_relative_only_when_present(folder, report_facts):
+    page = render_html(_model(report_facts), folder)
     assert f'<video controls muted preload="metadata" src="{VIDEO}">' in page
     assert str(folder) not in page
     (folder / VIDEO).unlink()
-    page = render_html(_model(), folder)
+    page = render_html(_model(report_facts), folder)
     assert "<video" not in page and f'src="{VIDEO}"' not in page
     assert f"video missing: {VIDEO}" in page
 
 
-def test_write_report(folder):
-    markdown, page = write_report(_model(), folder)
+def test_write_report(folder, report_facts):
+    markdown, page = write_report(_model(report_facts), folder)
     assert (markdown, page) == (folder / "report.md", folder / "report.html")
-    assert markdown.read_text(encoding="utf-8") == render_markdown(_model())
-    assert page.read_text(encoding="utf-8") == render_html(_model(), folder)
+    assert markdown.read_text(encoding="utf-8") == render_markdown(_model(report_facts))
+    assert page.read_text(encoding="utf-8") == render_html(_model(report_facts), folder)
     assert not [p for p in folder.iterdir() if p.name.endswith(".tmp")]
 
 
@@ -221,11 +218,11 @@ PAPER_WORDS = "distance is measured from the track's starting point"
 HOSTILE_MD = r"a \<script>alert(1)\</script> \| & friends"
 
 
-def _readings_model() -> dict[str, Any]:
-    """_model() with three readings: exp1 ran default and straight_distance (literal), exp2
+def _readings_model(facts: dict[str, Any]) -> dict[str, Any]:
+    """_model(facts) with three readings: exp1 ran default and straight_distance (literal), exp2
     default and biased_baseline; a straight_distance result listed first; the findings; the
     noise check."""
-    model = _model()
+    model = _model(facts)
     model["readings"] = [
         {"id": "default", "title": "the suite's own settings", "quote": "", "literal": False},
         {"id": "straight_distance", "title": LITERAL, "quote": PAPER_WORDS, "literal": True},
@@ -379,8 +376,8 @@ def _block(text: str, lines: list[str]) -> int:
     return text.index(block)
 
 
-def test_markdown_readings_matrix_findings_legend_first():
-    text = render_markdown(_readings_model())
+def test_markdown_readings_matrix_findings_legend_first(report_facts):
+    text = render_markdown(_readings_model(report_facts))
     matrix = text.split("## Experiments\n")[0].split("\n\n", 1)[1]  # the matrix after the title
     facts = text.split("## This run\n\n")[1].split("\n\n")[0]  # after the experiments
     assert facts.startswith("- Suite: quick\n")
@@ -400,8 +397,8 @@ def test_markdown_readings_matrix_findings_legend_first():
     _block(text, ["## Experiments", "", *SUMMARY_MD])  # the default's verdicts
 
 
-def test_markdown_claims_and_results_by_reading():
-    text = render_markdown(_readings_model())
+def test_markdown_claims_and_results_by_reading(report_facts):
+    text = render_markdown(_readings_model(report_facts))
     exp1 = text.index("## exp1: ")
     exp2 = text.index("## exp2: ")
     assert exp1 < _block(text, ["### Claims by reading", "", *BY_READING_EXP1_MD]) < exp2
@@ -416,14 +413,14 @@ def test_markdown_claims_and_results_by_reading():
     assert "- exp1 map1 symmetric: runs/exp1/map1/symmetric/seed-0" in provenance
 
 
-def test_markdown_noise_check_before_the_evaluations():
-    text = render_markdown(_readings_model())
+def test_markdown_noise_check_before_the_evaluations(report_facts):
+    text = render_markdown(_readings_model(report_facts))
     at = _block(text, NOISE_MD)
     assert text.index("## exp2: ") < at < text.index("## Evaluations")
 
 
-def test_findings_none_and_plural():
-    model = _readings_model()
+def test_findings_none_and_plural(report_facts):
+    model = _readings_model(report_facts)
     model["findings"] = {
         "claims": 2,
         "literal_holds": [],
@@ -448,8 +445,8 @@ def test_findings_none_and_plural():
     assert "under no reading" not in text
 
 
-def test_render_tables_puts_the_readings_first():
-    text = render_tables(_readings_model())
+def test_render_tables_puts_the_readings_first(report_facts):
+    text = render_tables(_readings_model(report_facts))
     expected = [
         "### Claims under each reading",
         "",
@@ -477,8 +474,8 @@ def test_render_tables_puts_the_readings_first():
     assert "| runs/exp1/default/map1/symmetric/seed-0 | default | map1 |" not in text
 
 
-def test_html_readings(folder):
-    page = render_html(_readings_model(), folder)
+def test_html_readings(folder, report_facts):
+    page = render_html(_readings_model(report_facts), folder)
     head = (
         "<thead><tr><th>Experiment</th><th>Section</th><th>The paper&#x27;s claim</th>"
         "<th>default</th><th>straight_distance</th><th>biased_baseline</th></tr></thead>"
@@ -539,9 +536,9 @@ def test_html_readings(folder):
     assert "td.verdict-inconclusive { background: #d5dfea; }" in page
 
 
-def test_an_old_model_has_no_readings_sections(folder):
-    text, page = render_markdown(_model()), render_html(_model(), folder)
-    tables = render_tables(_model())
+def test_an_old_model_has_no_readings_sections(folder, report_facts):
+    text, page = render_markdown(_model(report_facts)), render_html(_model(report_facts), folder)
+    tables = render_tables(_model(report_facts))
     for rendered in (text, page, tables):
         assert "reading" not in rendered.lower() and "Noise check" not in rendered
     assert tables.startswith("| Experiment | Section | Title | Time | Share | Claims' verdicts |")
@@ -553,8 +550,8 @@ def test_an_old_model_has_no_readings_sections(folder):
     assert page.index("<h2>Experiments</h2>") < page.index("<h2>This run</h2>")
 
 
-def test_a_default_only_results_table_keeps_its_columns():
-    model = _readings_model()
+def test_a_default_only_results_table_keeps_its_columns(report_facts):
+    model = _readings_model(report_facts)
     model["results"] = model["results"][1:]  # every row of the default reading
     text = render_markdown(model)
     assert "| Setting | Kind | Generations to success (seed: generation) |" in text

@@ -13,26 +13,11 @@ from symnav.app.runs.best_file import read_best
 from symnav.app.runs.checkpoint import read_checkpoint
 from symnav.app.runs.history import HISTORY_HEADER
 
-TINY = [
-    "--set",
-    "ga.population=12",
-    "--set",
-    "ga.tournament_size=3",
-    "--set",
-    "sensor.beams=7",
-    "--set",
-    "episode.max_ticks=120",
-    "--set",
-    "episode.stall_ticks=40",
-    "--no-record",
-    "-q",
-]
 
-
-def _train(tmp_path, name, *extra):
-    out = tmp_path / name
-    status = main(["train", "--track", "map6", "--seed", "3", "--out", str(out), *TINY, *extra])
-    return status, out
+@pytest.fixture
+def tiny_options(tiny_options):
+    """The tiny run of the GA holds tournaments of 3 (of its 12 cars)."""
+    return [*tiny_options, "--set", "ga.tournament_size=3"]
 
 
 def _history(folder):
@@ -41,8 +26,8 @@ def _history(folder):
     return rows[0], [r[:-1] for r in rows[1:]]  # drop the wall-clock seconds column
 
 
-def test_tiny_run_writes_the_run_folder(tmp_path):
-    status, out = _train(tmp_path, "run", "--generations", "3", "--keep-going")
+def test_tiny_run_writes_the_run_folder(train_map6):
+    status, out = train_map6("run", "--generations", "3", "--keep-going")
     assert status == 0
     header, rows = _history(out)
     assert tuple(header) == HISTORY_HEADER
@@ -63,9 +48,9 @@ def test_tiny_run_writes_the_run_folder(tmp_path):
 
 
 @pytest.mark.slow
-def test_same_seed_same_history_whatever_the_workers(tmp_path):
-    _, one = _train(tmp_path, "w1", "--generations", "3", "--keep-going", "--workers", "1")
-    _, two = _train(tmp_path, "w2", "--generations", "3", "--keep-going", "--workers", "2")
+def test_same_seed_same_history_whatever_the_workers(train_map6):
+    _, one = train_map6("w1", "--generations", "3", "--keep-going", "--workers", "1")
+    _, two = train_map6("w2", "--generations", "3", "--keep-going", "--workers", "2")
     assert _history(one) == _history(two)
     np.testing.assert_array_equal(read_checkpoint(one).population, read_checkpoint(two).population)
     np.testing.assert_array_equal(
@@ -73,9 +58,9 @@ def test_same_seed_same_history_whatever_the_workers(tmp_path):
     )
 
 
-def test_resume_equals_uninterrupted(tmp_path):
-    _, whole = _train(tmp_path, "whole", "--generations", "4", "--keep-going", "--workers", "1")
-    _, part = _train(tmp_path, "part", "--generations", "2", "--keep-going", "--workers", "1")
+def test_resume_equals_uninterrupted(train_map6):
+    _, whole = train_map6("whole", "--generations", "4", "--keep-going", "--workers", "1")
+    _, part = train_map6("part", "--generations", "2", "--keep-going", "--workers", "1")
     assert len(_history(part)[1]) == 2
     status = main(["train", "--resume", str(part), "--generations", "4", "--workers", "1", "-q"])
     assert status == 0
@@ -85,10 +70,9 @@ def test_resume_equals_uninterrupted(tmp_path):
     )
 
 
-def test_evaluate_reproduces_the_best(tmp_path, capsys):
+def test_evaluate_reproduces_the_best(capsys, train_map6):
     """With a noisy sensor: evaluate replays the best's own training noise by default."""
-    _, out = _train(
-        tmp_path,
+    _, out = train_map6(
         "run",
         "--generations",
         "2",
@@ -120,10 +104,10 @@ def test_evaluate_reproduces_the_best(tmp_path, capsys):
     }
 
 
-def test_out_folder_not_empty_is_refused(tmp_path, capsys):
+def test_out_folder_not_empty_is_refused(tmp_path, capsys, tiny_options):
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("")
-    assert main(["train", "--out", str(tmp_path / "full"), *TINY]) == 2
+    assert main(["train", "--out", str(tmp_path / "full"), *tiny_options]) == 2
     assert "exists and is not empty" in capsys.readouterr().err
 
 
@@ -135,8 +119,8 @@ def test_bad_config_exits_2_without_traceback(tmp_path, capsys):
     assert not (tmp_path / "r").exists()
 
 
-def test_resume_refuses_changing_the_experiment(tmp_path, capsys):
-    _, out = _train(tmp_path, "run", "--generations", "1", "--keep-going", "--workers", "1")
+def test_resume_refuses_changing_the_experiment(capsys, train_map6):
+    _, out = train_map6("run", "--generations", "1", "--keep-going", "--workers", "1")
     assert main(["train", "--resume", str(out), "--set", "ga.population=50", "-q"]) == 2
     assert "ga.population cannot change on --resume" in capsys.readouterr().err
 
@@ -168,14 +152,14 @@ def _patch_evaluator(monkeypatch, at, error):
     )
 
 
-def test_ctrl_c_keeps_the_checkpoint_and_resume_completes(tmp_path, monkeypatch):
-    _, whole = _train(tmp_path, "whole", "--generations", "4", "--keep-going", "--workers", "1")
+def test_ctrl_c_keeps_the_checkpoint_and_resume_completes(monkeypatch, train_map6):
+    _, whole = train_map6("whole", "--generations", "4", "--keep-going", "--workers", "1")
 
     def interrupt(genes):
         return KeyboardInterrupt()
 
     _patch_evaluator(monkeypatch, 3, interrupt)
-    status, part = _train(tmp_path, "part", "--generations", "4", "--keep-going", "--workers", "1")
+    status, part = train_map6("part", "--generations", "4", "--keep-going", "--workers", "1")
     assert status == 130
     assert read_checkpoint(part).generation == 2
     assert len(_history(part)[1]) == 2
@@ -184,7 +168,7 @@ def test_ctrl_c_keeps_the_checkpoint_and_resume_completes(tmp_path, monkeypatch)
     assert _history(part) == _history(whole)
 
 
-def test_worker_failure_stops_the_run_with_the_chromosomes(tmp_path, monkeypatch, capsys):
+def test_worker_failure_stops_the_run_with_the_chromosomes(monkeypatch, capsys, train_map6):
     from symnav.agents.evaluate import EvaluationError
 
     def failure(genes):
@@ -195,7 +179,7 @@ def test_worker_failure_stops_the_run_with_the_chromosomes(tmp_path, monkeypatch
         )
 
     _patch_evaluator(monkeypatch, 2, failure)
-    status, out = _train(tmp_path, "run", "--generations", "4", "--keep-going", "--workers", "1")
+    status, out = train_map6("run", "--generations", "4", "--keep-going", "--workers", "1")
     assert status == 2
     err = capsys.readouterr().err
     assert "worker process died" in err and "failed_chromosomes.npz" in err
@@ -205,10 +189,9 @@ def test_worker_failure_stops_the_run_with_the_chromosomes(tmp_path, monkeypatch
         assert dump["genes"].shape == (6, 32)
 
 
-def test_batched_sensor_backend_gives_the_same_run(tmp_path):
-    _, pymunk_run = _train(tmp_path, "p", "--generations", "2", "--keep-going", "--workers", "1")
-    _, batched = _train(
-        tmp_path,
+def test_batched_sensor_backend_gives_the_same_run(train_map6):
+    _, pymunk_run = train_map6("p", "--generations", "2", "--keep-going", "--workers", "1")
+    _, batched = train_map6(
         "b",
         "--generations",
         "2",
@@ -221,14 +204,14 @@ def test_batched_sensor_backend_gives_the_same_run(tmp_path):
     assert _history(pymunk_run) == _history(batched)
 
 
-def test_replays_use_the_trained_file_even_with_a_builtin_name(tmp_path):
+def test_replays_use_the_trained_file_even_with_a_builtin_name(tmp_path, tiny_options):
     """A track file of one's own named like a built-in is replayed from the file."""
     from symnav.tracks import track_file
 
     own = tmp_path / "mine.yaml"
     own.write_text(track_file.dumps(track_file.load("map6")).replace("name: map6", "name: map1"))
     out = tmp_path / "run"
-    args = ["train", "--track", str(own), "--out", str(out), "--generations", "1", *TINY]
+    args = ["train", "--track", str(own), "--out", str(out), "--generations", "1", *tiny_options]
     assert main(args) == 0
     saved = read_best(out / "best.yaml")
     assert saved.track_name == "map1"
@@ -236,12 +219,12 @@ def test_replays_use_the_trained_file_even_with_a_builtin_name(tmp_path):
 
 
 @pytest.mark.slow
-def test_training_ends_with_videos_and_plots(tmp_path):
+def test_training_ends_with_videos_and_plots(tmp_path, tiny_options):
     """Default recording: best.mp4, the three plots, and progress.mp4 with run.record_every."""
     import av
 
     out = tmp_path / "run"
-    tiny = [a for a in TINY if a != "--no-record"]
+    tiny = [a for a in tiny_options if a != "--no-record"]
     args = [
         "train",
         "--track",
@@ -281,26 +264,26 @@ def test_evaluate_refuses_a_malformed_best_yaml(tmp_path, capsys):
     assert err == f"{bad}:2:1: YAML syntax error: expected ',' or ']', but got '<stream end>'\n"
 
 
-def test_resume_of_a_run_stopped_before_its_first_checkpoint(tmp_path, monkeypatch):
+def test_resume_of_a_run_stopped_before_its_first_checkpoint(monkeypatch, train_map6):
     def interrupt(genes):
         return KeyboardInterrupt()
 
     _patch_evaluator(monkeypatch, 1, interrupt)
-    status, out = _train(tmp_path, "run", "--generations", "2", "--keep-going", "--workers", "1")
+    status, out = train_map6("run", "--generations", "2", "--keep-going", "--workers", "1")
     assert status == 130 and (out / "config.yaml").is_file()
     assert not (out / "checkpoint.npz").exists()
     monkeypatch.undo()
     assert main(["train", "--resume", str(out), "--workers", "1", "-q"]) == 0
-    _, whole = _train(tmp_path, "whole", "--generations", "2", "--keep-going", "--workers", "1")
+    _, whole = train_map6("whole", "--generations", "2", "--keep-going", "--workers", "1")
     assert _history(out) == _history(whole)
 
 
-def test_car_tick_budget_stops_the_generation_that_spends_it(tmp_path):
-    _, free = _train(tmp_path, "free", "--generations", "6", "--keep-going", "--workers", "1")
+def test_car_tick_budget_stops_the_generation_that_spends_it(train_map6):
+    _, free = train_map6("free", "--generations", "6", "--keep-going", "--workers", "1")
     ticks = [int(r[7]) for r in _history(free)[1]]
     budget = sum(ticks[:3]) - 1  # spent during generation 3
-    _, capped = _train(
-        tmp_path, "capped", "--generations", "6", "--keep-going", "--workers", "1",
+    _, capped = train_map6(
+        "capped", "--generations", "6", "--keep-going", "--workers", "1",
         "--set", f"run.car_tick_budget={budget}",
     )  # fmt: skip
     assert _history(capped)[1] == _history(free)[1][:3]

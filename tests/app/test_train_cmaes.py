@@ -15,26 +15,11 @@ from symnav.app.runs.history import HISTORY_HEADER
 
 pytestmark = pytest.mark.slow  # (pyproject.toml: what slow holds)
 
-TINY = [
-    "--set",
-    "optimizer.kind=cmaes",
-    "--set",
-    "ga.population=12",
-    "--set",
-    "sensor.beams=7",
-    "--set",
-    "episode.max_ticks=120",
-    "--set",
-    "episode.stall_ticks=40",
-    "--no-record",
-    "-q",
-]
 
-
-def _train(tmp_path, name, *extra):
-    out = tmp_path / name
-    status = main(["train", "--track", "map6", "--seed", "3", "--out", str(out), *TINY, *extra])
-    return status, out
+@pytest.fixture
+def tiny_options(tiny_options):
+    """The tiny run, with CMA-ES for the optimizer."""
+    return ["--set", "optimizer.kind=cmaes", *tiny_options]
 
 
 def _rows(folder):
@@ -42,8 +27,8 @@ def _rows(folder):
     return lines[0], [line.rsplit(",", 1)[0] for line in lines[1:]]  # without the seconds
 
 
-def test_a_cmaes_run_writes_the_same_run_folder(tmp_path):
-    status, out = _train(tmp_path, "run", "--generations", "4", "--keep-going")
+def test_a_cmaes_run_writes_the_same_run_folder(train_map6):
+    status, out = train_map6("run", "--generations", "4", "--keep-going")
     assert status == 0
     header, rows = _rows(out)
     assert tuple(header.split(",")) == HISTORY_HEADER
@@ -61,9 +46,9 @@ def test_a_cmaes_run_writes_the_same_run_folder(tmp_path):
     assert "optimizer.sigma" in text and "optimizer.C" in text
 
 
-def test_resume_equals_uninterrupted(tmp_path):
-    _, whole = _train(tmp_path, "whole", "--generations", "6", "--keep-going")
-    _, part = _train(tmp_path, "part", "--generations", "3", "--keep-going")
+def test_resume_equals_uninterrupted(train_map6):
+    _, whole = train_map6("whole", "--generations", "6", "--keep-going")
+    _, part = train_map6("part", "--generations", "3", "--keep-going")
     assert main(["train", "--resume", str(part), "--set", "run.generations=6", "-q"]) == 0
     assert _rows(whole) == _rows(part)
     a, b = read_checkpoint(whole), read_checkpoint(part)
@@ -71,16 +56,18 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert all(np.array_equal(a.optimizer[k], b.optimizer[k]) for k in a.optimizer)
 
 
-def test_same_history_whatever_the_workers(tmp_path):
-    _, one = _train(tmp_path, "one", "--generations", "3", "--keep-going", "--workers", "1")
-    _, two = _train(tmp_path, "two", "--generations", "3", "--keep-going", "--workers", "2")
+def test_same_history_whatever_the_workers(train_map6):
+    _, one = train_map6("one", "--generations", "3", "--keep-going", "--workers", "1")
+    _, two = train_map6("two", "--generations", "3", "--keep-going", "--workers", "2")
     assert _rows(one) == _rows(two)
 
 
-def test_the_ga_and_cmaes_differ_from_the_first_generation_on(tmp_path):
-    _, es = _train(tmp_path, "es", "--generations", "2", "--keep-going")
+def test_the_ga_and_cmaes_differ_from_the_first_generation_on(tmp_path, train_map6, tiny_options):
+    _, es = train_map6("es", "--generations", "2", "--keep-going")
     ga = tmp_path / "ga"
-    tiny_ga = [item if item != "optimizer.kind=cmaes" else "optimizer.kind=ga" for item in TINY]
+    tiny_ga = [
+        item if item != "optimizer.kind=cmaes" else "optimizer.kind=ga" for item in tiny_options
+    ]
     tiny_ga += ["--set", "ga.tournament_size=3"]
     args = ["train", "--track", "map6", "--seed", "3", "--out", str(ga), *tiny_ga]
     assert main([*args, "--generations", "2", "--keep-going"]) == 0
@@ -88,8 +75,8 @@ def test_the_ga_and_cmaes_differ_from_the_first_generation_on(tmp_path):
     assert not np.array_equal(read_checkpoint(ga).population, read_checkpoint(es).population)
 
 
-def test_resume_refuses_another_optimizer(tmp_path, capsys):
-    _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going")
+def test_resume_refuses_another_optimizer(capsys, train_map6):
+    _, out = train_map6("run", "--generations", "2", "--keep-going")
     config = out / "config.yaml"
     config.write_text(config.read_text().replace("kind: cmaes", "kind: ga"))
     capsys.readouterr()
@@ -98,8 +85,8 @@ def test_resume_refuses_another_optimizer(tmp_path, capsys):
     assert "optimizer.kind was 'cmaes', is now 'ga'" in err and "Traceback" not in err
 
 
-def test_a_damaged_optimizer_array_is_one_line(tmp_path, capsys):
-    _, out = _train(tmp_path, "run", "--generations", "2", "--keep-going")
+def test_a_damaged_optimizer_array_is_one_line(capsys, train_map6):
+    _, out = train_map6("run", "--generations", "2", "--keep-going")
     path = out / "checkpoint.npz"
     with np.load(path) as loaded:
         arrays = {name: loaded[name] for name in loaded.files}
@@ -148,9 +135,9 @@ def test_bad_optimizer_settings_are_one_line_errors(tmp_path, capsys, items, mes
     assert not (tmp_path / "x").exists()
 
 
-def test_without_pycma_the_error_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+def test_without_pycma_the_error_says_how_to_install_it(capsys, monkeypatch, train_map6):
     monkeypatch.setitem(sys.modules, "cma", None)  # `import cma` raises ImportError
-    status, out = _train(tmp_path, "run", "--generations", "1")
+    status, out = train_map6("run", "--generations", "1")
     assert status == 2
     err = capsys.readouterr().err.strip()
     assert err.endswith(
