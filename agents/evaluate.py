@@ -473,27 +473,3 @@ class _SimulationActor:
 BACKENDS = ("local", "ray")
 """Where generations are evaluated: worker processes here, or Ray tasks (the one home of
 the choice; train, reproduce and the command line read it)."""
-
-
-def make_evaluator(
-    setups: Setup | Sequence[Setup],
-    population: int,
-    workers: int,
-    backend: str = "local",
-    address: str | None = None,
-) -> SerialEvaluator | ProcessEvaluator | RayEvaluator:
-    """Serial for one local worker, processes for several, or Ray; `workers=0`: all cores;
-    `setups`: one track's, or one a track of a set.
-
-    Local workers are at most the cores this process may use: more would only add memory (each
-    holds its own world) and no speed (results do not depend on the worker count)."""
-    workers = workers or default_workers()
-    workers = max(1, min(workers, population))
-    if backend == "ray":
-        return RayEvaluator(setups, population, workers, address)
-    if backend != "local":
-        raise ValueError(f"unknown backend {backend!r} (valid: {', '.join(BACKENDS)})")
-    workers = min(workers, default_workers())
-    if workers == 1:
-        return SerialEvaluator(setups, population)
-    return ProcessEvaluator(setups, population, workers)

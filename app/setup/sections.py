@@ -252,7 +252,11 @@ class RunSection:
         max=10**15,
     )
     workers: int = integer(
-        0, "processes", "evaluation processes; 0 = all cores", min=0, max=MAX_WORKERS
+        0,
+        "processes",
+        "evaluation processes; 0 = all cores, once a generation is long enough to pay for them",
+        min=0,
+        max=MAX_WORKERS,
     )
     success_noise_seeds: int = integer(
         SuccessRule.noise_seeds,

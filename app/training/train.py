@@ -24,9 +24,9 @@ from symnav.agents.evaluate import (
     EvaluationError,
     SerialEvaluator,
     default_workers,
-    make_evaluator,
 )
 from symnav.agents.ga import best_index, sanitize_fitness
+from symnav.agents.hybrid_evaluator import make_evaluator
 from symnav.agents.optimizer import State
 from symnav.agents.seeding import confirmation_seeds, ga_rng, individual_seeds, noise_seed
 from symnav.agents.set_fitness import SetOutcome, combine

@@ -1,0 +1,139 @@
+"""The evaluator a run uses (`make_evaluator`), and the local one that never waits for its
+pool: generations run in this process until the pool's workers are up, and, by default,
+until generations are long enough to pay for a pool.
+
+Starting a pool of spawned workers costs about a second on two cores (each worker imports
+numpy, pymunk and numba's cache and builds its worlds), and a generation of a small population
+is faster in one process than split over two (the chunks' pickling and the wake-ups cost more
+than half a short generation saves). So:
+
+- with an explicit worker count (`run.workers=2`), the workers are spawned at once and, while
+  they start, generations are evaluated here; the first generation after they are all up
+  goes to them;
+- with the default (`run.workers=0`, all cores), no pool is started until one generation
+  evaluated here, not the first (which also loads numba's kernels), took `POOL_PAYS_S` or
+  more; then it starts as above.
+
+Which process evaluates a chromosome never changes its outcome (each car's episode depends
+only on its genes and noise seed, and outcomes are gathered in chromosome order), so every
+result is the same as with one worker.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from concurrent.futures import Future
+
+import numpy as np
+
+from symnav.agents.episode import Outcome, Setup
+from symnav.agents.evaluate import (
+    BACKENDS,
+    ProcessEvaluator,
+    RayEvaluator,
+    SerialEvaluator,
+    _Evaluator,
+    default_workers,
+    stop_signals_held,
+)
+
+POOL_PAYS_S = 1.0
+"""[s] With the default worker count, the in-process generation time from which a pool is
+started: the pool's start (about 1.1 s of one core on a 2-core machine) is then paid back
+within about two generations. Below it, in-process is as fast or faster (docs/performance.md:
+200 cars on map6 take 0.053 s in one process and 0.070 s over two workers)."""
+
+
+def _ready() -> int:
+    """A worker's answer once its initializer has run: its pid."""
+    return os.getpid()
+
+
+class HybridEvaluator(_Evaluator):
+    """Evaluates in this process until a pool of `workers` processes is up (and, with `auto`,
+    until a generation here takes POOL_PAYS_S), then in the pool."""
+
+    def __init__(
+        self,
+        setups: Setup | Sequence[Setup],
+        population: int,
+        workers: int,
+        *,
+        auto: bool = False,
+        pays_after_s: float = POOL_PAYS_S,
+    ):
+        self.serial = SerialEvaluator(setups, population)
+        self.setups = self.serial.setups
+        self.population, self.workers = population, workers
+        self.auto, self.pays_after_s = auto, pays_after_s
+        self.generations = 0  # evaluated so far, here or in the pool
+        self.pool: ProcessEvaluator | None = None
+        self._started: list[Future] = []
+        if not auto:
+            self._start_pool()
+
+    @property
+    def in_pool(self) -> bool:
+        """Whether the pool is up: every worker it was asked to start has answered."""
+        return self.pool is not None and all(f.done() for f in self._started)
+
+    def _start_pool(self) -> None:
+        """Spawn the workers now (from this thread, with the stop signals held); they start
+        while this process goes on evaluating."""
+        self.pool = ProcessEvaluator(self.setups, self.population, self.workers)
+        with stop_signals_held():
+            self._started = [self.pool.pool.submit(_ready) for _ in range(self.workers)]
+
+    def use(self, setups: Setup | Sequence[Setup]) -> None:
+        """Evaluate on these tracks from now on (here and in the pool)."""
+        self.serial.use(setups)
+        self.setups = self.serial.setups
+        if self.pool is not None:
+            self.pool.use(setups)
+
+    def evaluate_tracks(
+        self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
+    ) -> list[Outcome]:
+        """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed."""
+        self.generations += 1
+        if self.in_pool:
+            assert self.pool is not None
+            return self.pool.evaluate_tracks(genes, seeds)
+        started = time.perf_counter()
+        outcomes = self.serial.evaluate_tracks(genes, seeds)
+        took = time.perf_counter() - started
+        if self.pool is None and self.generations > 1 and took >= self.pays_after_s:
+            self._start_pool()
+        return outcomes
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.close()
+
+
+def make_evaluator(
+    setups: Setup | Sequence[Setup],
+    population: int,
+    workers: int,
+    backend: str = "local",
+    address: str | None = None,
+) -> SerialEvaluator | HybridEvaluator | RayEvaluator:
+    """Serial for one local worker, a HybridEvaluator for several, or Ray; `workers=0`: all
+    cores, in a pool only once generations pay for it; `setups`: one track's, or one a track
+    of a set.
+
+    Local workers are at most the cores this process may use: more would only add memory (each
+    holds its own world) and no speed (results do not depend on the worker count)."""
+    auto = workers == 0
+    workers = workers or default_workers()
+    workers = max(1, min(workers, population))
+    if backend == "ray":
+        return RayEvaluator(setups, population, workers, address)
+    if backend != "local":
+        raise ValueError(f"unknown backend {backend!r} (valid: {', '.join(BACKENDS)})")
+    workers = min(workers, default_workers())
+    if workers == 1:
+        return SerialEvaluator(setups, population)
+    return HybridEvaluator(setups, population, workers, auto=auto)

@@ -1,0 +1,90 @@
+"""The hybrid evaluator: in this process until its pool is up (and, by default, until a
+generation is long enough to pay for one), with the same outcomes as one process."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from symnav.agents import hybrid_evaluator
+from symnav.agents.episode import EpisodeParams, Setup
+from symnav.agents.evaluate import SerialEvaluator
+from symnav.agents.hybrid_evaluator import HybridEvaluator, make_evaluator
+from symnav.agents.network import NetworkSpec
+from symnav.agents.seeding import individual_seeds
+from symnav.physics.sensors import SensorSpec
+from symnav.physics.vehicle import VehicleParams
+from symnav.tracks import track_file
+
+pytestmark = pytest.mark.slow  # it spawns worker processes
+
+
+@pytest.fixture(scope="module")
+def setup() -> Setup:
+    track = track_file.load("map6")
+    return Setup(
+        track=track,
+        vehicle=VehicleParams(),
+        sensor=SensorSpec.from_model("lidar", track.lane_width, beams=9),
+        network=NetworkSpec((9, 4, 2), "symmetric"),
+        episode=EpisodeParams(max_ticks=120, stall_ticks=40),
+    )
+
+
+def _generation(setup, g: int, n: int = 24):
+    genes = np.random.default_rng(g).uniform(-1, 1, (n, setup.network.n_genes))
+    return genes, individual_seeds(7, g, n)
+
+
+def _fitness(evaluator, setup, g):
+    return evaluator.evaluate_tracks(*_generation(setup, g))[0].fitness
+
+
+def test_an_explicit_pool_starts_at_once_and_gives_the_serial_outcomes(setup):
+    serial = SerialEvaluator(setup, 24)
+    hybrid = HybridEvaluator(setup, 24, 2)
+    try:
+        assert hybrid.pool is not None  # its workers were spawned when it was made
+        first = _fitness(hybrid, setup, 1)  # (here or in the pool: whichever is ready)
+        for future in hybrid._started:  # wait for the state, not for a time
+            future.result()
+        assert hybrid.in_pool
+        later = _fitness(hybrid, setup, 2)
+        assert np.array_equal(first, _fitness(serial, setup, 1))
+        assert np.array_equal(later, _fitness(serial, setup, 2))
+    finally:
+        hybrid.close()
+
+
+def test_the_default_starts_a_pool_only_after_a_long_generation_that_is_not_the_first(setup):
+    never = HybridEvaluator(setup, 24, 2, auto=True, pays_after_s=1e9)
+    paid = HybridEvaluator(setup, 24, 2, auto=True, pays_after_s=0.0)
+    try:
+        for g in (1, 2, 3):
+            _fitness(never, setup, g)
+        assert never.pool is None
+        _fitness(paid, setup, 1)
+        assert paid.pool is None  # the first generation loads numba: it never decides
+        _fitness(paid, setup, 2)
+        assert paid.pool is not None
+        for future in paid._started:
+            future.result()
+        assert paid.in_pool
+        assert np.array_equal(_fitness(paid, setup, 3), _fitness(never, setup, 3))
+    finally:
+        never.close()
+        paid.close()
+
+
+def test_make_evaluator_chooses_by_the_worker_count(setup, monkeypatch):
+    monkeypatch.setattr(hybrid_evaluator, "default_workers", lambda: 2)
+    one = make_evaluator(setup, 24, 1)
+    auto = make_evaluator(setup, 24, 0)
+    two = make_evaluator(setup, 24, 2)
+    try:
+        assert isinstance(one, SerialEvaluator)
+        assert isinstance(auto, HybridEvaluator) and auto.auto and auto.pool is None
+        assert isinstance(two, HybridEvaluator) and not two.auto and two.pool is not None
+    finally:
+        for evaluator in (one, auto, two):
+            evaluator.close()
