@@ -8,19 +8,19 @@ from its own generator, so a car's episode does not depend on which cars share i
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from symnav.agents.bookkeeping import account_kernel
 from symnav.agents.network import NetworkSpec, Weights, forward, subset
 from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
 from symnav.physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
 from symnav.physics.world import World
-from symnav.tracks.infra.jit import kernel
 from symnav.tracks.model import ParamError, Track
 from symnav.tracks.progress import (
     DEFAULT_CELL,
@@ -30,6 +30,9 @@ from symnav.tracks.progress import (
     straight_progress,
 )
 from symnav.tracks.route import route_field
+
+if TYPE_CHECKING:
+    from symnav.physics.wall_contact import WallContacts
 
 PROGRESS_KINDS = ("geodesic", "straight")
 """How an episode's distance is measured: around walls and obstacles, or from the start."""
@@ -212,49 +215,11 @@ class Episode:
         )
 
 
-def _account(
-    active, x, y, hit, raw, total, gx, gy, r2, best, last_gain, ticks, stall_ticks, max_ticks,
-    collided, success, now, at_goal, stalled, capped, ended,
-):  # fmt: skip  # pragma: no cover  (compiled)
-    """One tick's episode bookkeeping for the active cars, car by car: the goal test, the
-    progress (`raw` the progress field's, the total at the goal, 0 on a colliding tick), the
-    best progress and the tick of its last gain, the stall window, the tick cap. It repeats
-    the whole-array operations of `Simulation.tick` as they were, in their order (no fastmath),
-    so the results are the same values (a NaN best is numpy's default NaN and a -0.0 best
-    stays -0.0, where np.maximum kept the NaN's bits and gave +0.0; neither input reaches it
-    from a tick: the world refuses non-finite poses and progress is >= +0)."""
-    for i in range(active.shape[0]):
-        car = active[i]
-        t = ticks[car] + 1
-        ticks[car] = t
-        dx = x[i] - gx
-        dy = y[i] - gy
-        goal = dx * dx + dy * dy <= r2 and not hit[i]
-        value = total if goal else raw[i]
-        if hit[i]:
-            value = 0.0
-        old = best[car]
-        if value > old:
-            last_gain[car] = t
-        if value != value or old != old:  # (np.maximum: NaN wins)
-            best[car] = math.nan
-        elif value > old:
-            best[car] = value
-        now[i] = value
-        at_goal[i] = goal
-        stalled[i] = t - last_gain[car] >= stall_ticks
-        capped[i] = t >= max_ticks
-        if hit[i]:
-            collided[car] = True
-        if goal:
-            success[car] = True
-        ended[i] = hit[i] or goal or stalled[i] or capped[i]
+def _compiled_available() -> bool:
+    """Whether the compiled tick gives the NumPy tick's values here (compiled_tick.available)."""
+    from symnav.agents.compiled_tick import available
 
-
-@functools.cache
-def _account_kernel():
-    """:func:`_account` compiled by numba on first use (numba is imported only then)."""
-    return kernel(_account, error_model="numpy")
+    return available()
 
 
 @dataclass
@@ -283,9 +248,13 @@ class Simulation:
     The rules of one tick (sense, steer, move, collide, progress, episode end) are
     `tick`; `run` drives a batch to the end with them, and so can anything else that
     steps a simulation (a Gymnasium environment, your own optimiser).
+
+    On the batched backend `tick` and `run` take the compiled path (agents/compiled_tick.py:
+    one kernel a tick, one a whole episode, the same values to the bit) unless `compiled` is
+    False; `tick_numpy` is the NumPy tick, the pymunk backend's and the reference.
     """
 
-    def __init__(self, setup: Setup, capacity: int):
+    def __init__(self, setup: Setup, capacity: int, compiled: bool | None = None):
         self.setup = setup
         self.capacity = capacity
         self.world = World(setup.track, capacity, setup.vehicle)
@@ -308,6 +277,23 @@ class Simulation:
         self.start_state = np.array([start.position[0], start.position[1], start.heading, 0.0])
         self.clock: TickClock | None = None
         """When set, each tick's parts are timed into it (`symnav bench`)."""
+        self._compiled = None
+        """`tick`'s compiled path (agents/compiled_tick.py): by default on the batched backend
+        where its results are the NumPy tick's (`compiled_tick.available()`); None: the
+        NumPy tick (`tick_numpy`), always the pymunk backend's."""
+        if compiled is None:
+            compiled = setup.backend == "batched" and _compiled_available()
+        if compiled:
+            if setup.backend != "batched":
+                raise ValueError("the compiled tick needs the batched backend")
+            from symnav.agents.compiled_tick import CompiledTick  # numba: only when asked for
+
+            self._compiled = CompiledTick(self)
+
+    @property
+    def compiled(self) -> bool:
+        """True when `tick` runs the compiled path, False when it runs `tick_numpy`."""
+        return self._compiled is not None
 
     def begin(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Episode:
         """Place one car per chromosome (row of `genes`) on the start pose; noise from `seeds`."""
@@ -319,7 +305,7 @@ class Simulation:
             raise ValueError(f"{n} chromosomes need {n} noise seeds (got {len(seeds)})")
         weights = self.setup.network.expand(genes)
         states = np.tile(self.start_state, (n, 1))
-        self.world.reset(states, n)
+        self._walls().reset(states, n)
         return Episode(
             weights=weights,
             noise=BeamNoise(self.setup.sensor, self._generators(seeds)),
@@ -355,9 +341,14 @@ class Simulation:
         episode.collided[cars] = False
         episode.success[cars] = False
         episode.noise.replace(cars, self._generators(seeds))
-        self.world.activate(cars, episode.states[cars])
+        self._walls().activate(cars, episode.states[cars])
         episode.active = np.union1d(episode.active, cars)
         episode.live_weights = None
+
+    def _walls(self) -> World | WallContacts:
+        """What tests the cars against the walls: the World, or on the compiled path its
+        compiled twin (the World's spaces then stay as they were built)."""
+        return self.world if self._compiled is None else self._compiled.walls
 
     def _generators(self, seeds: list[np.random.SeedSequence]) -> list:
         """The noise generators of cars with these seeds; a noise-free sensor draws nothing,
@@ -375,13 +366,17 @@ class Simulation:
         scaled = ranges * (1.0 / sensor.max_range)
         if not sensor.goal_bearing:
             return scaled
-        x, y, heading = states[:, 0], states[:, 1], states[:, 2]
-        if self.route is None:
-            bearing = self.geodesic.goal_bearing(x, y, heading)
-        else:
-            bearing = self.route.bearing(x, y, heading)
+        bearing = self.goal_bearing(states)
         # (a gain of 1 multiplies exactly: the input is today's, to the bit)
         return np.column_stack([scaled, bearing * (1.0 / math.pi) * sensor.bearing_gain])
+
+    def goal_bearing(self, states: np.ndarray) -> np.ndarray:
+        """(k,) [rad] the bearing to the goal of cars at `states` (k, 4), by `sensor.bearing`:
+        the geodesic gradient's or the route's (network_inputs' last input before scaling)."""
+        x, y, heading = states[:, 0], states[:, 1], states[:, 2]
+        if self.route is None:
+            return self.geodesic.goal_bearing(x, y, heading)
+        return self.route.bearing(x, y, heading)
 
     def measure(self, states: np.ndarray) -> np.ndarray:
         """(k, beams) [px] noise-free readings of cars at `states` (k, 4), e.g. at an episode's
@@ -408,8 +403,21 @@ class Simulation:
 
         `ranges` are the active cars' readings when the caller already took them with
         `sense` (each call of `sense` draws noise); `steering` [rad] replaces the networks'
-        choice (one angle per active car, clipped to the vehicle's limit).
+        choice (one angle per active car, clipped to the vehicle's limit). Runs the compiled
+        path when `compiled`, else `tick_numpy`; both give the same results.
         """
+        if self._compiled is not None:
+            return Tick(*self._compiled(episode, ranges, steering))
+        return self.tick_numpy(episode, ranges, steering)
+
+    def tick_numpy(
+        self,
+        episode: Episode,
+        ranges: np.ndarray | None = None,
+        steering: np.ndarray | None = None,
+    ) -> Tick:
+        """`tick` as a chain of NumPy calls and small kernels: the reference of the compiled
+        path, and the path of the pymunk backend."""
         if episode.done:
             raise ValueError("the episode has ended: no car is active")
         setup, params, clock = self.setup, self.setup.vehicle, self.clock
@@ -452,7 +460,7 @@ class Simulation:
         now, ended = np.empty(k), np.empty(k, dtype=bool)
         at_goal, stalled, capped = (np.empty(k, dtype=bool) for _ in range(3))
         goal = setup.track.goal
-        _account_kernel()(
+        account_kernel()(
             active, new[:, 0], new[:, 1], hit, self.progress(new[:, 0], new[:, 1]),
             float(self.total), float(goal.position[0]), float(goal.position[1]),
             float(goal.radius * goal.radius), episode.best, episode.last_gain, episode.ticks,
@@ -485,6 +493,8 @@ class Simulation:
         """
         episode = self.begin(genes, seeds)
         n = len(episode.states)
+        if self._compiled is not None and trace is None and on_tick is None and self.clock is None:
+            self._compiled.run(episode)  # the same ticks in compiled loops
         while not episode.done:
             step = self.tick(episode)
             if trace is not None or on_tick is not None:

@@ -361,14 +361,25 @@ class BeamNoise:
             self._rngs[car] = rng
         self._used[cars] = self._size  # all used: the next draw refills from the new generator
 
+    def refill(self, cars: np.ndarray) -> None:
+        """Draw a new block for each of `cars` (distinct) whose pool has fewer than `beams`
+        variates left, from its own generator (what the next `_draw` of them would do)."""
+        for i in cars[self._used[cars] + self.spec.beams > self._size]:
+            self._pool[i] = self._rngs[i].standard_normal(self._size)
+            self._used[i] = 0
+
+    @property
+    def pool(self) -> tuple[np.ndarray, np.ndarray, int]:
+        """(pool (cars, size), used (cars,), size): the variates drawn ahead and how many of
+        each car's are used, for a compiled loop that reads them as `_draw` would (in place)."""
+        return self._pool, self._used, self._size
+
     def _draw(self, cars: np.ndarray) -> np.ndarray:
         """(k, beams) standard normal variates, the next `beams` of each car's stream."""
         beams = self.spec.beams
         if np.count_nonzero(np.bincount(cars, minlength=1) > 1):
             raise ValueError("a car is listed twice")
-        for i in cars[self._used[cars] + beams > self._size]:
-            self._pool[i] = self._rngs[i].standard_normal(self._size)
-            self._used[i] = 0
+        self.refill(cars)
         z = self._pool[cars[:, None], self._used[cars][:, None] + np.arange(beams)]
         self._used[cars] += beams
         return z

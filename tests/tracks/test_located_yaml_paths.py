@@ -28,7 +28,7 @@ DOCUMENTS = [
     "a: &x [1, 2]\nb: *x\n",
     "a: [1, 2\n",
     "a: b: c\n",
-    "key: \"unterminated\n",
+    'key: "unterminated\n',
     "- a\nb: c\n",
     "big: 1" + "0" * 200 + "\n",
 ]
