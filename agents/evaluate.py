@@ -106,6 +106,8 @@ class _Evaluator:
     one-track evaluator), `use` (another set of tracks) and `close`."""
 
     setups: Setups
+    elsewhere = False
+    """Whether the next generation is evaluated in other processes (this one then waits)."""
 
     def evaluate_tracks(
         self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
@@ -294,6 +296,8 @@ def _worker_run(
 class ProcessEvaluator(_Evaluator):
     """Evaluates chunks of a generation in `workers` spawned processes, one world a track each."""
 
+    elsewhere = True
+
     def __init__(self, setups: Setup | Sequence[Setup], population: int, workers: int):
         self.workers = workers
         self.chunk = -(-population // workers)
@@ -391,6 +395,8 @@ class RayEvaluator(_Evaluator):
     `address=None` starts a local Ray instance with `workers` CPUs; otherwise it connects to
     the cluster at `address` ("auto", "ray://host:10001", ...). Ray is an optional extra.
     """
+
+    elsewhere = True
 
     def __init__(
         self,

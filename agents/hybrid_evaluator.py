@@ -75,6 +75,10 @@ class HybridEvaluator(_Evaluator):
             self._start_pool()
 
     @property
+    def elsewhere(self) -> bool:  # type: ignore[override]
+        return self.in_pool
+
+    @property
     def in_pool(self) -> bool:
         """Whether the pool is up: every worker it was asked to start has answered."""
         return self.pool is not None and all(f.done() for f in self._started)

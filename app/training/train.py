@@ -245,7 +245,7 @@ class Trainer:
             while True:
                 leaders, fitness = self._generation(state, evaluator, leaders, history, per_track)
                 written = state.generation
-                self._start_warm_up()
+                self._start_warm_up(evaluator)
                 if run_finished(cfg, history):
                     break
                 state = self.optimizer.tell(state, fitness, ga_rng(cfg.seed, state.generation))
@@ -339,10 +339,11 @@ class Trainer:
         self.reporter.generation(row, cfg.generations)
         return leaders, outcome.fitness
 
-    def _start_warm_up(self) -> None:
+    def _start_warm_up(self, evaluator) -> None:
         """With run.record, once: import and compile the recording's code on a thread while
-        the workers evaluate (from the second generation on: their start takes both cores)."""
-        if self.config.run.record and self._warming is None:
+        other processes evaluate (from the second generation on: their start takes both
+        cores). Never while this process evaluates: the thread would take its time."""
+        if self.config.run.record and self._warming is None and evaluator.elsewhere:
             self._warming = threading.Thread(
                 target=run_end.warm_up_recording, name="warm-up", daemon=True
             )
