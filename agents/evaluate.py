@@ -52,11 +52,12 @@ def _chunks(n: int, chunk: int) -> list[tuple[int, int]]:
     return [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
 
 
-def _failure(what: str, lo: int, hi: int, genes: np.ndarray, exc: BaseException):
-    """The error for a failed chunk: which individuals, their chromosomes and the cause."""
+def _failure(what: str, lo: int, hi: int, genes: np.ndarray, exc: BaseException, offset: int = 0):
+    """The error for a failed chunk: which individuals (rows `lo`..`hi` of `genes`, which are
+    the generation's from `offset` on), their chromosomes and the cause."""
     return EvaluationError(
-        f"{what} individuals {lo}..{hi - 1}: {type(exc).__name__}: {exc}",
-        np.arange(lo, hi),
+        f"{what} individuals {lo + offset}..{hi - 1 + offset}: {type(exc).__name__}: {exc}",
+        np.arange(lo + offset, hi + offset),
         genes[lo:hi],
     )
 
@@ -342,26 +343,37 @@ class ProcessEvaluator(_Evaluator):
         self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
     ) -> list[Outcome]:
         """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed."""
-        bounds = _chunks(len(genes), self.chunk)
+        return self.gather(self.submit(genes, seeds), genes)
+
+    def submit(
+        self, genes: np.ndarray, seeds: list[np.random.SeedSequence], offset: int = 0
+    ) -> list[Future]:
+        """Hand the chunks of `genes` (rows `offset`.. of the generation) to the workers and
+        return at once (`gather` waits)."""
         try:
-            self._futures = futures = self._submit(genes, seeds)
+            self._futures = self._submit(genes, seeds)
         except BrokenProcessPool as exc:  # a worker died since the last generation
             self.close()
             raise _failure(
-                "a worker process died before evaluating", 0, len(genes), genes, exc
+                "a worker process died before evaluating", 0, len(genes), genes, exc, offset
             ) from exc
+        return self._futures
+
+    def gather(self, futures: list[Future], genes: np.ndarray, offset: int = 0) -> list[Outcome]:
+        """Per track, the outcomes of the chunks `submit` handed out for `genes` (rows
+        `offset`.. of the generation, as an error names them)."""
         parts = []
-        for (lo, hi), future in zip(bounds, futures):
+        for (lo, hi), future in zip(_chunks(len(genes), self.chunk), futures):
             try:
                 parts.append(future.result())
             except BrokenProcessPool as exc:
                 self.close()
                 raise _failure(
-                    "a worker process died while evaluating", lo, hi, genes, exc
+                    "a worker process died while evaluating", lo, hi, genes, exc, offset
                 ) from exc
             except Exception as exc:  # whatever the worker raised: re-raised with its cause
                 self.close()
-                raise _failure("evaluating failed on", lo, hi, genes, exc) from exc
+                raise _failure("evaluating failed on", lo, hi, genes, exc, offset) from exc
         return _concat_all(parts)
 
     def close(self) -> None:

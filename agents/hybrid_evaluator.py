@@ -7,9 +7,10 @@ numpy, pymunk and numba's cache and builds its worlds), and a generation of a sm
 is faster in one process than split over two (the chunks' pickling and the wake-ups cost more
 than half a short generation saves). So:
 
-- with an explicit worker count (`run.workers=2`), the workers are spawned at once and, while
-  they start, generations are evaluated here; the first generation after they are all up
-  goes to them;
+- with an explicit worker count (`run.workers=2`), the workers (one fewer than the count:
+  this process is the last) are spawned at once and, while they start, generations are
+  evaluated here; from the first generation after they are all up, this process evaluates
+  one share of each generation and they the others;
 - with the default (`run.workers=0`, all cores), no pool is started until one generation
   evaluated here, not the first (which also loads numba's kernels), took `POOL_PAYS_S` or
   more; then it starts as above.
@@ -34,6 +35,7 @@ from symnav.agents.evaluate import (
     ProcessEvaluator,
     RayEvaluator,
     SerialEvaluator,
+    _concat,
     _Evaluator,
     default_workers,
     stop_signals_held,
@@ -47,7 +49,13 @@ within about two generations. Below it, in-process is as fast or faster (docs/pe
 
 
 def _ready() -> int:
-    """A worker's answer once its initializer has run: its pid."""
+    """A worker's answer once it can evaluate at full speed: its pid, after one car has
+    driven each of its tracks (which loads the kernels numba compiled or cached)."""
+    from symnav.agents import evaluate
+
+    for simulation in evaluate._worker_simulations:
+        genes = np.zeros((1, simulation.setup.network.n_genes))
+        simulation.run(genes, [np.random.SeedSequence(0)])
     return os.getpid()
 
 
@@ -67,6 +75,7 @@ class HybridEvaluator(_Evaluator):
         self.serial = SerialEvaluator(setups, population)
         self.setups = self.serial.setups
         self.population, self.workers = population, workers
+        self.share = -(-population // workers)  # what this process evaluates beside the pool
         self.auto, self.pays_after_s = auto, pays_after_s
         self.generations = 0  # evaluated so far, here or in the pool
         self.pool: ProcessEvaluator | None = None
@@ -76,7 +85,7 @@ class HybridEvaluator(_Evaluator):
 
     @property
     def elsewhere(self) -> bool:  # type: ignore[override]
-        return self.in_pool
+        return False  # this process always evaluates a share
 
     @property
     def in_pool(self) -> bool:
@@ -84,11 +93,14 @@ class HybridEvaluator(_Evaluator):
         return self.pool is not None and all(f.done() for f in self._started)
 
     def _start_pool(self) -> None:
-        """Spawn the workers now (from this thread, with the stop signals held); they start
-        while this process goes on evaluating."""
-        self.pool = ProcessEvaluator(self.setups, self.population, self.workers)
+        """Spawn `workers - 1` worker processes now (from this thread, with the stop signals
+        held); they start while this process goes on evaluating. Once they are up, this
+        process evaluates the first `share` chromosomes of each generation itself while they
+        evaluate the rest: it would only wait otherwise."""
+        rest = self.population - self.share
+        self.pool = ProcessEvaluator(self.setups, rest, self.workers - 1)
         with stop_signals_held():
-            self._started = [self.pool.pool.submit(_ready) for _ in range(self.workers)]
+            self._started = [self.pool.pool.submit(_ready) for _ in range(self.workers - 1)]
 
     def use(self, setups: Setup | Sequence[Setup]) -> None:
         """Evaluate on these tracks from now on (here and in the pool)."""
@@ -102,9 +114,18 @@ class HybridEvaluator(_Evaluator):
     ) -> list[Outcome]:
         """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed."""
         self.generations += 1
-        if self.in_pool:
+        if self.in_pool and len(genes) > self.share:
             assert self.pool is not None
-            return self.pool.evaluate_tracks(genes, seeds)
+            share, pool = self.share, self.pool
+            try:
+                futures = pool.submit(genes[share:], seeds[share:], offset=share)
+                here = self.serial.evaluate_tracks(genes[:share], seeds[:share])
+                there = pool.gather(futures, genes[share:], offset=share)
+            except BaseException:  # (a failure, Ctrl-C): the pool's chunks are not waited for
+                self.pool, self._started = None, []
+                pool.close()
+                raise
+            return [_concat([a, b]) for a, b in zip(here, there)]
         started = time.perf_counter()
         outcomes = self.serial.evaluate_tracks(genes, seeds)
         took = time.perf_counter() - started

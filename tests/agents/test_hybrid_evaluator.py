@@ -8,7 +8,7 @@ import pytest
 
 from symnav.agents import hybrid_evaluator
 from symnav.agents.episode import EpisodeParams, Setup
-from symnav.agents.evaluate import SerialEvaluator
+from symnav.agents.evaluate import EvaluationError, SerialEvaluator
 from symnav.agents.hybrid_evaluator import HybridEvaluator, make_evaluator
 from symnav.agents.network import NetworkSpec
 from symnav.agents.seeding import individual_seeds
@@ -88,3 +88,23 @@ def test_make_evaluator_chooses_by_the_worker_count(setup, monkeypatch):
     finally:
         for evaluator in (one, auto, two):
             evaluator.close()
+
+
+@pytest.mark.parametrize(("bad", "rows"), [(3, "0..11"), (20, "12..23")])
+def test_a_failure_names_the_generation_rows_in_either_share(setup, bad, rows):
+    hybrid = HybridEvaluator(setup, 24, 2)
+    try:
+        for future in hybrid._started:
+            future.result()
+        assert hybrid.share == 12 and hybrid.in_pool  # rows 0..11 here, 12..23 in the pool
+        genes, seeds = _generation(setup, 5)
+        genes[bad, 0] = np.nan
+        with pytest.raises(EvaluationError) as info:
+            hybrid.evaluate_tracks(genes, seeds)
+        assert f"evaluating failed on individuals {rows}: " in str(info.value)
+        assert bad in info.value.indices.tolist() and hybrid.pool is None  # the pool is gone
+        assert np.array_equal(  # and the next generation is evaluated here, as before
+            _fitness(hybrid, setup, 6), _fitness(SerialEvaluator(setup, 24), setup, 6)
+        )
+    finally:
+        hybrid.close()
