@@ -8,25 +8,9 @@ import signal
 import numpy as np
 import pytest
 
-from symnav.agents.episode import EpisodeParams, Setup, Simulation
+from symnav.agents.episode import Simulation
 from symnav.agents.evaluate import EvaluationError, ProcessEvaluator, SerialEvaluator
-from symnav.agents.network import NetworkSpec
 from symnav.agents.seeding import individual_seeds
-from symnav.physics.sensors import SensorSpec
-from symnav.physics.vehicle import VehicleParams
-from symnav.tracks import track_file
-
-
-@pytest.fixture(scope="module")
-def setup() -> Setup:
-    track = track_file.load("map6")
-    return Setup(
-        track=track,
-        vehicle=VehicleParams(),
-        sensor=SensorSpec.from_model("lidar", track.lane_width, beams=9),
-        network=NetworkSpec((9, 4, 2), "symmetric"),
-        episode=EpisodeParams(max_ticks=120, stall_ticks=40),
-    )
 
 
 def _genes(setup, n, seed=1):

@@ -7,28 +7,11 @@ import numpy as np
 import pytest
 
 from symnav.agents import hybrid_evaluator
-from symnav.agents.episode import EpisodeParams, Setup
 from symnav.agents.evaluate import EvaluationError, SerialEvaluator
 from symnav.agents.hybrid_evaluator import HybridEvaluator, make_evaluator
-from symnav.agents.network import NetworkSpec
 from symnav.agents.seeding import individual_seeds
-from symnav.physics.sensors import SensorSpec
-from symnav.physics.vehicle import VehicleParams
-from symnav.tracks import track_file
 
 pytestmark = pytest.mark.slow  # it spawns worker processes
-
-
-@pytest.fixture(scope="module")
-def setup() -> Setup:
-    track = track_file.load("map6")
-    return Setup(
-        track=track,
-        vehicle=VehicleParams(),
-        sensor=SensorSpec.from_model("lidar", track.lane_width, beams=9),
-        network=NetworkSpec((9, 4, 2), "symmetric"),
-        episode=EpisodeParams(max_ticks=120, stall_ticks=40),
-    )
 
 
 def _generation(setup, g: int, n: int = 24):
