@@ -340,9 +340,8 @@ class Trainer:
         return leaders, outcome.fitness
 
     def _start_warm_up(self, evaluator) -> None:
-        """With run.record, once: import and compile the recording's code on a thread while
-        other processes evaluate (from the second generation on: their start takes both
-        cores). Never while this process evaluates: the thread would take its time."""
+        """With run.record, once: import the recording's code on a thread while other
+        processes evaluate (never while this one does: the thread would take its time)."""
         if self.config.run.record and self._warming is None and evaluator.elsewhere:
             self._warming = threading.Thread(
                 target=run_end.warm_up_recording, name="warm-up", daemon=True
