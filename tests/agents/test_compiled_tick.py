@@ -166,3 +166,26 @@ def test_non_finite_weights_are_refused_as_the_numpy_tick_refuses_them() -> None
         sim = Simulation(setup, 3, compiled=compiled)
         with pytest.raises(ValueError, match="new_states must be finite"):
             sim.run(genes, seeds)
+
+
+@pytest.mark.parametrize("name", [*(f"map{i}" for i in range(1, 11)), "gen3", "gen11"])
+def test_the_compiled_tick_equals_the_pymunk_reference(name: str) -> None:
+    """The batched backend's compiled tick against the pymunk backend (pymunk's segment
+    queries for the beams, pymunk's step for the walls), tick for tick, with noise."""
+    import dataclasses
+
+    batched = _setup(_track(name), model="lidar")
+    reference = dataclasses.replace(batched, backend="pymunk")
+    genes, seeds = _genes(batched, 24, 5)
+    slow, fast = Simulation(reference, 24), Simulation(batched, 24)
+    assert fast.compiled and not slow.compiled
+    a, b = slow.begin(genes, seeds), fast.begin(genes, seeds)
+    ticks = 0
+    while not a.done:
+        ta, tb = slow.tick(a), fast.tick(b)
+        for field in TICK_FIELDS:
+            assert np.array_equal(getattr(ta, field), getattr(tb, field)), (ticks, field)
+        ticks += 1
+    assert b.done and ticks > 10
+    for field in OUTCOME_FIELDS:
+        assert np.array_equal(getattr(a.outcome(), field), getattr(b.outcome(), field)), field
