@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from symnav.physics.raycast import _cp_max as fmax
+from symnav.physics.raycast import _cp_min as fmin
 from symnav.tracks.infra.jit import kernel
 
 DBL_MIN = 2.2250738585072014e-308  # CPFLOAT_MIN
@@ -24,16 +26,6 @@ _MAX_GJK = 30  # MAX_GJK_ITERATIONS
 _MAX_EPA = 30  # MAX_EPA_ITERATIONS
 HULL = 64  # EPA hull capacity: a segment and a box have at most 8 Minkowski vertices
 NORMALS, BB, RES = 4, 8, 9  # rows of the work array after the box's 4 vertices
-
-
-@kernel(error_model="numpy")
-def fmin(a: float, b: float) -> float:
-    return a if a < b else b
-
-
-@kernel(error_model="numpy")
-def fmax(a: float, b: float) -> float:
-    return a if a > b else b
 
 
 @kernel(error_model="numpy")
