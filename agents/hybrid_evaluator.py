@@ -43,9 +43,9 @@ from symnav.agents.evaluate import (
 
 POOL_PAYS_S = 1.0
 """[s] With the default worker count, the in-process generation time from which a pool is
-started: the pool's start (about 1.1 s of one core on a 2-core machine) is then paid back
-within about two generations. Below it, in-process is as fast or faster (docs/performance.md:
-200 cars on map6 take 0.053 s in one process and 0.070 s over two workers)."""
+started: the pool's start (1.2-1.4 s of one core on a 2-core machine, `symnav bench`'s
+`pool_start_s`) is then paid back within a few generations. Below it, in-process is as fast
+or faster (docs/performance.md: the main job, default against --workers 1)."""
 
 
 def _ready() -> int:
@@ -60,8 +60,9 @@ def _ready() -> int:
 
 
 class HybridEvaluator(_Evaluator):
-    """Evaluates in this process until a pool of `workers` processes is up (and, with `auto`,
-    until a generation here takes POOL_PAYS_S), then in the pool."""
+    """Evaluates in this process until a pool of `workers - 1` processes is up (and, with
+    `auto`, until a generation here takes POOL_PAYS_S), then one share here and the rest in
+    the pool: `workers` processes in all."""
 
     def __init__(
         self,
