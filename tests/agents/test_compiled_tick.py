@@ -59,10 +59,12 @@ def _genes(setup: Setup, n: int, seed: int) -> tuple[np.ndarray, list]:
     return rng.uniform(-1.0, 1.0, (n, setup.network.n_genes)), np.random.SeedSequence(seed).spawn(n)
 
 
-def _assert_ticks_equal(setup: Setup, n: int, seed: int) -> int:
-    """Tick the same batch by both paths until done; every Tick field equal. Returns ticks."""
+def _assert_ticks_equal(setup: Setup, n: int, seed: int, reference: Setup | None = None) -> int:
+    """Tick the same batch by the compiled path and the NumPy tick of `reference` (default:
+    `setup`'s own, not compiled) until done; every Tick field equal. Returns ticks."""
     genes, seeds = _genes(setup, n, seed)
-    numpy_sim, compiled_sim = Simulation(setup, n, compiled=False), Simulation(setup, n)
+    numpy_sim = Simulation(reference or setup, n, compiled=False)
+    compiled_sim = Simulation(setup, n)
     assert compiled_sim.compiled and not numpy_sim.compiled
     a, b = numpy_sim.begin(genes, seeds), compiled_sim.begin(genes, seeds)
     ticks = 0
@@ -176,16 +178,4 @@ def test_the_compiled_tick_equals_the_pymunk_reference(name: str) -> None:
 
     batched = _setup(_track(name), model="lidar")
     reference = dataclasses.replace(batched, backend="pymunk")
-    genes, seeds = _genes(batched, 24, 5)
-    slow, fast = Simulation(reference, 24), Simulation(batched, 24)
-    assert fast.compiled and not slow.compiled
-    a, b = slow.begin(genes, seeds), fast.begin(genes, seeds)
-    ticks = 0
-    while not a.done:
-        ta, tb = slow.tick(a), fast.tick(b)
-        for field in TICK_FIELDS:
-            assert np.array_equal(getattr(ta, field), getattr(tb, field)), (ticks, field)
-        ticks += 1
-    assert b.done and ticks > 10
-    for field in OUTCOME_FIELDS:
-        assert np.array_equal(getattr(a.outcome(), field), getattr(b.outcome(), field)), field
+    assert _assert_ticks_equal(batched, 24, 5, reference) > 10
