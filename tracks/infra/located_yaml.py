@@ -314,11 +314,7 @@ def parse(
     if fast is not None:
         node, fast_loader = fast
         try:
-            if node is None:
-                return LocatedDocument(source, None, {(): (1, 1)})
-            builder = _Builder(source, fast_loader, max_nodes, error)
-            value = builder.build(node, ())
-            return LocatedDocument(source, value, builder.locations, builder.key_locations)
+            return _document(source, node, fast_loader, max_nodes, error)
         finally:
             fast_loader.dispose()
             loader.dispose()
@@ -338,10 +334,21 @@ def parse(
             line, column = exc.mark.line + 1, exc.mark.column + 1
             message = f"document too large (more than {exc.limit} values)"
             raise error(source, line, column, (), message) from None
-        if node is None:
-            return LocatedDocument(source, None, {(): (1, 1)})
-        builder = _Builder(source, loader, max_nodes, error)
-        value = builder.build(node, ())
-        return LocatedDocument(source, value, builder.locations, builder.key_locations)
+        return _document(source, node, loader, max_nodes, error)
     finally:
         loader.dispose()
+
+
+def _document(
+    source: str,
+    node: yaml.Node | None,
+    loader: yaml.BaseLoader,
+    max_nodes: int,
+    error: type[SourceError],
+) -> LocatedDocument:
+    """The located values of a composed `node` (None: an empty document)."""
+    if node is None:
+        return LocatedDocument(source, None, {(): (1, 1)})
+    builder = _Builder(source, loader, max_nodes, error)
+    value = builder.build(node, ())
+    return LocatedDocument(source, value, builder.locations, builder.key_locations)
