@@ -3,6 +3,8 @@ read back with every field checked, an older symnav's file included."""
 
 from __future__ import annotations
 
+import base64
+import binascii
 import dataclasses
 import functools
 import os
@@ -32,11 +34,17 @@ ACTIVATION = "sigmoid(x) - 0.5"
 BEST_FORMAT = 1  # best.yaml's `format`
 
 
-MAX_BEST_BYTES = 50 * 2**20
+MAX_TEXT_GENES = 30_000  # best.yaml writes `genes` as numbers up to this many, else base64
+MAX_WRITTEN_WEIGHTS = 30_000  # and `weights` (the genes expanded) up to this many
+MAX_BEST_NODES = 75_000  # keys and values: genes 30,000 + weights 30,000 + rows <= 10 x 1024
+MAX_BEST_BYTES = 16 * 2**20  # MAX_GENES (1,000,000) genes in base64 are 10.7 MB
 
 
-MAX_BEST_NODES = 3_000_000  # about what MAX_BEST_BYTES of YAML holds (one gene ~ 22 bytes)
-MAX_WRITTEN_WEIGHTS = 100_000  # best.yaml writes `weights` (the genes expanded) up to this many
+GENES_BASE64 = (
+    "the genes as little-endian float64, base64: "
+    "numpy.frombuffer(base64.b64decode(genes_base64), '<f8')"
+)
+_BASE64_LINE = 76  # [characters] a line of genes_base64 (MIME's)
 
 
 def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
@@ -45,7 +53,7 @@ def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
     count = sum(w[0].size for w in weights.matrices)
     if weights.biases is not None:
         count += sum(b[0].size for b in weights.biases)
-    written = count <= MAX_WRITTEN_WEIGHTS
+    as_text = genes.size <= MAX_TEXT_GENES
     doc = {
         "format": BEST_FORMAT,
         "network": {
@@ -61,9 +69,13 @@ def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
         "episode": dataclasses.asdict(setup.episode),
         "track": {"name": setup.track.name, "source": setup.track.source},
         **facts,
-        "genes": [float(g) for g in genes],
     }
-    if not written:  # (a network of 1024 x 1024 would double a 20 MB file every improvement)
+    if as_text:
+        doc["genes"] = [float(g) for g in genes]
+    else:  # (537,600 genes as YAML numbers took 5 s to write and 7 s to read: docs/limits.md)
+        doc["genes_encoding"] = GENES_BASE64
+        doc["genes_base64"] = _base64_lines(genes)
+    if not as_text or count > MAX_WRITTEN_WEIGHTS:
         doc["weights_omitted"] = (
             f"{count} weights, more than {MAX_WRITTEN_WEIGHTS}: the genes alone are kept; "
             "NetworkSpec.expand(genes) gives them (docs/limits.md)"
@@ -75,9 +87,30 @@ def best_document(setup: Setup, genes: np.ndarray, facts: dict) -> dict:
     return doc
 
 
+class _Base64(str):
+    """genes_base64's text, written as a literal block of MIME lines."""
+
+
+class _BestDumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):  # libyaml's: same text, faster
+    """The safe dumper, with genes_base64 as a literal block."""
+
+
+_BestDumper.add_representer(
+    _Base64, lambda dumper, text: dumper.represent_scalar("tag:yaml.org,2002:str", str(text), "|")
+)
+
+
+def _base64_lines(genes: np.ndarray) -> str:
+    """`genes` as base64 of little-endian float64, in lines of `_BASE64_LINE` characters."""
+    text = base64.b64encode(np.asarray(genes, dtype="<f8").tobytes()).decode("ascii")
+    return "".join(text[i : i + _BASE64_LINE] + "\n" for i in range(0, len(text), _BASE64_LINE))
+
+
 def write_best(path: Path, setup: Setup, genes: np.ndarray, facts: dict) -> None:
-    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: the same text, faster
-    text = yaml.dump(best_document(setup, genes, facts), Dumper=dumper, sort_keys=False, width=120)
+    doc = best_document(setup, genes, facts)
+    if "genes_base64" in doc:
+        doc["genes_base64"] = _Base64(doc["genes_base64"])
+    text = yaml.dump(doc, Dumper=_BestDumper, sort_keys=False, width=120)
     write_text_atomic(path, text)
 
 
@@ -116,10 +149,12 @@ class SavedController:
         return self.track_name
 
 
-_BEST_REQUIRED = ("format", "network", "sensor", "vehicle", "episode", "track", "genes")
+_BEST_REQUIRED = ("format", "network", "sensor", "vehicle", "episode", "track")
+_GENES_KEYS = ("genes", "genes_base64")  # exactly one of them
 
 
 _BEST_OPTIONAL = (
+    *_GENES_KEYS,
     "generation",
     "fitness",
     "noise_seed",
@@ -135,6 +170,7 @@ _BEST_OPTIONAL = (
     "weights",
     "biases",
     "weights_omitted",
+    "genes_encoding",
 )
 
 
@@ -219,10 +255,11 @@ def read_best(path: str | os.PathLike) -> SavedController:
     sensor.beams, the last 2; kind; bias; the descriptive activation and steering};
     `sensor`, `vehicle` and `episode` with exactly the fields of SensorSpec, VehicleParams
     and EpisodeParams, whose rules they must pass; `track` {name, source: a path or null};
-    `genes`, network.n_genes finite numbers; optionally `generation` (>= 1), `fitness`
+    `genes`, network.n_genes finite numbers, or `genes_base64`, those numbers as base64 of
+    little-endian float64 (whitespace ignored), not both; optionally `generation` (>= 1), `fitness`
     (finite), `noise_seed` {entropy, spawn_key} and `provenance` (a mapping). `weights` and
     `biases` are derived from the genes and ignored, as are training's other facts
-    (individual, progress, progress_fraction, ticks, success).
+    (individual, progress, progress_fraction, ticks, success, genes_encoding).
     """
     source = str(path)
     text = read_text(path, MAX_BEST_BYTES, RunFileError)
@@ -245,7 +282,7 @@ def read_best(path: str | os.PathLike) -> SavedController:
     vehicle = r.section("vehicle", top["vehicle"], VehicleParams)
     episode = r.section("episode", top["episode"], EpisodeParams)
     name, track_source = _read_track(r, top["track"])
-    genes = _read_genes(r, top["genes"], network)
+    genes = _read_genes(r, top, network)
     generation = top.get("generation")
     if generation is not None:
         generation = r.whole(("generation",), generation, minimum=1)
@@ -331,12 +368,42 @@ def _read_network(r: _BestReader, value: Any) -> NetworkSpec:
     return network
 
 
-def _read_genes(r: _BestReader, value: Any, network: NetworkSpec) -> np.ndarray:
-    items = r.sequence(("genes",), value, "numbers")
-    if len(items) != network.n_genes:
-        raise r.fail(
-            ("genes",),
-            f"expected {network.n_genes} genes, the chromosome of a {network.kind} network "
-            f"{list(network.layers)}{' with biases' if network.bias else ''} (got {len(items)})",
-        )
+def _read_genes(r: _BestReader, top: dict, network: NetworkSpec) -> np.ndarray:
+    """best.yaml's chromosome: `genes` (numbers) or `genes_base64`, exactly one of them."""
+    given = [key for key in _GENES_KEYS if key in top]
+    if not given:
+        raise r.fail(("genes",), f"missing (required: {' or '.join(_GENES_KEYS)})")
+    if len(given) > 1:
+        raise r.key_fail(("genes_base64",), "a second copy of the genes: keep genes or this")
+    if given[0] == "genes_base64":
+        return _read_base64_genes(r, top["genes_base64"], network)
+    items = r.sequence(("genes",), top["genes"], "numbers")
+    _check_count(r, "genes", len(items), network)
     return np.array([r.number(("genes", i), g) for i, g in enumerate(items)], dtype=float)
+
+
+def _read_base64_genes(r: _BestReader, value: Any, network: NetworkSpec) -> np.ndarray:
+    """genes_base64: base64 (whitespace ignored) of finite little-endian float64 genes."""
+    path = ("genes_base64",)
+    compact = "".join(r.text(path, value).split())
+    try:
+        raw = base64.b64decode(compact, validate=True)
+    except binascii.Error as exc:
+        raise r.fail(path, f"expected base64 text ({exc})") from None
+    if len(raw) % 8:
+        raise r.fail(path, f"expected whole float64 genes, 8 bytes each (got {len(raw)} bytes)")
+    _check_count(r, "genes_base64", len(raw) // 8, network)
+    genes = np.frombuffer(raw, dtype="<f8").astype(float)
+    bad = np.flatnonzero(~np.isfinite(genes))
+    if bad.size:
+        raise r.fail(path, f"gene {bad[0]}: expected a finite number (got {genes[bad[0]]})")
+    return genes
+
+
+def _check_count(r: _BestReader, key: str, count: int, network: NetworkSpec) -> None:
+    if count != network.n_genes:
+        raise r.fail(
+            (key,),
+            f"expected {network.n_genes} genes, the chromosome of a {network.kind} network "
+            f"{list(network.layers)}{' with biases' if network.bias else ''} (got {count})",
+        )

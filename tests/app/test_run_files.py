@@ -270,8 +270,7 @@ def test_a_missing_key_is_refused_at_its_section(tmp_path, best_doc):
 def test_a_missing_section(tmp_path, best_doc):
     path, _ = _write_best(tmp_path, _with(best_doc, ("vehicle",), ...))
     assert _raises(read_best, path) == (
-        f"{path}:1:1: vehicle: missing (required: format, network, sensor, vehicle, episode, "
-        "track, genes)"
+        f"{path}:1:1: vehicle: missing (required: format, network, sensor, vehicle, episode, track)"
     )
 
 

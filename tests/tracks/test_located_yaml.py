@@ -119,25 +119,32 @@ def test_billion_laughs_stops():
     for prev, name in zip("abcdefgh", "bcdefghi"):
         levels.append(f"{name}: &{name} [" + ", ".join([f"*{prev}"] * 9) + "]")
     error = fail("\n".join(levels) + "\n")  # 9**9 strings once expanded
-    assert error.message == f"document too large (more than {MAX_NODES} values)"
+    assert error.message == f"document too large (more than {MAX_NODES} keys and values)"
     assert one_line(error)
 
 
 def test_max_nodes_counts_every_value():
     assert parse("[1, 2, 3]", "s.yaml", max_nodes=4).value == [1, 2, 3]  # the list and 3 items
     error = fail("[1, 2, 3]", max_nodes=3)  # counted before anything is built: no field yet
-    assert str(error) == "s.yaml:1:8: document too large (more than 3 values)"
+    assert str(error) == "s.yaml:1:8: document too large (more than 3 keys and values)"
+
+
+def test_max_nodes_counts_keys_as_values_are_counted():
+    """A mapping's keys cost what its values cost: {a: 1, b: 2} is five nodes."""
+    assert parse("{a: 1, b: 2}", "s.yaml", max_nodes=5).value == {"a": 1, "b": 2}
+    error = fail("{a: 1, b: 2}", max_nodes=4)
+    assert str(error) == "s.yaml:1:11: document too large (more than 4 keys and values)"  # the 2
 
 
 def test_aliases_count_what_they_expand():
     """The first count sees an alias as one value; building counts what it expands to."""
-    text = "a: &x [1, 2, 3]\nb: [*x, *x, *x]\n"  # 1 + 4 + 1 + 3 x 4 values, keys not counted
-    assert parse(text, "s.yaml", max_nodes=18).value["b"] == [[1, 2, 3]] * 3
-    assert str(fail(text, max_nodes=17)) == (
-        "s.yaml:1:14: b[2][2]: document too large (more than 17 values)"  # built: located
+    text = "a: &x [1, 2, 3]\nb: [*x, *x, *x]\n"  # 1 + 2 keys + 4 + 1 + 3 x 4 nodes
+    assert parse(text, "s.yaml", max_nodes=20).value["b"] == [[1, 2, 3]] * 3
+    assert str(fail(text, max_nodes=19)) == (
+        "s.yaml:1:14: b[2][2]: document too large (more than 19 keys and values)"  # built
     )
-    assert str(fail(text, max_nodes=7)) == (
-        "s.yaml:2:9: document too large (more than 7 values)"  # counted first: the 8th
+    assert str(fail(text, max_nodes=9)) == (
+        "s.yaml:2:9: document too large (more than 9 keys and values)"  # counted first: the 10th
     )
 
 

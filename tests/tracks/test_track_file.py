@@ -199,7 +199,7 @@ def test_billion_laughs_is_bounded():
         levels.append(f"{name}: &{name} [" + ", ".join([f"*{prev}"] * 9) + "]")
     text = "\n".join(levels) + "\n"  # 9**9 = 387 million strings once expanded
     error = fail(text)
-    assert "document too large (more than 80000 values)" in str(error)
+    assert "document too large (more than 80000 keys and values)" in str(error)
     assert error.line == 1  # the innermost list, reached through the aliases
     assert error.path[0] == "f"  # 9**6 > 80000: expansion stops inside the sixth level
 
@@ -297,5 +297,6 @@ def test_a_track_far_over_the_value_bound_is_refused_where_the_bound_is_crossed(
     path.write_text(base + "obstacles:\n" + rows)
     with pytest.raises(track_file.TrackFormatError) as error:
         track_file.load(path)
-    assert str(error.value).endswith(f"document too large (more than {MAX_TRACK_NODES} values)")
+    message = f"document too large (more than {MAX_TRACK_NODES} keys and values)"
+    assert str(error.value).endswith(message)
     assert MAX_TRACK_NODES == 80_000

@@ -167,6 +167,10 @@ class LocatedDocument:
         return error(self.source, line, column, path, message)
 
 
+def _too_large(max_nodes: int) -> str:
+    return f"document too large (more than {max_nodes} keys and values)"
+
+
 class _Builder:
     def __init__(self, source: str, loader: yaml.SafeLoader, max_nodes: int, error: type):
         self.source, self.loader, self.max_nodes, self.error = source, loader, max_nodes, error
@@ -181,7 +185,7 @@ class _Builder:
     def build(self, node: yaml.Node, path: FieldPath) -> Any:
         self.visited += 1
         if self.visited > self.max_nodes:
-            raise self.fail(node, path, f"document too large (more than {self.max_nodes} values)")
+            raise self.fail(node, path, _too_large(self.max_nodes))
         collection = isinstance(node, (yaml.SequenceNode, yaml.MappingNode))
         if collection and len(path) >= MAX_DEPTH:  # aliases nest a value in itself or others
             raise self.fail(node, path[:3], f"nested more than {MAX_DEPTH} levels deep")
@@ -218,6 +222,7 @@ class _Builder:
                 if not isinstance(key_node, yaml.ScalarNode) or key_node.tag not in _SCALAR_TAGS:
                     raise self.fail(key_node, path, "keys must be plain strings")
                 key = str(key_node.value)  # as written: `0x10` stays "0x10", `!!int x` "x"
+                self.visited += 1  # a key costs what a value costs
                 if key in result:
                     raise self.fail(key_node, (*path, key), "duplicate key")
                 mark = key_node.start_mark
@@ -249,38 +254,31 @@ _NODE_EVENTS = (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEven
 def _count_first(
     text: str, source: str, max_nodes: int, error: type[SourceError], aliases: bool = True
 ) -> bool:
-    """Refuse a document of more than `max_nodes` values in one pass of libyaml's C parser
-    (about 0.2 s for 80,000 values), before the located parse builds anything, and without
-    `aliases` any anchor or alias; a document libyaml cannot parse is left to that parse,
-    whose errors are located. True when libyaml parsed it whole within MAX_DEPTH."""
+    """Refuse a document of more than `max_nodes` nodes (keys and values) in one pass of
+    libyaml's C parser (about 0.2 s for 80,000), before the located parse builds anything,
+    and without `aliases` any anchor or alias; a document libyaml cannot parse is left to
+    that parse, whose errors are located. True when libyaml parsed it whole within MAX_DEPTH."""
     if not yaml.__with_libyaml__:
         return False  # the composer's own count (_DepthLimitedLoader) still bounds it
-    count = 0
-    open_: list[list] = []  # [is a mapping, nodes in it so far] of each open collection
+    count = depth = 0
     try:
         for event in yaml.parse(text, Loader=yaml.CSafeLoader):
             if isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
-                open_.pop()
+                depth -= 1
                 continue
             if not aliases and getattr(event, "anchor", None) is not None:
                 mark = event.start_mark
                 message = "an anchor or alias (& or *): this file never holds one"
                 raise error(source, mark.line + 1, mark.column + 1, (), message)
             if isinstance(event, _NODE_EVENTS):
-                key = bool(open_) and open_[-1][0] and open_[-1][1] % 2 == 0
-                if open_:
-                    open_[-1][1] += 1
                 if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
-                    open_.append([isinstance(event, yaml.MappingStartEvent), 0])
-                    if len(open_) > MAX_DEPTH:
+                    depth += 1
+                    if depth > MAX_DEPTH:
                         return False  # too deep: the located parse says so, at once
-                if key:  # a mapping's key is no value (as _Builder counts)
-                    continue
                 count += 1
                 if count > max_nodes:
                     mark = event.start_mark
-                    message = f"document too large (more than {max_nodes} values)"
-                    raise error(source, mark.line + 1, mark.column + 1, (), message)
+                    raise error(source, mark.line + 1, mark.column + 1, (), _too_large(max_nodes))
     except yaml.YAMLError:
         return False
     return True
@@ -295,7 +293,7 @@ def parse(
     aliases: bool = True,
 ) -> LocatedDocument:
     """Parse one YAML document; syntax errors and unsafe tags raise `error` with a location.
-    More than `max_nodes` values are refused before any is built; without `aliases`, so is
+    More than `max_nodes` keys and values are refused before any is built; without `aliases`, so is
     any anchor or alias (a file symnav writes, which a few aliases could make cost seconds)."""
     parsed = _count_first(text, source, max_nodes, error, aliases)
     try:
@@ -332,7 +330,7 @@ def parse(
             raise error(source, line, column, (), message) from None
         except _TooMany as exc:
             line, column = exc.mark.line + 1, exc.mark.column + 1
-            message = f"document too large (more than {exc.limit} values)"
+            message = _too_large(exc.limit)
             raise error(source, line, column, (), message) from None
         return _document(source, node, loader, max_nodes, error)
     finally:
