@@ -416,3 +416,17 @@ def test_sizes_only_bind_the_scheme_that_uses_them() -> None:
     GAParams(population=8, selection="elitism", elite_count=4)  # tournament_size 10 unused
     GAParams(population=8, tournament_size=4)  # elite_count 10 unused
     GAParams(population=4, selection="roulette")
+
+
+@pytest.mark.parametrize("tied", [False, True])
+def test_the_tournaments_candidates_are_the_stable_sorts_k_smallest(tied: bool) -> None:
+    """_smallest gives the set argsort(kind='stable')[:, :k] gives, ties at the boundary too."""
+    from symnav.agents.ga import _smallest
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        size, slots = int(rng.integers(2, 40)), int(rng.integers(1, 12))
+        k = int(rng.integers(1, size + 2))
+        keys = rng.integers(0, 4, (slots, size)).astype(float) if tied else rng.random((slots, size))
+        expected = np.argsort(keys, axis=1, kind="stable")[:, :k]
+        assert np.array_equal(np.sort(_smallest(keys, k), axis=1), np.sort(expected, axis=1))
