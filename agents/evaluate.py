@@ -143,15 +143,16 @@ class SerialEvaluator(_Evaluator):
         return self.simulations[0]
 
     def evaluate_tracks(
-        self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
+        self, genes: np.ndarray, seeds: list[np.random.SeedSequence], *, offset: int = 0
     ) -> list[Outcome]:
-        """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed."""
+        """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed;
+        `offset`: the first row's index in its generation (an error names the rows by it)."""
         parts = []
         for lo, hi in _chunks(len(genes), self.capacity):
             try:
                 parts.append(_run_all(self.simulations, genes[lo:hi], seeds[lo:hi]))
             except Exception as exc:  # re-raised with the chromosomes and the cause attached
-                raise _failure("evaluating failed on", lo, hi, genes, exc) from exc
+                raise _failure("evaluating failed on", lo, hi, genes, exc, offset) from exc
         return _concat_all(parts)
 
 

@@ -9,8 +9,9 @@ than half a short generation saves). So:
 
 - with an explicit worker count (`run.workers=2`), the workers (one fewer than the count:
   this process is the last) are spawned at once and, while they start, generations are
-  evaluated here; from the first generation after they are all up, this process evaluates
-  one share of each generation and they the others;
+  evaluated here, STARTING_CHUNK_ROWS at a time; once they are all up, this process
+  evaluates one share of what is left of the generation and of each later one, and they the
+  others;
 - with the default (`run.workers=0`, all cores), no pool is started until one generation
   evaluated here, not the first (which also loads numba's kernels), took `POOL_PAYS_S` or
   more; then it starts as above.
@@ -40,6 +41,11 @@ from symnav.agents.evaluate import (
     default_workers,
     stop_signals_held,
 )
+
+STARTING_CHUNK_ROWS = 256
+"""While the pool starts, a generation is evaluated here this many chromosomes at a time: after
+each chunk, the rest is shared with the pool if it is up (a generation of 2000 cars takes
+longer than the pool's start; one of the default 200 is a single chunk)."""
 
 POOL_PAYS_S = 1.0
 """[s] With the default worker count, the in-process generation time from which a pool is
@@ -73,10 +79,12 @@ class HybridEvaluator(_Evaluator):
         auto: bool = False,
         pays_after_s: float = POOL_PAYS_S,
     ):
-        self.serial = SerialEvaluator(setups, population)
+        self.share = -(-population // workers)  # what this process evaluates beside the pool
+        # a world of `share` cars (half the building, with 2 workers) unless, by default,
+        # whole generations run here until a pool pays
+        self.serial = SerialEvaluator(setups, population if auto else self.share)
         self.setups = self.serial.setups
         self.population, self.workers = population, workers
-        self.share = -(-population // workers)  # what this process evaluates beside the pool
         self.auto, self.pays_after_s = auto, pays_after_s
         self.generations = 0  # evaluated so far, here or in the pool
         self.pool: ProcessEvaluator | None = None
@@ -116,23 +124,55 @@ class HybridEvaluator(_Evaluator):
         """Per track, the outcomes of every chromosome (row of `genes`) with its noise seed."""
         self.generations += 1
         if self.in_pool and len(genes) > self.share:
-            assert self.pool is not None
-            share, pool = self.share, self.pool
-            try:
-                futures = pool.submit(genes[share:], seeds[share:], offset=share)
-                here = self.serial.evaluate_tracks(genes[:share], seeds[:share])
-                there = pool.gather(futures, genes[share:], offset=share)
-            except BaseException:  # (a failure, Ctrl-C): the pool's chunks are not waited for
-                self.pool, self._started = None, []
-                pool.close()
-                raise
-            return [_concat([a, b]) for a, b in zip(here, there)]
+            return self._shared(genes, seeds, self.share)
+        if self.pool is not None:  # starting: chunk by chunk, the rest shared once it is up
+            return self._while_starting(genes, seeds)
         started = time.perf_counter()
         outcomes = self.serial.evaluate_tracks(genes, seeds)
         took = time.perf_counter() - started
         if self.pool is None and self.generations > 1 and took >= self.pays_after_s:
             self._start_pool()
         return outcomes
+
+    def _while_starting(
+        self, genes: np.ndarray, seeds: list[np.random.SeedSequence]
+    ) -> list[Outcome]:
+        """A generation evaluated here, STARTING_CHUNK_ROWS at a time, until the pool is up;
+        what is left then is shared between this process and the pool."""
+        step = STARTING_CHUNK_ROWS
+        parts: list[list[Outcome]] = []
+        done = 0
+        while done < len(genes):
+            left = len(genes) - done
+            if self.in_pool and left > 1:
+                share = -(-left // self.workers)
+                parts.append(self._shared(genes[done:], seeds[done:], share, offset=done))
+                break
+            chunk = slice(done, done + step)
+            parts.append(self.serial.evaluate_tracks(genes[chunk], seeds[chunk], offset=done))
+            done += step
+        return [_concat([part[t] for part in parts]) for t in range(len(parts[0]))]
+
+    def _shared(
+        self,
+        genes: np.ndarray,
+        seeds: list[np.random.SeedSequence],
+        share: int,
+        offset: int = 0,
+    ) -> list[Outcome]:
+        """The first `share` chromosomes evaluated here, the rest in the pool meanwhile;
+        `offset`: the first one's index in its generation."""
+        assert self.pool is not None
+        pool = self.pool
+        try:
+            futures = pool.submit(genes[share:], seeds[share:], offset=offset + share)
+            here = self.serial.evaluate_tracks(genes[:share], seeds[:share], offset=offset)
+            there = pool.gather(futures, genes[share:], offset=offset + share)
+        except BaseException:  # (a failure, Ctrl-C): the pool's chunks are not waited for
+            self.pool, self._started = None, []
+            pool.close()
+            raise
+        return [_concat([a, b]) for a, b in zip(here, there)]
 
     def close(self) -> None:
         if self.pool is not None:

@@ -427,6 +427,6 @@ def test_the_tournaments_candidates_are_the_stable_sorts_k_smallest(tied: bool) 
     for _ in range(200):
         size, slots = int(rng.integers(2, 40)), int(rng.integers(1, 12))
         k = int(rng.integers(1, size + 2))
-        keys = rng.integers(0, 4, (slots, size)).astype(float) if tied else rng.random((slots, size))
+        keys = rng.integers(0, 4, (slots, size)) * 1.0 if tied else rng.random((slots, size))
         expected = np.argsort(keys, axis=1, kind="stable")[:, :k]
         assert np.array_equal(np.sort(_smallest(keys, k), axis=1), np.sort(expected, axis=1))

@@ -91,3 +91,46 @@ def test_a_failure_names_the_generation_rows_in_either_share(setup, bad, rows):
         )
     finally:
         hybrid.close()
+
+
+def test_a_generation_begun_while_the_pool_starts_is_shared_once_it_is_up(setup, monkeypatch):
+    """Chunks here until the pool answers, then the rest split: the serial outcomes still."""
+    hybrid = HybridEvaluator(setup, 24, 2)
+    try:
+        for future in hybrid._started:
+            future.result()
+        monkeypatch.setattr(hybrid_evaluator, "STARTING_CHUNK_ROWS", 3)
+        up = iter([False, False, True])  # the pool comes up after two chunks
+        monkeypatch.setattr(HybridEvaluator, "in_pool", property(lambda self: next(up, True)))
+        shared = []
+        real = HybridEvaluator._shared
+        monkeypatch.setattr(
+            HybridEvaluator,
+            "_shared",
+            lambda self, g, s, share, offset=0: (
+                shared.append((len(g), share, offset)) or real(self, g, s, share, offset)
+            ),
+        )
+        genes, seeds = _generation(setup, 8)
+        got = hybrid._while_starting(genes, seeds)[0]
+        assert shared == [(18, 9, 6)]  # 6 rows here in chunks of 3; 9 of the 18 left here
+        expected = SerialEvaluator(setup, 24).evaluate_tracks(genes, seeds)[0]
+        assert np.array_equal(got.fitness, expected.fitness)
+        assert np.array_equal(got.ticks, expected.ticks)
+    finally:
+        hybrid.close()
+
+
+def test_a_failure_in_a_starting_chunk_names_its_generation_rows(setup, monkeypatch):
+    hybrid = HybridEvaluator(setup, 24, 2)
+    try:
+        monkeypatch.setattr(HybridEvaluator, "in_pool", property(lambda self: False))
+        monkeypatch.setattr(hybrid_evaluator, "STARTING_CHUNK_ROWS", 3)
+        genes, seeds = _generation(setup, 9)
+        genes[10, 0] = np.nan
+        with pytest.raises(EvaluationError) as info:
+            hybrid._while_starting(genes, seeds)
+        assert "evaluating failed on individuals 9..11: " in str(info.value)
+        assert info.value.indices.tolist() == [9, 10, 11]
+    finally:
+        hybrid.close()
