@@ -46,7 +46,7 @@ def write_log(exc: BaseException, argv: list[str]) -> Path | None:
         path = folder / f"symnav-crash-{stamp}-{os.getpid()}.log"
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            path.write_text(text, encoding="utf-8")
+            path.write_text(text, encoding="utf-8", errors="backslashreplace")  # (argv's bytes)
         except OSError:
             continue
         return path

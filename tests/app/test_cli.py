@@ -131,6 +131,25 @@ def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, ca
     assert "ZeroDivisionError: division by zero" in text
 
 
+def test_the_log_of_a_command_line_with_a_byte_that_is_not_utf8_is_written(
+    tmp_path, monkeypatch
+):
+    """Python decodes such a byte of argv to a surrogate; the log keeps it as an escape."""
+    from symnav.app.runs.crash_report import write_log
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    log = write_log(ZeroDivisionError("x"), ["train", "--set", "track.name=\udcff"])
+    assert log is not None and log.parent == tmp_path / "cache" / "symnav"
+    assert "command: symnav train --set track.name=\\udcff" in log.read_text(encoding="utf-8")
+
+
+def test_a_set_value_with_a_byte_that_is_not_utf8_is_refused_in_one_line(capfd):
+    assert main(["config", "show", "--set", "track.name=\udcff"]) == 2
+    err = capfd.readouterr().err  # (how the byte itself shows depends on stderr's encoding)
+    assert err.startswith("--set track.name=") and err.count("\n") == 1
+    assert err.endswith(": track.name: cannot read the value: not UTF-8 text: the byte 0xff\n")
+
+
 @pytest.mark.parametrize("name", ["pymunk", "matplotlib.ticker"])
 def test_a_missing_package_is_named_not_reported_as_a_bug(monkeypatch, capsys, name):
     from symnav.app.cli import main as cli

@@ -148,6 +148,25 @@ def test_aliases_count_what_they_expand():
     )
 
 
+# --- text ----------------------------------------------------------------------------------------
+
+
+def test_a_surrogate_escape_in_a_value_or_a_key_is_refused_at_it():
+    """No UTF-8 file holds a surrogate; a YAML escape makes one, and printing it would fail."""
+    assert str(fail('a: "x\\ud800"\n')) == (
+        "s.yaml:1:4: a: not text: a surrogate (\\ud800, half of a UTF-16 pair) at character 2"
+    )
+    assert str(fail('b: {"\\ud83d\\ude97": 1}\n')).startswith(
+        "s.yaml:1:5: b: not text: a surrogate (\\ud83d, half of a UTF-16 pair) at character 1"
+    )
+    assert value('a: "ok \\u00e9 \\U0001F697"\n') == {"a": "ok \u00e9 \U0001f697"}
+
+
+def test_a_command_lines_byte_that_is_not_utf8_is_refused_at_it():
+    """Python decodes such a byte of argv to U+DC80-U+DCFF (surrogateescape)."""
+    assert str(fail("a: 1\nb: x\udcff\n")) == "s.yaml:2:5: not UTF-8 text: the byte 0xff"
+
+
 # --- tags ----------------------------------------------------------------------------------------
 
 

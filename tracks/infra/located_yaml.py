@@ -29,6 +29,7 @@ _STR = "tag:yaml.org,2002:str"
 _NULL_TEXTS = ("", "~", "null", "Null", "NULL")
 _BREAKING = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")  # control and line-break
 MAX_INT_BITS = 400  # |integers| below 2**400 (~1e120): anything larger is a typo, not a value
+_SURROGATE = re.compile("[\ud800-\udfff]")  # what "\ud800" escapes make: no UTF-8 text holds it
 
 
 def shown(value: Any, limit: int = 60) -> str:
@@ -167,6 +168,15 @@ class LocatedDocument:
         return error(self.source, line, column, path, message)
 
 
+def _not_text(char: str) -> str:
+    """What a surrogate code point is: a byte of no UTF-8 text (Python decodes a command
+    line's such byte to U+DC80-U+DCFF), or half of a UTF-16 pair (an escape `"\\ud800"`)."""
+    code = ord(char)
+    if 0xDC80 <= code <= 0xDCFF:
+        return f"not UTF-8 text: the byte 0x{code - 0xDC00:02x}"
+    return f"not text: a surrogate (\\u{code:04x}, half of a UTF-16 pair)"
+
+
 def _too_large(max_nodes: int) -> str:
     return f"document too large (more than {max_nodes} keys and values)"
 
@@ -181,6 +191,12 @@ class _Builder:
     def fail(self, node: yaml.Node, path: FieldPath, message: str) -> SourceError:
         mark = node.start_mark
         return self.error(self.source, mark.line + 1, mark.column + 1, path, message)
+
+    def _text(self, node: yaml.Node, path: FieldPath, text: str) -> None:
+        """Refuse a string no UTF-8 file can hold: a surrogate, from an escape (`"\\ud800"`)."""
+        bad = _SURROGATE.search(text)
+        if bad:
+            raise self.fail(node, path, f"{_not_text(bad.group())} at character {bad.start() + 1}")
 
     def build(self, node: yaml.Node, path: FieldPath) -> Any:
         self.visited += 1
@@ -207,6 +223,8 @@ class _Builder:
                 ) from None
             if isinstance(value, int) and value.bit_length() > MAX_INT_BITS:
                 raise self.fail(node, path, f"number too large (got {node.value[:40]!r}...)")
+            if isinstance(value, str):
+                self._text(node, path, value)
             return value
         if isinstance(node, yaml.SequenceNode):
             if node.tag != "tag:yaml.org,2002:seq":
@@ -222,6 +240,7 @@ class _Builder:
                 if not isinstance(key_node, yaml.ScalarNode) or key_node.tag not in _SCALAR_TAGS:
                     raise self.fail(key_node, path, "keys must be plain strings")
                 key = str(key_node.value)  # as written: `0x10` stays "0x10", `!!int x` "x"
+                self._text(key_node, path, key)
                 self.visited += 1  # a key costs what a value costs
                 if key in result:
                     raise self.fail(key_node, (*path, key), "duplicate key")
@@ -293,8 +312,13 @@ def parse(
     aliases: bool = True,
 ) -> LocatedDocument:
     """Parse one YAML document; syntax errors and unsafe tags raise `error` with a location.
-    More than `max_nodes` keys and values are refused before any is built; without `aliases`, so is
-    any anchor or alias (a file symnav writes, which a few aliases could make cost seconds)."""
+    More than `max_nodes` keys and values are refused before any is built; without `aliases`,
+    so is any anchor or alias (a file symnav writes, which a few aliases could make cost
+    seconds)."""
+    bad = _SURROGATE.search(text)  # (a file read as UTF-8 holds none; a command line may)
+    if bad:
+        line, column = _line_column(text, bad.start())
+        raise error(source, line, column, (), _not_text(bad.group()))
     parsed = _count_first(text, source, max_nodes, error, aliases)
     try:
         loader = _DepthLimitedLoader(text)  # checks every character first
