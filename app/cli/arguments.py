@@ -131,6 +131,20 @@ def seed_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def path_arg(text: str) -> Path:
+    """A file or folder; never empty (`Path("")` would be the working folder)."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a path (got '')")
+    return Path(text)
+
+
+def name_arg(text: str) -> str:
+    """A built-in's or a shipped file's name, or a path; never empty."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a name or a path (got '')")
+    return text
+
+
 def check_suffix(output: Path, suffixes: tuple[str, ...], what: str) -> None:
     """Refuse an output whose name does not end as its kind's does (so that a run's
     history.csv or checkpoint.npz is never replaced by a video or a picture)."""

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from symnav.app.cli.arguments import (
     MAX_FPS,
@@ -14,7 +13,9 @@ from symnav.app.cli.arguments import (
     add_replay_set,
     check_suffix,
     int_between,
+    name_arg,
     not_an_input,
+    path_arg,
     seconds,
     seed_arg,
     size_wxh,
@@ -143,9 +144,13 @@ def add_evaluate(commands) -> None:
         "without SEED, from 2**32, above the 32-bit seeds training sets draw), a folder of track "
         "files, or a file listing one track a line."
     )
-    p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")
-    p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
-    p.add_argument("--tracks", metavar="SET", help="drive on every track of a set (see below)")
+    p.add_argument("best", type=path_arg, metavar="BEST_YAML", help="best.yaml or a run folder")
+    p.add_argument(
+        "--track", type=name_arg, help="built-in name or track file (default: the one trained on)"
+    )
+    p.add_argument(
+        "--tracks", type=name_arg, metavar="SET", help="drive on every track of a set (see below)"
+    )
     p.add_argument(
         "--noise-seeds",
         type=int_between(1, 1000),
@@ -167,9 +172,13 @@ def add_record(commands) -> None:
         "One frame a tick: an episode of T ticks gives T + 1 frames (the start pose, then each "
         "tick), then round(hold * fps) copies of the last one. H.264, yuv420p, even sides."
     )
-    p.add_argument("source", type=Path, metavar="BEST_YAML_OR_RUN_DIR", help="what to film")
-    p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mp4", help="MP4 file")
+    p.add_argument("source", type=path_arg, metavar="BEST_YAML_OR_RUN_DIR", help="what to film")
+    p.add_argument(
+        "--track", type=name_arg, help="built-in name or track file (default: the one trained on)"
+    )
+    p.add_argument(
+        "-o", "--output", type=path_arg, required=True, metavar="OUT.mp4", help="MP4 file"
+    )
     p.add_argument(
         "--fps", type=int_between(1, MAX_FPS), default=30, help="frames [ticks] a second"
     )
@@ -195,9 +204,10 @@ def add_plot(commands) -> None:
     p = add_command(
         commands, "plot", cmd_plot, "write fitness, trajectory and steering PNGs of a run"
     )
-    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder")
+    p.add_argument("run_dir", type=path_arg, metavar="RUN_DIR", help="a run folder")
     p.add_argument(
         "--tracks",
+        type=name_arg,
         metavar="SET",
         help="instead: drive its best on a track set (as evaluate --tracks, at most 100) and "
         "draw them all into RUN_DIR/held_out.png",
@@ -211,8 +221,10 @@ def add_plot(commands) -> None:
 def add_view(commands) -> None:
     """`symnav view BEST_YAML`."""
     p = add_command(commands, "view", cmd_view, "watch a saved chromosome drive, in a window")
-    p.add_argument("best", type=Path, metavar="BEST_YAML", help="best.yaml or a run folder")
-    p.add_argument("--track", help="built-in name or track file (default: the one trained on)")
+    p.add_argument("best", type=path_arg, metavar="BEST_YAML", help="best.yaml or a run folder")
+    p.add_argument(
+        "--track", type=name_arg, help="built-in name or track file (default: the one trained on)"
+    )
     p.add_argument("--size", type=size_wxh, default=DEFAULT_WINDOW, help="window size WxH [px]")
     p.add_argument(
         "--seed", type=seed_arg, help="sensor noise seed (default: the training episode's)"

@@ -5,9 +5,15 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
-from pathlib import Path
 
-from symnav.app.cli.arguments import UserError, add_command, int_between, non_negative_int
+from symnav.app.cli.arguments import (
+    UserError,
+    add_command,
+    int_between,
+    name_arg,
+    non_negative_int,
+    path_arg,
+)
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -128,7 +134,10 @@ def add_reproduce(commands) -> None:
         commands, "reproduce", cmd_reproduce, "run the paper's experiments and write a report"
     )
     p.add_argument(
-        "--suite", default="paper", help="paper, quick, or a suite YAML file (default: paper)"
+        "--suite",
+        type=name_arg,
+        default="paper",
+        help="paper, quick, or a suite YAML file (default: paper)",
     )
     p.add_argument("--only", nargs="+", metavar="EXP", help="only these experiments (exp1 ...)")
     p.add_argument("--seeds", type=int_between(1, 100), help="seeds 0..N-1 (default: the suite's)")
@@ -147,7 +156,7 @@ def add_reproduce(commands) -> None:
     )
     p.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
     p.add_argument(
-        "--out", type=Path, required=True, help="the suite's folder (reused when run again)"
+        "--out", type=path_arg, required=True, help="the suite's folder (reused when run again)"
     )
     p.add_argument("--no-videos", action="store_true", help="no best.mp4 in the report")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
@@ -158,7 +167,7 @@ def add_report(commands) -> None:
     p = add_command(
         commands, "report", cmd_report, "the report of a reproduced suite, from its runs"
     )
-    p.add_argument("dir", type=Path, metavar="DIR", help="the folder symnav reproduce wrote")
+    p.add_argument("dir", type=path_arg, metavar="DIR", help="the folder symnav reproduce wrote")
     p.add_argument("--no-videos", action="store_true", help="no best.mp4 in the report")
     p.add_argument(
         "--tables",

@@ -16,8 +16,10 @@ from symnav.app.cli.arguments import (
     error_line,
     finite,
     int_between,
+    name_arg,
     non_negative_int,
     not_an_input,
+    path_arg,
     positive_int,
     seed_arg,
     size_wxh,
@@ -154,10 +156,12 @@ def add_tracks(commands) -> None:
     p = add_command(
         tsub, "validate", cmd_tracks_validate, "check track files; exit 2 on any problem"
     )
-    p.add_argument("tracks", nargs="+", metavar="PATH_OR_NAME", help="track files or built-ins")
+    p.add_argument(
+        "tracks", nargs="+", type=name_arg, metavar="PATH_OR_NAME", help="track files or built-ins"
+    )
     p = add_command(tsub, "generate", cmd_tracks_generate, "write a new random solvable track")
     p.add_argument("--seed", type=seed_arg, required=True, help="generator seed")
-    p.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
+    p.add_argument("-o", "--output", type=path_arg, help="file to write (default: stdout)")
     p.add_argument("--cols", type=positive_int, default=14, help="lattice columns [lanes]")
     p.add_argument("--rows", type=positive_int, default=9, help="lattice rows [lanes]")
     p.add_argument(
@@ -180,15 +184,15 @@ def add_tracks(commands) -> None:
         help="pairs of obstacles against both walls in some cells",
     )
     p = add_command(tsub, "show", cmd_tracks_show, "draw a track to a PNG")
-    p.add_argument("track", metavar="TRACK", help="built-in name or track file")
-    p.add_argument("-o", "--output", type=Path, required=True, help="PNG file to write")
+    p.add_argument("track", type=name_arg, metavar="TRACK", help="built-in name or track file")
+    p.add_argument("-o", "--output", type=path_arg, required=True, help="PNG file to write")
     p.add_argument("--size", type=size_wxh, help="image size WxH [px] (default: the world's)")
 
 
 def add_sense(commands) -> None:
     """`symnav sense TRACK --x --y --heading`."""
     p = add_command(commands, "sense", cmd_sense, "rangefinder readings of a car at one pose")
-    p.add_argument("track", metavar="TRACK", help="built-in name or track file")
+    p.add_argument("track", type=name_arg, metavar="TRACK", help="built-in name or track file")
     p.add_argument("--x", type=finite, required=True, help="car centre x [px]")
     p.add_argument("--y", type=finite, required=True, help="car centre y [px]")
     p.add_argument("--heading", type=finite, required=True, help="heading [deg], 0 = +x, 90 = +y")
@@ -221,5 +225,5 @@ def add_edit(commands) -> None:
         "name such as map1 is not a file and is refused: copy its file (the error prints the "
         "cp command) and edit the copy."
     )
-    p.add_argument("file", type=Path, metavar="FILE.yaml", help="track file to edit or create")
+    p.add_argument("file", type=path_arg, metavar="FILE.yaml", help="track file to edit or create")
     p.add_argument("--size", type=size_wxh, default=DEFAULT_WINDOW, help="window size WxH [px]")

@@ -13,7 +13,9 @@ from symnav.app.cli.arguments import (
     HelpFormatter,
     UserError,
     add_command,
+    name_arg,
     non_negative_int,
+    path_arg,
     positive_int,
     seed_arg,
     seed_list,
@@ -155,7 +157,7 @@ def add_config(commands) -> None:
     )
     csub = config.add_subparsers(dest="config_command", required=True)
     p = add_command(csub, "show", cmd_config_show, "print the resolved config with units")
-    p.add_argument("--config", help=CONFIG_HELP)
+    p.add_argument("--config", type=name_arg, help=CONFIG_HELP)
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a value"
     )
@@ -164,7 +166,7 @@ def add_config(commands) -> None:
 def add_train(commands) -> None:
     """`symnav train`."""
     p = add_command(commands, "train", cmd_train, "evolve a controller headless")
-    p.add_argument("--config", help=CONFIG_HELP)
+    p.add_argument("--config", type=name_arg, help=CONFIG_HELP)
     p.add_argument(
         "--track",
         action="append",
@@ -188,7 +190,7 @@ def add_train(commands) -> None:
         type=non_negative_int,
         help="processes; 0 = all cores (default: config run.workers)",
     )
-    p.add_argument("--out", type=Path, help="run folder (default: a new folder under runs/)")
+    p.add_argument("--out", type=path_arg, help="run folder (default: a new folder under runs/)")
     p.add_argument(
         "--set",
         action="append",
@@ -196,7 +198,7 @@ def add_train(commands) -> None:
         metavar="KEY=VALUE",
         help="override a config value, e.g. ga.population=50",
     )
-    p.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
+    p.add_argument("--resume", type=path_arg, metavar="DIR", help="continue the run in DIR")
     p.add_argument(
         "--backend",
         choices=("local", "ray"),
@@ -217,7 +219,7 @@ def add_compare(commands) -> None:
         cmd_compare,
         "generations to success over seeds, network kinds and optimizers",
     )
-    p.add_argument("--config", help=CONFIG_HELP)
+    p.add_argument("--config", type=name_arg, help=CONFIG_HELP)
     p.add_argument("--track", help="built-in name or track file")
     p.add_argument(
         "--kinds", default="symmetric,unconstrained", help="network kinds, comma-separated"
@@ -239,7 +241,7 @@ def add_compare(commands) -> None:
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a value"
     )
-    p.add_argument("--out", type=Path, default=Path("runs/compare"), help="folder of the runs")
+    p.add_argument("--out", type=path_arg, default=Path("runs/compare"), help="folder of the runs")
     p.add_argument("-q", "--quiet", action="store_true", help="no line per finished run")
 
 

@@ -295,3 +295,29 @@ def test_a_run_folder_under_a_file_is_bad_input(tmp_path, capsys):
     assert capsys.readouterr().err == (
         f"symnav: train: cannot make {out}: a parent is not a folder\n"
     )
+
+
+@pytest.mark.parametrize(
+    ("argv", "argument", "expected"),
+    [
+        (["tracks", "validate", ""], "PATH_OR_NAME", "a name or a path"),
+        (["tracks", "show", "", "-o", "x.png"], "TRACK", "a name or a path"),
+        (["train", "--config", ""], "--config", "a name or a path"),
+        (["train", "--out", ""], "--out", "a path"),
+        (["evaluate", ""], "BEST_YAML", "a path"),
+        (["evaluate", "runs/x", "--track", ""], "--track", "a name or a path"),
+        (["record", "runs/x", "-o", ""], "-o/--output", "a path"),
+        (["plot", ""], "RUN_DIR", "a path"),
+        (["report", ""], "DIR", "a path"),
+        (["reproduce", "--suite", ""], "--suite", "a name or a path"),
+    ],
+)
+def test_an_empty_path_or_name_is_refused_not_read_as_the_working_folder(
+    capsys, argv, argument, expected
+):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"error: argument {argument}: expected {expected} (got '')" in err
+    assert err.count("\n") == 1
