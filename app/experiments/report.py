@@ -287,7 +287,7 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
         found = {r.id: _evaluations(exp, used[exp.id][r.id], out) for r in readings}
         evaluations += [e for r in readings for e in found[r.id]
                         if r.id == DEFAULT or e["reading"] == r.id]  # fmt: skip
-        claims = _claims(exp, readings, tables[exp.id], found, out)
+        claims = _claims(exp, readings, tables[exp.id], found, out, failures)
         mine = [r for r in rows if r["experiment"] == exp.id]  # every reading's own runs
         spent = sum(seconds_of.get(rel, 0.0) for r in mine for rel in r["runs"])
         verdicts = {r.id: overall([c["readings"][k]["verdict"] for c in claims])
@@ -313,23 +313,35 @@ def build_model(out: Path, *, videos: bool = True) -> dict:
     return _model(suite, timings, out, experiments, rows, evaluations, failures)
 
 
+def _first_failure(experiment: str, failures: list[dict], out: Path) -> str:
+    """'; the first: RUN: WHY' of the first run of `experiment` that could not be counted."""
+    mine = [f for f in failures if Path(f["run"]).parts[1:2] == (experiment,)]
+    if not mine:
+        return ""
+    run, message = str(out / mine[0]["run"]), mine[0]["message"]
+    return f"; the first: {message if message.startswith(run) else f'{run}: {message}'}"
+
+
 def _claims(
     exp: Experiment,
     readings: list[Reading],
     tables: dict,
     found: dict[str, list[dict]],
     out: Path,
+    failures: list[dict],
 ) -> list[dict]:
     """Every claim of `exp` judged under each of its `readings`, on that reading's table of
-    summaries and `found` evaluations; ReportError for a claim its runs cannot judge."""
+    summaries and `found` evaluations; ReportError for a claim its runs cannot judge, naming
+    the first of its runs that could not be counted (from `failures`)."""
     claims = []
     for claim in exp.claims:
         try:
             judged = {r.id: _judge(claim.rule, tables[r.id], found[r.id]) for r in readings}
         except RuleError as exc:
+            first = _first_failure(exp.id, failures, out)
             raise ReportError(
                 f"{out / 'runs' / exp.id}: {exp.id}'s claim {claim.quote!r} cannot be "
-                f"judged ({exc}): its runs are missing or unfinished; run the suite again"
+                f"judged ({exc}): its runs are missing or unfinished{first}; run the suite again"
             ) from None
         claims.append(
             {

@@ -6,10 +6,11 @@ one line."""
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from symnav.tracks.infra.located_yaml import FieldPath, SourceError, format_path
+from symnav.tracks.infra.located_yaml import FieldPath, SourceError, format_path, shown
 from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.infra.typed_reader import TypedReader
 
@@ -68,61 +69,180 @@ class ReportReader(TypedReader):
 
         super().__init__(fail)
 
-    def items(self, path: FieldPath, value: Any) -> list[dict]:
-        """A list of mappings (JSON objects), each checked at its index."""
-        items = self.sequence(path, value, "mappings")
-        return [self.mapping((*path, i), item, closed=False) for i, item in enumerate(items)]
-
     def text(self, path: FieldPath, value: Any) -> str:
         """A string, empty or not."""
         return self.string(path, value, empty=True)
 
+    def shaped(self, path: FieldPath, value: Any, shape: Any) -> None:
+        """`value` checked against `shape`: a kind ("text", "number", "whole", "bool",
+        "scalars": a mapping of texts, numbers, booleans or nulls),
+        Maybe(shape) (or null), [shape] (a list of such) or Fields (a mapping whose fields,
+        where present, have their shapes; others are kept, for a newer report's)."""
+        if isinstance(shape, Maybe):
+            if value is None:
+                return
+            shape = shape.shape
+        if isinstance(shape, list):
+            items = self.sequence(path, value, _plural(shape[0]))
+            for i, item in enumerate(items):
+                self.shaped((*path, i), item, shape[0])
+        elif isinstance(shape, Fields):
+            body = self.mapping(path, value, shape.required, closed=False)
+            for key, field_shape in shape.fields.items():
+                if key in body:
+                    self.shaped((*path, key), body[key], field_shape)
+        elif shape == "scalars":
+            for key, item in self.mapping(path, value, closed=False).items():
+                if isinstance(item, (list, dict)):
+                    message = f"expected a text, number or boolean (got {shown(item)})"
+                    raise self.fail((*path, key), message)
+        else:
+            {"text": self.text, "number": self.number, "whole": self.whole,
+             "bool": self.boolean}[shape](path, value)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Maybe:
+    """A field that may be null."""
+
+    shape: Any
+
+
+@dataclass(frozen=True)
+class Fields:
+    """A mapping's fields and their shapes; `required` must be there."""
+
+    fields: dict[str, Any]
+    required: tuple[str, ...] = ()
+
+
+def _plural(shape: Any) -> str:
+    """What a list of `shape` holds, for a message."""
+    shape = shape.shape if isinstance(shape, Maybe) else shape
+    if isinstance(shape, Fields) or shape == "scalars":
+        return "mappings"
+    if isinstance(shape, list):
+        return "lists"
+    return {"text": "strings", "number": "numbers", "whole": "whole numbers"}.get(shape, "booleans")
+
+
+def _texts(*names: str) -> dict[str, str]:
+    return dict.fromkeys(names, "text")
+
+
+_CLAIM = Fields(
+    _texts("section", "quote", "paper", "measured", "verdict", "rule")
+    | {"readings": [Fields(_texts("reading", "verdict", "measured"))]}
+)
+_POINT = Fields({"setting": "text", **dict.fromkeys(("x", "mean", "low", "high"), "number"),
+                 "rates": ["number"]})  # fmt: skip
+_CURVE = Fields(
+    {"label": "text", "lines": [Fields(_texts("kind", "track") | {"points": [_POINT]})]}
+)
+_EXPERIMENT = Fields(
+    _texts("id", "title", "section")
+    | {
+        "readings": ["text"],
+        "seconds": "number",
+        "share": "number",
+        "claims": [_CLAIM],
+        "figures": [Fields(_texts("path", "caption"))],
+        "curve": Maybe(_CURVE),
+        "video": Maybe("text"),
+    },
+    required=("id",),
+)
+_RESULT = Fields(
+    _texts("experiment", "reading", "setting", "kind", "verdict")
+    | {
+        "seeds": ["whole"],
+        "generations_to_success": [Maybe("whole")],
+        "limit": "whole",
+        "median": Maybe("number"),
+        "iqr": [Maybe("number")],
+        "ci95": [Maybe("number")],
+        "runs": ["text"],
+        "provenance": [Fields(_texts("symnav", "track_sha256", "created"))],
+    }
+)
+RESULTS_SHAPE = Fields(
+    _texts("suite", "title", "created", "command")
+    | {
+        "wall_seconds": "number",
+        "machine": "scalars",
+        "readings": [Fields(_texts("id", "title", "quote") | {"literal": "bool"})],
+        "findings": Fields(
+            {"claims": "whole"}
+            | dict.fromkeys(
+                ("literal_holds", "literal_fails", "holds_under_none", "holds_under_some"),
+                ["text"],
+            )
+        ),
+        "experiments": [_EXPERIMENT],
+        "results": [_RESULT],
+        "evaluations": [
+            Fields(
+                _texts("experiment", "reading", "run", "track")
+                | {
+                    "tracks": "whole",
+                    "success": "bool",
+                    "success_rate": "number",
+                    "progress_fraction": "number",
+                }  # fmt: skip
+            )
+        ],
+        "noise_check": Fields(
+            {
+                "draws": "whole",
+                "needed": "number",
+                "passed": "whole",
+                "total": "whole",
+                "runs": [
+                    Fields(
+                        _texts("experiment", "kind", "reading", "run", "setting")
+                        | {"holds": "bool", "rate": "number"}
+                    )
+                ],
+            }  # fmt: skip
+        ),
+        "failures": [Fields(_texts("run", "message"))],
+    },
+    required=("experiments", "results"),
+)
+"""results.json as report.write writes it (an older one may lack fields; none has another type)."""
+
+TIMINGS_SHAPE = Fields(
+    _texts("suite", "command", "backend")
+    | {
+        "readings": Maybe("text"),
+        "wall_seconds": "number",
+        "jobs": "whole",
+        "machine": "scalars",
+        "runs": [
+            Fields(
+                {"folder": "text", "status": "whole", "seconds": "number", "message": "text"},
+                required=("folder", "seconds"),
+            )
+        ],  # fmt: skip
+    }
+)
+"""A suite folder's reproduce.json as symnav reproduce writes it."""
+
 
 def read_results(folder: Path) -> dict:
-    """DIR/results.json (or the file given), as `report.write` writes it: every field the
-    tables use checked (ReportError naming the file and field otherwise)."""
+    """DIR/results.json (or the file given), as `report.write` writes it: every field of
+    RESULTS_SHAPE checked (ReportError naming the file and field otherwise)."""
     path = folder / "results.json" if folder.is_dir() else folder
     model = read_json(path, "a report's results.json")
-    f = ReportReader(path)
     if not isinstance(model, dict) or "experiments" not in model or "results" not in model:
         raise ReportError(f"{path} is not a report's results.json (no experiments and results)")
-    for i, experiment in enumerate(f.items(("experiments",), model["experiments"])):
-        where = ("experiments", i)
-        f.mapping(where, experiment, ("id",), closed=False)
-        f.text((*where, "id"), experiment["id"])
-        for k, claim in enumerate(f.items((*where, "claims"), experiment.get("claims", []))):
-            if "verdict" in claim:
-                f.text((*where, "claims", k, "verdict"), claim["verdict"])
-            for j, by in enumerate(f.items((*where, "claims", k, "readings"),
-                                           claim.get("readings", []))):  # fmt: skip
-                f.text((*where, "claims", k, "readings", j, "verdict"), by.get("verdict", ""))
-        f.items((*where, "figures"), experiment.get("figures", []))
-        if experiment.get("curve") is not None:
-            curve = f.mapping((*where, "curve"), experiment["curve"], closed=False)
-            for k, line in enumerate(f.items((*where, "curve", "lines"), curve.get("lines", []))):
-                f.items((*where, "curve", "lines", k, "points"), line.get("points", []))
-    for i, row in enumerate(f.items(("results",), model["results"])):
-        if "verdict" in row:
-            f.text(("results", i, "verdict"), row["verdict"])
-    for key in ("evaluations", "failures", "readings"):
-        f.items((key,), model.get(key, []))
-    for key in ("noise_check", "findings", "machine"):
-        if key in model:
-            f.mapping((key,), model[key], closed=False)
-    if "noise_check" in model:
-        f.items(("noise_check", "runs"), model["noise_check"].get("runs", []))
+    ReportReader(path).shaped((), model, RESULTS_SHAPE)
     return model
 
 
 def read_timings(path: Path) -> dict:
-    """A suite folder's reproduce.json: its `runs` ({"folder", "seconds"} each), `readings`
-    (a string) and the rest as written, checked; ReportError naming the file otherwise."""
+    """A suite folder's reproduce.json: every field of TIMINGS_SHAPE checked; ReportError
+    naming the file otherwise."""
     timings = read_json(path, "a suite's reproduce.json")
-    f = ReportReader(path)
-    f.mapping((), timings, closed=False)
-    for i, run in enumerate(f.items(("runs",), timings.get("runs", []))):
-        f.text(("runs", i, "folder"), run.get("folder"))
-        f.number(("runs", i, "seconds"), run.get("seconds"))
-    if timings.get("readings") is not None:
-        f.text(("readings",), timings["readings"])
+    ReportReader(path).shaped((), timings, TIMINGS_SHAPE)
     return timings

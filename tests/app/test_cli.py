@@ -131,9 +131,7 @@ def test_an_unexpected_exception_is_one_line_and_a_log(tmp_path, monkeypatch, ca
     assert "ZeroDivisionError: division by zero" in text
 
 
-def test_the_log_of_a_command_line_with_a_byte_that_is_not_utf8_is_written(
-    tmp_path, monkeypatch
-):
+def test_the_log_of_a_command_line_with_a_byte_that_is_not_utf8_is_written(tmp_path, monkeypatch):
     """Python decodes such a byte of argv to a surrogate; the log keeps it as an escape."""
     from symnav.app.runs.crash_report import write_log
 
