@@ -258,14 +258,14 @@ def read_checkpoint(folder: str | os.PathLike) -> Checkpoint:
     if not np.isfinite(population).all():
         raise fail("population", f"expected finite genes (got {_first_bad(population)})")
     fitness = array("fitness", "f", (size,), f"({size},) floats, one per individual")
-    if np.isnan(fitness).any():
-        raise fail(
-            "fitness", f"expected numbers, not NaN (got NaN at {int(np.argmax(np.isnan(fitness)))})"
-        )
+    if not np.isfinite(fitness).all():  # (a car's fitness is distance^2 / ticks: finite)
+        raise fail("fitness", f"expected finite numbers (got {_first_bad(fitness)})")
     genes = array("leader_genes", "f", (generation, n_genes), f"({generation}, {n_genes}) floats")
     if not np.isfinite(genes).all():
         raise fail("leader_genes", f"expected finite genes (got {_first_bad(genes)})")
     leader_fitness = array("leader_fitness", "f", (generation,), f"({generation},) floats")
+    if not np.isfinite(leader_fitness).all():
+        raise fail("leader_fitness", f"expected finite numbers (got {_first_bad(leader_fitness)})")
     individual = array("leader_individual", "iu", (generation,), f"({generation},) whole numbers")
     outside = (individual < 0) | (individual >= size)
     if outside.any():

@@ -105,6 +105,12 @@ class RunLock:
         self.release()
 
     def _cannot(self, exc: OSError) -> RunLockError:
+        if isinstance(exc, IsADirectoryError):  # (bad input: the folder is not a run's)
+            error = RunLockError(
+                f"cannot lock {self.folder}: its lock file {self.path} is a folder"
+            )
+            error.machine = False
+            return error
         error = RunLockError(f"cannot lock {self.folder}: {exc.strerror or exc}")
         error.machine = not isinstance(exc, (FileNotFoundError, NotADirectoryError))
         return error

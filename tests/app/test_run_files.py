@@ -659,15 +659,18 @@ def test_non_finite_genes_in_a_checkpoint(tmp_path, run_dir):
     )
 
 
-@pytest.mark.parametrize("where", [[0], [2, 5], slice(None)])
-def test_nan_fitness_in_a_checkpoint(tmp_path, run_dir, where):
+@pytest.mark.parametrize("name", ["fitness", "leader_fitness"])
+@pytest.mark.parametrize(
+    ("where", "bad"), [([0], np.nan), ([2, 5], np.nan), (slice(None), np.nan), ([1], np.inf)]
+)
+def test_non_finite_fitness_in_a_checkpoint(tmp_path, run_dir, name, where, bad):
     arrays = _arrays(run_dir)
-    fitness = arrays["fitness"].copy()
-    fitness[where] = np.nan
-    path = _save(tmp_path / "cp", {**arrays, "fitness": fitness})
-    first = int(np.argmax(np.isnan(fitness)))
+    fitness = arrays[name].copy()
+    fitness[where if fitness.size > 5 else [0]] = bad  # (leader_fitness: one a generation)
+    path = _save(tmp_path / "cp", {**arrays, name: fitness})
+    first = int(np.argmax(~np.isfinite(fitness)))
     assert _raises(read_checkpoint, path.parent) == (
-        f"{path}: fitness: expected numbers, not NaN (got NaN at {first})"
+        f"{path}: {name}: expected finite numbers (got {bad!r} at [{first}])"
     )
 
 

@@ -185,6 +185,17 @@ def test_a_file_is_not_a_folder_to_lock(tmp_path):
     assert str(err.value) == f"cannot lock {path}: Not a directory"
 
 
+def test_a_folder_where_the_lock_file_belongs_is_named(tmp_path):
+    (tmp_path / LOCK_NAME).mkdir()
+    with pytest.raises(RunLockError) as err:
+        RunLock(tmp_path).acquire()
+    assert (
+        str(err.value)
+        == f"cannot lock {tmp_path}: its lock file {tmp_path / LOCK_NAME} is a folder"
+    )
+    assert err.value.machine is False
+
+
 @posix_only
 @pytest.mark.skipif(os.name == "posix" and os.geteuid() == 0, reason="root ignores permissions")
 def test_an_unwritable_folder_cannot_be_locked(tmp_path):
