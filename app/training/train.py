@@ -508,6 +508,14 @@ class Trainer:
                 "run cannot continue without losing it"
             )
         kept = [r for r in read_per_track(path) if r.generation <= generation]
+        names = {t.name for t in self.tracks}
+        strange = [r for r in kept if r.track not in names]
+        if strange and not self.config.track.resample_every:  # (resampled: other names before)
+            raise TrainingError(
+                f"{path}: generation {strange[0].generation} names the track "
+                f"{strange[0].track!r}, which this run does not train on "
+                f"({', '.join(sorted(names))}); the file belongs to another run"
+            )
         if not older and (not kept or kept[-1].generation < generation):
             last = kept[-1].generation if kept else 0
             raise TrainingError(

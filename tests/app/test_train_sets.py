@@ -553,6 +553,23 @@ def test_a_lost_per_track_csv_is_refused_on_resume(resampled_run, tmp_path, caps
     assert len(_history(part)) == 3  # header and generations 1-2: nothing was trained
 
 
+@pytest.mark.parametrize("args", [[], SET], ids=["one track", "a set"])
+def test_a_per_track_csv_of_another_run_is_refused_on_resume(tmp_path, capsys, args):
+    """Its rows name tracks this run does not train on (without resampling, it trains on
+    the same tracks every generation)."""
+    part = tmp_path / "part"
+    assert _train(part, *args, "--generations", "2", "--workers", "1") == 0
+    path = part / "per_track.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    name = lines[1].split(",")[1]
+    path.write_text("".join([lines[0], *(x.replace(f",{name},", ",other,") for x in lines[1:])]))
+    capsys.readouterr()
+    assert _resume(part, "--set", "run.generations=3", "--workers", "1") == 2
+    err = capsys.readouterr().err
+    assert f"{path}: generation 1 names the track 'other', which this run does not train on" in err
+    assert len(_history(part)) == 3  # header and generations 1-2: nothing was trained
+
+
 # ---------------------------------------------------------------- resume refuses a changed set
 
 
