@@ -15,6 +15,7 @@ Loading the controller and whole-episode replays (no drawing) live in `app.repla
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import queue
@@ -270,9 +271,12 @@ class Mp4Writer:
         if self._thread is not None:
             self._thread.join()
         self._raise_error()
-        self._container.close()
-        with open(self.partial, "rb+") as fh:
-            os.fsync(fh.fileno())
+        try:
+            self._container.close()
+            with open(self.partial, "rb+") as fh:
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            raise self._named(exc) from None
         atomic_file.commit(self.partial, self.out)
         return self.out
 
@@ -319,7 +323,15 @@ class Mp4Writer:
 
     def _raise_error(self) -> None:
         if self._error is not None:
-            raise self._error
+            raise self._named(self._error)
+
+    def _named(self, exc: BaseException) -> BaseException:
+        """An OSError about the unfinished file (a full disk) as one about `out`, the file
+        the user named: `cannot write OUT: reason`."""
+        if isinstance(exc, OSError) and not isinstance(exc, atomic_file.WriteError):
+            reason = exc.strerror or str(exc)
+            return atomic_file.WriteError(exc.errno or errno.EIO, reason, str(self.out))
+        return exc
 
     def _encode_loop(self) -> None:
         frame = None

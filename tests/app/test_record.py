@@ -164,7 +164,10 @@ def test_cli_record_and_its_errors(run_dir, tmp_path, capsys):
     assert main([*args, "--hold", "0"]) == 0
     assert "frames" in capsys.readouterr().err and out.is_file()
     assert main(["record", str(run_dir), "-o", str(tmp_path / "sub" / "x.mp4")]) == 2
-    assert capsys.readouterr().err == f"symnav: folder {tmp_path / 'sub'} does not exist\n"
+    sub = tmp_path / "sub"
+    assert capsys.readouterr().err == (
+        f"symnav: cannot write {sub / 'x.mp4'}: folder {sub} does not exist\n"
+    )
     for name in ("best.yaml", "history.csv", "checkpoint.npz", "config.yaml"):
         before = (run_dir / name).read_bytes()
         assert main(["record", str(run_dir), "-o", str(run_dir / name)]) == 2  # never a run file
@@ -260,3 +263,20 @@ def test_preset_and_tune_from_the_command_line(run_dir, tmp_path, capsys):
         main([*args, "--preset", "placebo"])
     assert exited.value.code == 2
     assert "invalid choice: 'placebo'" in capsys.readouterr().err
+
+
+def test_a_full_disk_while_filming_names_the_film_not_its_unfinished_file(tmp_path):
+    """The encoder's thread meets ENOSPC on the .partial file; the caller is told of OUT."""
+    import errno
+
+    from symnav.app.media.record import Mp4Writer
+    from symnav.tracks.infra.atomic_file import WriteError
+
+    out = tmp_path / "v.mp4"
+    writer = Mp4Writer(out, (16, 16), 5)
+    writer._error = OSError(errno.ENOSPC, "No space left on device", str(writer.partial))
+    with pytest.raises(WriteError) as info:
+        writer.write(np.zeros((16, 16, 3), np.uint8))
+    writer.abort()
+    assert str(info.value) == f"cannot write {out}: No space left on device"
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

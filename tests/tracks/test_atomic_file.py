@@ -4,6 +4,8 @@ that leave no temporary file, and the pending and leftover temporaries."""
 
 from __future__ import annotations
 
+import errno
+import io
 import os
 import stat
 from pathlib import Path
@@ -186,7 +188,7 @@ def test_a_missing_parent_folder(tmp_path):
     ]:
         with pytest.raises(OutputPathError) as info:
             write_text_atomic(path, "x")
-        assert str(info.value) == f"folder {parent} does not exist"
+        assert str(info.value) == f"cannot write {path}: folder {parent} does not exist"
     assert _names(tmp_path) == []  # no folder made
 
 
@@ -204,7 +206,37 @@ def test_a_parent_that_is_a_file_is_an_output_path_error(tmp_path):
     parent.write_text("old", encoding="utf-8")
     with pytest.raises(OutputPathError) as info:
         write_text_atomic(parent / "out.txt", "x")
-    assert str(info.value) == f"{parent} is not a folder"
+    assert str(info.value) == f"cannot write {parent / 'out.txt'}: {parent} is not a folder"
+
+
+class _FullDisk(io.RawIOBase):
+    """A file on a full disk: every write fails, as ENOSPC does."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, data) -> int:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    def close(self) -> None:
+        if not self.closed:
+            os.close(self.fd)
+        super().close()
+
+
+def test_a_full_disk_names_the_file_and_leaves_nothing(tmp_path, monkeypatch):
+    """The write fails, and so does the close's flush of the same buffer: the error is the
+    first, naming the file asked for, and the temporary file is gone."""
+    monkeypatch.setattr(atomic_file.os, "fdopen", lambda fd, mode: io.BufferedWriter(_FullDisk(fd)))
+    path = tmp_path / "out.txt"
+    for data in ("x", "x" * 100_000):  # buffered until the flush, and written at once
+        with pytest.raises(WriteError) as info:
+            write_text_atomic(path, data)
+        assert str(info.value) == f"cannot write {path}: No space left on device"
+        assert _names(tmp_path) == []
 
 
 def test_check_target_names_the_file_to_write(tmp_path):

@@ -95,9 +95,9 @@ def check_target(path: str | os.PathLike) -> Path:
     parent = target.parent
     for folder in (*reversed(parent.parents), parent):  # the outermost first
         if folder.exists() and not folder.is_dir():
-            raise OutputPathError(f"{folder} is not a folder")
+            raise OutputPathError(f"cannot write {path}: {folder} is not a folder")
     if not parent.exists():
-        raise OutputPathError(f"folder {parent} does not exist")
+        raise OutputPathError(f"cannot write {path}: folder {parent} does not exist")
     return target
 
 
@@ -153,10 +153,16 @@ def temporary_beside(
     over the target with `commit`; the file is closed at the end, and deleted on any error
     (or a signal) in the block."""
     fd, tmp = open_temporary(path, suffix)
+    fh = os.fdopen(fd, "wb")
     try:
-        with os.fdopen(fd, "wb") as fh:
-            yield fh, tmp
+        yield fh, tmp
+        try:
+            fh.close()
+        except OSError as exc:  # (its last buffer did not fit)
+            raise WriteError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
+        with contextlib.suppress(OSError):  # a full disk fails the close's flush again; the
+            fh.close()  # descriptor is closed all the same, and the error raised is the first
         discard(tmp)
         raise
     finally:
