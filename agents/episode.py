@@ -296,8 +296,17 @@ class Simulation:
         return self._compiled is not None
 
     def begin(self, genes: np.ndarray, seeds: list[np.random.SeedSequence]) -> Episode:
-        """Place one car per chromosome (row of `genes`) on the start pose; noise from `seeds`."""
-        genes = np.atleast_2d(genes)
+        """Place one car per chromosome (row of `genes`) on the start pose; noise from `seeds`.
+        Genes must be finite numbers (a NaN would surface later as a NaN pose)."""
+        try:
+            genes = np.atleast_2d(np.asarray(genes, dtype=np.float64))
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"genes must be an array of numbers (got {type(genes).__name__})"
+            ) from None
+        if genes.ndim == 2 and not np.isfinite(genes).all():
+            car, gene = (int(i) for i in np.argwhere(~np.isfinite(genes))[0])
+            raise ValueError(f"genes must be finite (got {genes[car, gene]} at [{car}, {gene}])")
         n = len(genes)
         if n > self.capacity:
             raise ValueError(f"batch of {n} cars exceeds the world's capacity {self.capacity}")

@@ -79,11 +79,7 @@ def load_config(
 ) -> Config:
     """The defaults, then the YAML file at `path` (or a shipped config's name, such as
     `all-terrain`), then `section.key=value` overrides (a list of strings)."""
-    if isinstance(overrides, str):
-        raise TypeError(
-            f"overrides must be a list of 'section.key=value' strings (got {overrides!r})"
-        )
-    return config_module.load_config(path, tuple(overrides))
+    return config_module.load_config(path, overrides)
 
 
 def load_track(name_or_path: str | os.PathLike, vehicle: VehicleParams | None = None) -> Track:

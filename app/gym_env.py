@@ -43,7 +43,6 @@ on every track. `reset(options={"noise": SeedSequence})` gives one episode's sen
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
 import gymnasium
@@ -52,15 +51,12 @@ from gymnasium import spaces
 
 from symnav.agents.episode import Episode, Setup, Simulation
 from symnav.agents.ga import MAX_POPULATION
-from symnav.agents.seeding import training_track_seeds
+from symnav.app.gym_track_set import TrackSet, set_loaders
 from symnav.app.setup.build import build_setup, load_track
 from symnav.app.setup.config import load_config
 from symnav.app.setup.sections import Config
-from symnav.app.setup.track_sets import Loader, TrackSetError, parse_generated, track_loaders
 from symnav.app.training.train import vehicle_params
 from symnav.tracks.builtin import DEFAULT_TRACK
-from symnav.tracks.infra.located_yaml import SourceError
-from symnav.tracks.model import ParamError
 
 ENV_ID = "symnav/Track-v0"
 COLLISION_PENALTY = 1.0
@@ -77,23 +73,9 @@ def _config(config: Config | str | os.PathLike | None, overrides) -> Config:
         if overrides:
             raise ValueError("give overrides with a config file or none, not with a Config")
         return config
-    return load_config(None if config is None else Path(config), tuple(overrides))
-
-
-def _set_loaders(tracks: str | os.PathLike, config: Config, held_out: bool) -> list[Loader]:
-    """The set `tracks`: `generated:N` without SEED from `symnav train --tracks`'s seeds (the
-    config's run.seed), or with `held_out` from `symnav evaluate --tracks`'s."""
-    if isinstance(tracks, os.PathLike):
-        tracks = os.fspath(tracks)
-    if not isinstance(tracks, str):
-        raise TypeError(f"tracks must be a track set, a str (got {type(tracks).__name__})")
-    if not tracks.strip():
-        raise TrackSetError("expected generated:N, a folder, a list file or a track (got '')")
-    if tracks.startswith("generated:") and not held_out:
-        generated = parse_generated(tracks)
-        if generated.first is None:
-            return generated.loaders(training_track_seeds(config.run.seed, 0, 0, generated.n))
-    return track_loaders(tracks)
+    if config is not None and not isinstance(config, (str, os.PathLike)):
+        raise TypeError(f"config must be a Config, a str or a path (got {type(config).__name__})")
+    return load_config(config, overrides)
 
 
 def _actions(actions, n: int) -> np.ndarray:
@@ -117,59 +99,6 @@ def _actions(actions, n: int) -> np.ndarray:
 
 MAX_ENVS = MAX_POPULATION
 """Cars of one TrackVectorEnv: as many as a population (api.simulation's capacity)."""
-
-
-class _TrackSet:
-    """The tracks of a set, each loaded when first drawn, and their built simulations (one car
-    each) by track index: an environment takes one for its episodes on a track and gives it
-    back when it moves to another; at most `cache_size` given back are kept, the least recently
-    used dropped first. The cars of a vector environment share one."""
-
-    def __init__(self, loaders: list[Loader], config: Config, cache_size: int):
-        if isinstance(cache_size, bool) or not isinstance(cache_size, (int, np.integer)):
-            raise TypeError(f"cache_size must be a whole number (got {cache_size!r})")
-        if cache_size < 0:
-            raise ValueError(f"cache_size must be >= 0 simulations (got {cache_size})")
-        self.names = tuple(name for name, _ in loaders)
-        self._loads = [load for _, load in loaders]
-        self._config = config
-        self._footprint = vehicle_params(config).footprint
-        self._size = int(cache_size)
-        self._idle: list[tuple[int, Simulation]] = []  # least recently given back first
-        self.built = 0  # simulations built so far
-
-    def index(self, choice: object) -> int:
-        """The index of a track named or numbered `choice` (reset's options["track"])."""
-        if isinstance(choice, str) and choice in self.names:
-            return self.names.index(choice)
-        if not isinstance(choice, (bool, np.bool_)) and isinstance(choice, (int, np.integer)):
-            if 0 <= choice < len(self.names):
-                return int(choice)
-        raise ValueError(
-            f"options['track'] must name a track of the set or be an index from 0 to "
-            f"{len(self.names) - 1} (got {choice!r})"
-        )
-
-    def take(self, index: int) -> Simulation:
-        for i in range(len(self._idle) - 1, -1, -1):
-            if self._idle[i][0] == index:
-                return self._idle.pop(i)[1]
-        try:
-            track = self._loads[index](self._footprint)
-        except SourceError as exc:  # a track file: its error names it
-            raise TrackSetError(str(exc)) from None
-        except ValueError as exc:  # the generator's (a ParamError naming its option)
-            raise TrackSetError(f"{self.names[index]}: {exc}") from None
-        try:
-            simulation = Simulation(build_setup(self._config, track), 1)
-        except ParamError as exc:  # a rule that needs the track (the sensor's range)
-            raise TrackSetError(f"{self.names[index]}: {exc}") from None
-        self.built += 1
-        return simulation
-
-    def give(self, index: int, simulation: Simulation) -> None:
-        self._idle.append((index, simulation))
-        del self._idle[: max(0, len(self._idle) - self._size)]
 
 
 class TrackEnv(gymnasium.Env):
@@ -211,7 +140,7 @@ class TrackEnv(gymnasium.Env):
         else:
             if track is not None:
                 raise ValueError("give track (one track) or tracks (a set), not both")
-            track_set = _TrackSet(_set_loaders(tracks, cfg, bool(held_out)), cfg, cache_size)
+            track_set = TrackSet(set_loaders(tracks, cfg, bool(held_out)), cfg, cache_size)
             first = track_set.take(0)  # loaded now: a bad set or option fails here, at once
             self._start(cfg, first.setup, first, track_set, render_mode, dtype)
             self._index = 0
@@ -221,7 +150,7 @@ class TrackEnv(gymnasium.Env):
         config: Config,
         setup: Setup,
         simulation: Simulation | None,
-        track_set: _TrackSet | None,
+        track_set: TrackSet | None,
         render_mode: str | None,
         dtype: np.dtype,
     ) -> None:
@@ -295,6 +224,12 @@ class TrackEnv(gymnasium.Env):
         self._renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+            raise TypeError(f"seed must be a whole number or None (got {seed!r})")
+        if seed is not None and seed < 0:
+            raise ValueError(f"seed must be >= 0 (got {seed})")
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"options must be a dict or None (got {options!r})")
         super().reset(seed=seed)
         options = {} if options is None else options
         if self._set is not None:
@@ -510,6 +445,8 @@ class TrackVectorEnv(gymnasium.vector.VectorEnv):
         for s in seeds:
             if s is not None and (isinstance(s, bool) or not isinstance(s, int) or s < 0):
                 raise ValueError(f"each seed must be a whole number >= 0 or None (got {s!r})")
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"options must be a dict or None (got {options!r})")
         if self._cars is not None:
             return self._reset_cars(seeds, options)
         if options is not None and "track" in options:

@@ -7,7 +7,7 @@ import csv
 import io
 import itertools
 import os
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -195,9 +195,13 @@ def write_per_track(path: Path, rows: list[PerTrackRow]) -> None:
     _write_csv(path, PER_TRACK_HEADER, rows)
 
 
-def read_per_track(path: str | os.PathLike) -> list[PerTrackRow]:
+def read_per_track(
+    path: str | os.PathLike, tracks: Collection[str] | None = None
+) -> list[PerTrackRow]:
     """Read per_track.csv: the header PER_TRACK_HEADER, then rows of generations 1, 2, ...
-    (several a generation, none going back); anything else raises `RunFileError` at its line."""
+    (several a generation, none going back), each of one of `tracks` when given (a run's
+    that trains on the same tracks every generation); anything else raises `RunFileError`
+    at its line."""
     source = str(path)
     text = read_text(path, MAX_HISTORY_BYTES, RunFileError)
     header = ",".join(PER_TRACK_HEADER)
@@ -228,6 +232,11 @@ def read_per_track(path: str | os.PathLike) -> list[PerTrackRow]:
                 ("track",), f"a second row of generation {generation} for {shown(values[1])}"
             )
         seen.add(values[1])
+        if tracks is not None and values[1] not in tracks:
+            listed = ", ".join(sorted(tracks))
+            raise fail(
+                ("track",), f"not a track this run trains on ({listed}; got {shown(values[1])})"
+            )
         fractions = [
             r.number_cell((name,), value, minimum=0)
             for name, value in zip(PER_TRACK_HEADER[2:4], values[2:4])

@@ -378,6 +378,10 @@ def load_config(path: str | Path | None = None, overrides: Sequence[str | Overri
     `resolve_config`), then `--set` overrides; validated once."""
     if path is not None and not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or a Path (got {type(path).__name__})")
+    if not isinstance(overrides, (list, tuple)):  # (a str would be read letter by letter)
+        raise TypeError(
+            f"overrides must be a list of 'section.key=value' strings (got {shown(overrides)})"
+        )
     if path is not None:
         path = resolve_config(path)
     text_ = None if path is None else read_text(path, MAX_CONFIG_BYTES, ConfigError)

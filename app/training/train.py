@@ -20,11 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from symnav.agents.episode import Setup, progress_measure
-from symnav.agents.evaluate import (
-    EvaluationError,
-    SerialEvaluator,
-    default_workers,
-)
+from symnav.agents.evaluate import EvaluationError, SerialEvaluator, default_workers
 from symnav.agents.ga import best_index, sanitize_fitness
 from symnav.agents.hybrid_evaluator import make_evaluator
 from symnav.agents.optimizer import State
@@ -85,7 +81,7 @@ from symnav.tracks.model import ParamError, Track
 """Each training track's best progress per generation (app/runs/run_folder.py, PerTrackRow)."""
 
 
-class TrainingError(Exception):
+class TrainingError(ValueError):
     """A run cannot start or continue; printed without a traceback."""
 
 
@@ -496,7 +492,7 @@ class Trainer:
         folder older than per_track.csv (whose history.csv has no success_rate column either).
         TrainingError when the file is missing or ends before that generation: it is never
         rewritten with only the resumed generations."""
-        path = self.folder / PER_TRACK
+        path = self.folder / PER_TRACK  # (with resampling, its tracks change: not checked)
         if generation == 0:
             return []
         older = any(row.success_rate is None for row in history)  # an older symnav's folder
@@ -507,15 +503,8 @@ class Trainer:
                 f"{path}: missing (it holds every generation's progress on each track); the "
                 "run cannot continue without losing it"
             )
-        kept = [r for r in read_per_track(path) if r.generation <= generation]
-        names = {t.name for t in self.tracks}
-        strange = [r for r in kept if r.track not in names]
-        if strange and not self.config.track.resample_every:  # (resampled: other names before)
-            raise TrainingError(
-                f"{path}: generation {strange[0].generation} names the track "
-                f"{strange[0].track!r}, which this run does not train on "
-                f"({', '.join(sorted(names))}); the file belongs to another run"
-            )
+        names = None if self.config.track.resample_every else {t.name for t in self.tracks}
+        kept = [r for r in read_per_track(path, names) if r.generation <= generation]
         if not older and (not kept or kept[-1].generation < generation):
             last = kept[-1].generation if kept else 0
             raise TrainingError(

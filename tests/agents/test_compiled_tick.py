@@ -160,14 +160,16 @@ def test_the_batched_backend_is_compiled_by_default_and_the_pymunk_one_never() -
         Simulation(pymunk, 2, compiled=True)
 
 
-def test_non_finite_weights_are_refused_as_the_numpy_tick_refuses_them() -> None:
+def test_non_finite_genes_are_refused_by_name_on_either_tick() -> None:
     setup = _setup(track_file.load("map1"))
     genes, seeds = _genes(setup, 3, seed=0)
-    genes[1, 0] = np.nan
+    genes[1, 4] = np.nan
     for compiled in (False, True):
         sim = Simulation(setup, 3, compiled=compiled)
-        with pytest.raises(ValueError, match="new_states must be finite"):
+        with pytest.raises(ValueError, match=r"^genes must be finite \(got nan at \[1, 4\]\)$"):
             sim.run(genes, seeds)
+        with pytest.raises(TypeError, match=r"^genes must be an array of numbers \(got str\)$"):
+            sim.run("x", seeds)
 
 
 @pytest.mark.parametrize("name", [*(f"map{i}" for i in range(1, 11)), "gen3", "gen11"])

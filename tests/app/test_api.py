@@ -137,3 +137,28 @@ def test_api_arguments_of_the_wrong_type_name_the_argument():
         api.load_config(None, "ga.population=50")
     with pytest.raises(TypeError, match="path must be a str or a Path"):
         api.load_config(5)
+    with pytest.raises(TypeError, match=r"overrides must be a list .*\(got \{'ga.population'"):
+        api.load_config(overrides={"ga.population": 10})
+
+
+def test_the_environments_and_the_simulation_name_a_wrong_argument():
+    """Each refusal is a ValueError or TypeError naming the argument, not a later failure."""
+    import pytest
+
+    from symnav.app.gym_env import TrackEnv, TrackVectorEnv
+    from symnav.app.training.train import TrainingError
+
+    env, vector = TrackEnv(), TrackVectorEnv(3)
+    cases = [
+        (lambda: env.reset(seed="a"), TypeError, "seed must be a whole number or None"),
+        (lambda: env.reset(seed=-1), ValueError, "seed must be >= 0 (got -1)"),
+        (lambda: env.reset(options=5), TypeError, "options must be a dict or None (got 5)"),
+        (lambda: vector.reset(options=5), TypeError, "options must be a dict or None (got 5)"),
+        (lambda: TrackVectorEnv(2, config=5), TypeError, "config must be a Config, a str or"),
+        (lambda: TrackEnv(overrides="x"), TypeError, "overrides must be a list"),
+    ]
+    for call, kind, message in cases:
+        with pytest.raises(kind) as info:
+            call()
+        assert str(info.value).startswith(message)
+    assert issubclass(TrainingError, ValueError)  # api.train's refusals are ValueErrors too

@@ -566,7 +566,7 @@ def test_a_per_track_csv_of_another_run_is_refused_on_resume(tmp_path, capsys, a
     capsys.readouterr()
     assert _resume(part, "--set", "run.generations=3", "--workers", "1") == 2
     err = capsys.readouterr().err
-    assert f"{path}: generation 1 names the track 'other', which this run does not train on" in err
+    assert f"{path}:2:1: track: not a track this run trains on (" in err and "got 'other')" in err
     assert len(_history(part)) == 3  # header and generations 1-2: nothing was trained
 
 
