@@ -40,6 +40,7 @@ from pymunk._chipmunk_cffi import ffi, lib
 
 from symnav.physics.vehicle import VehicleParams
 from symnav.tracks.geometry import box_corners, box_leaves_rect, box_overlaps_rects, obstacle_rects
+from symnav.tracks.infra import signals
 from symnav.tracks.infra.jit import kernel
 from symnav.tracks.model import Track
 
@@ -399,14 +400,16 @@ class World:
             poses = self._poses[self._row_cars]
             self._records[self._rows, 0] = poses[:, 2]
             self._records[self._rows, 1:] = poses[:, :2]
+        before = signals.stopping()  # (a stop raised in a collision callback is dropped)
         if self.plain_pymunk:
             self._advance_plain()
-            return
-        set_bodies, step, dt = lib.cpSpaceEachBody, lib.cpSpaceStep, self.vehicle.dt
-        for batch in self._live:
-            batch.floats.num = 0
-            set_bodies(batch.space, _SET_BODY, batch.data)
-            step(batch.space, dt)
+        else:
+            set_bodies, step, dt = lib.cpSpaceEachBody, lib.cpSpaceStep, self.vehicle.dt
+            for batch in self._live:
+                batch.floats.num = 0
+                set_bodies(batch.space, _SET_BODY, batch.data)
+                step(batch.space, dt)
+        signals.raise_if_swallowed(before)
 
     def _advance_plain(self) -> None:
         """`_advance` through pymunk's public API only: the reference the direct calls are

@@ -222,3 +222,36 @@ def test_an_ignored_signal_stays_ignored():
     finally:
         signals.reset()
         signal.signal(signal.SIGHUP, before)
+
+
+def test_a_stop_raised_inside_a_pymunk_callback_is_not_lost(monkeypatch):
+    """cffi drops an exception raised in a collision callback; the step raises it again."""
+    import numpy as np
+
+    from symnav.agents.episode import Simulation
+    from symnav.app import api
+    from symnav.app.setup.build import build_setup
+    from symnav.physics.world import World
+
+    begin = World._on_begin
+
+    def interrupted(self, arbiter, space, data):
+        begin(self, arbiter, space, data)
+        signal.raise_signal(signal.SIGTERM)  # the graceful stop, inside the callback
+
+    monkeypatch.setattr(World, "_on_begin", interrupted)
+    dropped = []  # what cffi hands to sys.unraisablehook: the exception it did not raise
+    monkeypatch.setattr(sys, "unraisablehook", lambda info: dropped.append(info.exc_type))
+    setup = build_setup(api.load_config(), api.load_track("map6"))  # straight on: a wall
+    simulation = Simulation(setup, 1)
+    before = {signum: signal.getsignal(signum) for signum in signals.SIGNALS}
+    try:
+        signals.install()
+        with pytest.raises(signals.Stopped) as stop:
+            simulation.run(np.zeros((1, setup.network.n_genes)), [np.random.SeedSequence(0)])
+        assert stop.value.signum == signal.SIGTERM
+    finally:
+        signals.reset()
+        for signum, handler in before.items():
+            signal.signal(signum, handler)
+    assert dropped == [signals.Stopped]

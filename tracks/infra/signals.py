@@ -114,6 +114,17 @@ def stopping() -> int | None:
     return _stopping
 
 
+def raise_if_swallowed(before: int | None) -> None:
+    """Raise the Stopped of a signal that came since `stopping()` was `before`, around a C
+    call that runs Python callbacks (pymunk's collision handlers): cffi prints an exception
+    raised in a callback ("Exception ignored from cffi callback") and drops it, so the
+    graceful stop raised there would be lost. Outside such a call the handler's own Stopped
+    has left already, and this line is never reached."""
+    now = _stopping
+    if before is None and now is not None:
+        raise Stopped(now)
+
+
 def _handle(signum: int, frame: FrameType | None) -> None:
     global _stopping
     if _stopping is None:
