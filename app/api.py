@@ -95,6 +95,8 @@ def load_track(name_or_path: str | os.PathLike, vehicle: VehicleParams | None = 
 def load_run(folder: str | os.PathLike) -> Run:
     """Read a run folder (its history.csv and best.yaml); a missing or damaged file raises
     its `SourceError` (RunFileError, ControllerError), naming the file."""
+    if not isinstance(folder, (str, os.PathLike)):
+        raise TypeError(f"folder must be a str or a path (got {type(folder).__name__})")
     folder = Path(folder)
     best = read_best(best_yaml_path(folder))
     history = tuple(read_history(folder / HISTORY))
@@ -171,7 +173,11 @@ def evaluate(
     settings (config.REPLAY_KEYS), as `symnav evaluate --set`. Returns {success, collided,
     ticks, progress [px], progress_fraction, fitness [px^2/tick]}.
     """
-    controller = _controller(best, track, seed, tuple(overrides))
+    if not isinstance(best, (str, os.PathLike, Run)):
+        raise TypeError(
+            f"best must be a best.yaml, a run folder or a Run (got {type(best).__name__})"
+        )
+    controller = _controller(best, track, seed, config_module.overrides_list(overrides))
     simulation = Simulation(controller.setup, 1)
     outcome = simulation.run(controller.genes[None, :], [controller.noise])
     result = {

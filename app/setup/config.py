@@ -373,15 +373,22 @@ def resolve_config(path: str | Path) -> Path:
     return Path(path)
 
 
+def overrides_list(overrides: object) -> tuple:
+    """`overrides` as given to the API: a list or tuple (a str would be read letter by letter,
+    a dict by its keys); TypeError naming it otherwise."""
+    if not isinstance(overrides, (list, tuple)):
+        raise TypeError(
+            f"overrides must be a list of 'section.key=value' strings (got {shown(overrides)})"
+        )
+    return tuple(overrides)
+
+
 def load_config(path: str | Path | None = None, overrides: Sequence[str | Override] = ()) -> Config:
     """Defaults, then the YAML file at `path` (or the shipped config of that name, see
     `resolve_config`), then `--set` overrides; validated once."""
     if path is not None and not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or a Path (got {type(path).__name__})")
-    if not isinstance(overrides, (list, tuple)):  # (a str would be read letter by letter)
-        raise TypeError(
-            f"overrides must be a list of 'section.key=value' strings (got {shown(overrides)})"
-        )
+    overrides = overrides_list(overrides)
     if path is not None:
         path = resolve_config(path)
     text_ = None if path is None else read_text(path, MAX_CONFIG_BYTES, ConfigError)

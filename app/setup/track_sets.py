@@ -29,7 +29,7 @@ from symnav.agents.seeding import (
     validation_track_seeds,
 )
 from symnav.tracks import builtin, track_file
-from symnav.tracks.infra.source_file import read_text
+from symnav.tracks.infra.source_file import file_kind, read_text
 from symnav.tracks.model import CarFootprint, ParamError, Track
 
 HELD_OUT_SEED = TRAINING_TRACK_SEEDS
@@ -149,8 +149,13 @@ def check_entry(spec: str) -> None:
     is loaded)."""
     if spec.startswith("generated:"):
         parse_generated(spec)
-    elif not (builtin.is_builtin(spec) or builtin.set_folder(spec) or Path(spec).exists()):
-        raise TrackSetError(builtin.missing(spec))
+    elif not (builtin.is_builtin(spec) or builtin.set_folder(spec)):
+        path = Path(spec)
+        if not path.exists():
+            raise TrackSetError(builtin.missing(spec))
+        if not (path.is_file() or path.is_dir()):
+            kind = file_kind(path.stat().st_mode)
+            raise TrackSetError(f"{spec} is {kind}, not a track file, a list file or a folder")
 
 
 def track_loaders(spec: str) -> list[Loader]:

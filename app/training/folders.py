@@ -149,6 +149,12 @@ def continue_run(trainer: Trainer) -> int:
     folder = trainer.folder
     crash_report.set_run_folder(folder)
     if not os.path.lexists(folder / CHECKPOINT):  # (a folder or FIFO there: refused)
+        held = read_history(folder / HISTORY) if os.path.lexists(folder / HISTORY) else []
+        if len(held) > 1:  # (history.csv is written just before the checkpoint: one may lead)
+            raise TrainingError(
+                f"{folder / CHECKPOINT}: missing, but {folder / HISTORY} holds generations "
+                f"1..{len(held)}; the run cannot continue without losing them"
+            )
         trainer.reporter.line(f"{folder} has no checkpoint yet: starting from generation 1")
         return start_run(trainer)
     checkpoint = read_checkpoint(folder)

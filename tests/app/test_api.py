@@ -157,6 +157,11 @@ def test_the_environments_and_the_simulation_name_a_wrong_argument():
         (lambda: TrackVectorEnv(2, config=5), TypeError, "config must be a Config, a str or"),
         (lambda: TrackEnv(overrides="x"), TypeError, "overrides must be a list"),
     ]
+    cases += [
+        (lambda: api.evaluate(5), TypeError, "best must be a best.yaml, a run folder or a Run"),
+        (lambda: api.load_run(5), TypeError, "folder must be a str or a path (got int)"),
+        (lambda: api.evaluate("b.yaml", overrides="x"), TypeError, "overrides must be a list"),
+    ]
     for call, kind, message in cases:
         with pytest.raises(kind) as info:
             call()

@@ -192,6 +192,7 @@ def test_a_damaged_or_missing_evaluation_is_one_line_or_a_failure(tmp_path, caps
         ("map99", "no built-in track or file named 'map99'; did you mean map9?"),
         ('"generated:abc"', "expected generated:N or generated:N:SEED"),
         ('"generated:5,colour=red"', "unknown generator option 'colour'"),
+        ("/dev/zero", "/dev/zero is a character device, not a track file, a list file or a folder"),
     ],
 )
 def test_an_evaluate_entry_naming_nothing_is_refused_before_any_run(entry, message):

@@ -570,6 +570,25 @@ def test_a_per_track_csv_of_another_run_is_refused_on_resume(tmp_path, capsys, a
     assert len(_history(part)) == 3  # header and generations 1-2: nothing was trained
 
 
+def test_a_lost_checkpoint_is_refused_once_the_history_has_outrun_it(tmp_path, capsys):
+    """history.csv is written just before the checkpoint: one row without a checkpoint is a
+    run stopped in between (it starts again), two are a deleted checkpoint (refused)."""
+    part = tmp_path / "part"
+    assert _train(part, "--generations", "2", "--workers", "1") == 0
+    (part / "checkpoint.npz").unlink()
+    capsys.readouterr()
+    assert _resume(part, "--set", "run.generations=3", "--workers", "1") == 2
+    assert capsys.readouterr().err.endswith(
+        f"{part / 'checkpoint.npz'}: missing, but {part / 'history.csv'} holds generations "
+        "1..2; the run cannot continue without losing them\n"
+    )
+    assert len(_history(part)) == 3  # untouched
+    lines = (part / "history.csv").read_text().splitlines(keepends=True)
+    (part / "history.csv").write_text("".join(lines[:2]))
+    assert _resume(part, "--set", "run.generations=3", "--workers", "1") == 0
+    assert len(_history(part)) == 4  # generations 1-3, from the start
+
+
 # ---------------------------------------------------------------- resume refuses a changed set
 
 
