@@ -28,7 +28,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         chosen = chosen.only(args.only)
     if args.seeds is not None:
         chosen = chosen.with_seeds(args.seeds)
-    chosen.with_readings(args.readings)  # an unknown reading is refused before anything runs
+    try:  # an unknown reading is refused before anything runs
+        chosen.with_readings(args.readings)
+    except suite_file.SuiteError as exc:
+        raise UserError(f"reproduce: --readings: {exc.message}") from None
     copy = args.out / "suite.yaml"
     if args.out.is_dir() and not copy.is_file():
         others = sorted(p.name for p in args.out.iterdir() if p.name != "runs")

@@ -30,6 +30,7 @@ from symnav.app.setup.config import (
     config_from_text,
     resolve_config,
 )
+from symnav.app.setup.sections import Config
 from symnav.tracks.infra import located_yaml
 from symnav.tracks.infra.located_yaml import FieldPath, LocatedDocument, SourceError, shown
 from symnav.tracks.infra.source_file import read_text
@@ -80,7 +81,7 @@ class _Reader(TypedReader):
         )
         self.base: tuple[str, str] | None = None  # (text, source) of the suite's `config`
 
-    def config(self, items: tuple[str, ...]):
+    def config(self, items: tuple[str, ...]) -> Config:
         """The config every run starts from (the suite's `config`, or the defaults), then
         `items`; ConfigError when they do not make one."""
         text_, source = self.base or (None, None)
@@ -95,9 +96,11 @@ class _Reader(TypedReader):
             )
         return value
 
-    def kinds(self, path: FieldPath, value: Any) -> tuple[str, ...]:
-        """A list of network kinds (KINDS)."""
+    def kinds(self, path: FieldPath, value: Any, *, empty: bool = False) -> tuple[str, ...]:
+        """A list of network kinds (KINDS); at least one unless `empty`."""
         kinds = self.strings(path, value)
+        if not kinds and not empty:
+            raise self.fail(path, f"expected at least one kind of {', '.join(KINDS)} (got [])")
         for k, kind in enumerate(kinds):
             self.choice((*path, k), kind, KINDS)
         return kinds
@@ -177,7 +180,7 @@ def _readings(r: _Reader, value: Any, shared: tuple[str, ...]) -> dict[str, Read
                 field_ = ".".join(str(p) for p in exc.path)
                 message = f"{field_}: {exc.message}" if field_ else f"{exc.message} (got {item!r})"
                 raise r.fail((*where, "set", k), message) from None
-        kinds = r.kinds((*where, "kinds"), body.get("kinds", []))
+        kinds = r.kinds((*where, "kinds"), body.get("kinds", []), empty=True)  # []: every kind
         found[id_] = Reading(
             id_,
             r.string((*where, "title"), body["title"]),
@@ -395,7 +398,23 @@ def _check_items(
             message = f"{field_}: {exc.message}" if field_ else f"{exc.message} (got {item!r})"
             raise r.fail((*path, i), message) from None
     try:
-        r.config((*shared, *items))
+        config = r.config((*shared, *items))
     except ConfigError as exc:
         field_ = ".".join(str(p) for p in exc.path)
         raise r.fail(path, f"{field_}: {exc.message}{after}") from None
+    _check_tracks(r, path, config, after)
+
+
+def _check_tracks(r: _Reader, path: FieldPath, config: Config, after: str) -> None:
+    """The tracks a run of `config` trains on exist (track.names' entries, else track.name):
+    refused when the suite is read, not after its other runs have trained."""
+    from symnav.app.setup.track_sets import TrackSetError, check_entry
+
+    key, entries = (
+        ("names", config.track.names) if config.track.names else ("name", [config.track.name])
+    )
+    for entry in entries:
+        try:
+            check_entry(entry)
+        except TrackSetError as exc:
+            raise r.fail(path, f"track.{key}: {exc.message}{after}") from None

@@ -201,3 +201,24 @@ def test_an_evaluate_entry_naming_nothing_is_refused_before_any_run(entry, messa
         parse_suite(text, "curve.yaml")
     assert f"experiments[0].evaluate[0]: {message}" in str(err.value)
     parse_suite(CURVE.replace('evaluate: ["generated:2:7"]', "evaluate: [map7, hand]"), "c.yaml")
+
+
+@pytest.mark.parametrize(
+    ("items", "key"), [('"track.names=[map99]"', "names"), ('"track.name=map99"', "name")]
+)
+def test_a_setting_that_trains_on_no_track_is_refused_before_any_run(items, key):
+    """track.names (else track.name) of a setting's runs must name tracks, as evaluate's do."""
+    text = CURVE.replace('set: ["track.names=[generated:1]"]', f"set: [{items}]")
+    with pytest.raises(SuiteError) as err:
+        parse_suite(text, "curve.yaml")
+    expected = f"experiments[0].settings[0].set: track.{key}: no built-in track or file named"
+    assert expected in str(err.value)
+
+
+def test_an_experiment_of_no_kind_is_refused_at_its_kinds():
+    text = CURVE.replace("kinds: [symmetric]", "kinds: []")
+    assert text != CURVE
+    with pytest.raises(SuiteError) as err:
+        parse_suite(text, "curve.yaml")
+    expected = "experiments[0].kinds: expected at least one kind of symmetric, unconstrained"
+    assert f"{expected} (got [])" in str(err.value)

@@ -293,7 +293,8 @@ def test_reproduce_refuses_an_unknown_reading_before_anything_runs(tmp_path, cap
         == 2
     )
     err = capsys.readouterr().err.strip()
-    assert err.endswith(
-        "quick.yaml: readings: no reading 'bogus' (the suite has default, elitism_fill, or all)"
+    assert err == (
+        "symnav: reproduce: --readings: no reading 'bogus' (the suite has default, elitism_fill,"
+        " or all)"
     )
     assert "\n" not in err and not out.exists()
