@@ -28,11 +28,12 @@ from symnav.app.training.folders import (
     RESUMABLE,
     continue_run,
     lock_run_folder,
+    run_track,
     start_run,
     with_absolute_track,
 )
 from symnav.app.training.reporter import Reporter
-from symnav.app.training.train import Trainer, TrainingError, run_track
+from symnav.app.training.train import Trainer, TrainingError
 from symnav.tracks import builtin
 from symnav.tracks.infra.atomic_file import leftover_temporaries, write_text_atomic
 

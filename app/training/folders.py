@@ -18,7 +18,7 @@ from symnav.app.runs.checkpoint import (
 from symnav.app.runs.history import (
     read_history,
 )
-from symnav.app.runs.provenance import track_text
+from symnav.app.runs.provenance import track_sha256, track_text
 from symnav.app.runs.run_folder import (
     CHECKPOINT,
     CONFIG,
@@ -27,6 +27,7 @@ from symnav.app.runs.run_folder import (
     TRACK_COPY,
 )
 from symnav.app.runs.run_lock import RunLock, RunLockError
+from symnav.app.setup.build import load_track
 from symnav.app.setup.config import (
     MAX_CONFIG_BYTES,
     ConfigError,
@@ -35,15 +36,17 @@ from symnav.app.setup.config import (
     dumps_config,
     load_run_config,
     run_config_from_text,
+    vehicle_params,
 )
 from symnav.app.setup.sections import SECTIONS, Config
 from symnav.app.training.reporter import Reporter
-from symnav.app.training.train import Trainer, TrainingError, run_track
-from symnav.tracks import builtin
+from symnav.app.training.train import Trainer, TrainingError
+from symnav.tracks import builtin, track_file
 from symnav.tracks.infra.atomic_file import (
     leftover_temporaries,
     write_text_atomic,
 )
+from symnav.tracks.infra.located_yaml import SourceError
 from symnav.tracks.infra.source_file import read_text
 from symnav.tracks.model import Track
 
@@ -60,6 +63,26 @@ RESUMABLE = {
 RUN_CONFIG_HEADER = "# the resolved config of this run folder, written by symnav train\n"
 """The first line of a run's config.yaml: what tells a run folder from a folder that merely
 holds a config.yaml (which --resume must never overwrite)."""
+
+
+def run_track(config: Config, folder: Path, say=None) -> Track:
+    """The track a run folder trained on: its copy `track.yaml` (`say(note)` is told when the
+    track its config names has changed since), or, in a folder older than copies, the one
+    its config names."""
+    vehicle = vehicle_params(config)
+    copy = folder / TRACK_COPY
+    if not os.path.lexists(copy):  # (a FIFO or folder there is refused by the loader)
+        return load_track(config.track.name, vehicle)
+    track = track_file.load(copy, vehicle.footprint)
+    if say is not None:
+        try:
+            named = load_track(config.track.name, vehicle)
+        except SourceError:
+            named = None
+        if named is None or track_sha256(named) != track_sha256(track):
+            what = "cannot be read" if named is None else "has changed since the run began"
+            say(f"{config.track.name} {what}; using the run's own copy {copy}")
+    return track
 
 
 def lock_run_folder(folder: Path) -> RunLock:

@@ -69,7 +69,6 @@ from symnav.app.setup.sections import Config, RunSection
 from symnav.app.setup.track_sets import TrackSetError, TrainingSet
 from symnav.app.training import run_end, validation
 from symnav.app.training.reporter import Reporter, say_always
-from symnav.tracks import track_file
 from symnav.tracks.infra import signals
 from symnav.tracks.infra.atomic_file import (
     write_bytes_atomic,
@@ -100,24 +99,15 @@ def _budget_spent(run: RunSection, history: list[HistoryRow]) -> bool:
     return 0 < run.car_tick_budget <= car_ticks_spent(history)
 
 
-def run_track(config: Config, folder: Path, say=None) -> Track:
-    """The track a run folder trained on: its copy `track.yaml` (`say(note)` is told when the
-    track its config names has changed since), or, in a folder older than copies, the one
-    its config names."""
-    vehicle = vehicle_params(config)
-    copy = folder / TRACK_COPY
-    if not os.path.lexists(copy):  # (a FIFO or folder there is refused by the loader)
+def _config_track(config: Config, vehicle) -> Track:
+    """The track `config.track.name` names; a name that names no track file is a TrainingError
+    naming the key, as track.names' are (a file's own error names the file and its line)."""
+    try:
         return load_track(config.track.name, vehicle)
-    track = track_file.load(copy, vehicle.footprint)
-    if say is not None:
-        try:
-            named = load_track(config.track.name, vehicle)
-        except SourceError:
-            named = None
-        if named is None or track_sha256(named) != track_sha256(track):
-            what = "cannot be read" if named is None else "has changed since the run began"
-            say(f"{config.track.name} {what}; using the run's own copy {copy}")
-    return track
+    except SourceError as exc:
+        if exc.line > 0:  # a problem at a line of the file: FILE:LINE names it
+            raise
+        raise TrainingError(f"track.name: {exc}") from None
 
 
 def training_set(config: Config) -> TrainingSet | None:
@@ -155,7 +145,7 @@ class Trainer:
         if self.training_set is not None:
             tracks = self._load_set(0)
         else:
-            tracks = [track if track is not None else load_track(config.track.name, vehicle)]
+            tracks = [track if track is not None else _config_track(config, vehicle)]
         self.epoch = 0
         self.rule = success_rule(config)
         self.confirmation: Confirmation | None = None

@@ -49,3 +49,12 @@ def test_a_misspelt_name_names_the_closest_built_in_in_every_command(argv, capsy
 def test_noise_seeds_without_a_set_is_refused(capsys):
     assert main(["evaluate", "no-run", "--noise-seeds", "3"]) == 2
     assert "--noise-seeds draws on a set: give --tracks" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("how", [["--track"], ["--set"]])
+def test_train_names_the_key_of_a_track_that_is_no_track_file(tmp_path, capsys, how):
+    """As track.names' errors do: `track.name: PATH: why`."""
+    given = [*how, str(tmp_path) if how == ["--track"] else f"track.name={tmp_path}"]
+    assert main(["train", *given, "-q", "--generations", "1", "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert err == f"symnav: train: track.name: {tmp_path}: is a folder, not a file\n"
