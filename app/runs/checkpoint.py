@@ -257,16 +257,20 @@ def read_checkpoint(folder: str | os.PathLike) -> Checkpoint:
         raise fail("population", f"expected at least 1 x 1 genes (got {size} x {n_genes})")
     if not np.isfinite(population).all():
         raise fail("population", f"expected finite genes (got {_first_bad(population)})")
-    fitness = array("fitness", "f", (size,), f"({size},) floats, one per individual")
+    fitness = array("fitness", "f", (size,), f"({size},) floats, one per individual of population")
     if not np.isfinite(fitness).all():  # (a car's fitness is distance^2 / ticks: finite)
         raise fail("fitness", f"expected finite numbers (got {_first_bad(fitness)})")
-    genes = array("leader_genes", "f", (generation, n_genes), f"({generation}, {n_genes}) floats")
+    per = f"one a generation (generation is {generation})"
+    shape = f"({generation}, {n_genes}) floats, {per}, of population's {n_genes} genes"
+    genes = array("leader_genes", "f", (generation, n_genes), shape)
     if not np.isfinite(genes).all():
         raise fail("leader_genes", f"expected finite genes (got {_first_bad(genes)})")
-    leader_fitness = array("leader_fitness", "f", (generation,), f"({generation},) floats")
+    leader_fitness = array("leader_fitness", "f", (generation,), f"({generation},) floats, {per}")
     if not np.isfinite(leader_fitness).all():
         raise fail("leader_fitness", f"expected finite numbers (got {_first_bad(leader_fitness)})")
-    individual = array("leader_individual", "iu", (generation,), f"({generation},) whole numbers")
+    individual = array(
+        "leader_individual", "iu", (generation,), f"({generation},) whole numbers, {per}"
+    )
     outside = (individual < 0) | (individual >= size)
     if outside.any():
         k = int(np.argmax(outside))

@@ -629,11 +629,13 @@ def test_an_array_of_the_wrong_shape(tmp_path, run_dir):
     )
     path = _save(tmp_path / "cp", {**arrays, "fitness": arrays["fitness"][:5]})
     assert _raises(read_checkpoint, path.parent) == (
-        f"{path}: fitness: expected (12,) floats, one per individual (got shape (5,) of float64)"
+        f"{path}: fitness: expected (12,) floats, one per individual of population "
+        "(got shape (5,) of float64)"
     )
     path = _save(tmp_path / "cp", {**arrays, "leader_genes": arrays["leader_genes"][:, :4]})
     assert _raises(read_checkpoint, path.parent) == (
-        f"{path}: leader_genes: expected (2, 32) floats (got shape (2, 4) of float64)"
+        f"{path}: leader_genes: expected (2, 32) floats, one a generation (generation is 2), "
+        "of population's 32 genes (got shape (2, 4) of float64)"
     )
 
 
