@@ -235,12 +235,15 @@ def test_a_stop_raised_inside_a_pymunk_callback_is_not_lost(monkeypatch):
 
     begin = World._on_begin
 
+    inside = []
+
     def interrupted(self, arbiter, space, data):
         begin(self, arbiter, space, data)
+        inside.append(True)
         signal.raise_signal(signal.SIGTERM)  # the graceful stop, inside the callback
 
     monkeypatch.setattr(World, "_on_begin", interrupted)
-    dropped = []  # what cffi hands to sys.unraisablehook: the exception it did not raise
+    dropped = []  # what cffi hands on to sys.unraisablehook (to print): nothing of ours
     monkeypatch.setattr(sys, "unraisablehook", lambda info: dropped.append(info.exc_type))
     setup = build_setup(api.load_config(), api.load_track("map6"))  # straight on: a wall
     simulation = Simulation(setup, 1)
@@ -254,4 +257,5 @@ def test_a_stop_raised_inside_a_pymunk_callback_is_not_lost(monkeypatch):
         signals.reset()
         for signum, handler in before.items():
             signal.signal(signum, handler)
-    assert dropped == [signals.Stopped]
+    assert inside == [True] and dropped == []
+    assert sys.unraisablehook is not signals._unraisable  # reset() put the hook back

@@ -31,6 +31,7 @@ _KILL = getattr(signal, "SIGKILL", signal.SIGTERM)  # Windows: os.kill terminate
 
 _stopping: int | None = None  # the signal that started the graceful stop
 _previous: dict[int, object] = {}  # the handlers install() replaced
+_previous_unraisable = sys.unraisablehook  # the hook install() wrapped
 
 
 class Stopped(KeyboardInterrupt):
@@ -79,7 +80,7 @@ def install() -> None:
     rule of `signal.signal`). A signal ignored on entry stays ignored (`nohup` ignores
     SIGHUP, a shell's background job SIGINT). Installing twice keeps the first saved
     handlers."""
-    global _stopping
+    global _stopping, _previous_unraisable
     _stopping = None
     for signum in SIGNALS:
         previous = signal.getsignal(signum)
@@ -87,6 +88,8 @@ def install() -> None:
             continue
         _previous[signum] = previous
         signal.signal(signum, _handle)
+    if sys.unraisablehook is not _unraisable:
+        _previous_unraisable, sys.unraisablehook = sys.unraisablehook, _unraisable
 
 
 def reset() -> None:
@@ -94,6 +97,8 @@ def reset() -> None:
     from Python) and forget a graceful stop in progress; handlers not ours are left alone."""
     global _stopping
     _stopping = None
+    if sys.unraisablehook is _unraisable:
+        sys.unraisablehook = _previous_unraisable
     for signum in SIGNALS:
         previous = _previous.pop(signum, None)
         if signal.getsignal(signum) is not _handle:
@@ -123,6 +128,15 @@ def raise_if_swallowed(before: int | None) -> None:
     now = _stopping
     if before is None and now is not None:
         raise Stopped(now)
+
+
+def _unraisable(info) -> None:
+    """sys.unraisablehook while installed: a Stopped that a C callback could not raise is
+    not printed as "Exception ignored" with its traceback; `raise_if_swallowed` raises it
+    again. Anything else goes to the hook that was there before."""
+    if isinstance(info.exc_value, Stopped):
+        return
+    _previous_unraisable(info)
 
 
 def _handle(signum: int, frame: FrameType | None) -> None:
