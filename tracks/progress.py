@@ -87,7 +87,7 @@ def blocked_cells(track: Track, cell: float, clearance: float) -> np.ndarray:
         j1 = min(grid.rows, math.ceil((max(y0, y1) + clearance) / cell + 0.5))
         if i0 >= i1 or j0 >= j1:
             continue
-        px, py = np.meshgrid(xs[i0:i1], ys[j0:j1])
+        px, py = xs[None, i0:i1], ys[j0:j1, None]  # (broadcast: meshgrid's values, uncopied)
         dx, dy = x1 - x0, y1 - y0
         t = np.clip(((px - x0) * dx + (py - y0) * dy) / (dx * dx + dy * dy), 0.0, 1.0)
         near = np.hypot(px - (x0 + t * dx), py - (y0 + t * dy)) < clearance
