@@ -21,6 +21,7 @@ from symnav.agents.network import NetworkSpec, Weights, forward, subset
 from symnav.physics.sensors import BeamNoise, SensorSpec, make_rangefinder
 from symnav.physics.vehicle import VehicleParams, bicycle_step, front_centres, steering_from_outputs
 from symnav.physics.world import World
+from symnav.tracks.infra import signals
 from symnav.tracks.model import ParamError, Track
 from symnav.tracks.progress import (
     DEFAULT_CELL,
@@ -519,4 +520,5 @@ class Simulation:
                     trace.progress.append(prog_full)
                 if on_tick is not None:
                     on_tick(episode.tick, full, rng_full, prog_full)
+        signals.raise_if_swallowed()  # (the compiled path steps no pymunk world)
         return episode.outcome()

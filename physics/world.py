@@ -400,7 +400,6 @@ class World:
             poses = self._poses[self._row_cars]
             self._records[self._rows, 0] = poses[:, 2]
             self._records[self._rows, 1:] = poses[:, :2]
-        before = signals.stopping()  # (a stop raised in a collision callback is dropped)
         if self.plain_pymunk:
             self._advance_plain()
         else:
@@ -409,7 +408,7 @@ class World:
                 batch.floats.num = 0
                 set_bodies(batch.space, _SET_BODY, batch.data)
                 step(batch.space, dt)
-        signals.raise_if_swallowed(before)
+        signals.raise_if_swallowed()  # (a stop raised in a collision callback is dropped)
 
     def _advance_plain(self) -> None:
         """`_advance` through pymunk's public API only: the reference the direct calls are

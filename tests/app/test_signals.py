@@ -259,3 +259,29 @@ def test_a_stop_raised_inside_a_pymunk_callback_is_not_lost(monkeypatch):
             signal.signal(signum, handler)
     assert inside == [True] and dropped == []
     assert sys.unraisablehook is not signals._unraisable  # reset() put the hook back
+
+
+def test_a_dropped_stop_is_raised_once_by_the_next_check(monkeypatch):
+    """Any C callback (numba's through ctypes, an import lock's) hands the Stopped it cannot
+    raise to sys.unraisablehook; the next check raises it, once; other exceptions are
+    printed as before."""
+    import types
+
+    printed = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda info: printed.append(info.exc_value))
+    before = {signum: signal.getsignal(signum) for signum in signals.SIGNALS}
+    try:
+        signals.install()
+        signals.raise_if_swallowed()  # nothing dropped: nothing raised
+        sys.unraisablehook(types.SimpleNamespace(exc_value=signals.Stopped(signal.SIGHUP)))
+        other = ValueError("not ours")
+        sys.unraisablehook(types.SimpleNamespace(exc_value=other))
+        with pytest.raises(signals.Stopped) as stop:
+            signals.raise_if_swallowed()
+        assert stop.value.signum == signal.SIGHUP
+        signals.raise_if_swallowed()  # raised once
+        assert printed == [other]
+    finally:
+        signals.reset()
+        for signum, handler in before.items():
+            signal.signal(signum, handler)

@@ -32,6 +32,7 @@ _KILL = getattr(signal, "SIGKILL", signal.SIGTERM)  # Windows: os.kill terminate
 _stopping: int | None = None  # the signal that started the graceful stop
 _previous: dict[int, object] = {}  # the handlers install() replaced
 _previous_unraisable = sys.unraisablehook  # the hook install() wrapped
+_dropped: int | None = None  # the signal of a Stopped a C callback dropped, not yet raised
 
 
 class Stopped(KeyboardInterrupt):
@@ -80,8 +81,8 @@ def install() -> None:
     rule of `signal.signal`). A signal ignored on entry stays ignored (`nohup` ignores
     SIGHUP, a shell's background job SIGINT). Installing twice keeps the first saved
     handlers."""
-    global _stopping, _previous_unraisable
-    _stopping = None
+    global _stopping, _previous_unraisable, _dropped
+    _stopping = _dropped = None
     for signum in SIGNALS:
         previous = signal.getsignal(signum)
         if previous is signal.SIG_IGN or previous is _handle:
@@ -95,8 +96,8 @@ def install() -> None:
 def reset() -> None:
     """Put back the handlers `install()` replaced (Python's defaults where they were not set
     from Python) and forget a graceful stop in progress; handlers not ours are left alone."""
-    global _stopping
-    _stopping = None
+    global _stopping, _dropped
+    _stopping = _dropped = None
     if sys.unraisablehook is _unraisable:
         sys.unraisablehook = _previous_unraisable
     for signum in SIGNALS:
@@ -119,22 +120,24 @@ def stopping() -> int | None:
     return _stopping
 
 
-def raise_if_swallowed(before: int | None) -> None:
-    """Raise the Stopped of a signal that came since `stopping()` was `before`, around a C
-    call that runs Python callbacks (pymunk's collision handlers): cffi prints an exception
-    raised in a callback ("Exception ignored from cffi callback") and drops it, so the
-    graceful stop raised there would be lost. Outside such a call the handler's own Stopped
-    has left already, and this line is never reached."""
-    now = _stopping
-    if before is None and now is not None:
-        raise Stopped(now)
+def raise_if_swallowed() -> None:
+    """Raise again the Stopped a C callback dropped since the last call (pymunk's collision
+    handlers through cffi, numba's through ctypes, an import lock's weakref callback: each
+    hands an exception it cannot raise to sys.unraisablehook, which install() replaced to
+    note it). Called after every world step, so a stop is at most one tick late."""
+    global _dropped
+    if _dropped is not None:
+        signum, _dropped = _dropped, None
+        raise Stopped(signum)
 
 
 def _unraisable(info) -> None:
     """sys.unraisablehook while installed: a Stopped that a C callback could not raise is
-    not printed as "Exception ignored" with its traceback; `raise_if_swallowed` raises it
-    again. Anything else goes to the hook that was there before."""
+    noted for `raise_if_swallowed`, not printed as "Exception ignored" with a traceback.
+    Anything else goes to the hook that was there before."""
+    global _dropped
     if isinstance(info.exc_value, Stopped):
+        _dropped = info.exc_value.signum
         return
     _previous_unraisable(info)
 
