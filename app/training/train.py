@@ -231,6 +231,7 @@ class Trainer:
             while True:
                 leaders, fitness = self._generation(state, evaluator, leaders, history, per_track)
                 written = state.generation
+                signals.raise_if_stopping()  # (a stop some library caught: after this checkpoint)
                 self._start_warm_up(evaluator)
                 if run_finished(cfg, history):
                     break

@@ -285,3 +285,21 @@ def test_a_dropped_stop_is_raised_once_by_the_next_check(monkeypatch):
         signals.reset()
         for signum, handler in before.items():
             signal.signal(signum, handler)
+
+
+def test_a_stop_that_something_caught_is_raised_again_at_the_next_boundary():
+    before = {signum: signal.getsignal(signum) for signum in signals.SIGNALS}
+    try:
+        signals.install()
+        signals.raise_if_stopping()  # no signal yet: nothing
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except KeyboardInterrupt:  # a library's `except BaseException: pass`
+            pass
+        with pytest.raises(signals.Stopped) as stop:
+            signals.raise_if_stopping()
+        assert stop.value.signum == signal.SIGINT
+    finally:
+        signals.reset()
+        for signum, handler in before.items():
+            signal.signal(signum, handler)

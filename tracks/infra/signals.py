@@ -131,6 +131,14 @@ def raise_if_swallowed() -> None:
         raise Stopped(signum)
 
 
+def raise_if_stopping() -> None:
+    """Raise Stopped if a stop signal came since `install()`: at a point (a generation's end)
+    the graceful stop, had it been raised and let through, would never have reached; for
+    the one a library caught and dropped without a word."""
+    if _stopping is not None:
+        raise Stopped(_stopping)
+
+
 def _unraisable(info) -> None:
     """sys.unraisablehook while installed: a Stopped that a C callback could not raise is
     noted for `raise_if_swallowed`, not printed as "Exception ignored" with a traceback.
