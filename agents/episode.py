@@ -312,7 +312,9 @@ class Simulation:
         if n > self.capacity:
             raise ValueError(f"batch of {n} cars exceeds the world's capacity {self.capacity}")
         if len(seeds) != n:
-            raise ValueError(f"{n} chromosomes need {n} noise seeds (got {len(seeds)})")
+            raise ValueError(
+                f"{n} chromosomes (rows of genes) need {n} noise seeds (got {len(seeds)})"
+            )
         weights = self.setup.network.expand(genes)
         states = np.tile(self.start_state, (n, 1))
         self._walls().reset(states, n)

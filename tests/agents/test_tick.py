@@ -92,5 +92,5 @@ def test_begin_checks_capacity_and_seeds():
     genes = _population(setup, 3)
     with pytest.raises(ValueError, match="exceeds the world's capacity 2"):
         sim.begin(genes, np.random.SeedSequence(0).spawn(3))
-    with pytest.raises(ValueError, match="2 chromosomes need 2 noise seeds"):
+    with pytest.raises(ValueError, match=r"2 chromosomes \(rows of genes\) need 2 noise seeds"):
         sim.begin(genes[:2], np.random.SeedSequence(0).spawn(1))
