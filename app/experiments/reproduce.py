@@ -32,7 +32,7 @@ from symnav.agents.evaluate import (
     stop_signals_held,
 )
 from symnav.app.experiments.suite import RunSpec, Suite
-from symnav.app.runs.run_folder import BEST, HISTORY
+from symnav.app.runs.run_folder import BEST, CHECKPOINT, HISTORY
 from symnav.tracks.infra import signals
 from symnav.tracks.infra.atomic_file import write_text_atomic
 from symnav.tracks.infra.located_yaml import SourceError
@@ -162,7 +162,12 @@ def _describe(result: RunResult, out: Path) -> str:
     from symnav.app.training.compare import first_success
 
     if result.status >= 128:
-        return f"{result.folder}: stopped; its last checkpoint is kept"
+        kept = (
+            "its last checkpoint is kept"
+            if (out / result.folder / CHECKPOINT).exists()
+            else ("before its first checkpoint")
+        )
+        return f"{result.folder}: stopped; {kept}"
     if result.status != 0:
         return f"{result.folder}: failed (status {result.status}): {result.message}"
     folder = out / result.folder
@@ -204,6 +209,7 @@ def reproduce(
     progress = _Progress(len(specs), quiet)
     results: list[RunResult] = []
     status = 0
+    before = signals.keeping("the finished runs and the others' last checkpoints are kept")
     try:
         run = _run_ray if backend == "ray" else _run_local
         for result in run(str(out), specs, evaluate, jobs, address):
@@ -216,6 +222,7 @@ def reproduce(
         status = signals.exit_status(exc)
     finally:
         progress.close()
+        signals.keeping(before)
     wall = time.perf_counter() - started
     _write_timings(out, suite, results, wall, jobs, backend, command, readings)
     if status:

@@ -108,6 +108,12 @@ OPTIMIZER_PREFIX = "optimizer."
 MAX_OPTIMIZER_ARRAYS = 100
 
 
+def kept_clause(generation: int) -> str | None:
+    """What a hard stop keeps of a run whose last checkpoint is of `generation` (0: none), as
+    `signals.keeping` takes it."""
+    return f"the checkpoint of generation {generation} is kept" if generation else None
+
+
 def write_checkpoint(folder: Path, cp: Checkpoint, provenance: dict | None = None) -> None:
     """checkpoint.npz holds everything (one atomic write); checkpoint.yaml mirrors it for
     people, with the run's `provenance` when given."""

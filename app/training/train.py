@@ -32,6 +32,7 @@ from symnav.app.runs.best_file import write_best
 from symnav.app.runs.checkpoint import (
     Checkpoint,
     Leaders,
+    kept_clause,
     read_checkpoint,
     write_checkpoint,
 )
@@ -212,7 +213,15 @@ class Trainer:
             self.reporter.line(f"generation {generation}: new training set ({names}{more})")
 
     def run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
-        """Train from generation 1 (`resume` None) or after a checkpoint; returns an exit code."""
+        """Train from generation 1 (`resume` None) or after a checkpoint; returns an exit code.
+        Meanwhile a hard stop's line names the last checkpoint written (`signals.keeping`)."""
+        before = signals.keeping(kept_clause(resume.generation if resume else 0))
+        try:
+            return self._run(resume, history)
+        finally:
+            signals.keeping(before)
+
+    def _run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
         cfg = self.config.run
         started = self._start(resume, history)
         if isinstance(started, int):  # a finished run: what its end had left undone, done
@@ -323,6 +332,7 @@ class Trainer:
             optimizer=self.optimizer.save(state),
         )
         write_checkpoint(self.folder, checkpoint, self.provenance)
+        signals.keeping(kept_clause(g))
         self.reporter.generation(row, cfg.generations)
         return leaders, outcome.fitness
 

@@ -616,3 +616,18 @@ def test_a_non_empty_out_that_is_no_suite_folder_is_refused_before_any_run(tmp_p
         "notes.txt); give a new folder, or the folder a suite was reproduced into\n"
     )
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
+def test_a_stopped_run_says_whether_it_has_a_checkpoint(tmp_path):
+    """A run stopped by a signal is told apart: with its last checkpoint kept, or stopped
+    before its first one (nothing to continue from but its start)."""
+    from symnav.app.experiments.reproduce import RunResult, _describe
+
+    (tmp_path / "runs" / "a").mkdir(parents=True)
+    (tmp_path / "runs" / "b").mkdir(parents=True)
+    (tmp_path / "runs" / "a" / "checkpoint.npz").write_bytes(b"")
+    stopped = [_describe(RunResult(f"runs/{f}", 130, 1.0), tmp_path) for f in "ab"]
+    assert stopped == [
+        "runs/a: stopped; its last checkpoint is kept",
+        "runs/b: stopped; before its first checkpoint",
+    ]

@@ -28,6 +28,8 @@ _SCRIPT = textwrap.dedent(
     if __name__ == "__main__":
         target, mode = sys.argv[1], sys.argv[2]
         signals.install()
+        if mode.endswith("kept"):
+            signals.keeping("the checkpoint of generation 7 is kept")
         fd, pending = atomic_file.open_temporary(target)  # half a checkpoint
         os.write(fd, b"half a checkpoint")
         os.close(fd)
@@ -41,7 +43,7 @@ _SCRIPT = textwrap.dedent(
                 time.sleep(0.05)
         except KeyboardInterrupt as exc:
             print("graceful", type(exc).__name__, exc.name, signals.exit_status(exc), flush=True)
-            if mode == "linger":  # a long graceful path: the second signal ends it
+            if mode.startswith("linger"):  # a long graceful path: the second signal ends it
                 print("lingering", flush=True)
                 while True:
                     time.sleep(0.05)
@@ -115,8 +117,12 @@ def test_first_signal_takes_the_graceful_path(tmp_path, signame, name, status):
 @pytest.mark.parametrize(
     ("second", "name", "status"), [("SIGTERM", "SIGTERM", 143), ("SIGINT", "Ctrl-C", 130)]
 )
-def test_second_signal_is_a_hard_stop(tmp_path, second, name, status):
-    proc, pending, children = _start(tmp_path, "linger")
+@pytest.mark.parametrize(
+    ("mode", "kept"), [("linger", ""), ("linger-kept", "; the checkpoint of generation 7 is kept")]
+)
+def test_second_signal_is_a_hard_stop(tmp_path, second, name, status, mode, kept):
+    """The hard stop's line names what the command said is kept, and nothing otherwise."""
+    proc, pending, children = _start(tmp_path, mode)
     started = {pid: _start_time(pid) for pid in children}
     assert all(started.values())
     proc.send_signal(signal.SIGTERM)
@@ -126,7 +132,7 @@ def test_second_signal_is_a_hard_stop(tmp_path, second, name, status):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == status
     assert out == ""
-    assert err == f"symnav: stopped at once by a second {name}; the last checkpoint is kept\n"
+    assert err == f"symnav: stopped at once by a second {name}{kept}\n"
     assert not pending.exists()
     assert _wait_gone(children, started) == []  # the spawned and the registered child
 

@@ -294,3 +294,26 @@ def test_car_tick_budget_stops_the_generation_that_spends_it(train_map6):
     ])  # fmt: skip
     assert status == 0
     assert _history(capped)[1] == _history(free)[1][:5]
+
+
+
+def test_a_hard_stop_would_name_the_last_checkpoint_written(monkeypatch, train_map6):
+    """While a run trains, `signals.keeping` names its last checkpoint (nothing before the
+    first; a resumed run's from the start); when it ends, what was said before it again
+    (nothing, from the command line: installing the handlers forgets what was said)."""
+    from symnav.tracks.infra import signals
+
+    said = []
+    keeping = signals.keeping
+    monkeypatch.setattr(signals, "keeping", lambda what: said.append(what) or keeping(what))
+    try:
+        status, out = train_map6("run", "--generations", "2", "--keep-going", "--workers", "1")
+        assert status == 0
+        kept = [f"the checkpoint of generation {g} is kept" for g in (1, 2, 3)]
+        assert said == [None, kept[0], kept[1], None]
+        said.clear()
+        resumed = ["train", "--resume", str(out), "--generations", "3", "--workers", "1", "-q"]
+        assert main(resumed) == 0
+        assert said == [kept[1], kept[2], None]
+    finally:
+        keeping(None)

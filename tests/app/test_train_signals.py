@@ -144,7 +144,10 @@ def test_a_second_ctrl_c_leaves_no_leaked_semaphore(tmp_path, gap_s):
         f"stopped by Ctrl-C: checkpoint of generation {g} kept; continue with symnav train "
         f"--resume {folder}"
         for g in range(1, 1000)
-    } | {"symnav: stopped at once by a second Ctrl-C; the last checkpoint is kept"}, err
+    } | {
+        f"symnav: stopped at once by a second Ctrl-C; the checkpoint of generation {g} is kept"
+        for g in range(1, 1000)
+    }, err
 
 
 def test_sigkill_at_random_moments_never_breaks_a_run(tmp_path, uninterrupted):

@@ -4,7 +4,8 @@ After `install()`, the first of those signals raises `Stopped` (a KeyboardInterr
 main thread, so every `except KeyboardInterrupt` path (keep the last checkpoint, print how to
 resume) serves a `kill` or a closed terminal as it serves Ctrl-C. Any further one is a hard
 stop: every live child process is killed, the temporary files this process is writing are
-deleted, one line goes to stderr and the process ends at once with 128 + the signal number.
+deleted, one line goes to stderr (naming what is kept, when a command said so: `keeping`) and
+the process ends at once with 128 + the signal number.
 
 The hard stop runs at the main thread's next Python instruction: at once while it waits (a
 sleep, a lock, a future's result), after the current step of a long C call otherwise. The API
@@ -33,6 +34,7 @@ _stopping: int | None = None  # the signal that started the graceful stop
 _previous: dict[int, object] = {}  # the handlers install() replaced
 _previous_unraisable = sys.unraisablehook  # the hook install() wrapped
 _dropped: int | None = None  # the signal of a Stopped a C callback dropped, not yet raised
+_kept: str | None = None  # what a hard stop leaves on disk, as `keeping` last said
 
 
 class Stopped(KeyboardInterrupt):
@@ -81,8 +83,8 @@ def install() -> None:
     rule of `signal.signal`). A signal ignored on entry stays ignored (`nohup` ignores
     SIGHUP, a shell's background job SIGINT). Installing twice keeps the first saved
     handlers."""
-    global _stopping, _previous_unraisable, _dropped
-    _stopping = _dropped = None
+    global _stopping, _previous_unraisable, _dropped, _kept
+    _stopping = _dropped = _kept = None
     for signum in SIGNALS:
         previous = signal.getsignal(signum)
         if previous is signal.SIG_IGN or previous is _handle:
@@ -96,8 +98,8 @@ def install() -> None:
 def reset() -> None:
     """Put back the handlers `install()` replaced (Python's defaults where they were not set
     from Python) and forget a graceful stop in progress; handlers not ours are left alone."""
-    global _stopping, _dropped
-    _stopping = _dropped = None
+    global _stopping, _dropped, _kept
+    _stopping = _dropped = _kept = None
     if sys.unraisablehook is _unraisable:
         sys.unraisablehook = _previous_unraisable
     for signum in SIGNALS:
@@ -158,6 +160,15 @@ def _handle(signum: int, frame: FrameType | None) -> None:
     _hard_stop(signum)
 
 
+def keeping(what: str | None) -> str | None:
+    """Say what a hard stop would now leave on disk, as a clause ("the checkpoint of
+    generation 3 is kept"), or None for nothing worth naming; returns what was said before.
+    The hard stop's line names it: a user learns whether there is anything to continue."""
+    global _kept
+    before, _kept = _kept, what
+    return before
+
+
 def _hard_stop(signum: int) -> None:
     """Kill the children, delete the pending temporary files, say so in one line, exit."""
     for child in multiprocessing.active_children():
@@ -171,7 +182,8 @@ def _hard_stop(signum: int) -> None:
         except (AttributeError, OSError, ValueError, RuntimeError):
             pass  # no stream, a closed one, or one interrupted in the middle of a write
     name = signal_name(signum)
-    line = f"symnav: stopped at once by a second {name}; the last checkpoint is kept\n"
+    kept = f"; {_kept}" if _kept else ""
+    line = f"symnav: stopped at once by a second {name}{kept}\n"
     try:
         os.write(2, line.encode("utf-8", "replace"))  # no buffered stream: safe in a handler
     except OSError:
