@@ -460,9 +460,12 @@ def test_a_stop_at_any_line_of_a_write_leaves_nothing_after_remove_pending(tmp_p
     whatever a write left behind, the pending list knows (the CLI removes it when a command
     ends), and the target holds the old content or the new, never a half."""
     import faulthandler
+    import gc
     import sys
 
     faulthandler.dump_traceback_later(120, exit=True)  # a write that deadlocks fails, not hangs
+    gc.collect()  # the lines counted are the write's: no finalizer of an earlier test's objects
+    gc.disable()  # (pymunk's, say) runs inside it, where a stop is unraisable, not raised
     try:
         target = tmp_path / "history.csv"
         target.write_text("old\n", encoding="utf-8")
@@ -484,5 +487,6 @@ def test_a_stop_at_any_line_of_a_write_leaves_nothing_after_remove_pending(tmp_p
                 break
             target.write_text("old\n", encoding="utf-8")
     finally:
+        gc.enable()
         faulthandler.cancel_dump_traceback_later()
     assert stops == k - 1 and stops > 30  # every line of the write was a stopping point
