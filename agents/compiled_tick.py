@@ -4,10 +4,10 @@
 `CompiledTick` runs the same rules as one numba kernel (`_tick`, no fastmath) for all live
 cars:
 
-- `_drive`: the batched ray kernel's readings (physics/raycast.py's own `_measure`), the
-  noise (its variates drawn by `BeamNoise` from each car's generator, in its order), the
-  goal bearing (the geodesic field's `_lookup` or the route field's `_bearing`), the network
-  inputs, the forward pass, the steering and the bicycle step;
+- `_drive`: the batched ray kernel's readings (physics/raycast.py's own `measure_beams`),
+  the noise (its variates drawn by `BeamNoise` from each car's generator, in its order), the
+  goal bearing (the geodesic field's `field_lookup` or the route field's `route_bearing`),
+  the network inputs, the forward pass, the steering and the bicycle step;
 - the wall test: physics/wall_contact.py's `move_cars`, Chipmunk's contact test repeated, in
   place of the World's pymunk spaces (which this path never steps);
 - `_settle`: the progress at the new pose and the episode bookkeeping (episode.py's
@@ -34,11 +34,11 @@ from typing import Any
 import numpy as np
 
 from symnav.agents.bookkeeping import account
-from symnav.physics.raycast import _measure as _ray_measure
+from symnav.physics.raycast import measure_beams
 from symnav.physics.wall_contact import WallContacts, leave, move_cars
 from symnav.tracks.infra.jit import kernel
-from symnav.tracks.progress import FLAT_SLOPE, _lookup
-from symnav.tracks.route import _bearing
+from symnav.tracks.progress import FLAT_SLOPE, field_lookup
+from symnav.tracks.route import route_bearing
 
 Simulation = Any  # agents.episode.Simulation (episode.py imports this module, not back)
 Episode = Any  # agents.episode.Episode
@@ -46,8 +46,8 @@ TickArrays = tuple  # the fields of an agents.episode.Tick, in its order
 
 _NO_NOISE, _FACTOR, _ADDITIVE = 0, 1, 2
 _account_nb = kernel(account, error_model="numpy")
-_lookup_nb = kernel(_lookup, error_model="numpy")
-_route_bearing_nb = kernel(_bearing, error_model="numpy")
+_lookup_nb = kernel(field_lookup, error_model="numpy")
+_route_bearing_nb = kernel(route_bearing, error_model="numpy")
 
 
 def available() -> bool:
@@ -191,7 +191,7 @@ def _drive(
             headings[i] = theta
         (offsets, fan, seg, normals, x0, y0, cell, nx, ny, pad, start, ids, stamp, cand,
          beams, win) = ray  # fmt: skip
-        _ray_measure(origins[:k], headings[:k], offsets, max_range, fan, seg, normals, x0,
+        measure_beams(origins[:k], headings[:k], offsets, max_range, fan, seg, normals, x0,
                      y0, cell, nx, ny, pad, start, ids, stamp, cand, beams, win,
                      ranges[:k])  # fmt: skip
         if noise != _NO_NOISE:  # BeamNoise.apply

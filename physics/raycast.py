@@ -202,7 +202,7 @@ class BatchedRaycaster:
         ):
             raise ValueError(f"out must be C-contiguous float64 {(len(o), self.n_beams)}")
         g, s = self._grid, self._scratch
-        _measure(o, h, self.offsets, self.max_range, self._fan, self.segments, self._normals,
+        measure_beams(o, h, self.offsets, self.max_range, self._fan, self.segments, self._normals,
                  g.x0, g.y0, g.cell, g.nx, g.ny, g.pad, g.start, g.ids,
                  s.stamp, s.cand, s.beams, s.win, out)  # fmt: skip
         return out
@@ -362,13 +362,14 @@ def _exact(
 
 
 @kernel(error_model="numpy")
-def _measure(
+def measure_beams(
     origins: np.ndarray, headings: np.ndarray, offsets: np.ndarray, max_range: float,
     fan: np.ndarray, seg: np.ndarray, normals: np.ndarray, x0: float, y0: float, cell: float,
     nx: int, ny: int, pad: float, start: np.ndarray, ids: np.ndarray, stamp: np.ndarray,
     cand: np.ndarray, beams: np.ndarray, win: np.ndarray, out: np.ndarray,
 ) -> None:  # fmt: skip
-    """Fill out (N, B) with ranges [px]; see the module docstring for the conventions."""
+    """Fill out (N, B) with ranges [px]; see the module docstring for the conventions. The
+    kernel `BatchedRaycaster.measure` calls, and agents/compiled_tick.py inside its tick."""
     n_beams, m = offsets.shape[0], seg.shape[0]
     check_bb = m > 1  # a one-shape BB tree is a bare leaf: no box test
     bdx, bdy, best, udx, udy, ubest = beams[0], beams[1], beams[2], beams[3], beams[4], beams[5]

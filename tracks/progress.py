@@ -22,7 +22,7 @@ path around the walls (see its docstring).
 start to the goal whose every point keeps half the car's width from every segment?
 
 Only numpy and numba here: no pymunk, no pygame, no scipy. The per-tick lookups
-(`distance_to_goal`, `progress`) are one call of `_lookup`, compiled by numba on first use
+(`distance_to_goal`, `progress`) are one call of `field_lookup`, compiled by numba on first use
 (`cache=True`, no fastmath), which repeats the numpy reference's floating-point operations in
 order: the same values, bit for bit (`_distance_to_goal_numpy`, `_progress_numpy`; tested on
 every built-in track).
@@ -286,7 +286,7 @@ class ProgressField:
 
     @functools.cached_property
     def _kernel_args(self) -> tuple:
-        """The arguments of :func:`_lookup` after the positions, the mode and the output."""
+        """The arguments of :func:`field_lookup` after the positions, the mode and the output."""
         weight, value, filled, stride = self._tables
         rows, cols = self.distance.shape
         width, height = self.track.size
@@ -296,7 +296,8 @@ class ProgressField:
                 float(width), float(height), float(gx), float(gy), float(r * r))  # fmt: skip
 
     def _query(self, x, y, progress: bool) -> np.ndarray:
-        """distance_to_goal (or, with `progress`, progress): one call of the compiled `_lookup`."""
+        """distance_to_goal (or, with `progress`, progress): one call of the compiled
+        `field_lookup`."""
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
         if x.shape != y.shape:
@@ -377,7 +378,7 @@ class ProgressField:
         return np.clip(self.total - self._distance_to_goal_numpy(x, y), 0.0, self.total)
 
 
-def _lookup(
+def field_lookup(
     x: np.ndarray, y: np.ndarray, progress: bool, out: np.ndarray, weight: np.ndarray,
     value: np.ndarray, filled: np.ndarray, stride: int, cell: float, rows: int, cols: int,
     width: float, height: float, gx: float, gy: float, r2: float, total: float,
@@ -424,8 +425,8 @@ def _lookup(
 
 @functools.cache
 def _lookup_kernel():
-    """:func:`_lookup` compiled by numba on first use (numba is imported only when needed)."""
-    return kernel(_lookup, error_model="numpy")
+    """:func:`field_lookup` compiled by numba on first use (numba is imported only when needed)."""
+    return kernel(field_lookup, error_model="numpy")
 
 
 def _wrap_angle(a: np.ndarray) -> np.ndarray:

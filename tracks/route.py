@@ -303,7 +303,7 @@ def _targets(
                 threshold -= 1
 
 
-def _bearing(
+def route_bearing(
     x: np.ndarray, y: np.ndarray, heading: np.ndarray, offset: np.ndarray, cell: float,
     out: np.ndarray,
 ) -> None:  # fmt: skip
@@ -347,7 +347,7 @@ def _targets_kernel():
 
 @functools.cache
 def _bearing_kernel():
-    return kernel(_bearing, error_model="numpy")
+    return kernel(route_bearing, error_model="numpy")
 
 
 def route_field(track: Track, cell: float = DEFAULT_CELL) -> RouteField:
