@@ -252,7 +252,9 @@ class Simulation:
 
     On the batched backend `tick` and `run` take the compiled path (agents/compiled_tick.py:
     one kernel a tick, one a whole episode, the same values to the bit) unless `compiled` is
-    False; `tick_numpy` is the NumPy tick, the pymunk backend's and the reference.
+    False; `tick_numpy` is the NumPy tick, the pymunk backend's and the reference. The
+    compiled path never steps `world` (its pymunk bodies stay where they were built): read the
+    cars' poses from the episode's `states`, which every path keeps.
     """
 
     def __init__(self, setup: Setup, capacity: int, compiled: bool | None = None):
