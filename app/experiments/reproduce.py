@@ -162,12 +162,9 @@ def _describe(result: RunResult, out: Path) -> str:
     from symnav.app.training.compare import first_success
 
     if result.status >= 128:
-        kept = (
-            "its last checkpoint is kept"
-            if (out / result.folder / CHECKPOINT).exists()
-            else ("before its first checkpoint")
-        )
-        return f"{result.folder}: stopped; {kept}"
+        if (out / result.folder / CHECKPOINT).exists():
+            return f"{result.folder}: stopped; its last checkpoint is kept"
+        return f"{result.folder}: stopped before its first checkpoint"
     if result.status != 0:
         return f"{result.folder}: failed (status {result.status}): {result.message}"
     folder = out / result.folder

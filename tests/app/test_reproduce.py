@@ -629,5 +629,5 @@ def test_a_stopped_run_says_whether_it_has_a_checkpoint(tmp_path):
     stopped = [_describe(RunResult(f"runs/{f}", 130, 1.0), tmp_path) for f in "ab"]
     assert stopped == [
         "runs/a: stopped; its last checkpoint is kept",
-        "runs/b: stopped; before its first checkpoint",
+        "runs/b: stopped before its first checkpoint",
     ]

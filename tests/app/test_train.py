@@ -296,7 +296,6 @@ def test_car_tick_budget_stops_the_generation_that_spends_it(train_map6):
     assert _history(capped)[1] == _history(free)[1][:5]
 
 
-
 def test_a_hard_stop_would_name_the_last_checkpoint_written(monkeypatch, train_map6):
     """While a run trains, `signals.keeping` names its last checkpoint (nothing before the
     first; a resumed run's from the start); when it ends, what was said before it again
