@@ -206,20 +206,20 @@ def reproduce(
     progress = _Progress(len(specs), quiet)
     results: list[RunResult] = []
     status = 0
-    before = signals.keeping("the finished runs and the others' last checkpoints are kept")
+    kept = signals.keeping_while("the finished runs and the others' last checkpoints are kept")
     try:
         run = _run_ray if backend == "ray" else _run_local
-        for result in run(str(out), specs, evaluate, jobs, address):
-            results.append(result)
-            progress.done(result, out)
-            if result.status >= 128:  # one job, in this process: the run kept its checkpoint
-                status = result.status
-                break
+        with kept:
+            for result in run(str(out), specs, evaluate, jobs, address):
+                results.append(result)
+                progress.done(result, out)
+                if result.status >= 128:  # one job, in this process: its checkpoint is kept
+                    status = result.status
+                    break
     except KeyboardInterrupt as exc:
         status = signals.exit_status(exc)
     finally:
         progress.close()
-        signals.keeping(before)
     wall = time.perf_counter() - started
     _write_timings(out, suite, results, wall, jobs, backend, command, readings)
     if status:

@@ -21,6 +21,7 @@ import yaml
 from symnav.agents.ga import best_index
 from symnav.agents.seeding import noise_seed
 from symnav.app.runs.run_folder import CHECKPOINT, CHECKPOINT_META, RunFileError
+from symnav.tracks.infra import signals
 from symnav.tracks.infra.atomic_file import write_bytes_atomic, write_text_atomic
 from symnav.tracks.infra.located_yaml import shown
 from symnav.tracks.infra.source_file import read_bytes
@@ -116,7 +117,8 @@ def kept_clause(generation: int) -> str | None:
 
 def write_checkpoint(folder: Path, cp: Checkpoint, provenance: dict | None = None) -> None:
     """checkpoint.npz holds everything (one atomic write); checkpoint.yaml mirrors it for
-    people, with the run's `provenance` when given."""
+    people, with the run's `provenance` when given. From then on a hard stop's line names
+    this checkpoint (`signals.keeping`)."""
     arrays = {
         "generation": np.int64(cp.generation),
         "population": cp.population,
@@ -134,6 +136,7 @@ def write_checkpoint(folder: Path, cp: Checkpoint, provenance: dict | None = Non
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     write_bytes_atomic(folder / CHECKPOINT, buffer.getvalue())
+    signals.keeping(kept_clause(cp.generation))  # at once: a hard stop may come next
     meta = {
         "generation": cp.generation,
         "best_generation": cp.leaders.best_generation,

@@ -215,11 +215,8 @@ class Trainer:
     def run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
         """Train from generation 1 (`resume` None) or after a checkpoint; returns an exit code.
         Meanwhile a hard stop's line names the last checkpoint written (`signals.keeping`)."""
-        before = signals.keeping(kept_clause(resume.generation if resume else 0))
-        try:
+        with signals.keeping_while(kept_clause(resume.generation if resume else 0)):
             return self._run(resume, history)
-        finally:
-            signals.keeping(before)
 
     def _run(self, resume: Checkpoint | None, history: list[HistoryRow]) -> int:
         cfg = self.config.run
@@ -247,6 +244,7 @@ class Trainer:
                 state = self.optimizer.tell(state, fitness, ga_rng(cfg.seed, state.generation))
         except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP (tracks/infra/signals.py)
             written = self._kept_generation(written)
+            signals.keeping(kept_clause(written))  # (a stop just after a checkpoint's write)
             kept = f"checkpoint of generation {written} kept" if written else "no generation done"
             say_always(
                 self.reporter,
@@ -332,7 +330,6 @@ class Trainer:
             optimizer=self.optimizer.save(state),
         )
         write_checkpoint(self.folder, checkpoint, self.provenance)
-        signals.keeping(kept_clause(g))
         self.reporter.generation(row, cfg.generations)
         return leaders, outcome.fitness
 

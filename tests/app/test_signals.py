@@ -309,3 +309,20 @@ def test_a_stop_that_something_caught_is_raised_again_at_the_next_boundary():
         signals.reset()
         for signum, handler in before.items():
             signal.signal(signum, handler)
+
+
+def test_keeping_while_names_the_block_then_what_was_named_before():
+    """What a block kept stays named after it when nothing was named before; otherwise the
+    clause from before comes back (a suite's, around a run of it)."""
+    try:
+        signals.keeping(None)
+        with signals.keeping_while("the run's checkpoint is kept"):
+            pass
+        assert signals.keeping("the suite's runs are kept") == "the run's checkpoint is kept"
+        with signals.keeping_while("the run's checkpoint is kept"):
+            assert signals.keeping("the run's checkpoint is kept") == (
+                "the run's checkpoint is kept"
+            )
+        assert signals.keeping(None) == "the suite's runs are kept"
+    finally:
+        signals.keeping(None)

@@ -298,8 +298,8 @@ def test_car_tick_budget_stops_the_generation_that_spends_it(train_map6):
 
 def test_a_hard_stop_would_name_the_last_checkpoint_written(monkeypatch, train_map6):
     """While a run trains, `signals.keeping` names its last checkpoint (nothing before the
-    first; a resumed run's from the start); when it ends, what was said before it again
-    (nothing, from the command line: installing the handlers forgets what was said)."""
+    first; a resumed run's from the start), and still does once it ended: from the command
+    line nothing was said before it (installing the handlers forgets what was said)."""
     from symnav.tracks.infra import signals
 
     said = []
@@ -309,10 +309,10 @@ def test_a_hard_stop_would_name_the_last_checkpoint_written(monkeypatch, train_m
         status, out = train_map6("run", "--generations", "2", "--keep-going", "--workers", "1")
         assert status == 0
         kept = [f"the checkpoint of generation {g} is kept" for g in (1, 2, 3)]
-        assert said == [None, kept[0], kept[1], None]
+        assert said == [None, kept[0], kept[1]]
         said.clear()
         resumed = ["train", "--resume", str(out), "--generations", "3", "--workers", "1", "-q"]
         assert main(resumed) == 0
-        assert said == [kept[1], kept[2], None]
+        assert said == [kept[1], kept[2]]
     finally:
         keeping(None)

@@ -15,10 +15,12 @@ puts the previous ones back.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
 import sys
+from collections.abc import Iterator
 from types import FrameType
 
 from symnav.tracks.infra import atomic_file
@@ -167,6 +169,18 @@ def keeping(what: str | None) -> str | None:
     global _kept
     before, _kept = _kept, what
     return before
+
+
+@contextlib.contextmanager
+def keeping_while(what: str | None) -> Iterator[None]:
+    """`keeping(what)` for the block. After it, the clause said before it is said again, unless
+    none was: what the block kept (a run's checkpoint) is still on disk, so it stays named."""
+    before = keeping(what)
+    try:
+        yield
+    finally:
+        if before is not None:
+            keeping(before)
 
 
 def _hard_stop(signum: int) -> None:
