@@ -125,6 +125,7 @@ def _run_row(
         "seeds": [int(r.rsplit("seed-", 1)[1]) for r in runs],
         "generations_to_success": found,
         "limit": suite.generations,
+        **({"car_tick_budget": budget} if budget else {}),
         "median": stats["median"],
         "iqr": stats["iqr"],
         "ci95": stats["ci95"],

@@ -26,8 +26,13 @@ def _png(figure) -> bytes:
 
 def _generations_figure(exp: Experiment, rows: list[dict], limit: int):
     """Generations to success per setting and kind, one point a seed (censored: a hollow
-    triangle above the limit), the median as a bar."""
+    triangle above the limit, or, where a car-tick budget stopped the runs, above the largest
+    count), the median as a bar."""
     from symnav.app.media.plots import new_figure, whole_ticks
+
+    budgeted = any(row.get("car_tick_budget") for row in rows)
+    found = [v for row in rows for v in row["generations_to_success"] if v is not None]
+    above = 1.15 * max(found, default=1) if budgeted else 1.08 * limit
 
     figure = new_figure(max(4.0, 0.9 * len(exp.settings) + 2.0), 3.4)
     ax = figure.add_subplot()
@@ -41,17 +46,19 @@ def _generations_figure(exp: Experiment, rows: list[dict], limit: int):
             spread = np.linspace(-width / 4, width / 4, max(1, len(values)))
             for v, dx in zip(values, spread):
                 if v is None:
-                    ax.plot(x + dx, limit * 1.08, "^", mfc="none", color=colours.get(kind, "k"))
+                    ax.plot(x + dx, above, "^", mfc="none", color=colours.get(kind, "k"))
                 else:
                     ax.plot(x + dx, v, "o", color=colours.get(kind, "k"), alpha=0.8)
             if row["median"] is not None:
                 ax.hlines(row["median"], x - width / 2.5, x + width / 2.5, color="black", lw=2)
         ax.plot([], [], "o", color=colours.get(kind, "k"), label=kind)
-    ax.axhline(limit, color="0.6", ls=":", lw=1)
+    if not budgeted:
+        ax.axhline(limit, color="0.6", ls=":", lw=1)
     ax.set_xticks(range(len(exp.settings)), [s.name for s in exp.settings], fontsize=8)
     ax.set_ylabel("generations to success")
     whole_ticks(ax.yaxis)
-    ax.set_title(f"{exp.id} (bar: median; ▲: no success within {limit})", fontsize=9)
+    within = "the car-tick budget" if budgeted else limit
+    ax.set_title(f"{exp.id} (bar: median; ▲: no success within {within})", fontsize=9)
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(True, axis="y", alpha=0.3)
     return figure

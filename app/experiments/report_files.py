@@ -158,6 +158,7 @@ _RESULT = Fields(
         "seeds": ["whole"],
         "generations_to_success": [Maybe("whole")],
         "limit": "whole",
+        "car_tick_budget": "whole",  # [car-ticks] only in rows a budget stopped
         "median": Maybe("number"),
         "iqr": [Maybe("number")],
         "ci95": [Maybe("number")],

@@ -29,7 +29,6 @@ from typing import Any
 from urllib.parse import quote
 
 from symnav.app.experiments.report_tables import (
-    CENSORED_NOTE,
     CURVE_NOTE,
     Table,
     _claims_by_reading_table,
@@ -58,6 +57,7 @@ from symnav.app.experiments.report_tables import (
     _timing,
     _verdict_class,
     _verdicts_table,
+    censored_note,
 )
 from symnav.tracks.infra.atomic_file import write_text_atomic
 
@@ -216,7 +216,8 @@ def render_tables(model: Mapping[str, Any]) -> str:
             out += _md_claims(claims, "")
         results = _results_of(model, str(experiment.get("id")))
         if results:
-            out += [*_md_table(_results_table(results, _reading_ids(model))), CENSORED_NOTE, ""]
+            table = _results_table(results, _reading_ids(model))
+            out += [*_md_table(table), censored_note(results), ""]
         curve = _curve_table(experiment.get("curve") or {})
         if curve:
             out += [*_md_table(curve), CURVE_NOTE, ""]
@@ -257,7 +258,7 @@ def render_markdown(model: Mapping[str, Any]) -> str:
         results = _results_of(model, str(experiment.get("id")))
         if results:
             table = _results_table(results, readings)
-            out += ["### Results", "", *_md_table(table), CENSORED_NOTE, ""]
+            out += ["### Results", "", *_md_table(table), censored_note(results), ""]
         curve = _curve_table(experiment.get("curve") or {})
         if curve:
             out += ["### Held-out success", "", *_md_table(curve), CURVE_NOTE, ""]
@@ -274,7 +275,7 @@ def render_markdown(model: Mapping[str, Any]) -> str:
     orphans = _orphan_results(model)
     if orphans:
         table = _results_table(orphans, readings)
-        out += ["## Other results", "", *_md_table(table), CENSORED_NOTE, ""]
+        out += ["## Other results", "", *_md_table(table), censored_note(orphans), ""]
     if _noise_runs(model):
         check = model["noise_check"]
         out += ["## Noise check", "", _md(_noise_intro(check)), ""]
@@ -441,7 +442,7 @@ def _html_experiment(
         out += [
             "<h3>Results</h3>",
             _html_table(_results_table(results, readings)),
-            f'<p class="note">{_e(CENSORED_NOTE.replace("`", ""))}</p>',
+            f'<p class="note">{_e(censored_note(results).replace("`", ""))}</p>',
         ]
     curve = _curve_table(experiment.get("curve") or {})
     if curve:
@@ -463,7 +464,11 @@ def _html_tail(model: Mapping[str, Any], readings: list[str]) -> list[str]:
     out: list[str] = []
     orphans = _orphan_results(model)
     if orphans:
-        out += ["<h2>Other results</h2>", _html_table(_results_table(orphans, readings))]
+        out += [
+            "<h2>Other results</h2>",
+            _html_table(_results_table(orphans, readings)),
+            f'<p class="note">{_e(censored_note(orphans).replace("`", ""))}</p>',
+        ]
     if _noise_runs(model):
         check = model["noise_check"]
         out += [

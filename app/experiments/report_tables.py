@@ -32,6 +32,13 @@ def _number(value: float | int) -> str:
     return str(value)
 
 
+def _limit(result: Mapping[str, Any]) -> Any:
+    """What a result row's censored runs did not succeed within: its `limit` of generations,
+    or "budget" for runs a car-tick budget stopped (the generation limit is then only a
+    bound none of them reached)."""
+    return "budget" if result.get("car_tick_budget") else result.get("limit")
+
+
 def _censored(value: float | int | None, limit: Any) -> str:
     """A generation count, or `>limit` for null (the run never succeeded within the limit)."""
     if value is None:
@@ -132,7 +139,7 @@ def _claims_table(claims: Iterable[Mapping[str, Any]]) -> Table:
 
 def _per_seed(result: Mapping[str, Any]) -> str:
     """'0: 3, 1: >20': the generation of the first success of each seed."""
-    limit = result.get("limit")
+    limit = _limit(result)
     seeds = result.get("seeds") or []
     counts = result.get("generations_to_success") or []
     if len(seeds) != len(counts):
@@ -171,9 +178,9 @@ def _plain_results_table(results: Iterable[Mapping[str, Any]]) -> Table:
             _text(result.get("setting")),
             _text(result.get("kind")),
             _per_seed(result),
-            _censored(result.get("median"), result.get("limit")),
-            _interval(result.get("iqr"), result.get("limit")),
-            _interval(result.get("ci95"), result.get("limit")),
+            _censored(result.get("median"), _limit(result)),
+            _interval(result.get("iqr"), _limit(result)),
+            _interval(result.get("ci95"), _limit(result)),
             _text(result.get("verdict")),
         ]
         for result in results
@@ -511,3 +518,10 @@ def _timing(experiment: Mapping[str, Any]) -> str:
 
 
 CENSORED_NOTE = "`>N`: the run never succeeded within N generations (censored), not a number."
+BUDGET_NOTE = "`>budget`: the run never succeeded within its car-tick budget (censored)."
+
+
+def censored_note(results: Iterable[Mapping[str, Any]]) -> str:
+    """The note under a results table: what `>N` means, and `>budget` when a row has it."""
+    budgeted = any(result.get("car_tick_budget") for result in results)
+    return f"{CENSORED_NOTE} {BUDGET_NOTE}" if budgeted else CENSORED_NOTE

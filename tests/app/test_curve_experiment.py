@@ -136,6 +136,7 @@ def test_a_curve_suite_runs_and_its_report_draws_the_curve(tmp_path):
         assert point["rates"] == rates
         assert point["mean"] == sum(rates) / 2
     assert model["failures"] == []  # budget-stopped runs count as finished
+    assert [r["car_tick_budget"] for r in model["results"]] == [3000, 3000]  # (their >budget)
     assert "### Held-out success" in render_markdown(model)
     tables = render_tables(model)  # what docs copy: the curve's table holds its evaluations
     assert "held-out set | network | training tracks = 1" in tables

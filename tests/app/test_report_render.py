@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import html
 import re
 from copy import deepcopy
 from pathlib import Path
@@ -560,3 +561,26 @@ def test_a_default_only_results_table_keeps_its_columns(report_facts):
 
 def test_every_verdict_has_a_colour():
     assert set(VERDICT_COLOURS) == set(VERDICTS)
+
+
+def test_runs_a_budget_stopped_read_greater_than_budget_not_the_generation_limit(
+    folder, report_facts
+):
+    """A row of runs a car-tick budget ended shows its censored runs as `>budget` (the
+    suite's generation limit is only a bound none of them reached), with the note saying
+    so; a row without a budget keeps `>N`, and a report without one has no budget note."""
+    from symnav.app.experiments.report_tables import BUDGET_NOTE, CENSORED_NOTE
+
+    model = _model(report_facts)
+    plain = render_markdown(model)
+    assert CENSORED_NOTE in plain and BUDGET_NOTE not in plain
+    censored = [r for r in model["results"] if None in r["generations_to_success"]]
+    assert censored, "the model has a censored row"
+    row = censored[0]
+    row["car_tick_budget"] = 6_000_000
+    text, page = render_markdown(model), render_html(model, folder)
+    limit = row["limit"]
+    cells = [line for line in text.splitlines() if f"| {row['setting']} | {row['kind']} |" in line]
+    assert len(cells) == 1 and ">budget" in cells[0] and f">{limit}" not in cells[0]
+    assert f"{CENSORED_NOTE} {BUDGET_NOTE}" in text
+    assert html.escape(BUDGET_NOTE.replace("`", "")) in page and "&gt;budget</td>" in page
