@@ -228,6 +228,15 @@ def stop_signals_held() -> Iterator[list[int]]:
             deliver()
 
 
+def kill_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool of `detach_worker` processes at once: they are killed (they ignore the
+    SIGTERM a shutdown would send them), then the pool is shut down."""
+    for process in list((pool._processes or {}).values()):
+        with contextlib.suppress(OSError):
+            process.kill()
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
 def _die_with_parent(parent: Parent) -> None:
     """End this worker as soon as its parent process is gone, even SIGKILLed."""
     if sys.platform.startswith("linux") and parent.spawned_by_main_thread:

@@ -29,6 +29,7 @@ from symnav.agents.evaluate import (
     Parent,
     default_workers,
     detach_worker,
+    kill_pool,
     stop_signals_held,
 )
 from symnav.app.experiments.suite import RunSpec, Suite
@@ -113,14 +114,6 @@ def _one_line(exc: BaseException) -> str:
 
 def _pool_init(parent: Parent) -> None:
     detach_worker(parent)
-
-
-def _kill_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop a pool at once: its workers are killed (their runs keep their checkpoints)."""
-    for process in list((pool._processes or {}).values()):
-        with contextlib.suppress(OSError):
-            process.kill()
-    pool.shutdown(wait=True, cancel_futures=True)
 
 
 class _Progress:
@@ -258,7 +251,7 @@ def _run_local(out: str, specs: list[RunSpec], evaluate: dict, jobs: int, addres
             for future in finished:
                 yield future.result()
     except BaseException:
-        _kill_pool(pool)
+        kill_pool(pool)  # (the runs keep their checkpoints)
         raise
     pool.shutdown(wait=True)
 
