@@ -3,18 +3,30 @@ with run.record_every, progress.mp4, all of one episode driven once."""
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import sys
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from symnav.agents.episode import Setup, Simulation
+from symnav.agents.evaluate import Parent, detach_worker, kill_pool, stop_signals_held
 from symnav.app.replay.controller import Controller, load_controller, replay
 from symnav.app.runs.checkpoint import Leaders
-from symnav.app.runs.run_folder import BEST, BEST_FILM, FITNESS_PLOT, PROGRESS_FILM
+from symnav.app.runs.run_folder import (
+    BEST,
+    BEST_FILM,
+    FITNESS_PLOT,
+    PROGRESS_FILM,
+    STEERING_PLOT,
+    TRAJECTORY_PLOT,
+)
 from symnav.app.setup.sections import RunSection
 from symnav.app.training.reporter import Reporter, say_always
 from symnav.tracks.infra import signals
+from symnav.tracks.infra.atomic_file import OutputPathError, leftover_temporaries
 from symnav.tracks.infra.located_yaml import SourceError
 
 
@@ -32,31 +44,33 @@ def record_run(
 
     `driver` is the best as the trainer holds it (None: read back from best.yaml, for a
     resumed finished run). Its episode is driven once and feeds the film and the plots;
-    the plots are drawn on a second thread while the videos are filmed (matplotlib's drawing
-    and the H.264 encoder's thread share the two cores the filming leaves). `warming` is
+    the plots are drawn in a process of their own while the videos are filmed: matplotlib
+    holds Python's lock while it draws, which the film's drawing needs too (on a thread of
+    this process the main job took 1.11 times as long: docs/performance.md). `warming` is
     the thread of `warm_up_recording`, joined first."""
     from symnav.app.media import plots, record
 
+    plotter = _plotter()  # it imports matplotlib while this process drives the episode
     try:
         if warming is not None:
             warming.join()
         driver = driver or load_controller(folder / BEST)
         episode = replay(Simulation(driver.setup, 1), driver.genes, driver.noise)
-        with ThreadPoolExecutor(1, thread_name_prefix="plots") as pool:
-            plotted = pool.submit(plots.plot_run, folder, replayed=(driver, episode))
-            reporter.line(f"recording {folder / BEST_FILM} ...")
-            summary = record.record_replays(
-                driver.setup, [(driver.generation, episode)], folder / BEST_FILM
-            )
-            reporter.line(f"  {summary.frames} frames in {summary.seconds:.1f} s")
-            if run.record_every:
-                items = leaders.every(run.record_every, run.seed)
-                reporter.line(f"recording {folder / PROGRESS_FILM} ({len(items)} episodes) ...")
-                record.record_episodes(setup, items, folder / PROGRESS_FILM)
-            for path in plotted.result():
-                reporter.line(f"wrote {path}")
-    except (SourceError, record.EncoderError, OSError) as exc:
-        print(f"symnav train: the run is complete but recording failed: {exc}", file=sys.stderr)
+        plotted = plotter.submit(plots.plot_run, folder, replayed=(driver, episode))
+        reporter.line(f"recording {folder / BEST_FILM} ...")
+        summary = record.record_replays(
+            driver.setup, [(driver.generation, episode)], folder / BEST_FILM
+        )
+        reporter.line(f"  {summary.frames} frames in {summary.seconds:.1f} s")
+        if run.record_every:
+            items = leaders.every(run.record_every, run.seed)
+            reporter.line(f"recording {folder / PROGRESS_FILM} ({len(items)} episodes) ...")
+            record.record_episodes(setup, items, folder / PROGRESS_FILM)
+        for path in plotted.result():
+            reporter.line(f"wrote {path}")
+    except (SourceError, OutputPathError, record.EncoderError, OSError, BrokenProcessPool) as exc:
+        reason = exc if not isinstance(exc, BrokenProcessPool) else "the plots' process died"
+        print(f"symnav train: the run is complete but recording failed: {reason}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
         say_always(
@@ -65,7 +79,36 @@ def record_run(
             f"symnav train --resume {folder} records it",
         )
         return signals.exit_status(exc)
+    finally:
+        _stop(plotter, folder)
     return 0
+
+
+def _plotter() -> ProcessPoolExecutor:
+    """A spawned process for the plots, started now, deaf to the stop signals (this process
+    decides) and mortal with this one."""
+    from symnav.app.media import plots
+
+    parent = Parent(os.getpid(), threading.current_thread() is threading.main_thread())
+    with stop_signals_held():
+        pool = ProcessPoolExecutor(
+            1,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=detach_worker,
+            initargs=(parent,),
+        )
+        pool.submit(plots.warm_up)  # (a pool spawns its process on the first submit)
+    return pool
+
+
+def _stop(plotter: ProcessPoolExecutor, folder: Path) -> None:
+    """End the plots' process at once: idle once its plots were read; otherwise (a failed
+    film, a stop) killed, and the temporary file of the plot it was writing removed."""
+    kill_pool(plotter)
+    plots = {FITNESS_PLOT, TRAJECTORY_PLOT, STEERING_PLOT}
+    for leftover in leftover_temporaries(folder):
+        if any(leftover.name.startswith(f".{name}.") for name in plots):
+            leftover.unlink(missing_ok=True)
 
 
 def recording_missing(run: RunSection, folder: Path) -> bool:
@@ -78,9 +121,8 @@ def warm_up_recording() -> None:
     """Import and compile what the recording and the plots at a run's end need. A failure
     is left for the recording itself to meet and report (it does the same work again)."""
     try:
-        from symnav.app.media import plots, record
+        from symnav.app.media import record
 
-        record.warm_up()
-        plots.warm_up()
+        record.warm_up()  # (the plots are drawn in a process of their own)
     except Exception:  # noqa: BLE001  (reported by record_run, which imports the same again)
         pass

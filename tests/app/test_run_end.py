@@ -71,3 +71,42 @@ def test_the_end_drives_once_and_matches_record_and_plot(tmp_path, monkeypatch):
     assert again.read_bytes() == made["best.mp4"]
     assert main(["plot", str(folder)]) == 0
     assert (folder / "trajectory.png").read_bytes() == made["trajectory.png"]
+
+
+def test_a_plot_that_cannot_be_written_fails_the_recording_in_one_line(tmp_path, capsys):
+    """The plots are drawn in a process of their own; what it raises reaches this one as
+    the same one line, and the film is still made."""
+    trainer = _trained(tmp_path / "run")
+    folder = tmp_path / "run"
+    (folder / "steering.png").mkdir()
+    status = run_end.record_run(
+        folder, trainer.config.run, trainer.setup, trainer.best_driver, None, Reporter(True)
+    )
+    err = capsys.readouterr().err
+    assert status == 1
+    assert err.startswith("symnav train: the run is complete but recording failed: ")
+    assert "steering.png" in err and err.count("\n") == 1, err
+    assert (folder / "best.mp4").stat().st_size > 0
+    assert not [p for p in folder.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_a_plots_process_that_died_fails_the_recording_in_one_line(tmp_path, capsys, monkeypatch):
+    trainer = _trained(tmp_path / "run")
+    folder = tmp_path / "run"
+    made = run_end._plotter
+
+    def dead():
+        pool = made()
+        for process in list(pool._processes.values()):
+            process.kill()
+            process.join()
+        return pool
+
+    monkeypatch.setattr(run_end, "_plotter", dead)
+    status = run_end.record_run(
+        folder, trainer.config.run, trainer.setup, trainer.best_driver, None, Reporter(True)
+    )
+    assert status == 1
+    assert capsys.readouterr().err == (
+        "symnav train: the run is complete but recording failed: the plots' process died\n"
+    )
