@@ -65,6 +65,10 @@ def test_the_end_drives_once_and_matches_record_and_plot(tmp_path, monkeypatch):
         folder, trainer.config.run, trainer.setup, trainer.best_driver, None, Reporter(True)
     )
     assert status == 0 and len(driven) == 1  # one episode for the film and the three plots
+    held = trainer.best_driver
+    episode = real(Simulation(held.setup, 1), held.genes, held.noise)
+    plots.plot_run(folder, replayed=(held, episode))  # what the plots' process is given
+    assert len(driven) == 1  # it drives nothing again
     made = {name: (folder / name).read_bytes() for name in ("best.mp4", "trajectory.png")}
     again = tmp_path / "again.mp4"
     assert main(["record", str(folder), "-o", str(again)]) == 0
