@@ -50,8 +50,9 @@ def record_run(
     the thread of `warm_up_recording`, joined first."""
     from symnav.app.media import plots, record
 
-    plotter = _plotter()  # it imports matplotlib while this process drives the episode
+    plotter: ProcessPoolExecutor | None = None
     try:
+        plotter = _plotter()  # it imports matplotlib while this process drives the episode
         if warming is not None:
             warming.join()
         driver = driver or load_controller(folder / BEST)
@@ -80,7 +81,8 @@ def record_run(
         )
         return signals.exit_status(exc)
     finally:
-        _stop(plotter, folder)
+        if plotter is not None:
+            _stop(plotter, folder)
     return 0
 
 
