@@ -125,6 +125,9 @@ def train(
     cores); `record` films best.mp4 and draws the plots at the end. The run folder is `out`
     (new or empty) or a fresh folder under runs/. Ctrl-C raises KeyboardInterrupt after the
     last finished generation's checkpoint is written (resume it with `symnav train --resume`).
+
+    Workers and the plots are spawned processes, and each imports the calling script: call
+    this under `if __name__ == "__main__":` in a script (a notebook needs nothing).
     """
     _check_types(config, track)
     changes = [
