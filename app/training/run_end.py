@@ -69,6 +69,7 @@ def record_run(
             record.record_episodes(setup, items, folder / PROGRESS_FILM)
         for path in plotted.result():
             reporter.line(f"wrote {path}")
+        plotter.shutdown(wait=True)  # idle: it ends when told to
     except (SourceError, OutputPathError, record.EncoderError, OSError, BrokenProcessPool) as exc:
         reason = exc if not isinstance(exc, BrokenProcessPool) else "the plots' process died"
         print(f"symnav train: the run is complete but recording failed: {reason}", file=sys.stderr)
@@ -104,8 +105,8 @@ def _plotter() -> ProcessPoolExecutor:
 
 
 def _stop(plotter: ProcessPoolExecutor, folder: Path) -> None:
-    """End the plots' process at once: idle once its plots were read; otherwise (a failed
-    film, a stop) killed, and the temporary file of the plot it was writing removed."""
+    """End the plots' process at once, if it was not shut down already (a failed film, a
+    stop): killed, and the temporary file of the plot it was writing removed."""
     kill_pool(plotter)
     plots = {FITNESS_PLOT, TRAJECTORY_PLOT, STEERING_PLOT}
     for leftover in leftover_temporaries(folder):
@@ -120,8 +121,9 @@ def recording_missing(run: RunSection, folder: Path) -> bool:
 
 
 def warm_up_recording() -> None:
-    """Import and compile what the recording and the plots at a run's end need. A failure
-    is left for the recording itself to meet and report (it does the same work again)."""
+    """Import and compile what the recording at a run's end needs (its plots are drawn in a
+    process of their own). A failure is left for the recording itself to meet and report (it
+    does the same work again)."""
     try:
         from symnav.app.media import record
 
