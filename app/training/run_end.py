@@ -48,7 +48,7 @@ def record_run(
     holds Python's lock while it draws, which the film's drawing needs too (on a thread of
     this process the main job took 1.11 times as long: docs/performance.md). `warming` is
     the thread of `warm_up_recording`, joined first."""
-    from symnav.app.media import plots, record
+    from symnav.app.media import record
 
     plotter: ProcessPoolExecutor | None = None
     try:
@@ -57,7 +57,7 @@ def record_run(
             warming.join()
         driver = driver or load_controller(folder / BEST)
         episode = replay(Simulation(driver.setup, 1), driver.genes, driver.noise)
-        plotted = plotter.submit(plots.plot_run, folder, replayed=(driver, episode))
+        plotted = plotter.submit(_draw_plots, folder, (driver, episode))
         reporter.line(f"recording {folder / BEST_FILM} ...")
         summary = record.record_replays(
             driver.setup, [(driver.generation, episode)], folder / BEST_FILM
@@ -70,7 +70,9 @@ def record_run(
         for path in plotted.result():
             reporter.line(f"wrote {path}")
         plotter.shutdown(wait=True)  # idle: it ends when told to
-    except (SourceError, OutputPathError, record.EncoderError, OSError, BrokenProcessPool) as exc:
+    except (
+        SourceError, OutputPathError, PlotsFailed, record.EncoderError, OSError, BrokenProcessPool
+    ) as exc:  # fmt: skip
         reason = exc if not isinstance(exc, BrokenProcessPool) else "the plots' process died"
         print(f"symnav train: the run is complete but recording failed: {reason}", file=sys.stderr)
         return 1
@@ -85,6 +87,21 @@ def record_run(
         if plotter is not None:
             _stop(plotter, folder)
     return 0
+
+
+class PlotsFailed(Exception):
+    """The plots' process could not draw a plot: its one-line reason (a SourceError does not
+    survive the trip back between processes; its text does)."""
+
+
+def _draw_plots(folder: Path, replayed: tuple) -> list[Path]:
+    """`plots.plot_run` in the plots' process, its input errors sent back as PlotsFailed."""
+    from symnav.app.media import plots
+
+    try:
+        return plots.plot_run(folder, replayed=replayed)
+    except (SourceError, OutputPathError) as exc:
+        raise PlotsFailed(str(exc)) from None
 
 
 def _plotter() -> ProcessPoolExecutor:

@@ -114,3 +114,19 @@ def test_a_plots_process_that_died_fails_the_recording_in_one_line(tmp_path, cap
     assert capsys.readouterr().err == (
         "symnav train: the run is complete but recording failed: the plots' process died\n"
     )
+
+
+def test_a_damaged_file_the_plots_read_is_its_own_one_line(tmp_path, capsys):
+    """A SourceError raised in the plots' process (which cannot be pickled back) arrives as
+    its own line, file and line included, not as a dead process."""
+    trainer = _trained(tmp_path / "run")
+    folder = tmp_path / "run"
+    history = folder / "history.csv"
+    history.write_text(history.read_text().replace(",", ";", 12), encoding="utf-8")
+    status = run_end.record_run(
+        folder, trainer.config.run, trainer.setup, trainer.best_driver, None, Reporter(True)
+    )
+    err = capsys.readouterr().err
+    assert status == 1
+    assert err.startswith("symnav train: the run is complete but recording failed: ")
+    assert f"{history}:" in err and err.count("\n") == 1, err
