@@ -228,6 +228,19 @@ def stop_signals_held() -> Iterator[list[int]]:
             deliver()
 
 
+def detached_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of `workers` spawned processes, each `detach_worker`ed first (deaf to the stop
+    signals, mortal with this process). It spawns them on a submit: submit inside
+    `stop_signals_held`."""
+    parent = Parent(os.getpid(), threading.current_thread() is threading.main_thread())
+    return ProcessPoolExecutor(
+        workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=detach_worker,
+        initargs=(parent,),
+    )
+
+
 def kill_pool(pool: ProcessPoolExecutor) -> None:
     """Stop a pool of `detach_worker` processes at once: they are killed (they ignore the
     SIGTERM a shutdown would send them), then the pool is shut down."""

@@ -15,20 +15,17 @@ from __future__ import annotations
 
 import contextlib
 import json
-import multiprocessing
-import os
 import platform
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from symnav.agents.evaluate import (
     BACKENDS,
-    Parent,
     default_workers,
-    detach_worker,
+    detached_pool,
     kill_pool,
     stop_signals_held,
 )
@@ -110,10 +107,6 @@ def train_one(out: str, spec: RunSpec, evaluate: tuple[str, ...] = ()) -> RunRes
 
 def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
-
-
-def _pool_init(parent: Parent) -> None:
-    detach_worker(parent)
 
 
 class _Progress:
@@ -199,10 +192,10 @@ def reproduce(
     progress = _Progress(len(specs), quiet)
     results: list[RunResult] = []
     status = 0
-    kept = signals.keeping_while("the finished runs and the others' last checkpoints are kept")
+    kept = "the finished runs and the others' last checkpoints are kept"
     try:
         run = _run_ray if backend == "ray" else _run_local
-        with kept:
+        with signals.keeping_while(kept):
             for result in run(str(out), specs, evaluate, jobs, address):
                 results.append(result)
                 progress.done(result, out)
@@ -232,13 +225,7 @@ def _run_local(out: str, specs: list[RunSpec], evaluate: dict, jobs: int, addres
         for spec in specs:
             yield train_one(out, spec, evaluate[spec.experiment])
         return
-    with stop_signals_held():
-        pool = ProcessPoolExecutor(
-            max_workers=jobs,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_pool_init,
-            initargs=(Parent(os.getpid()),),
-        )
+    pool = detached_pool(jobs)
     try:
         pending: set[Future] = set()
         queue = list(specs)

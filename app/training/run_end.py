@@ -3,8 +3,6 @@ with run.record_every, progress.mp4, all of one episode driven once."""
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor
@@ -12,7 +10,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from symnav.agents.episode import Setup, Simulation
-from symnav.agents.evaluate import Parent, detach_worker, kill_pool, stop_signals_held
+from symnav.agents.evaluate import detached_pool, kill_pool, stop_signals_held
 from symnav.app.replay.controller import Controller, load_controller, replay
 from symnav.app.runs.checkpoint import Leaders
 from symnav.app.runs.run_folder import (
@@ -109,14 +107,8 @@ def _plotter() -> ProcessPoolExecutor:
     decides) and mortal with this one."""
     from symnav.app.media import plots
 
-    parent = Parent(os.getpid(), threading.current_thread() is threading.main_thread())
+    pool = detached_pool(1)
     with stop_signals_held():
-        pool = ProcessPoolExecutor(
-            1,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=detach_worker,
-            initargs=(parent,),
-        )
         pool.submit(plots.warm_up)  # (a pool spawns its process on the first submit)
     return pool
 
